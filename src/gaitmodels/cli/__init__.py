@@ -1,0 +1,47 @@
+"""The ``gaitmodels`` command line: one Typer app over the whole library.
+
+Every command module defines ``register(app)``; :func:`main` turns any :class:`~gaitmodels.errors.GaitModelsError`
+into its message on stderr and exit status 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import click
+import typer
+
+from gaitmodels.cli._common import err_console
+from gaitmodels.errors import GaitModelsError
+
+app = typer.Typer(
+    name="gaitmodels",
+    help="Template-model insight from real walking recordings (readers, gait cycles, B-SLIP/VPP, stiffness, roll factor).",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+
+# --- command registration: one line per command module -------------------------------------------------------
+from gaitmodels.cli import gait as _gait  # noqa: E402
+
+_gait.register(app)
+from gaitmodels.cli import data as _data; _data.register(app)  # noqa: E402, E702
+from gaitmodels.cli import rollfactor as _rollfactor; _rollfactor.register(app)  # noqa: E402, E702
+# (end of command registration)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the process exit status (0 success, 2 a gaitmodels error, click's codes otherwise)."""
+    try:
+        app(args=argv, prog_name="gaitmodels", standalone_mode=False)
+    except GaitModelsError as exc:
+        err_console.print(f"[bold red]error:[/bold red] {exc}", highlight=False, soft_wrap=True)
+        return 2
+    except click.exceptions.Exit as exc:
+        return int(exc.exit_code)
+    except click.ClickException as exc:
+        exc.show()
+        return int(exc.exit_code)
+    except click.exceptions.Abort:
+        err_console.print("aborted")
+        return 1
+    return 0

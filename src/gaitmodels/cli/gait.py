@@ -1,0 +1,189 @@
+"""``gaitmodels inspect`` and ``gaitmodels cycles``: what a recording holds, and its averaged gait cycle."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from gaitmodels.cli._common import console, print_json
+from gaitmodels.errors import InvalidParameterError
+from gaitmodels.trial import Subject, Trial
+
+
+class ComChoice(str, Enum):
+    auto = "auto"
+    pelvis = "pelvis"
+    grf = "grf"
+
+
+# Options shared by every command that reads a recording.
+ForcesOpt = Annotated[Optional[Path], typer.Option("--forces", help="Forces file of a pair (default: found by name).")]
+MassOpt = Annotated[Optional[float], typer.Option("--mass", help="Body mass [kg] (overrides the file/table).")]
+LegOpt = Annotated[Optional[float], typer.Option("--leg-length", help="Leg length [m] (overrides the file/table).")]
+SubjectsOpt = Annotated[
+    Optional[Path], typer.Option("--subjects", help="Subjects table CSV (WBDS layout: subject, mass_kg, leg_m, T01..).")
+]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout instead of tables.")]
+
+
+def load_trial(
+    path: Path,
+    *,
+    forces: Path | None = None,
+    mass: float | None = None,
+    leg_length: float | None = None,
+    subjects: Path | None = None,
+) -> Trial:
+    """Read a recording and apply subject values given on the command line (recorded as their source)."""
+    from gaitmodels.io import read_trial
+
+    trial = read_trial(path, forces=forces, subjects_table=subjects)
+    given = {}
+    if mass is not None:
+        if not (np.isfinite(mass) and mass > 0):
+            raise InvalidParameterError(f"--mass must be a positive number of kg, got {mass}")
+        given["mass_kg"] = float(mass)
+    if leg_length is not None:
+        if not 0.4 <= leg_length <= 1.4:
+            raise InvalidParameterError(f"--leg-length must be in metres (0.4–1.4 m), got {leg_length}")
+        given["leg_length_m"] = float(leg_length)
+    if given:
+        sources = dict(trial.subject.sources) | {k: "command line" for k in given}
+        trial = trial.with_subject(replace(trial.subject, **given, sources=sources))
+    return trial
+
+
+def _subject_dict(s: Subject) -> dict:
+    return {k: v for k, v in vars(s).items() if k != "sources"} | {"sources": dict(s.sources)}
+
+
+def inspect_trial(trial: Trial) -> dict:
+    """Everything found in a trial, as a JSON-ready dict (events are attempted, their failure reported)."""
+    from gaitmodels.errors import GaitModelsError
+    from gaitmodels.gait.cycles import detect_gait_events
+
+    out: dict = {
+        "source": str(trial.source),
+        "files": [str(f) for f in trial.files],
+        "duration_s": trial.duration_s,
+        "treadmill": trial.treadmill,
+        "belt_speed_m_s": trial.belt_speed_m_s,
+        "subject": _subject_dict(trial.subject),
+        "markers": None,
+        "plates": [],
+        "notes": dict(trial.notes),
+    }
+    if trial.markers is not None:
+        m = trial.markers
+        out["markers"] = {"rate_hz": m.rate_hz, "frames": len(m), "names": list(m.names),
+                          "missing_fraction": {n: float(np.isnan(p[:, 0]).mean()) for n, p in m.positions.items()}}
+    for p in trial.plates:
+        out["plates"].append({"name": p.name, "rate_hz": p.rate_hz, "samples": len(p.time), "foot": p.foot,
+                              "max_vertical_n": float(np.nanmax(p.vertical))})
+    try:
+        ev = detect_gait_events(trial)
+        out["events"] = {
+            "lead_foot": ev.lead_foot,
+            "footfalls": {f: len(ev.foot_footfalls(f)) for f in ("right", "left")},
+            "cycles": len(ev.cycles),
+            "windows": [w.to_dict() for w in ev.windows],
+            "notes": list(ev.notes),
+        }
+    except GaitModelsError as exc:
+        out["events"] = {"error": str(exc)}
+    return out
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def inspect(
+        path: Annotated[Path, typer.Argument(help="Recording (.trc/.mot/.c3d/.forces/.csv/WBDS .txt).")],
+        forces: ForcesOpt = None,
+        mass: MassOpt = None,
+        leg_length: LegOpt = None,
+        subjects: SubjectsOpt = None,
+        json: JsonOpt = False,
+    ) -> None:
+        """Print what was found in a recording: markers, plates, rates, duration, detected cycles, subject."""
+        info = inspect_trial(load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects))
+        if json:
+            print_json(info)
+            return
+        t = Table(title=f"{path.name}", show_header=False)
+        t.add_row("files", "\n".join(info["files"]))
+        t.add_row("duration", f"{info['duration_s']:.2f} s")
+        t.add_row("treadmill", str(info["treadmill"]))
+        t.add_row("subject", ", ".join(f"{k}={v}" for k, v in info["subject"].items() if v not in (None, {})))
+        if info["markers"]:
+            m = info["markers"]
+            t.add_row("markers", f"{len(m['names'])} at {m['rate_hz']:g} Hz, {m['frames']} frames: "
+                      + " ".join(m["names"]))
+        for p in info["plates"]:
+            t.add_row(p["name"], f"{p['rate_hz']:g} Hz, {p['samples']} samples, max Fz {p['max_vertical_n']:.0f} N"
+                      + (f", {p['foot']} foot" if p["foot"] else ""))
+        ev = info["events"]
+        if "error" in ev:
+            t.add_row("events", f"[yellow]{ev['error']}[/yellow]")
+        else:
+            t.add_row("events", f"{ev['cycles']} cycles (lead foot {ev['lead_foot']}), footfalls {ev['footfalls']}")
+            for i, w in enumerate(ev["windows"]):
+                t.add_row(f"window {i}", f"{w['start_s']:.1f}–{w['end_s']:.1f} s, {w['cycles']} cycles, "
+                          f"stride {w['mean_stride_time_s']:.3f} ± {w['sd_stride_time_s']:.3f} s")
+        for k, v in info["notes"].items():
+            t.add_row(k, v)
+        console.print(t)
+
+    @app.command()
+    def cycles(
+        path: Annotated[Path, typer.Argument(help="Recording (either file of a markers + forces pair).")],
+        forces: ForcesOpt = None,
+        mass: MassOpt = None,
+        leg_length: LegOpt = None,
+        subjects: SubjectsOpt = None,
+        window: Annotated[Optional[int], typer.Option("--window", help="Steady window index (default: longest).")] = None,
+        com: Annotated[ComChoice, typer.Option("--com", help="CoM method.")] = ComChoice.auto,
+        belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed [m/s].")] = None,
+        min_cycles: Annotated[int, typer.Option("--min-cycles", help="Fewest cycles of a steady window.")] = 12,
+        out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet and PNG here.")] = None,
+        json: JsonOpt = False,
+    ) -> None:
+        """Average the gait cycles of one steady-state window; write CSV + Parquet + PNG; print a summary."""
+        from gaitmodels.gait.averaging import average_cycle
+        from gaitmodels.gait.cycles import CycleOptions, detect_gait_events
+
+        trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects)
+        opt = CycleOptions(min_cycles=min_cycles)
+        ev = detect_gait_events(trial, opt)
+        avg = average_cycle(trial, options=opt, events=ev, window=window, com=com.value, belt_speed_m_s=belt_speed)
+        summary = avg.summary() | {"windows": [w.to_dict() for w in ev.windows]}
+        if out is not None:
+            from gaitmodels.report.figures import plot_average_cycle
+
+            out.mkdir(parents=True, exist_ok=True)
+            df = avg.to_dataframe()
+            stem = trial.name
+            df.to_csv(out / f"{stem}_cycle.csv", index=False)
+            df.to_parquet(out / f"{stem}_cycle.parquet", index=False)
+            plot_average_cycle(avg, out / f"{stem}_cycle.png")
+            summary["outputs"] = [str(out / f"{stem}_cycle.{e}") for e in ("csv", "parquet", "png")]
+        if json:
+            print_json(summary)
+            return
+        t = Table(title=f"{path.name}: averaged cycle", show_header=False)
+        t.add_row("cycles averaged", f"{avg.n_cycles} (window {avg.window_index} of {len(ev.windows)})")
+        t.add_row("cycle duration", f"{avg.duration_s:.3f} ± {avg.duration_sd_s:.3f} s")
+        t.add_row("phases DS1/SS1/DS2/SS2", " / ".join(f"{d:.3f}" for d in avg.phase_durations_s) + " s")
+        t.add_row("duty factor", f"{avg.duty_factor:.3f}")
+        t.add_row("speed", f"{avg.speed_m_s:.3f} m/s" + (f" (belt, {avg.belt_speed.source})" if avg.belt_speed else ""))
+        t.add_row("CoM vertical range", f"{summary['com_vertical_range_m'] * 100:.2f} cm ({avg.com_method})")
+        for n in avg.notes:
+            t.add_row("note", n)
+        for o in summary.get("outputs", []):
+            t.add_row("wrote", o)
+        console.print(t)

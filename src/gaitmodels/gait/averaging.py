@@ -1,0 +1,370 @@
+"""The averaged gait cycle every model consumes: :class:`AverageCycle`, built by :func:`average_cycle`.
+
+Following Kelly & Wensing 2024 §2.2 (and the authors' code, SPEC_NOTES §5): the cycles of one steady-state window
+are each resampled onto a common normalised time (``n_points`` samples, 1001 as in the authors' code), averaged
+(mean ± SD), and the time axis is rescaled to the mean cycle duration. Signals: CoM fore-aft (from the cycle start;
+in the belt frame on a treadmill, x_hum = x_lab + v_belt·t, SPEC_NOTES §3.3 item 5) and vertical, per-foot vertical
+and fore-aft GRF, and the height of every marker. The mean CoM is fitted with 8 harmonics (vertical) and a linear
+term plus 8 harmonics (fore-aft).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pandas as pd
+
+from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
+from gaitmodels.gait import com as com_mod
+from gaitmodels.gait.cycles import PHASES, CycleOptions, GaitCycle, GaitEvents, SteadyWindow, detect_gait_events
+from gaitmodels.gait.fourier import FourierSeries, fit_fourier
+from gaitmodels.trial import Subject, Trial
+
+ComMethod = Literal["auto", "pelvis", "grf"]
+
+
+@dataclass(frozen=True)
+class MeanSd:
+    """Mean and standard deviation (ddof=1) across cycles of one signal on the normalised cycle."""
+
+    mean: np.ndarray
+    sd: np.ndarray
+
+
+@dataclass(frozen=True)
+class BeltSpeed:
+    """Treadmill belt speed [m/s] and where it came from: ``"given"``, ``"foot markers"`` or ``"centre of pressure"``."""
+
+    value_m_s: float
+    source: str
+
+
+@dataclass(frozen=True)
+class AverageCycle:
+    """A subject's averaged gait cycle (one steady-state window).
+
+    Attributes
+    ----------
+    source : Path
+    subject : Subject
+    lead_foot : str
+        Foot A, whose heel strikes start the cycle; the other foot is B.
+    window : SteadyWindow
+    window_index : int
+    n_cycles : int
+    time : (n,) array, s, from 0 to the mean cycle duration
+    duration_s, duration_sd_s : float
+    phase_durations_s, phase_durations_sd_s : (4,) arrays, s (DS1, SS1, DS2, SS2)
+    com_x, com_z : MeanSd, m (fore-aft from the cycle start, belt frame on a treadmill; vertical absolute)
+    force_z, force_x : dict foot → MeanSd, N (per-foot vertical and fore-aft GRF)
+    heights : dict marker → MeanSd, m (vertical position of every marker)
+    com_fourier_x, com_fourier_z : FourierSeries (linear + 8 harmonics; 8 harmonics)
+    speed_m_s : float
+        Walking speed (belt speed on a treadmill, mean CoM progression overground).
+    belt_speed : BeltSpeed or None
+    treadmill : bool
+    com_method : str
+    notes : tuple of str
+    """
+
+    source: Path
+    subject: Subject
+    lead_foot: str
+    window: SteadyWindow
+    window_index: int
+    n_cycles: int
+    time: np.ndarray
+    duration_s: float
+    duration_sd_s: float
+    phase_durations_s: np.ndarray
+    phase_durations_sd_s: np.ndarray
+    com_x: MeanSd
+    com_z: MeanSd
+    force_z: dict[str, MeanSd]
+    force_x: dict[str, MeanSd]
+    heights: dict[str, MeanSd]
+    com_fourier_x: FourierSeries
+    com_fourier_z: FourierSeries
+    speed_m_s: float
+    belt_speed: BeltSpeed | None
+    treadmill: bool
+    com_method: str
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def other_foot(self) -> str:
+        return "left" if self.lead_foot == "right" else "right"
+
+    @property
+    def duty_factor(self) -> float:
+        """Stance time of one foot / cycle time = (DS1 + SS1 + DS2) / T."""
+        return float(self.phase_durations_s[:3].sum() / self.phase_durations_s.sum())
+
+    @property
+    def cycle_fraction(self) -> np.ndarray:
+        return self.time / self.duration_s
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """One row per normalised sample: time, CoM, per-foot GRF and marker heights, each mean and SD (SI units)."""
+        cols: dict[str, np.ndarray] = {"time_s": self.time, "cycle_fraction": self.cycle_fraction}
+        cols |= {"com_x_m": self.com_x.mean, "com_x_sd_m": self.com_x.sd}
+        cols |= {"com_z_m": self.com_z.mean, "com_z_sd_m": self.com_z.sd}
+        cols["com_x_fourier_m"] = self.com_fourier_x(self.time)
+        cols["com_z_fourier_m"] = self.com_fourier_z(self.time)
+        for foot in self.force_z:
+            cols |= {f"grf_{foot}_z_n": self.force_z[foot].mean, f"grf_{foot}_z_sd_n": self.force_z[foot].sd}
+            cols |= {f"grf_{foot}_x_n": self.force_x[foot].mean, f"grf_{foot}_x_sd_n": self.force_x[foot].sd}
+        for name, ms in self.heights.items():
+            cols |= {f"height_{name}_m": ms.mean, f"height_{name}_sd_m": ms.sd}
+        return pd.DataFrame(cols)
+
+    def summary(self) -> dict:
+        """Scalar description (the ``gaitmodels cycles --json`` payload)."""
+        return {
+            "source": str(self.source),
+            "n_cycles": self.n_cycles,
+            "lead_foot": self.lead_foot,
+            "cycle_duration_s": self.duration_s,
+            "cycle_duration_sd_s": self.duration_sd_s,
+            "phase_names": list(PHASES),
+            "phase_durations_s": self.phase_durations_s.tolist(),
+            "phase_durations_sd_s": self.phase_durations_sd_s.tolist(),
+            "duty_factor": self.duty_factor,
+            "double_support_fraction": (self.phase_durations_s[[0, 2]] / self.duration_s).tolist(),
+            "speed_m_s": self.speed_m_s,
+            "treadmill": self.treadmill,
+            "belt_speed_m_s": None if self.belt_speed is None else self.belt_speed.value_m_s,
+            "belt_speed_source": None if self.belt_speed is None else self.belt_speed.source,
+            "com_method": self.com_method,
+            "com_vertical_range_m": float(np.ptp(self.com_z.mean)),
+            "window_index": self.window_index,
+            "subject": {k: v for k, v in vars(self.subject).items() if k != "sources"}
+            | {"sources": dict(self.subject.sources)},
+            "notes": list(self.notes),
+        }
+
+
+def _resample(t: np.ndarray, y: np.ndarray, t0: float, t1: float, n_points: int) -> np.ndarray:
+    """``y`` (n, ...) sampled at ``t`` onto ``n_points`` equally spaced times over [t0, t1] (linear)."""
+    grid = np.linspace(t0, t1, n_points)
+    if y.ndim == 1:
+        return np.interp(grid, t, y, left=np.nan, right=np.nan)
+    return np.column_stack([np.interp(grid, t, y[:, k], left=np.nan, right=np.nan) for k in range(y.shape[1])])
+
+
+def _mean_sd(stack: np.ndarray) -> MeanSd:
+    return MeanSd(stack.mean(axis=0), stack.std(axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1:]))
+
+
+def _single_supports(cycles: list[GaitCycle], lead: str) -> dict[str, list[tuple[float, float]]]:
+    """Single-support intervals per stance foot: SS1 has foot A on the ground, SS2 foot B."""
+    other = "left" if lead == "right" else "right"
+    return {lead: [(c.events_s[1], c.events_s[2]) for c in cycles],
+            other: [(c.events_s[3], c.events_s[4]) for c in cycles]}
+
+
+def estimate_belt_speed(trial: Trial, events: GaitEvents, cycles: list[GaitCycle]) -> BeltSpeed:
+    """Belt speed from the stance foot's heel marker in mid single support, else from the centre of pressure."""
+    from gaitmodels.io.aliases import find_marker
+
+    ss = _single_supports(cycles, events.lead_foot)
+    m = trial.markers
+    if m is not None:
+        heels = {f: find_marker(m, c) for f, c in (("right", "RHEE"), ("left", "LHEE"))}
+        if all(heels.values()):
+            v = [com_mod.belt_speed_from_markers(m.time, m.positions[heels[f]][:, 0], ss[f]) for f in ss]
+            return BeltSpeed(float(np.mean(v)), "foot markers")
+    ff = events.foot_forces
+    if ff is not None and all(np.isfinite(ff.cop[f][:, 0]).any() for f in ss):
+        v = [com_mod.belt_speed_from_cop(ff.time, ff.cop[f][:, 0], ss[f]) for f in ss]
+        return BeltSpeed(float(np.mean(v)), "centre of pressure")
+    raise MissingDataError(
+        f"{trial.source}: treadmill belt speed is not recorded and cannot be estimated (no heel markers, no centre of "
+        "pressure); pass --belt-speed M_PER_S"
+    )
+
+
+def average_cycle(
+    trial: Trial,
+    *,
+    options: CycleOptions | None = None,
+    events: GaitEvents | None = None,
+    window: int | None = None,
+    com: ComMethod = "auto",
+    belt_speed_m_s: float | None = None,
+    com_height_m: float | None = None,
+    n_points: int = 1001,
+    max_gap_s: float = 0.1,
+) -> AverageCycle:
+    """Average the cycles of one steady-state window of ``trial``.
+
+    Parameters
+    ----------
+    trial : Trial
+    options : CycleOptions, optional
+    events : GaitEvents, optional
+        Reuse detected events (else :func:`~gaitmodels.gait.cycles.detect_gait_events` runs).
+    window : int, optional
+        Index into ``events.windows``; default the window with the most cycles (the longest).
+    com : {"auto", "pelvis", "grf"}
+        CoM method (module :mod:`gaitmodels.gait.com`); ``"auto"`` = pelvis markers when present, else GRF.
+    belt_speed_m_s : float, optional
+        Treadmill belt speed; estimated (and reported) when not given and not in the trial.
+    com_height_m : float, optional
+        Mean CoM height for the GRF method; default the mean pelvis-marker height, else the leg length (noted).
+    n_points : int
+        Samples of the normalised cycle.
+    max_gap_s : float
+        Longest marker gap bridged by a spline [s].
+    """
+    opt = options or CycleOptions()
+    ev = events or detect_gait_events(trial, opt)
+    if window is None:
+        window = max(range(len(ev.windows)), key=lambda i: ev.windows[i].n_cycles)
+    if not 0 <= window < len(ev.windows):
+        raise InvalidParameterError(
+            f"{trial.source}: window {window} does not exist; the trial has {len(ev.windows)} steady window(s) "
+            f"(0..{len(ev.windows) - 1}); see `gaitmodels cycles --json` → windows"
+        )
+    win = ev.windows[window]
+    cycles = [ev.cycles[i] for i in win.cycle_indices]
+    notes = list(ev.notes)
+    label = str(trial.source)
+
+    if com == "auto":
+        com = "pelvis" if trial.markers is not None else "grf"
+    pelvis = None
+    if trial.markers is not None and (com == "pelvis" or com_height_m is None):
+        try:
+            pelvis = com_mod.pelvis_centroid(trial.markers, max_gap_s=max_gap_s, label=label)
+        except (MissingDataError, InsufficientDataError):
+            if com == "pelvis":
+                raise
+    if pelvis is not None and com == "pelvis":
+        notes.append(f"CoM: pelvis centroid ({pelvis.method}: {', '.join(pelvis.markers_used)})")
+
+    treadmill = trial.treadmill
+    if treadmill is None:
+        treadmill = pelvis is None or np.ptp(pelvis.position[np.isfinite(pelvis.position[:, 0]), 0]) < 0.3 * (
+            win.end_s - win.start_s
+        )
+        notes.append(f"treadmill/overground not stated by the source: taken as {'treadmill' if treadmill else 'overground'}")
+    belt = None
+    if treadmill:
+        given = belt_speed_m_s if belt_speed_m_s is not None else trial.belt_speed_m_s
+        belt = BeltSpeed(float(given), "given") if given is not None else estimate_belt_speed(trial, ev, cycles)
+        if belt.source != "given":
+            notes.append(f"belt speed {belt.value_m_s:.3f} m/s estimated from {belt.source}")
+
+    # --- per-cycle signals on the normalised time ---
+    comx, comz = [], []
+    if com == "pelvis":
+        if pelvis is None:
+            raise MissingDataError(f"{label}: the pelvis CoM needs a markers file with pelvis markers; use --com grf")
+        for c in cycles:
+            p = _resample(pelvis.time, pelvis.position, c.start_s, c.end_s, n_points)
+            rel_t = np.linspace(0.0, c.duration_s, n_points)
+            comx.append(p[:, 0] - p[0, 0] + (belt.value_m_s * rel_t if belt else 0.0))
+            comz.append(p[:, 2])
+    elif com == "grf":
+        mass = com_mod.require_mass(trial.subject.mass_kg, label)
+        ff = ev.foot_forces
+        if ff is None:
+            raise MissingDataError(f"{label}: the GRF CoM needs force plates; use --com pelvis")
+        if com_height_m is None:
+            if pelvis is not None:
+                com_height_m = float(np.nanmean(pelvis.position[:, 2]))
+                notes.append("GRF CoM: mean height set to the mean pelvis-marker height")
+            elif trial.subject.leg_length_m is not None:
+                com_height_m = trial.subject.leg_length_m
+                notes.append("GRF CoM: mean height set to the leg length (no markers; the fits optimise ℓ0)")
+            else:
+                raise MissingDataError(
+                    f"{label}: the GRF CoM needs a reference height: pass --leg-length M or --com-height M"
+                )
+        if treadmill:
+            speed = belt.value_m_s
+        elif pelvis is not None:
+            speed = None
+        else:
+            raise MissingDataError(f"{label}: overground GRF CoM needs the walking speed from pelvis markers")
+        worst = 0.0
+        for c in cycles:
+            sel = (ff.time >= c.start_s - 1e-9) & (ff.time <= c.end_s + 1e-9)
+            v = speed
+            if v is None:
+                p = _resample(pelvis.time, pelvis.position, c.start_s, c.end_s, 2)
+                v = (p[1, 0] - p[0, 0]) / c.duration_s
+            g = com_mod.com_from_grf(ff.time[sel], ff.total[sel], mass, mean_forward_speed_m_s=v,
+                                     mean_height_m=com_height_m)
+            worst = max(worst, abs(g.mean_acceleration_removed[2]))
+            pos = _resample(g.time, g.position, 0.0, g.time[-1], n_points)
+            comx.append(pos[:, 0])
+            comz.append(pos[:, 2])
+        notes.append(f"CoM: double integration of the GRF (largest mean vertical acceleration removed "
+                     f"{worst:.3f} m/s², i.e. mass off by {100 * worst / 9.81:.1f}%)")
+    else:
+        raise InvalidParameterError(f"unknown CoM method {com!r}; use 'pelvis', 'grf' or 'auto'")
+
+    comx, comz = np.array(comx), np.array(comz)
+    bad = ~(np.isfinite(comx).all(axis=1) & np.isfinite(comz).all(axis=1))
+    if bad.any():
+        notes.append(f"{int(bad.sum())} cycle(s) dropped: CoM not available over the whole cycle")
+    keep = ~bad
+    if keep.sum() == 0:
+        raise InsufficientDataError(f"{label}: no cycle has the CoM over its whole duration")
+    cycles = [c for c, k in zip(cycles, keep) if k]
+    comx, comz = comx[keep], comz[keep]
+
+    durations = np.array([c.duration_s for c in cycles])
+    phases = np.array([c.phase_durations_s for c in cycles])
+    t_mean = float(durations.mean())
+    time = np.linspace(0.0, t_mean, n_points)
+
+    force_z, force_x = {}, {}
+    if ev.foot_forces is not None:
+        ff = ev.foot_forces
+        for foot, f in ff.force.items():
+            st = np.array([_resample(ff.time, f, c.start_s, c.end_s, n_points) for c in cycles])
+            force_z[foot], force_x[foot] = _mean_sd(st[:, :, 2]), _mean_sd(st[:, :, 0])
+    heights = {}
+    if trial.markers is not None:
+        m = trial.markers
+        for name, p in m.positions.items():
+            st = np.array([_resample(m.time, p[:, 2], c.start_s, c.end_s, n_points) for c in cycles])
+            if np.isfinite(st).all():
+                heights[name] = _mean_sd(st)
+
+    cx, cz = _mean_sd(comx), _mean_sd(comz)
+    if treadmill:
+        speed_m_s = belt.value_m_s
+    else:
+        speed_m_s = float(np.mean(comx[:, -1] / durations))
+    return AverageCycle(
+        source=trial.source,
+        subject=trial.subject,
+        lead_foot=ev.lead_foot,
+        window=win,
+        window_index=window,
+        n_cycles=len(cycles),
+        time=time,
+        duration_s=t_mean,
+        duration_sd_s=float(durations.std(ddof=1)) if len(cycles) > 1 else 0.0,
+        phase_durations_s=phases.mean(axis=0),
+        phase_durations_sd_s=phases.std(axis=0, ddof=1) if len(cycles) > 1 else np.zeros(4),
+        com_x=cx,
+        com_z=cz,
+        force_z=force_z,
+        force_x=force_x,
+        heights=heights,
+        com_fourier_x=fit_fourier(time, cx.mean, t_mean, 8, linear=True),
+        com_fourier_z=fit_fourier(time, cz.mean, t_mean, 8),
+        speed_m_s=float(speed_m_s),
+        belt_speed=belt,
+        treadmill=bool(treadmill),
+        com_method=com,
+        notes=tuple(notes),
+    )

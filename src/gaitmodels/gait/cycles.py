@@ -1,0 +1,414 @@
+"""From a :class:`~gaitmodels.trial.Trial` to per-foot forces, gait events, gait cycles and steady-state windows.
+
+* **Footfalls.** Every plate or belt is searched for stances (:func:`gaitmodels.gait.events.detect_stances`). A
+  stance is given to a foot by, in this order: the foot the source states for the plate (per-foot files); the
+  nearer heel marker to the centre of pressure at mid-stance; the lateral position of the centre of pressure (left
+  of the walking line = left foot). Feet are called ``"right"``/``"left"``.
+* **Per-foot force.** The sum, over the plates, of each plate's force (minus its unloaded baseline) inside that
+  foot's stances; zero outside them. So a foot's force is assembled across several overground plates.
+* **Kinematic fallback.** With no plates, touchdowns come from heel markers (lowest point after swing) and liftoffs
+  from toe markers (last frame on the floor before the toe rises).
+* **Cycles.** Heel strike to heel strike of the lead foot (default: the foot with more complete cycles, right on a
+  tie), with the four phases of Kelly & Wensing 2024 (SPEC_NOTES §3.3 item 6): DS1 = TD_A→LO_B, SS1 = LO_B→TD_B,
+  DS2 = TD_B→LO_A, SS2 = LO_A→TD_A'.
+* **Steady-state windows.** Consecutive cycles whose stride time stays within ``rel_tol`` of the running window
+  median form a window; windows with fewer than ``min_cycles`` cycles (speed transitions) are dropped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gaitmodels.constants import G
+from gaitmodels.errors import InsufficientDataError, MissingDataError
+from gaitmodels.gait.events import EventOptions, Stances, detect_stances, floor_contacts
+from gaitmodels.trial import ForcePlate, Markers, Trial
+
+FEET = ("right", "left")
+PHASES = ("DS1", "SS1", "DS2", "SS2")
+
+
+@dataclass(frozen=True)
+class Footfall:
+    """One stance of one foot: interpolated touchdown/liftoff [s] (NaN = outside the record) and its source."""
+
+    foot: str
+    touchdown_s: float
+    liftoff_s: float
+    source: str
+
+
+@dataclass(frozen=True)
+class FootForces:
+    """Ground reaction force per foot on the force time base.
+
+    Attributes
+    ----------
+    time : (n,) array, s
+    force : Mapping foot → (n, 3) array, N, lab frame; zero outside the foot's stances
+    cop : Mapping foot → (n, 3) array, m; NaN outside stances
+    complete : Mapping foot → (n,) bool: True where the foot's force is known (on a plate, or known to be in swing);
+        False inside stances that were not on any plate.
+    """
+
+    time: np.ndarray
+    force: dict[str, np.ndarray]
+    cop: dict[str, np.ndarray]
+    complete: dict[str, np.ndarray]
+
+    @property
+    def total(self) -> np.ndarray:
+        return sum(self.force.values())
+
+
+@dataclass(frozen=True)
+class GaitCycle:
+    """One gait cycle: events [s] TD_A, LO_B, TD_B, LO_A, TD_A' of lead foot A and the other foot B."""
+
+    events_s: np.ndarray
+
+    @property
+    def start_s(self) -> float:
+        return float(self.events_s[0])
+
+    @property
+    def end_s(self) -> float:
+        return float(self.events_s[-1])
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+    @property
+    def phase_durations_s(self) -> np.ndarray:
+        """DS1, SS1, DS2, SS2 [s]."""
+        return np.diff(self.events_s)
+
+
+@dataclass(frozen=True)
+class SteadyWindow:
+    """A run of consecutive cycles at near-constant stride time."""
+
+    start_s: float
+    end_s: float
+    cycle_indices: tuple[int, ...]
+    mean_stride_s: float
+    sd_stride_s: float
+
+    @property
+    def n_cycles(self) -> int:
+        return len(self.cycle_indices)
+
+    def to_dict(self) -> dict[str, float | int]:
+        return {
+            "start_s": self.start_s,
+            "end_s": self.end_s,
+            "cycles": self.n_cycles,
+            "mean_stride_time_s": self.mean_stride_s,
+            "sd_stride_time_s": self.sd_stride_s,
+        }
+
+
+@dataclass(frozen=True)
+class GaitEvents:
+    """Everything event detection found in one trial."""
+
+    lead_foot: str
+    footfalls: tuple[Footfall, ...]
+    cycles: tuple[GaitCycle, ...]
+    windows: tuple[SteadyWindow, ...]
+    foot_forces: FootForces | None
+    body_weight_n: float | None
+    plate_stances: dict[str, Stances] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+    def foot_footfalls(self, foot: str) -> list[Footfall]:
+        return [f for f in self.footfalls if f.foot == foot]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# footfalls and per-foot force
+
+
+def _stance_cop(plate: ForcePlate, td: float, lo: float) -> np.ndarray:
+    """Mean COP over the middle half of a stance (NaN if unknown)."""
+    t = plate.time
+    a, b = (td if np.isfinite(td) else t[0]), (lo if np.isfinite(lo) else t[-1])
+    q = (b - a) / 4
+    sel = (t >= a + q) & (t <= b - q)
+    cop = plate.cop[sel]
+    cop = cop[np.all(np.isfinite(cop), axis=1)]
+    return cop.mean(axis=0) if len(cop) else np.full(3, np.nan)
+
+
+def _assign_foot(plate: ForcePlate, td: float, lo: float, markers: Markers | None, cop: np.ndarray) -> str | None:
+    """Foot of one stance from the plate label or the nearer heel marker; None if neither decides."""
+    if plate.foot is not None:
+        return plate.foot
+    if markers is None or not np.all(np.isfinite(cop)):
+        return None
+    from gaitmodels.io.aliases import find_marker
+
+    mid = 0.5 * ((td if np.isfinite(td) else plate.time[0]) + (lo if np.isfinite(lo) else plate.time[-1]))
+    dist = {}
+    for foot, canon in (("right", "RHEE"), ("left", "LHEE")):
+        name = find_marker(markers, canon)
+        if name is None:
+            return None
+        p = markers.positions[name]
+        ok = np.all(np.isfinite(p), axis=1)
+        if ok.sum() < 2:
+            return None
+        xy = np.array([np.interp(mid, markers.time[ok], p[ok, k]) for k in (0, 1)])
+        dist[foot] = float(np.hypot(*(xy - cop[:2])))
+    return min(dist, key=dist.get)
+
+
+def detect_footfalls(
+    trial: Trial, body_weight_n: float, options: EventOptions | None = None
+) -> tuple[list[Footfall], FootForces, dict[str, Stances], list[str]]:
+    """Stances on every plate, assigned to feet, and the per-foot force assembled across plates."""
+    notes: list[str] = []
+    found: list[tuple[int, float, float, str | None, np.ndarray]] = []
+    stances: dict[str, Stances] = {}
+    for i, plate in enumerate(trial.plates):
+        label = f"{trial.source.name}: {plate.name}"
+        try:
+            st = detect_stances(plate.time, plate.vertical, body_weight_n, options, label=label)
+        except InsufficientDataError:
+            notes.append(f"{plate.name}: no stance")
+            continue
+        stances[plate.name] = st
+        notes.extend(f"{plate.name}: {m}" for m in st.flagged)
+        for td, lo in zip(st.touchdown_s, st.liftoff_s):
+            cop = _stance_cop(plate, td, lo)
+            found.append((i, td, lo, _assign_foot(plate, td, lo, trial.markers, cop), cop))
+    if not found:
+        raise InsufficientDataError(
+            f"{trial.source}: no stance on any force plate — the vertical force never shows walking "
+            f"(threshold {0.01 * body_weight_n:.1f} N = 1% of body weight). Check the mass, the vertical axis, "
+            "and that the file holds walking"
+        )
+    # Unassigned stances: left of the walking line (larger y) is the left foot.
+    lateral = np.array([f[4][1] for f in found])
+    if any(f[3] is None for f in found):
+        if not np.isfinite(lateral).all() or np.ptp(lateral) < 0.02:
+            raise MissingDataError(
+                f"{trial.source}: cannot tell which foot made each stance (no per-foot plates, no heel markers, "
+                "no usable lateral centre of pressure). Give per-foot forces or a markers file with heel markers"
+            )
+        mid_line = np.median(lateral)
+        found = [(i, td, lo, foot or ("left" if y > mid_line else "right"), c) for (i, td, lo, foot, c), y in
+                 zip(found, lateral)]
+        notes.append("feet assigned from the lateral centre of pressure (left of the walking line = left foot)")
+
+    time = trial.plates[0].time
+    force = {f: np.zeros((len(time), 3)) for f in FEET}
+    cop = {f: np.full((len(time), 3), np.nan) for f in FEET}
+    footfalls = []
+    for i, td, lo, foot, _ in sorted(found, key=lambda f: f[1] if np.isfinite(f[1]) else f[2] - 10.0):
+        plate = trial.plates[i]
+        if len(plate.time) != len(time) or not np.allclose(plate.time, time):
+            raise InsufficientDataError(f"{trial.source}: force plates on different time bases are not supported")
+        a = td if np.isfinite(td) else -np.inf
+        b = lo if np.isfinite(lo) else np.inf
+        sel = (time >= a) & (time <= b)
+        base = stances[plate.name].baseline_n
+        force[foot][sel] += plate.force[sel] - np.array([0.0, 0.0, base])
+        cop[foot][sel] = plate.cop[sel]
+        footfalls.append(Footfall(foot, float(td), float(lo), plate.name))
+    complete = {f: np.ones(len(time), dtype=bool) for f in FEET}
+    return footfalls, FootForces(time, force, cop, complete), stances, notes
+
+
+def kinematic_footfalls(markers: Markers) -> list[Footfall]:
+    """Footfalls from heel markers (touchdown: lowest point after swing) and toe markers (liftoff: last frame on
+    the floor before the toe rises); no force needed."""
+    from gaitmodels.io.aliases import find_marker
+
+    out = []
+    for foot, heel, toe in (("right", "RHEE", "RTOE"), ("left", "LHEE", "LTOE")):
+        hname, tname = find_marker(markers, heel), find_marker(markers, toe)
+        if hname is None:
+            raise MissingDataError(
+                f"kinematic gait events need heel markers (RHEE and LHEE or an alias); markers present: "
+                f"{', '.join(markers.names)}. Add your names to the alias table (gaitmodels.io.aliases)"
+            )
+        tds, _ = floor_contacts(markers.time, markers.positions[hname][:, 2])
+        los = floor_contacts(markers.time, markers.positions[tname][:, 2])[1] if tname else np.array([])
+        for td in tds:
+            after = los[los > td]
+            out.append(Footfall(foot, float(td), float(after[0]) if len(after) else np.nan, "kinematic"))
+        first_lo = los[los < (tds[0] if len(tds) else np.inf)]
+        if len(first_lo):  # a stance under way at the start of the record
+            out.append(Footfall(foot, np.nan, float(first_lo[-1]), "kinematic"))
+    return sorted(out, key=_footfall_key)
+
+
+def _footfall_key(f: Footfall) -> float:
+    return f.touchdown_s if np.isfinite(f.touchdown_s) else f.liftoff_s - 10.0
+
+
+def _add_off_plate_footfalls(
+    markers: Markers, footfalls: list[Footfall], forces: FootForces, notes: list[str]
+) -> list[Footfall]:
+    """Add kinematic footfalls for stances that no plate saw (overground trials); mark their force incomplete."""
+    try:
+        kin = kinematic_footfalls(markers)
+    except (MissingDataError, InsufficientDataError):
+        return footfalls
+    added = []
+    for k in kin:
+        a = k.touchdown_s if np.isfinite(k.touchdown_s) else -np.inf
+        b = k.liftoff_s if np.isfinite(k.liftoff_s) else np.inf
+        overlaps = any(
+            f.foot == k.foot
+            and a <= (f.liftoff_s if np.isfinite(f.liftoff_s) else np.inf)
+            and (f.touchdown_s if np.isfinite(f.touchdown_s) else -np.inf) <= b
+            for f in footfalls
+        )
+        if not overlaps:
+            added.append(k)
+            forces.complete[k.foot][(forces.time >= a) & (forces.time <= b)] = False
+    if added:
+        notes.append(f"{len(added)} stance(s) off the force plates: events from heel/toe markers, force unknown")
+    return sorted(footfalls + added, key=_footfall_key)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# cycles and windows
+
+
+def build_cycles(footfalls: list[Footfall], lead_foot: str) -> list[GaitCycle]:
+    """Gait cycles of ``lead_foot`` with all five events known and in order (TD_A, LO_B, TD_B, LO_A, TD_A')."""
+    other = "left" if lead_foot == "right" else "right"
+    a = [f for f in footfalls if f.foot == lead_foot and np.isfinite(f.touchdown_s)]
+    b = [f for f in footfalls if f.foot == other]
+    cycles = []
+    for f0, f1 in zip(a[:-1], a[1:]):
+        t0, t1 = f0.touchdown_s, f1.touchdown_s
+        lo_a = f0.liftoff_s
+        # the other foot's stance under way at TD_A (its liftoff ends DS1) and the one it starts inside the cycle
+        lo_b = [g.liftoff_s for g in b if g.touchdown_s < t0 < g.liftoff_s or (np.isnan(g.touchdown_s) and
+                                                                              t0 < g.liftoff_s < lo_a)]
+        td_b = [g.touchdown_s for g in b if t0 < g.touchdown_s < t1]
+        if len(lo_b) != 1 or len(td_b) != 1 or not np.isfinite(lo_a):
+            continue
+        ev = np.array([t0, lo_b[0], td_b[0], lo_a, t1])
+        if np.all(np.isfinite(ev)) and np.all(np.diff(ev) > 0):
+            cycles.append(GaitCycle(ev))
+    return cycles
+
+
+def steady_windows(cycles: list[GaitCycle], *, rel_tol: float = 0.05, min_cycles: int = 12) -> list[SteadyWindow]:
+    """Runs of consecutive cycles at near-constant stride time (see module docstring).
+
+    A cycle joins the current window when its duration is within ``rel_tol`` of the window's median stride time
+    and it starts where the previous one ended (no missing cycle between). Edge cycles more than three robust SDs
+    from the window median are then trimmed as part of the speed transition.
+    """
+    windows: list[SteadyWindow] = []
+    run: list[int] = []
+
+    def _trim_edges(idx: list[int]) -> None:
+        """Drop edge cycles that are transition, not plateau: > 3 robust SD (1.4826·MAD, at least 1% of the
+        median) from the window median."""
+        while len(idx) > 2:
+            d = np.array([cycles[i].duration_s for i in idx])
+            med = np.median(d)
+            tol = max(3 * 1.4826 * np.median(np.abs(d - med)), 0.01 * med)
+            if abs(d[0] - med) > tol:
+                idx.pop(0)
+            elif abs(d[-1] - med) > tol:
+                idx.pop()
+            else:
+                break
+
+    def close() -> None:
+        _trim_edges(run)
+        if len(run) >= min_cycles:
+            d = np.array([cycles[i].duration_s for i in run])
+            windows.append(SteadyWindow(cycles[run[0]].start_s, cycles[run[-1]].end_s, tuple(run),
+                                        float(d.mean()), float(d.std(ddof=1))))
+
+    for i, c in enumerate(cycles):
+        if run:
+            med = float(np.median([cycles[j].duration_s for j in run]))
+            contiguous = abs(c.start_s - cycles[run[-1]].end_s) < 1e-9
+            if contiguous and abs(c.duration_s - med) <= rel_tol * med:
+                run.append(i)
+                continue
+            close()
+        run = [i]
+    if run:
+        close()
+    return windows
+
+
+@dataclass(frozen=True)
+class CycleOptions:
+    """Options of cycle detection and averaging.
+
+    Attributes
+    ----------
+    events : EventOptions
+    min_cycles : int
+        Fewest cycles to average (Kelly & Wensing 2024 average at least 12 cycles).
+    window_rel_tol : float
+        Stride-time tolerance of a steady-state window (fraction of the window median).
+    lead_foot : {"right", "left"} or None
+        Foot whose heel strikes start the cycles; None = the foot with more complete cycles (right on a tie).
+    """
+
+    events: EventOptions = field(default_factory=EventOptions)
+    min_cycles: int = 12
+    window_rel_tol: float = 0.05
+    lead_foot: str | None = None
+
+
+def detect_gait_events(trial: Trial, options: CycleOptions | None = None) -> GaitEvents:
+    """Footfalls, per-foot force, cycles and steady-state windows of one trial.
+
+    With fewer complete cycles than ``min_cycles`` (short overground trials), the single window holds all the
+    cycles found and a note says so; the caller decides whether that is enough.
+    """
+    opt = options or CycleOptions()
+    notes: list[str] = []
+    mass = trial.subject.mass_kg
+    foot_forces, stances = None, {}
+    bw = mass * G if mass else None
+    if trial.plates:
+        if bw is None:
+            from gaitmodels.gait.com import require_mass
+
+            require_mass(mass, str(trial.source))
+        footfalls, foot_forces, stances, more = detect_footfalls(trial, bw, opt.events)
+        notes += more
+        if trial.markers is not None:
+            footfalls = _add_off_plate_footfalls(trial.markers, footfalls, foot_forces, notes)
+    elif trial.markers is not None:
+        footfalls = kinematic_footfalls(trial.markers)
+        notes.append("no force plates: events from heel (touchdown) and toe (liftoff) markers")
+    else:
+        raise MissingDataError(f"{trial.source}: neither force plates nor markers — nothing to find gait events in")
+
+    by_foot = {f: build_cycles(footfalls, f) for f in FEET}
+    lead = opt.lead_foot or max(FEET, key=lambda f: (len(by_foot[f]), f == "right"))
+    cycles = by_foot[lead]
+    if not cycles:
+        raise InsufficientDataError(
+            f"{trial.source}: no complete gait cycle (heel strike to heel strike of one foot with both double "
+            f"supports inside) — found {len(footfalls)} footfalls. A trial needs at least one full stride with the "
+            "other foot's liftoff and touchdown"
+        )
+    windows = steady_windows(cycles, rel_tol=opt.window_rel_tol, min_cycles=opt.min_cycles)
+    if not windows:
+        d = np.array([c.duration_s for c in cycles])
+        windows = [SteadyWindow(cycles[0].start_s, cycles[-1].end_s, tuple(range(len(cycles))), float(d.mean()),
+                                float(d.std(ddof=1)) if len(d) > 1 else 0.0)]
+        notes.append(
+            f"fewer than {opt.min_cycles} consecutive steady cycles: one window holds all {len(cycles)} cycles"
+        )
+    return GaitEvents(lead, tuple(footfalls), tuple(cycles), tuple(windows), foot_forces, bw, stances, tuple(notes))

@@ -1,0 +1,145 @@
+"""Shared plumbing of the text readers: reading a file, parsing a numeric table fast, building source-frame data.
+
+Readers return :class:`RawMarkers` / :class:`RawPlate`: SI units (m, N, N·m) but still the *source file's* axes;
+:mod:`gaitmodels.io.frame` rotates them into the lab frame.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from gaitmodels.errors import DataFormatError, UnitsError
+
+#: Length unit name (lower case) → metres per unit.
+LENGTH_UNITS: dict[str, float] = {
+    "m": 1.0, "meter": 1.0, "meters": 1.0, "metre": 1.0, "metres": 1.0,
+    "cm": 1e-2, "centimeter": 1e-2, "centimeters": 1e-2, "centimetre": 1e-2, "centimetres": 1e-2,
+    "mm": 1e-3, "millimeter": 1e-3, "millimeters": 1e-3, "millimetre": 1e-3, "millimetres": 1e-3,
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class RawMarkers:
+    """Marker trajectories in metres, source axes."""
+
+    time: np.ndarray
+    positions: dict[str, np.ndarray]
+    rate_hz: float
+    units: str  # the source's length unit, as read or given
+
+
+@dataclass(frozen=True)
+class RawPlate:
+    """One plate/belt in SI units, source axes. ``moment``: (n, 3) N·m (free moment or torque vector) or None."""
+
+    name: str
+    time: np.ndarray
+    force: np.ndarray
+    cop: np.ndarray
+    rate_hz: float
+    moment: np.ndarray | None = None
+    foot: str | None = None
+
+
+@dataclass(frozen=True)
+class RawRecording:
+    """What one file contributed: markers and/or plates plus notes and format facts."""
+
+    markers: RawMarkers | None = None
+    plates: tuple[RawPlate, ...] = ()
+    notes: dict[str, str] = field(default_factory=dict)
+    treadmill: bool | None = None  # when the format states it (WBDS walkT/walkO)
+
+
+def read_text(path: Path) -> str:
+    """The whole file as text (UTF-8, undecodable bytes replaced); DataFormatError if empty or unreadable."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise DataFormatError(f"{path}: cannot read the file ({exc.strerror or exc}); check the path") from exc
+    if not data.strip():
+        raise DataFormatError(f"{path}: the file is empty; re-export the recording")
+    if b"\x00" in data:
+        raise DataFormatError(f"{path}: contains NUL bytes, so it is not a text recording (binary or corrupt)")
+    return data.decode("utf-8", errors="replace").replace("\r\n", "\n").replace("\r", "\n")
+
+
+def length_scale(unit: str, *, path: Path, field: str) -> float:
+    """Metres per ``unit``; UnitsError naming the file, the field and the fix for an unknown unit."""
+    scale = LENGTH_UNITS.get(str(unit).strip().lower())
+    if scale is None:
+        raise UnitsError(
+            f"{path}: unknown length unit {unit!r} in {field}; pass units='mm', 'cm' or 'm' to read_trial"
+        )
+    return scale
+
+
+def numeric_table(text: str, *, path: Path, what: str, sep: str = "\t", header: bool = False) -> pd.DataFrame:
+    """Parse a delimited numeric table (C parser, float64; ``NaN`` and empty cells → NaN, ``-0`` → -0.0).
+
+    Trailing all-empty columns (trailing tabs) are dropped. A last row shorter than the others means the file was
+    cut off → DataFormatError.
+    """
+    try:
+        df = pd.read_csv(
+            io.StringIO(text), sep=sep, header=0 if header else None, engine="c", dtype=np.float64,
+            skip_blank_lines=True, skipinitialspace=True,
+        )  # fmt: skip
+    except pd.errors.EmptyDataError as exc:
+        raise DataFormatError(f"{path}: no {what} rows; the file looks truncated") from exc
+    except (ValueError, pd.errors.ParserError, OverflowError) as exc:
+        msg = str(exc).splitlines()[0][:200]
+        raise DataFormatError(f"{path}: cannot parse the {what} as {sep!r}-separated numbers ({msg})") from exc
+    if header:
+        df.columns = [str(c).strip() for c in df.columns]
+        keep = [c for c in df.columns if not (c.startswith("Unnamed:") and df[c].isna().all())]
+        df = df[keep]
+    else:
+        while df.shape[1] and df.iloc[:, -1].isna().all():
+            df = df.iloc[:, :-1]
+    if df.shape[0] == 0:
+        raise DataFormatError(f"{path}: no {what} rows; the file looks truncated")
+    last = text.rstrip("\n ").rsplit("\n", 1)[-1].split(sep)
+    if df.shape[0] > 1 and len(last) < df.shape[1] and not df.iloc[:-1, len(last):].isna().all().all():
+        raise DataFormatError(
+            f"{path}: the last {what} row has {len(last)} of {df.shape[1]} columns; the file was cut off — "
+            "re-export it or delete the incomplete last line"
+        )
+    return df
+
+
+def time_and_rate(time: np.ndarray, *, path: Path, column: str) -> tuple[np.ndarray, float]:
+    """Validate a time vector (finite, strictly increasing) and return it with its mean sample rate [Hz]."""
+    time = np.asarray(time, dtype=float)
+    if time.size < 2:
+        raise DataFormatError(f"{path}: only {time.size} sample(s) in {column}; the recording is too short or cut off")
+    if not np.all(np.isfinite(time)) or not np.all(np.diff(time) > 0):
+        raise DataFormatError(
+            f"{path}: column {column} is not a finite, strictly increasing time; check that it is the time column "
+            "and that no rows are duplicated or corrupt"
+        )
+    return time, float((time.size - 1) / (time[-1] - time[0]))
+
+
+def header_fields(keys_line: str, values_line: str, sep: str = "\t") -> dict[str, str]:
+    """Two header lines (names, values) → {name: value}, by name not position."""
+    keys = [k.strip() for k in keys_line.split(sep)]
+    vals = [v.strip() for v in values_line.split(sep)]
+    return {k: v for k, v in zip(keys, vals, strict=False) if k}
+
+
+def check_delimiter(lines: list[str], *, path: Path, sep: str = "\t", fmt: str) -> None:
+    """DataFormatError when header lines of a ``sep``-separated format use another delimiter (e.g. commas)."""
+    sample = "\n".join(lines)
+    if sep not in sample:
+        other = next((d for d, n in ((",", "comma"), (";", "semicolon"), (" ", "space")) if d in sample), None)
+        found = f"{other!r}" if other else "no delimiter"
+        raise DataFormatError(
+            f"{path}: {fmt} files are {'tab' if sep == chr(9) else repr(sep)}-separated but the header uses {found}; "
+            f"re-export the file tab-separated (or convert it) before reading"
+        )

@@ -1,0 +1,158 @@
+"""One marker alias table: canonical marker names (Vicon Plug-in-Gait style) → the names real files use.
+
+Names are compared after :func:`normalise` (lower case, without ``.``, ``_``, ``-`` and spaces), so ``R.ASIS``,
+``RASI``, ``r.ASIS`` and ``R_ASIS`` all resolve to ``RASI``. Users extend the table per call with
+``aliases={"RASI": ["MyRightASIS"]}`` (their names are tried first); there is no mutable global table.
+
+Documented substitutes (the last candidates of an entry, used only when nothing better is present):
+
+* ``SACR`` ← ``V.Sacral``/``VSAC`` (a single sacral marker stands for the PSIS midpoint);
+* ``RTOE``/``LTOE`` ← ``R.MT2``/``L.MT2`` (second metatarsal head, ~3–5 cm behind the toe tip; the WBDS/BMC marker
+  set has no toe marker), after toe-tip and toe markers;
+* ``RHJC``/``LHJC`` ← ``R_HJC_reg`` (regression-estimated hip centre) after ``R_HJC``.
+
+:func:`find_marker` returns the name actually found, so callers can report a substitution.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from gaitmodels.errors import MissingDataError
+from gaitmodels.trial import Markers
+
+__all__ = ["DEFAULT_ALIASES", "find_marker", "get_marker", "merge_aliases", "normalise"]
+
+
+def _both(right: Sequence[str]) -> dict[str, tuple[str, ...]]:
+    """Right-side names ``R*``/``r*`` → the same entry for the left side (``R`` ↔ ``L`` in first letter)."""
+    out = {}
+    for side, letter in (("R", "r"), ("L", "l")):
+        names = []
+        for n in right:
+            names.append(letter + n[1:] if n[0] in "rR" else n)
+        out[side] = tuple(names)
+    return out
+
+
+# Right-side entries; the left entries are derived (first letter r → l). Order = preference.
+_RIGHT: dict[str, tuple[str, ...]] = {
+    "ASI": ("RASI", "RASIS", "R.ASIS", "r_asis"),
+    "PSI": ("RPSI", "RPSIS", "R.PSIS", "r_psis"),
+    "HEE": ("RHEE", "RHEEL", "R.Heel", "RCAL", "R_calc", "Rcalcn", "r_heel"),
+    "TOE": ("RTOE", "R.Toe.Tip", "RToeTip", "R_toe", "RTOE_TIP", "R.Toe", "RMT2", "R.MT2", "R_2meta"),
+    "MT1": ("RMT1", "R.MT1", "RMET1", "R1MT", "R_1meta", "RFMH"),
+    "MT5": ("RMT5", "R.MT5", "RMET5", "R5MT", "R_5meta", "RVMH"),
+    "ANK": ("RANK", "R.Ankle", "R.Ankle.Lat", "RLMAL", "R.Malleolus.Lat", "R_ankle", "RLM", "RLAT_MAL"),
+    "MED": ("RMED", "RMMAL", "R.Ankle.Medial", "R.Ankle.Med", "R.Malleolus.Med", "R_mankle", "RMM", "RMED_MAL"),
+    "KNE": ("RKNE", "R.Knee", "R.Knee.Lat", "RLFE", "RLEP", "RLKN", "R_knee", "RKNEE", "R.Femoral.Epicondyle.Lat"),
+    "KNM": ("RKNM", "RKNEM", "R.Knee.Medial", "R.Knee.Med", "RMFE", "RMEP", "RMKN", "R_mknee"),
+    "GTR": ("RGTR", "R.GTR", "RTRO", "R.Trochanter", "RGT", "R_GTR", "RTROC"),
+    "HJC": ("RHJC", "R.HJC", "R_HJC", "RHIPJC", "R_HJC_reg"),
+    "THI": ("RTHI", "R.Thigh", "R.Thigh.Front", "R_thigh1"),
+    "SHN": ("RSHN", "RTIB", "R.Shank", "R.Shank.Front", "R_shank_antsup"),
+}
+
+
+def _build() -> Mapping[str, tuple[str, ...]]:
+    table: dict[str, tuple[str, ...]] = {}
+    for key, right in _RIGHT.items():
+        sides = _both(right)
+        for side in ("R", "L"):
+            table[side + key] = sides[side]
+    table["SACR"] = ("SACR", "SACRUM", "V.Sacral", "VSAC", "VSACRAL", "S1", "MPSI")
+    table["C7"] = ("C7", "CV7", "VC7")
+    return MappingProxyType(table)
+
+
+DEFAULT_ALIASES: Mapping[str, tuple[str, ...]] = _build()
+"""Canonical name → candidate source names, in order of preference (read-only; extend with ``aliases=``)."""
+
+_STRIP = re.compile(r"[._\-\s]+")
+
+
+def normalise(name: str) -> str:
+    """Marker name for comparison: lower case without ``.``, ``_``, ``-`` and whitespace (``R.ASIS`` → ``rasis``)."""
+    return _STRIP.sub("", str(name)).lower()
+
+
+def merge_aliases(extra: Mapping[str, Iterable[str]] | None) -> Mapping[str, tuple[str, ...]]:
+    """The default table with the user's names tried first: ``{"RASI": ["MyPelvisR"]}``."""
+    if not extra:
+        return DEFAULT_ALIASES
+    table = dict(DEFAULT_ALIASES)
+    for canon, names in extra.items():
+        names = (names,) if isinstance(names, str) else tuple(names)
+        table[canon] = (*names, *table.get(canon, ()))
+    return MappingProxyType(table)
+
+
+def candidates(canonical: str, aliases: Mapping[str, Iterable[str]] | None = None) -> tuple[str, ...]:
+    """Names tried for ``canonical``, in order: the user's aliases, then the defaults, then the name itself."""
+    return tuple(dict.fromkeys((*merge_aliases(aliases).get(canonical, ()), canonical)))
+
+
+def _names(markers: Markers | Mapping[str, object] | Iterable[str]) -> tuple[str, ...]:
+    if isinstance(markers, Markers):
+        return markers.names
+    if isinstance(markers, Mapping):
+        return tuple(markers)
+    return tuple(markers)
+
+
+def find_marker(
+    markers: Markers | Mapping[str, object] | Iterable[str],
+    canonical: str,
+    aliases: Mapping[str, Iterable[str]] | None = None,
+) -> str | None:
+    """The source name of ``canonical`` (e.g. ``"RASI"`` → ``"R.ASIS"``), or None when absent.
+
+    Parameters
+    ----------
+    markers : Markers, mapping of name → array, or iterable of names
+    canonical : str
+        A key of :data:`DEFAULT_ALIASES` (any other name is looked up as itself plus the user's aliases).
+    aliases : mapping canonical → names, optional
+        Extra names, tried before the defaults.
+    """
+    present = {}
+    for n in _names(markers):
+        present.setdefault(normalise(n), n)
+    for cand in candidates(canonical, aliases):
+        hit = present.get(normalise(cand))
+        if hit is not None:
+            return hit
+    return None
+
+
+def get_marker(
+    markers: Markers,
+    canonical: str,
+    aliases: Mapping[str, Iterable[str]] | None = None,
+    *,
+    path: str | Path | None = None,
+) -> np.ndarray:
+    """Positions ``(n, 3)`` [m] of ``canonical``; :class:`MissingDataError` when absent or NaN in every frame.
+
+    The message lists the names looked for, the names present and how to extend the table.
+    """
+    where = f"{path}: " if path is not None else ""
+    name = find_marker(markers, canonical, aliases)
+    if name is None:
+        raise MissingDataError(
+            f"{where}marker {canonical} not found; looked for {', '.join(candidates(canonical, aliases))} "
+            f"(compared without case, '.', '_', '-', spaces); markers present: {', '.join(markers.names) or 'none'}. "
+            f"If your file names it differently, pass aliases={{'{canonical}': ['YourName']}}"
+        )
+    pos = markers.positions[name]
+    if not np.isfinite(pos).any():
+        raise MissingDataError(
+            f"{where}marker {name} (for {canonical}) is missing (NaN) in every frame; re-label it in your "
+            f"capture software or map another marker to {canonical} with aliases={{'{canonical}': ['OtherName']}}"
+        )
+    return pos

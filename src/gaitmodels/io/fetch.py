@@ -1,0 +1,595 @@
+"""Download public walking data sets from figshare: ``gaitmodels data fetch fukuchi DIR``.
+
+Data set: Fukuchi, Fukuchi & Duarte (2018), *A public data set of overground and treadmill walking kinematics and
+kinetics in healthy individuals*, PeerJ 6:e4640; files on figshare, DOI 10.6084/m9.figshare.5722711, CC BY 4.0
+(the WBDS set: subject table ``WBDSinfo.*``, trial text files in ``WBDSascii.zip``, C3D files in another archive).
+
+How it works (standard library only: :mod:`urllib`, :mod:`hashlib`, :mod:`zipfile`, :mod:`tarfile`):
+
+1. ``GET {api}/articles/{id}`` of the figshare public API v2 lists the files (``name``, ``size``, ``download_url``,
+   ``computed_md5``/``supplied_md5``, ``is_link_only``). The API base is ``--api``, else the environment variable
+   ``GAITMODELS_FIGSHARE_API``, else ``https://api.figshare.com/v2``.
+2. Each selected file is streamed to ``NAME.part`` and renamed to ``NAME`` only after its size and MD5 match the
+   metadata. An existing ``.part`` is resumed with an HTTP ``Range`` request; if the server answers with the whole
+   file (status 200) or a range that does not start where the ``.part`` ends, the file restarts from byte 0.
+   A transfer that breaks after receiving data is resumed in the same run (``retries`` times); one that receives
+   nothing fails at once with a :class:`~gaitmodels.errors.DownloadError` (offline). A complete file whose size
+   and MD5 already match is skipped.
+3. Zip and tar archives are checked before anything is written: absolute paths, ``..`` components, drive letters,
+   symlinks, hard links and device files are refused (nothing is extracted from such an archive). Members already
+   present with the right size are not written again, so extraction is idempotent. An archive whose members share
+   one top-level folder is extracted into DIR; otherwise into ``DIR/<archive name without suffix>``.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import hashlib
+import http.client
+import json
+import os
+import shlex
+import shutil
+import stat
+import tarfile
+import urllib.error
+import urllib.request
+import zipfile
+import zlib
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+from rich.console import Console
+from rich.progress import BarColumn, DownloadColumn, Progress, TextColumn, TimeRemainingColumn, TransferSpeedColumn
+
+from gaitmodels.errors import DownloadError, InvalidParameterError
+
+DEFAULT_API = "https://api.figshare.com/v2"
+API_ENV_VAR = "GAITMODELS_FIGSHARE_API"
+DEFAULT_TIMEOUT_S = 30.0
+CHUNK_BYTES = 1 << 20
+USER_AGENT = "gaitmodels-fetch/0.1 (python urllib)"
+ARCHIVE_SUFFIXES = (".zip", ".tar", ".tar.gz", ".tgz", ".tar.bz2", ".tbz2", ".tar.xz", ".txz")
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    """A data set published as one figshare article."""
+
+    key: str
+    article_id: int
+    doi: str
+    license: str
+    citation: str
+    subject_info_glob: str
+    """Glob (file name) of the subject-information table(s)."""
+    marker_glob: str
+    """Glob (file name) of the marker trial files; the force file is found by the readers' naming rules."""
+    force_glob: str
+
+
+DATASETS: dict[str, DatasetSpec] = {
+    "fukuchi": DatasetSpec(
+        key="fukuchi",
+        article_id=5722711,
+        doi="10.6084/m9.figshare.5722711",
+        license="CC BY 4.0",
+        citation=(
+            "Fukuchi CA, Fukuchi RK, Duarte M (2018). A public dataset of overground and treadmill walking "
+            "kinematics and kinetics in healthy individuals. PeerJ 6:e4640."
+        ),
+        subject_info_glob="WBDSinfo*",
+        marker_glob="WBDS*walk*mkr.txt",
+        force_glob="WBDS*walk*grf.txt",
+    ),
+}
+
+
+@dataclass(frozen=True)
+class RemoteFile:
+    """One file of a figshare article, as the API lists it."""
+
+    name: str
+    size: int
+    url: str
+    md5: str | None
+    """``computed_md5``, else ``supplied_md5``; ``None`` when figshare gives neither (then only the size is checked)."""
+
+
+@dataclass(frozen=True)
+class ExtractResult:
+    """What :func:`safe_extract` did with one archive."""
+
+    archive: Path
+    directory: Path
+    n_members: int
+    n_written: int
+
+
+@dataclass(frozen=True)
+class FileResult:
+    """Outcome for one downloaded file: ``status`` is ``downloaded``, ``resumed`` or ``skipped`` (already verified)."""
+
+    name: str
+    path: Path
+    size: int
+    status: str
+    bytes_transferred: int
+    md5_verified: bool
+    extracted: ExtractResult | None = None
+
+
+@dataclass(frozen=True)
+class FetchSummary:
+    """Result of :func:`fetch`: per-file outcomes and where the subject information and trial files are."""
+
+    dataset: str
+    doi: str
+    license: str
+    directory: Path
+    api: str
+    files: tuple[FileResult, ...]
+    bytes_transferred: int
+    subject_info: tuple[Path, ...]
+    n_marker_files: int
+    n_force_files: int
+    example_trial: Path | None
+    cycles_command: str | None
+
+
+# --- metadata ------------------------------------------------------------------------------------------------
+
+
+def resolve_api(api: str | None = None) -> str:
+    """API base URL: ``api`` if given, else ``$GAITMODELS_FIGSHARE_API``, else :data:`DEFAULT_API` (no trailing /)."""
+    base = api or os.environ.get(API_ENV_VAR) or DEFAULT_API
+    return base.rstrip("/")
+
+
+def _offline_error(what: str, url: str, reason: object) -> DownloadError:
+    return DownloadError(
+        f"cannot reach {url} ({what}): {reason}. There is no connection to the server (offline, DNS failure, "
+        f"firewall or server down). Check the network, or point --api / ${API_ENV_VAR} at a reachable figshare "
+        "API, then rerun the same command: finished files are kept and partial ones (*.part) resume."
+    )
+
+
+def _request(url: str, timeout_s: float, headers: dict[str, str] | None = None) -> http.client.HTTPResponse:
+    req = urllib.request.Request(url, headers={"User-Agent": USER_AGENT, **(headers or {})})
+    return urllib.request.urlopen(req, timeout=timeout_s)  # noqa: S310 (URL is http(s) from the API or the user)
+
+
+def _safe_name(name: object, source: str) -> str:
+    """A remote file name used as a local file name: one path component, no traversal."""
+    if not isinstance(name, str) or not name or name in (".", "..") or "/" in name or "\\" in name or "\0" in name:
+        raise DownloadError(
+            f"{source}: file name {name!r} is not a plain file name (empty, or contains a path separator or '..'); "
+            "refusing to write it. Report this to the data set's maintainers."
+        )
+    return name
+
+
+def list_files(article_id: int, api: str | None = None, timeout_s: float = DEFAULT_TIMEOUT_S) -> list[RemoteFile]:
+    """Files of a public figshare article, from ``GET {api}/articles/{article_id}`` (its ``files`` list).
+
+    Raises
+    ------
+    DownloadError
+        No connection, HTTP error, or a response that is not the figshare article JSON.
+    """
+    url = f"{resolve_api(api)}/articles/{article_id}"
+    try:
+        with _request(url, timeout_s) as resp:
+            body = resp.read()
+    except urllib.error.HTTPError as exc:
+        raise DownloadError(
+            f"figshare API {url} answered HTTP {exc.code} {exc.reason}; check the article id and the API base "
+            f"(--api / ${API_ENV_VAR}), then rerun."
+        ) from exc
+    except (urllib.error.URLError, OSError, http.client.HTTPException) as exc:
+        raise _offline_error("article metadata", url, getattr(exc, "reason", exc)) from exc
+    try:
+        doc = json.loads(body)
+        entries = doc["files"] if isinstance(doc, dict) else doc
+        if not isinstance(entries, list):
+            raise TypeError("'files' is not a list")
+        files = []
+        for entry in entries:
+            if entry.get("is_link_only"):
+                raise DownloadError(
+                    f"{url}: file {entry.get('name')!r} is only a link to another site ({entry.get('download_url')}); "
+                    "download it by hand or leave it out with --only."
+                )
+            md5 = entry.get("computed_md5") or entry.get("supplied_md5") or None
+            files.append(
+                RemoteFile(
+                    name=_safe_name(entry["name"], url),
+                    size=int(entry["size"]),
+                    url=str(entry["download_url"]),
+                    md5=str(md5).lower() if md5 else None,
+                )
+            )
+    except DownloadError:
+        raise
+    except (ValueError, TypeError, KeyError, AttributeError) as exc:
+        raise DownloadError(
+            f"{url}: not a figshare article document (expected JSON with a 'files' list of objects with name, size, "
+            f"download_url; problem: {exc!r}). Check --api / ${API_ENV_VAR}."
+        ) from exc
+    return files
+
+
+def select_files(files: Sequence[RemoteFile], only: Sequence[str] = ()) -> list[RemoteFile]:
+    """Files whose name matches any ``only`` glob (case-insensitive); all files when ``only`` is empty.
+
+    Raises
+    ------
+    InvalidParameterError
+        A pattern matches no file (the message lists the available names).
+    """
+    if not only:
+        return list(files)
+    for pattern in only:
+        if not any(fnmatch.fnmatchcase(f.name.lower(), pattern.lower()) for f in files):
+            names = ", ".join(f.name for f in files) or "(none)"
+            raise InvalidParameterError(f"--only {pattern!r} matches no file of the article; files: {names}")
+    return [f for f in files if any(fnmatch.fnmatchcase(f.name.lower(), p.lower()) for p in only)]
+
+
+# --- download --------------------------------------------------------------------------------------------------
+
+
+def md5_of(path: Path) -> str:
+    """Hex MD5 of a file, read in 1 MiB chunks."""
+    h = hashlib.md5()  # noqa: S324 (figshare publishes MD5; integrity check, not security)
+    with path.open("rb") as fh:
+        for chunk in iter(lambda: fh.read(CHUNK_BYTES), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _is_complete(path: Path, rf: RemoteFile) -> bool:
+    return path.is_file() and path.stat().st_size == rf.size and (rf.md5 is None or md5_of(path) == rf.md5)
+
+
+class _Interrupted(Exception):
+    """A transfer broke off; ``progressed`` says whether this attempt received any bytes."""
+
+    def __init__(self, reason: object, progressed: bool) -> None:
+        super().__init__(str(reason))
+        self.progressed = progressed
+
+
+ProgressHook = Callable[[int], None]
+"""Called with the number of bytes just written (negative to rewind after a restart from byte 0)."""
+
+
+def _range_start(content_range: str | None) -> int | None:
+    """Start byte of a ``Content-Range: bytes START-END/TOTAL`` header, ``None`` if absent or unreadable."""
+    try:
+        unit, spec = (content_range or "").split(" ", 1)
+        return int(spec.split("-", 1)[0]) if unit == "bytes" else None
+    except ValueError:
+        return None
+
+
+def _transfer_once(rf: RemoteFile, part: Path, timeout_s: float, advance: ProgressHook) -> int:
+    """One HTTP request appending to ``part`` (resumed with Range when it has bytes); returns bytes received."""
+    offset = part.stat().st_size if part.exists() else 0
+    if offset > rf.size:  # longer than the file can be: not ours
+        advance(-rf.size)
+        part.unlink()
+        offset = 0
+    headers = {"Range": f"bytes={offset}-"} if offset else {}
+    received = 0
+    try:
+        resp = _request(rf.url, timeout_s, headers)
+    except urllib.error.HTTPError as exc:
+        if exc.code == 416 and offset:  # range not satisfiable: the .part is full length, or else not ours
+            if offset == rf.size:
+                return 0
+            advance(-offset)
+            part.unlink()
+            return _transfer_once(rf, part, timeout_s, advance)
+        raise DownloadError(
+            f"{rf.name}: download from {rf.url} failed with HTTP {exc.code} {exc.reason}; rerun later "
+            "(partial data in the .part file resumes)."
+        ) from exc
+    except (urllib.error.URLError, OSError, http.client.HTTPException) as exc:
+        raise _Interrupted(getattr(exc, "reason", exc), progressed=False) from exc
+    with resp:
+        resumed = offset > 0 and resp.status == 206 and _range_start(resp.headers.get("Content-Range")) == offset
+        if offset and not resumed:  # server ignored the Range (or answered another one): restart cleanly
+            advance(-offset)
+            offset = 0
+        try:
+            with part.open("ab" if resumed else "wb") as fh:
+                for chunk in iter(lambda: resp.read(CHUNK_BYTES), b""):
+                    if offset + received + len(chunk) > rf.size:
+                        fh.close()
+                        part.unlink()
+                        raise DownloadError(
+                            f"{rf.name}: the server sent more than the {rf.size} bytes the metadata states; the "
+                            "partial file was removed. Rerun to download it again; if it recurs, the article "
+                            "metadata is inconsistent."
+                        )
+                    fh.write(chunk)
+                    received += len(chunk)
+                    advance(len(chunk))
+        except (OSError, http.client.HTTPException) as exc:
+            raise _Interrupted(exc, progressed=received > 0) from exc
+    return received
+
+
+def download_file(
+    rf: RemoteFile,
+    directory: Path,
+    *,
+    timeout_s: float = DEFAULT_TIMEOUT_S,
+    retries: int = 3,
+    advance: ProgressHook | None = None,
+) -> FileResult:
+    """Download ``rf`` into ``directory`` with resume, size and MD5 checks; skip it if already complete.
+
+    A transfer that breaks after receiving bytes is resumed up to ``retries`` times in this call.
+
+    Raises
+    ------
+    DownloadError
+        No connection, HTTP error, interruption after all retries (the ``.part`` file stays for the next run),
+        size or MD5 mismatch (the bad ``.part`` is removed so a rerun downloads afresh).
+    """
+    advance = advance or (lambda n: None)
+    directory.mkdir(parents=True, exist_ok=True)
+    final = directory / rf.name
+    part = directory / f"{rf.name}.part"
+    if _is_complete(final, rf):
+        return FileResult(rf.name, final, rf.size, "skipped", 0, rf.md5 is not None)
+    had_part = part.exists() and part.stat().st_size > 0
+    if had_part:
+        advance(min(part.stat().st_size, rf.size))
+    received = 0
+    attempt = 0
+    while True:
+        try:
+            received += _transfer_once(rf, part, timeout_s, advance)
+        except _Interrupted as exc:
+            have = part.stat().st_size if part.exists() else 0
+            if not exc.progressed:
+                raise _offline_error(f"download of {rf.name}", rf.url, exc) from exc
+            if attempt >= retries:
+                raise DownloadError(
+                    f"{rf.name}: transfer interrupted after {have} of {rf.size} bytes ({exc}) and {retries} "
+                    f"resume attempts. The partial file {part} is kept: rerun the same command to resume it."
+                ) from exc
+            attempt += 1
+            continue
+        have = part.stat().st_size if part.exists() else 0
+        if have < rf.size and received and attempt < retries:  # closed early without an error: resume
+            attempt += 1
+            continue
+        break
+    if have != rf.size:
+        raise DownloadError(
+            f"{rf.name}: size mismatch, expected {rf.size} bytes, got {have}. The partial file {part} is kept: "
+            "rerun the same command to resume it."
+        )
+    if rf.md5 is not None:
+        got = md5_of(part)
+        if got != rf.md5:
+            part.unlink()
+            raise DownloadError(
+                f"{rf.name}: MD5 mismatch, expected {rf.md5}, got {got}; the corrupt download was removed. "
+                "Rerun the same command to download it again."
+            )
+    os.replace(part, final)
+    return FileResult(rf.name, final, rf.size, "resumed" if had_part else "downloaded", received, rf.md5 is not None)
+
+
+# --- archives --------------------------------------------------------------------------------------------------
+
+
+def is_archive(path: Path) -> bool:
+    """True for names ending in a zip or tar suffix (see :data:`ARCHIVE_SUFFIXES`)."""
+    return path.name.lower().endswith(ARCHIVE_SUFFIXES)
+
+
+def _archive_stem(path: Path) -> str:
+    lower = path.name.lower()
+    suffix = next(s for s in ARCHIVE_SUFFIXES if lower.endswith(s))
+    return path.name[: -len(suffix)]
+
+
+def _member_parts(archive: Path, name: str) -> tuple[str, ...]:
+    """Path components of an archive member, refusing absolute paths, drive letters and ``..``."""
+    norm = name.replace("\\", "/")
+    parts = tuple(p for p in PurePosixPath(norm).parts if p not in ("", "."))
+    if norm.startswith("/") or (len(norm) > 1 and norm[1] == ":") or ".." in parts or "\0" in norm:
+        raise DownloadError(
+            f"{archive}: member {name!r} would be written outside the target folder (absolute path, drive letter "
+            "or '..'); nothing was extracted from this archive. The archive is unsafe: do not extract it by hand."
+        )
+    return parts
+
+
+@dataclass(frozen=True)
+class _Member:
+    parts: tuple[str, ...]
+    is_dir: bool
+    size: int
+    open: Callable[[], Any]
+
+
+def _zip_members(archive: Path, zf: zipfile.ZipFile) -> Iterator[_Member]:
+    for info in zf.infolist():
+        mode = info.external_attr >> 16
+        if stat.S_ISLNK(mode):
+            raise DownloadError(
+                f"{archive}: member {info.filename!r} is a symbolic link; links are refused (they can point outside "
+                "the target folder). Nothing was extracted from this archive."
+            )
+        yield _Member(_member_parts(archive, info.filename), info.is_dir(), info.file_size, lambda i=info: zf.open(i))
+
+
+def _tar_members(archive: Path, tf: tarfile.TarFile) -> Iterator[_Member]:
+    for info in tf.getmembers():
+        if not (info.isfile() or info.isdir()):
+            raise DownloadError(
+                f"{archive}: member {info.name!r} is a link or special file; only regular files and folders are "
+                "accepted. Nothing was extracted from this archive."
+            )
+        yield _Member(_member_parts(archive, info.name), info.isdir(), info.size, lambda i=info: tf.extractfile(i))
+
+
+def _extract_members(archive: Path, members: list[_Member], directory: Path) -> ExtractResult:
+    tops = {m.parts[0] for m in members if m.parts}
+    single_top = len(tops) == 1 and all(len(m.parts) > 1 or m.is_dir for m in members if m.parts)
+    root = directory if single_top else directory / _archive_stem(archive)
+    written = 0
+    for m in members:
+        if not m.parts:
+            continue
+        target = root.joinpath(*m.parts)
+        if m.is_dir:
+            target.mkdir(parents=True, exist_ok=True)
+            continue
+        if target.is_file() and target.stat().st_size == m.size:
+            continue
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = target.with_name(target.name + ".extracting")
+        try:
+            with m.open() as src, tmp.open("wb") as dst:
+                shutil.copyfileobj(src, dst, CHUNK_BYTES)
+            os.replace(tmp, target)
+        finally:
+            tmp.unlink(missing_ok=True)
+        written += 1
+    return ExtractResult(archive, root, sum(not m.is_dir for m in members), written)
+
+
+def safe_extract(archive: Path, directory: Path) -> ExtractResult:
+    """Extract a zip or tar archive below ``directory``, refusing any member that could land outside it.
+
+    Every member is checked before anything is written; members already present with the right size are skipped.
+
+    Raises
+    ------
+    DownloadError
+        Unsafe member (absolute, ``..``, drive letter, symlink, hard link, device), or a corrupt archive.
+    """
+    try:
+        if zipfile.is_zipfile(archive):
+            with zipfile.ZipFile(archive) as zf:
+                return _extract_members(archive, list(_zip_members(archive, zf)), directory)
+        if tarfile.is_tarfile(archive):
+            with tarfile.open(archive) as tf:
+                return _extract_members(archive, list(_tar_members(archive, tf)), directory)
+    except DownloadError:
+        raise
+    except (zipfile.BadZipFile, tarfile.TarError, EOFError, OSError, RuntimeError, zlib.error) as exc:
+        raise DownloadError(
+            f"{archive}: corrupt archive ({exc}); delete it and rerun to download it again."
+        ) from exc
+    raise DownloadError(f"{archive}: not a zip or tar archive; delete it and rerun, or use --no-extract.")
+
+
+# --- whole data set --------------------------------------------------------------------------------------------
+
+
+def dataset_spec(dataset: str) -> DatasetSpec:
+    """The :class:`DatasetSpec` of a known data set key.
+
+    Raises
+    ------
+    InvalidParameterError
+        Unknown key (the message lists the known ones).
+    """
+    try:
+        return DATASETS[dataset.lower()]
+    except KeyError:
+        raise InvalidParameterError(
+            f"unknown data set {dataset!r}; known data sets: {', '.join(sorted(DATASETS))}"
+        ) from None
+
+
+def _locate(spec: DatasetSpec, directory: Path) -> tuple[tuple[Path, ...], list[Path], list[Path]]:
+    def found(pattern: str) -> list[Path]:
+        return sorted(
+            p for p in directory.rglob("*")
+            if p.is_file() and fnmatch.fnmatchcase(p.name.lower(), pattern.lower())
+        )
+
+    info = tuple(p for p in found(spec.subject_info_glob) if not p.name.endswith(".part"))
+    return info, found(spec.marker_glob), found(spec.force_glob)
+
+
+def fetch(
+    dataset: str,
+    directory: Path,
+    *,
+    only: Sequence[str] = (),
+    extract: bool = True,
+    api: str | None = None,
+    timeout_s: float = DEFAULT_TIMEOUT_S,
+    retries: int = 3,
+    show_progress: bool = True,
+    console: Console | None = None,
+) -> FetchSummary:
+    """Download (and extract) a data set into ``directory``; see the module docstring for the procedure.
+
+    Parameters
+    ----------
+    dataset
+        Key in :data:`DATASETS` (``"fukuchi"``).
+    directory
+        Target folder (created). Downloads, ``.part`` files and extracted archives all stay below it.
+    only
+        File-name globs (case-insensitive); each must match at least one file. Empty: every file of the article.
+    extract
+        Extract zip/tar archives after they are verified.
+    api
+        figshare API base URL; default ``$GAITMODELS_FIGSHARE_API`` or :data:`DEFAULT_API`.
+    timeout_s
+        Socket timeout per connect/read, seconds.
+    retries
+        Resume attempts per file after a transfer breaks off mid-way.
+    show_progress
+        Show a rich progress bar per file (bytes, speed) on ``console`` (default: a stderr console).
+    """
+    if timeout_s <= 0:
+        raise InvalidParameterError(f"timeout must be > 0 s, got {timeout_s}")
+    if retries < 0:
+        raise InvalidParameterError(f"retries must be >= 0, got {retries}")
+    spec = dataset_spec(dataset)
+    base = resolve_api(api)
+    directory = Path(directory)
+    selected = select_files(list_files(spec.article_id, base, timeout_s), only)
+    results: list[FileResult] = []
+    progress = Progress(
+        TextColumn("{task.description}"), BarColumn(), DownloadColumn(), TransferSpeedColumn(),
+        TimeRemainingColumn(), console=console or Console(stderr=True), disable=not show_progress,
+    )
+    with progress:
+        for rf in selected:
+            task = progress.add_task(rf.name, total=rf.size)
+            result = download_file(
+                rf, directory, timeout_s=timeout_s, retries=retries,
+                advance=lambda n, t=task: progress.advance(t, n),
+            )
+            progress.update(task, completed=rf.size)
+            if extract and is_archive(result.path):
+                progress.update(task, description=f"{rf.name} (extracting)")
+                result = replace(result, extracted=safe_extract(result.path, directory))
+                progress.update(task, description=rf.name)
+            results.append(result)
+    info, markers, forces = _locate(spec, directory)
+    example = next((p for p in markers if "walkT" in p.name), markers[0] if markers else None)
+    command = f"gaitmodels cycles {shlex.quote(str(example))} --mass KG" if example else None
+    return FetchSummary(
+        dataset=spec.key, doi=spec.doi, license=spec.license, directory=directory, api=base,
+        files=tuple(results), bytes_transferred=sum(r.bytes_transferred for r in results),
+        subject_info=info, n_marker_files=len(markers), n_force_files=len(forces),
+        example_trial=example, cycles_command=command,
+    )

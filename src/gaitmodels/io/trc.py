@@ -1,0 +1,157 @@
+"""OpenSim / Motion Analysis ``.trc`` marker files: reader and writer.
+
+Layout (tab separated)::
+
+    PathFileType  4  (X/Y/Z)  name.trc
+    DataRate  CameraRate  NumFrames  NumMarkers  Units  OrigDataRate ...     <- field names
+    60.00     60.00       151        41          mm     60.00 ...            <- values (read by NAME)
+    Frame#  Time  R.ASIS  <tab><tab>  L.ASIS ...                              <- marker names (every 3rd column)
+            X1    Y1  Z1  X2 ...
+    <blank line, optional>
+    1  0.000  617.2  1055.3  170.8 ...
+
+Trailing tabs, CRLF line ends and the blank line are tolerated; empty cells are missing markers (NaN). Units come
+from the ``Units`` field (mm, cm or m) unless ``units=`` is given. The files are Y-up (OpenSim convention).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from gaitmodels.errors import DataFormatError
+from gaitmodels.io._text import (
+    RawMarkers,
+    RawRecording,
+    check_delimiter,
+    header_fields,
+    length_scale,
+    numeric_table,
+    read_text,
+    time_and_rate,
+)
+from gaitmodels.trial import Markers
+
+__all__ = ["read_trc", "write_trc", "LAB_TO_OPENSIM"]
+
+#: Rows = OpenSim axes (X forward, Y up, Z right) in lab coordinates (x forward, y left, z up): ``p_os = M @ p_lab``.
+LAB_TO_OPENSIM = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+
+
+def _field(fields: dict[str, str], name: str) -> str | None:
+    low = {k.lower(): v for k, v in fields.items()}
+    value = low.get(name.lower())
+    return value if value not in (None, "") else None
+
+
+def read_trc(path: str | Path, *, units: str | None = None) -> RawRecording:
+    """Read a ``.trc`` file: marker positions in metres, source (file) axes.
+
+    Parameters
+    ----------
+    path : path of the file
+    units : {"mm", "cm", "m"}, optional
+        Overrides the header's ``Units`` field.
+
+    Raises
+    ------
+    DataFormatError
+        Not a TRC header, comma-separated, missing ``DataRate``/``Units``, fewer rows than ``NumFrames``, bad numbers.
+    UnitsError
+        Unknown length unit.
+    """
+    path = Path(path)
+    text = read_text(path)
+    lines = text.split("\n")
+    if len(lines) < 5 or not lines[0].lstrip("\ufeff").startswith("PathFileType"):
+        raise DataFormatError(
+            f"{path}: not an OpenSim .trc file (the first line must start with 'PathFileType' and five header lines "
+            "must follow); check the file type or re-export it"
+        )
+    check_delimiter(lines[1:4], path=path, fmt=".trc")
+    fields = header_fields(lines[1], lines[2])
+    notes: dict[str, str] = {}
+    unit_field = _field(fields, "Units")
+    if units is None and unit_field is None:
+        raise DataFormatError(f"{path}: header field Units is missing; pass units='mm' (or 'm', 'cm') to read_trial")
+    unit = units or unit_field
+    scale = length_scale(unit, path=path, field="the Units header field" if units is None else "units=")
+    notes["marker_units"] = f"{unit} (from {'units= argument' if units else 'header field Units'})"
+    if units and unit_field and units.lower() != unit_field.lower():
+        notes["marker_units"] += f"; the header said {unit_field}"
+
+    name_tokens = lines[3].split("\t")
+    if len(name_tokens) < 3 or name_tokens[0].strip().lower() not in ("frame#", "frame"):
+        raise DataFormatError(f"{path}: line 4 must be 'Frame#<tab>Time<tab>marker names...'; the header is damaged")
+    names = [t.strip() for t in name_tokens[2:] if t.strip()]
+    if not names:
+        raise DataFormatError(f"{path}: no marker names in the header (line 4)")
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise DataFormatError(f"{path}: duplicate marker names {dup} in the header; rename them in the file")
+
+    table = numeric_table("\n".join(lines[5:]), path=path, what="marker data")
+    data = table.to_numpy()
+    need = 2 + 3 * len(names)
+    if data.shape[1] < need:  # trailing markers empty in every frame (their columns were all blank)
+        data = np.hstack([data, np.full((data.shape[0], need - data.shape[1]), np.nan)])
+    n_frames = _field(fields, "NumFrames")
+    if n_frames is not None:
+        try:
+            expected = int(float(n_frames))
+        except ValueError as exc:
+            raise DataFormatError(f"{path}: header field NumFrames={n_frames!r} is not a number") from exc
+        if data.shape[0] < expected:
+            raise DataFormatError(
+                f"{path}: header field NumFrames says {expected} frames but the file holds {data.shape[0]}; the file "
+                "was cut off — re-export it"
+            )
+    n_markers = _field(fields, "NumMarkers")
+    if n_markers is not None and n_markers.isdigit() and int(n_markers) != len(names):
+        notes["trc_header"] = f"NumMarkers={n_markers} but {len(names)} names in the header; used the names"
+    time, rate_from_time = time_and_rate(data[:, 1], path=path, column="Time")
+    rate_field = _field(fields, "DataRate")
+    rate = rate_from_time
+    if rate_field is not None:
+        try:
+            rate = float(rate_field)
+        except ValueError as exc:
+            raise DataFormatError(f"{path}: header field DataRate={rate_field!r} is not a number") from exc
+        if not np.isfinite(rate) or rate <= 0:
+            raise DataFormatError(f"{path}: header field DataRate={rate_field!r} must be a positive rate in Hz")
+        if abs(rate - rate_from_time) > 0.01 * rate:
+            notes["trc_rate"] = f"DataRate={rate:g} Hz but the Time column implies {rate_from_time:.4g} Hz"
+    positions = {n: data[:, 2 + 3 * i : 5 + 3 * i] * scale for i, n in enumerate(names)}
+    return RawRecording(markers=RawMarkers(time, positions, rate, unit), notes=notes)
+
+
+def write_trc(path: str | Path, markers: Markers, *, units: str = "mm") -> Path:
+    """Write lab-frame markers as an OpenSim ``.trc`` (Y up): ``p_file = LAB_TO_OPENSIM @ p_lab / scale``.
+
+    The lab frame (x forward, y left, z up) maps to OpenSim X forward, Y up, Z right (= −y). Missing samples
+    (NaN) are written as empty cells. :func:`read_trc` / :func:`gaitmodels.io.read_trial` read the file back.
+    """
+    path = Path(path)
+    scale = length_scale(units, path=path, field="units=")
+    names = list(markers.names)
+    n = len(markers)
+    cols = [np.arange(1, n + 1, dtype=float), markers.time]
+    for name in names:
+        p = (markers.positions[name] @ LAB_TO_OPENSIM.T) / scale
+        cols.extend(p.T)
+    data = np.column_stack(cols)
+    head = [
+        f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
+        f"{markers.rate_hz:.6g}\t{markers.rate_hz:.6g}\t{n}\t{len(names)}\t{units}\t{markers.rate_hz:.6g}\t1\t{n}",
+        "Frame#\tTime\t" + "\t".join(f"{m}\t\t" for m in names),
+        "\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, len(names) + 1)),
+        "",
+    ]
+    body = []
+    for row in data:
+        cells = [str(int(row[0])), f"{row[1]:.6f}"] + ["" if not np.isfinite(v) else f"{v:.6f}" for v in row[2:]]
+        body.append("\t".join(cells))
+    path.write_text("\n".join(head + body) + "\n", encoding="utf-8")
+    return path

@@ -1,0 +1,206 @@
+"""Fukuchi et al. 2018 walking data set (WBDS; PeerJ 6:e4640, figshare DOI 10.6084/m9.figshare.5722711).
+
+Trial files are tab separated with one header row:
+
+* ``WBDSxxwalkTyymkr.txt`` — ``Time`` in s (150 Hz), then ``R.ASISX R.ASISY R.ASISZ ...`` in mm;
+* ``WBDSxxwalkTyygrf.txt`` — ``Time`` is a SAMPLE INDEX (1, 2, ...) at 300 Hz, so time = (index − 1) / 300 s;
+  per plate ``Fx1 Fy1 Fz1 COPx1 COPy1 COPz1 Ty1`` in N, mm and N·mm (``Ty`` = free moment about the vertical Y).
+
+``-0`` tokens and ``NaN`` gaps occur and are kept (NaN). Y is vertical. ``walkT`` = treadmill, ``walkO`` =
+overground; ``xx`` is the subject number, ``yy`` the trial (treadmill T01..T08 = 40 % ... 145 % of the preferred
+speed). The subject table (:func:`read_subjects_table`) has columns ``subject, mass_kg, leg_m, T01..T08``
+(treadmill speeds, m/s); subject ``i`` ↔ trial prefix ``WBDS{i:02d}``.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from gaitmodels.errors import DataFormatError
+from gaitmodels.io._text import (
+    RawMarkers,
+    RawPlate,
+    RawRecording,
+    check_delimiter,
+    length_scale,
+    numeric_table,
+    read_text,
+)
+from gaitmodels.trial import Subject
+
+__all__ = [
+    "MARKER_RATE_HZ",
+    "FORCE_RATE_HZ",
+    "WBDS_NAME",
+    "read_wbds_markers",
+    "read_wbds_forces",
+    "read_subjects_table",
+    "read_subjects_speeds",
+]
+
+MARKER_RATE_HZ = 150.0
+FORCE_RATE_HZ = 300.0
+#: ``WBDS01walkT05mkr`` → subject 01, mode T (treadmill) / O (overground), trial 05, kind mkr/grf.
+WBDS_NAME = re.compile(r"(?P<subject>WBDS\d+)walk(?P<mode>[TO])(?P<trial>\d+)(?P<kind>mkr|grf)", re.IGNORECASE)
+_GRF = re.compile(r"^(Fx|Fy|Fz|COPx|COPy|COPz|Ty)(\d+)$", re.IGNORECASE)
+
+
+def _mode_note(path: Path) -> tuple[bool | None, dict[str, str]]:
+    m = WBDS_NAME.search(path.name)
+    if not m:
+        return None, {}
+    treadmill = m["mode"].upper() == "T"
+    return treadmill, {"treadmill": f"{'treadmill (walkT)' if treadmill else 'overground (walkO)'} from the file name"}
+
+
+def _table(path: Path, first: str, what: str) -> pd.DataFrame:
+    text = read_text(path)
+    head = text.split("\n", 1)[0]
+    check_delimiter([head], path=path, fmt="WBDS")
+    if head.split("\t")[0].strip() != "Time":
+        raise DataFormatError(f"{path}: a WBDS {what} file starts with a 'Time' column header; found {head[:40]!r}")
+    df = numeric_table(text, path=path, what=what, header=True)
+    if first not in df.columns:
+        raise DataFormatError(f"{path}: no {first!r} column; not a WBDS {what} file")
+    return df
+
+
+def read_wbds_markers(path: str | Path, *, units: str | None = None) -> RawRecording:
+    """Read ``WBDS..mkr.txt``: markers in m (source axes, Y up), time from the ``Time`` column [s]."""
+    path = Path(path)
+    df = _table(path, "Time", "marker")
+    scale = length_scale(units or "mm", path=path, field="units=" if units else "WBDS markers (mm)")
+    names: dict[str, dict[str, str]] = {}
+    for col in df.columns[1:]:
+        if len(col) < 2 or col[-1].upper() not in "XYZ":
+            raise DataFormatError(f"{path}: column {col!r} does not end in X, Y or Z; not a WBDS marker file")
+        names.setdefault(col[:-1], {})[col[-1].upper()] = col
+    for name, axes in names.items():
+        if len(axes) != 3:
+            raise DataFormatError(f"{path}: marker {name} lacks one of its X, Y, Z columns")
+    time = df["Time"].to_numpy()
+    if time.size < 2 or not np.all(np.isfinite(time)) or not np.all(np.diff(time) > 0):
+        raise DataFormatError(f"{path}: the Time column is not a strictly increasing time in s (need ≥ 2 rows)")
+    positions = {n: df[[a["X"], a["Y"], a["Z"]]].to_numpy() * scale for n, a in names.items()}
+    treadmill, notes = _mode_note(path)
+    notes["marker_units"] = f"{units or 'mm'} ({'units= argument' if units else 'WBDS convention'}); {MARKER_RATE_HZ:g} Hz"
+    raw = RawMarkers(time, positions, MARKER_RATE_HZ, units or "mm")
+    return RawRecording(markers=raw, notes=notes, treadmill=treadmill)
+
+
+def read_wbds_forces(path: str | Path, *, units: str | None = None) -> RawRecording:
+    """Read ``WBDS..grf.txt``: plates in N, m, N·m; ``Time`` is a sample index → time = (index − 1) / 300 s."""
+    path = Path(path)
+    df = _table(path, "Time", "force")
+    index = df["Time"].to_numpy()
+    if index.size < 2 or not np.all(np.isfinite(index)) or not np.all(np.diff(index) > 0):
+        raise DataFormatError(f"{path}: the Time column (a sample index in WBDS grf files) is not increasing")
+    time = (index - 1.0) / FORCE_RATE_HZ
+    scale = length_scale(units or "mm", path=path, field="units=" if units else "WBDS COP (mm)")
+    cols: dict[int, dict[str, str]] = {}
+    for col in df.columns[1:]:
+        m = _GRF.match(col)
+        if not m:
+            raise DataFormatError(f"{path}: unexpected column {col!r}; WBDS grf columns are Fx1 Fy1 Fz1 COPx1 ... Ty1")
+        cols.setdefault(int(m[2]), {})[m[1].lower()] = col
+    plates = []
+    for k in sorted(cols):
+        c = cols[k]
+        if not all(q in c for q in ("fx", "fy", "fz")):
+            raise DataFormatError(f"{path}: plate {k} lacks one of Fx{k} Fy{k} Fz{k}")
+        force = df[[c["fx"], c["fy"], c["fz"]]].to_numpy()
+        if all(q in c for q in ("copx", "copy", "copz")):
+            cop = df[[c["copx"], c["copy"], c["copz"]]].to_numpy() * scale
+        else:
+            cop = np.full_like(force, np.nan)
+        moment = None
+        if "ty" in c:  # free moment about Y (vertical), N·mm → N·m
+            moment = np.zeros_like(force)
+            moment[:, 1] = df[c["ty"]].to_numpy() * scale
+        plates.append(RawPlate(f"plate {k}", time, force, cop, FORCE_RATE_HZ, moment))
+    treadmill, notes = _mode_note(path)
+    notes["force_units"] = f"N; COP {units or 'mm'}; Ty N·{units or 'mm'}; Time = sample index at {FORCE_RATE_HZ:g} Hz"
+    return RawRecording(plates=tuple(plates), notes=notes, treadmill=treadmill)
+
+
+def _subjects_frame(path: Path) -> pd.DataFrame:
+    text = read_text(path)
+    body = "\n".join(ln for ln in text.split("\n") if not ln.lstrip().startswith("#"))
+    check_delimiter([body.lstrip("\n").split("\n", 1)[0]], path=path, sep=",", fmt="subjects CSV")
+    try:
+        import io
+
+        df = pd.read_csv(io.StringIO(body), engine="c")
+    except (ValueError, pd.errors.ParserError) as exc:
+        raise DataFormatError(f"{path}: cannot parse the subjects table ({str(exc).splitlines()[0][:160]})") from exc
+    df.columns = [str(c).strip() for c in df.columns]
+    if "subject" not in df.columns:
+        raise DataFormatError(
+            f"{path}: the subjects table needs a 'subject' column (then mass_kg, leg_m, T01..T08); found "
+            f"{list(df.columns)}"
+        )
+    return df
+
+
+def _key(value: object) -> str:
+    text = str(value).strip()
+    try:
+        f = float(text)
+    except ValueError:
+        return text
+    return f"WBDS{int(f):02d}" if f.is_integer() else text
+
+
+def _number(df: pd.DataFrame, row: int, col: str, path: Path, *, positive: bool = True) -> float | None:
+    if col not in df.columns:
+        return None
+    raw = df[col].iloc[row]
+    try:
+        v = float(raw)
+    except (TypeError, ValueError) as exc:
+        raise DataFormatError(f"{path}: {col} of subject {df['subject'].iloc[row]} is {raw!r}, not a number") from exc
+    if not np.isfinite(v):
+        return None
+    if positive and v <= 0:
+        raise DataFormatError(f"{path}: {col} of subject {df['subject'].iloc[row]} is {v:g}; it must be > 0")
+    return v
+
+
+def read_subjects_table(path: str | Path) -> dict[str, Subject]:
+    """Subjects CSV (columns of ``wbds_young_subjects.csv``; ``#`` lines are comments) → {``"WBDS01"``: Subject}.
+
+    Known columns: ``subject`` (number i → key ``WBDS{i:02d}``, any other text is the key as is), ``mass_kg``,
+    ``leg_m`` (or ``leg_length_m``), optional ``height_m``, ``foot_length_m``, ``sex``.
+    """
+    path = Path(path)
+    df = _subjects_frame(path)
+    out: dict[str, Subject] = {}
+    src = f"subjects table {path.name}"
+    for i in range(len(df)):
+        key = _key(df["subject"].iloc[i])
+        vals = {
+            "mass_kg": _number(df, i, "mass_kg", path),
+            "leg_length_m": _number(df, i, "leg_m", path) or _number(df, i, "leg_length_m", path),
+            "height_m": _number(df, i, "height_m", path),
+            "foot_length_m": _number(df, i, "foot_length_m", path),
+        }
+        sex = str(df["sex"].iloc[i]).strip().lower() if "sex" in df.columns else ""
+        sex = {"m": "male", "f": "female"}.get(sex, sex)
+        sources = {k: src for k, v in vals.items() if v is not None}
+        out[key] = Subject(**vals, sex=sex if sex in ("male", "female") else None, subject_id=key, sources=sources)
+    return out
+
+
+def read_subjects_speeds(path: str | Path) -> dict[str, dict[str, float]]:
+    """Treadmill speeds of the subjects table: {``"WBDS01"``: {``"T01"``: 0.49, ...}} [m/s]."""
+    path = Path(path)
+    df = _subjects_frame(path)
+    speed_cols = [c for c in df.columns if re.fullmatch(r"T\d+", c)]
+    return {
+        _key(df["subject"].iloc[i]): {c: v for c in speed_cols if (v := _number(df, i, c, path)) is not None}
+        for i in range(len(df))
+    }

@@ -1,0 +1,1 @@
+"""Report layer: figures and pages built from results (never reads recordings)."""

@@ -1,0 +1,184 @@
+"""The one data container every reader returns: :class:`Trial`.
+
+Conventions (SI inside, lab frame x forward = walking direction, y lateral = z × x (to the left), z up):
+
+* marker positions in metres, ``(n, 3)`` arrays, NaN where a marker is missing;
+* forces in newtons and the centre of pressure (COP) in metres, in the same lab frame; the COP is NaN where a plate
+  is unloaded; the free moment about the vertical axis in N·m;
+* every time-varying signal carries its own time vector in seconds (never a sample index).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Literal
+
+import numpy as np
+
+Side = Literal["left", "right"]
+Sex = Literal["male", "female"]
+
+
+def _frozen_array(a: np.ndarray | None) -> np.ndarray | None:
+    if a is None:
+        return None
+    a = np.asarray(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class Subject:
+    """Anthropometrics, whichever are known (``None`` = unknown; never guessed silently).
+
+    Attributes
+    ----------
+    mass_kg, leg_length_m, height_m, foot_length_m : float or None
+        Body mass [kg], leg length [m] (greater trochanter or ASIS to floor), body height [m], foot length [m].
+    sex : {"male", "female"} or None
+    subject_id : str or None
+    sources : Mapping[str, str]
+        Where each known value came from, e.g. ``{"mass_kg": "subjects CSV WBDSinfo.csv"}`` or
+        ``{"mass_kg": "estimated from mean vertical GRF"}``.
+    """
+
+    mass_kg: float | None = None
+    leg_length_m: float | None = None
+    height_m: float | None = None
+    sex: Sex | None = None
+    foot_length_m: float | None = None
+    subject_id: str | None = None
+    sources: Mapping[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sources", MappingProxyType(dict(self.sources)))
+
+    @property
+    def weight_n(self) -> float | None:
+        """Body weight m·g [N], or None when the mass is unknown."""
+        from gaitmodels.constants import G
+
+        return None if self.mass_kg is None else self.mass_kg * G
+
+
+@dataclass(frozen=True)
+class Markers:
+    """Marker trajectories on one time base.
+
+    Attributes
+    ----------
+    time : (n,) array, s
+    positions : Mapping[str, (n, 3) array], m, lab frame; names as in the source file.
+    rate_hz : float
+    """
+
+    time: np.ndarray
+    positions: Mapping[str, np.ndarray]
+    rate_hz: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "time", _frozen_array(self.time))
+        object.__setattr__(
+            self, "positions", MappingProxyType({k: _frozen_array(v) for k, v in self.positions.items()})
+        )
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.positions)
+
+    def __len__(self) -> int:
+        return int(self.time.shape[0])
+
+
+@dataclass(frozen=True)
+class ForcePlate:
+    """One force plate or treadmill belt.
+
+    Attributes
+    ----------
+    name : str
+        Label in the source (``"plate 1"``, ``"ground_force_2"``, ...).
+    time : (n,) array, s
+    force : (n, 3) array, N, lab frame, force exerted by the ground on the body (vertical component positive in stance).
+    cop : (n, 3) array, m, NaN where unloaded or not given.
+    free_moment : (n,) array, N·m about the vertical axis, or None when the source gives none.
+    rate_hz : float
+    foot : {"left", "right"} or None
+        Set when the source states which foot the signal belongs to (per-foot files); None for a plate that any foot
+        may step on (assignment then happens in :mod:`gaitmodels.gait.events`).
+    """
+
+    name: str
+    time: np.ndarray
+    force: np.ndarray
+    cop: np.ndarray
+    rate_hz: float
+    free_moment: np.ndarray | None = None
+    foot: Side | None = None
+
+    def __post_init__(self) -> None:
+        for attr in ("time", "force", "cop", "free_moment"):
+            object.__setattr__(self, attr, _frozen_array(getattr(self, attr)))
+
+    @property
+    def vertical(self) -> np.ndarray:
+        """Vertical force [N], shape (n,)."""
+        return self.force[:, 2]
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One walking recording: markers and/or force plates, sample rates, subject, provenance.
+
+    Attributes
+    ----------
+    source : Path
+        The file the user named (markers file for a pair).
+    markers : Markers or None
+    plates : tuple of ForcePlate (possibly empty)
+    subject : Subject
+    treadmill : bool or None
+        True for treadmill walking, False overground, None unknown.
+    belt_speed_m_s : float or None
+        Treadmill belt speed when the source states it (estimates live in gait-level results, not here).
+    files : tuple of Path
+        Every file that contributed (markers file, forces file, subjects table, ...).
+    notes : Mapping[str, str]
+        Reader decisions a user should see: axes and units of the source, detected walking direction, substitutions.
+    """
+
+    source: Path
+    markers: Markers | None = None
+    plates: tuple[ForcePlate, ...] = ()
+    subject: Subject = field(default_factory=Subject)
+    treadmill: bool | None = None
+    belt_speed_m_s: float | None = None
+    files: tuple[Path, ...] = ()
+    notes: Mapping[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "source", Path(self.source))
+        object.__setattr__(self, "plates", tuple(self.plates))
+        object.__setattr__(self, "files", tuple(Path(f) for f in (self.files or (self.source,))))
+        object.__setattr__(self, "notes", MappingProxyType(dict(self.notes)))
+
+    @property
+    def name(self) -> str:
+        return self.source.stem
+
+    @property
+    def duration_s(self) -> float:
+        """Longest time span covered by any signal [s]."""
+        spans = [p.time[-1] - p.time[0] for p in self.plates if len(p.time)]
+        if self.markers is not None and len(self.markers):
+            spans.append(self.markers.time[-1] - self.markers.time[0])
+        return float(max(spans, default=0.0))
+
+    def with_subject(self, subject: Subject) -> Trial:
+        """A copy with another :class:`Subject` (e.g. mass from ``--mass`` or a subjects table)."""
+        from dataclasses import replace
+
+        return replace(self, subject=subject)
