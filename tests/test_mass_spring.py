@@ -16,6 +16,7 @@ from gaitmodels.models.mass_spring import (
     contralateral,
     cycle_grid,
     harmonic_coefficients,
+    knee_stiffness,
     paper_eq4_literal,
     pelvis_errors,
     pelvis_validation,
@@ -132,6 +133,13 @@ def test_knee_zup_and_right_limb_shift(zup):
     for j in ("knee", "hip"):
         np.testing.assert_allclose(zup.stiffness(j, "right").data, np.roll(zup.stiffness(j, "left").data, 500))
     np.testing.assert_allclose(zup.thigh_right_z_m, np.roll(zup.thigh_left_z_m, 500), atol=1e-15)
+
+
+def test_knee_stiffness_function_is_eq3_in_model_coordinates(zup):
+    s = zup.cycle_fraction
+    acc = universal_displacement("shank", L, F, s, deriv=2)
+    k = knee_stiffness(zup.masses.shank_kg, -zup.thigh_left_z_m, -zup.shank_left_z_m, -acc, zup.vgrf_left_n)
+    np.testing.assert_allclose(k[IDX], KNEE_Z, atol=0.06)
 
 
 def test_hip_table_zup_newton(zup):

@@ -18,7 +18,8 @@ from gaitmodels.models import rocker as r
 
 F, L = 0.25, 0.9
 
-# ρ, S_l, S_l/f, N_C [1/s], N_C [1/min], V [m/s], V [km/h], Δh eq.12 [cm], Δh arc [cm], exact N_C [1/min], exact V [km/h]
+# ρ, S_l, S_l/f, N_C [1/s], N_C [1/min], V [m/s], V [km/h], Δh eq.12 [cm], Δh arc [cm],
+# exact-dynamics N_C [1/min], exact-dynamics V [km/h]
 GOLDEN = [
     (1.4, 0.8750, 3.500, 2.0459, 122.75, 1.7901, 6.445, 7.595, 7.839, 133.93, 7.032),
     (1.5, 0.7500, 3.000, 1.8676, 112.06, 1.4007, 5.043, 5.208, 5.313, 129.39, 5.823),
@@ -58,7 +59,7 @@ def test_golden_table_vectorised_matches_scalar():
 
 def test_time_constant_and_unit_correction():
     assert r.pendulum_time_constant(L) == pytest.approx(0.30289, abs=5e-6)
-    # eq. 9 is steps per SECOND: ~1.7–2 steps/s is a human cadence, ~1.7–2 steps/min is not
+    # eq. 9 gives steps per SECOND (≈1.9 steps/s here, a human cadence; as steps/min it would be absurd)
     assert r.cadence_steps_per_s(1.5, L) == pytest.approx(0.8 * np.sqrt(0.5) / np.sqrt(L / 9.81))
 
 
@@ -92,8 +93,10 @@ def test_model_identities():
     np.testing.assert_allclose(r.com_excursion_m(rho, F, L), s**2 / (8 * rho * L), rtol=1e-12)  # eq. 12 = sagitta
     eq10 = 0.8 * F / np.sqrt(L / 9.81) * rho * np.sqrt(2 - rho) / (rho - 1)
     np.testing.assert_allclose(r.speed_m_s(rho, F, L), eq10, rtol=1e-12)
-    arc = r.com_excursion_m(rho, F, L, form="exact_arc")
-    assert np.all(arc > r.com_excursion_m(rho, F, L))  # the small-angle sagitta underestimates the arc
+    arc = r.com_excursion_m(rho, F, L, form="exact_arc", invalid="nan")
+    defined = rho >= 1 + F / (2 * L)  # S_l/2 ≤ ρL
+    assert np.array_equal(np.isfinite(arc), defined)
+    assert np.all(arc[defined] > r.com_excursion_m(rho[defined], F, L))  # the small-angle sagitta is too small
 
 
 def test_printed_dynamics_is_first_order_expansion_of_exact():
@@ -124,7 +127,8 @@ def test_inverse_of_forward_printed(rho):
 def test_inverse_of_forward_exact(rho):
     kw = dict(dynamics="exact")
     assert r.roll_factor_from_speed(r.speed_m_s(rho, F, L, **kw), F, L, **kw) == pytest.approx(rho, rel=1e-9)
-    assert r.roll_factor_from_cadence(60 * r.cadence_steps_per_s(rho, L, **kw), L, **kw) == pytest.approx(rho, rel=1e-9)
+    n = 60 * r.cadence_steps_per_s(rho, L, **kw)
+    assert r.roll_factor_from_cadence(n, L, **kw) == pytest.approx(rho, rel=1e-9)
     dh = r.com_excursion_m(rho, F, L, form="exact_arc")
     assert r.roll_factor_from_com_excursion(dh, F, L, form="exact_arc") == pytest.approx(rho, rel=1e-8)
 
@@ -238,7 +242,8 @@ def test_recognition_reproduces_table1(subject):
 
 
 def test_recognition_table1_averages_and_pipeline():
-    accs = np.array([[r.recognition_accuracy(*_labels(m)).accuracy[s] for s in r.STYLES] for m, _, _ in TABLE1.values()])
+    results = [r.recognition_accuracy(*_labels(m)) for m, _, _ in TABLE1.values()]
+    accs = np.array([[res.accuracy[s] for s in r.STYLES] for res in results])
     np.testing.assert_allclose(np.round(100 * accs.mean(axis=0), 2), [99.57, 98.14, 99.43])
     # classify measured steps, then score against the true labels
     steps = np.array([0.2, 0.24, 0.3, 0.45, 0.26, 0.6, 0.7, 0.49])
@@ -255,7 +260,7 @@ def test_recognition_table1_averages_and_pipeline():
 
 
 def _strikes(step_length: float, step_time: float, n: int, belt: float = 0.0):
-    """Alternating heel strikes (left first) of a walker with constant steps; on a treadmill the heel lands in place."""
+    """Alternating heel strikes (left first), constant steps; on a treadmill the heel lands in place."""
     t = np.arange(n) * step_time
     x = np.arange(n) * step_length - belt * t + 0.02 * (np.arange(n) % 2)  # a small left/right asymmetry
     return t[0::2], x[0::2], t[1::2], x[1::2]
@@ -268,13 +273,14 @@ def test_analyse_steps_overground():
     np.testing.assert_allclose(a.step_length_m, 0.70 + 0.02 * np.where(np.arange(10) % 2 == 0, 1, -1))
     np.testing.assert_allclose(a.step_time_s, 0.55)
     np.testing.assert_allclose(a.cadence_steps_per_min, 60 / 0.55)
-    assert a.mean_speed_m_s == pytest.approx(0.70 * 10 / 5.5 + 0.0, abs=0.002 / 5.5 + 1e-12)
+    assert a.mean_speed_m_s == pytest.approx(np.sum(a.step_length_m) / 5.5)
+    assert a.mean_cadence_steps_per_min == pytest.approx(60 / 0.55)
     np.testing.assert_allclose(a.roll_factor, a.step_length_m / (a.step_length_m - F))
     assert a.leading_foot.tolist()[:2] == ["right", "left"]
     assert a.style_shares()["inverted_pendulum"] == 1.0
     assert a.median_roll_factor == pytest.approx(0.70 / 0.45, abs=2e-3)
     assert a.to_dataframe().shape == (10, 8)
-    assert json.loads(json.dumps(a.to_dict()))["n_steps" if False else "median_roll_factor"] > 1
+    assert json.loads(json.dumps(a.to_dict()))["median_roll_factor"] == pytest.approx(a.median_roll_factor)
 
 
 def test_analyse_steps_treadmill_and_missed_strike():
@@ -283,10 +289,15 @@ def test_analyse_steps_treadmill_and_missed_strike():
     lt, lx = np.delete(lt, 2), np.delete(lx, 2)
     a = r.analyse_steps(lt, lx, rt, rx, foot_length_m=F, belt_speed_m_s=1.3)
     assert a.n_skipped == 1 and a.n_steps == 11 - 2
-    np.testing.assert_allclose(a.step_length_m[a.step_time_s < 0.6], 0.65 + 0.02 * np.array([1, -1, 1, -1, 1, -1, 1])[: np.sum(a.step_time_s < 0.6)] * 0 + a.step_length_m[a.step_time_s < 0.6] - a.step_length_m[a.step_time_s < 0.6] + 0.65, atol=0.021)
-    assert np.all(np.abs(a.step_length_m - 0.65) <= 0.0200001)
-    with pytest.raises(InvalidParameterError, match="belt_speed_m_s"):  # treadmill without belt speed
-        r.analyse_steps(lt, lx, rt, rx, foot_length_m=F)
+    ends = np.array([1, 2, 3, 6, 7, 8, 9, 10, 11])  # strike index ending each step; 5 follows 3 (same foot)
+    np.testing.assert_allclose(a.step_length_m, 0.65 + 0.02 * np.where(ends % 2 == 1, 1, -1), atol=1e-12)
+    np.testing.assert_allclose(a.speed_m_s, a.step_length_m / 0.5)
+    assert a.notes == ()
+    without_belt = r.analyse_steps(lt, lx, rt, rx, foot_length_m=F)  # treadmill analysed as overground
+    assert without_belt.style_shares()["small_broken_steps"] == 1.0
+    assert "belt_speed_m_s" in without_belt.notes[0]
+    with pytest.raises(InvalidParameterError, match="walking direction"):  # walking towards −x
+        r.analyse_steps(lt, -np.arange(lt.size) * 1.4, rt, -np.arange(rt.size) * 1.4 - 0.7, foot_length_m=F)
 
 
 def test_analyse_steps_errors():
@@ -382,7 +393,8 @@ def test_regressions_on_roll_factor():
 
 
 def test_cli_json_golden(capsys):
-    assert main(["rollfactor", "--step-length", "0.75", "--foot-length", "0.25", "--leg-length", "0.9", "--json"]) == 0
+    args = ["rollfactor", "--step-length", "0.75", "--foot-length", "0.25", "--leg-length", "0.9", "--json"]
+    assert main(args) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["roll_factor"] == pytest.approx(1.5) and doc["style"] == "inverted_pendulum"
     pred = doc["predicted"]

@@ -86,6 +86,11 @@ def inspect_trial(trial: Trial) -> dict:
     for p in trial.plates:
         out["plates"].append({"name": p.name, "rate_hz": p.rate_hz, "samples": len(p.time), "foot": p.foot,
                               "max_vertical_n": float(np.nanmax(p.vertical))})
+    if trial.subject.mass_kg is None:
+        from gaitmodels.gait.cycles import estimate_mass
+
+        est = estimate_mass(trial)
+        out["mass_estimate_kg"] = None if est is None else {"value": est[0], "whole_cycles_on_plates": est[1]}
     try:
         ev = detect_gait_events(trial)
         out["events"] = {

@@ -52,7 +52,7 @@ def model_report(
                           dynamics=dynamics, invalid="nan")
     notes = []
     if dynamics == "printed" and rho >= 2.0:
-        notes.append(f"ρ = {rho:.4f} ≥ 2 (step shorter than twice the foot): the printed (2 − ρ) dynamics of eq. 8 "
+        notes.append(f"ρ = {rho:.4f} ≥ 2 (S_l ≤ 2f): the printed (2 − ρ) dynamics of eq. 8 "
                      "give no cadence or speed; use --dynamics exact (1/ρ) for a prediction")
     return {
         "roll_factor": rho,
@@ -87,7 +87,8 @@ def _print_report(rep: dict[str, Any]) -> None:
 
     console.print(
         f"[bold]Roll factor[/bold] ρ = {rep['roll_factor']:.4f}  (S_l/f = {rep['step_to_foot_ratio']:.3f}, "
-        f"style: {rep['style'].replace('_', ' ')}; equivalent rocker radius {rep['equivalent_rocker_radius_m']:.3f} m)\n"
+        f"style: {rep['style'].replace('_', ' ')}; "
+        f"equivalent rocker radius {rep['equivalent_rocker_radius_m']:.3f} m)\n"
         f"Model (Xiang et al. 2023, {par['dynamics']} dynamics, ξ = {par['double_support_fraction']:g} per "
         f"double support, f = {par['foot_length_m']:g} m, L = {par['leg_length_m']:g} m):\n"
         f"  step length      {p['step_length_m']:.4f} m\n"

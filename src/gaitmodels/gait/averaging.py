@@ -293,7 +293,10 @@ def average_cycle(
             raise MissingDataError(f"{label}: overground GRF CoM needs the walking speed from pelvis markers")
         worst = 0.0
         for c in cycles:
-            sel = (ff.time >= c.start_s - 1e-9) & (ff.time <= c.end_s + 1e-9)
+            # integrate over the samples bracketing the cycle, then sample the exact cycle interval
+            i0 = max(int(np.searchsorted(ff.time, c.start_s)) - 1, 0)
+            i1 = min(int(np.searchsorted(ff.time, c.end_s)) + 1, len(ff.time))
+            sel = slice(i0, i1)
             v = speed
             if v is None:
                 p = _resample(pelvis.time, pelvis.position, c.start_s, c.end_s, 2)
@@ -301,7 +304,10 @@ def average_cycle(
             g = com_mod.com_from_grf(ff.time[sel], ff.total[sel], mass, mean_forward_speed_m_s=v,
                                      mean_height_m=com_height_m)
             worst = max(worst, abs(g.mean_acceleration_removed[2]))
-            pos = _resample(g.time, g.position, 0.0, g.time[-1], n_points)
+            pos = _resample(g.time + ff.time[i0], g.position, c.start_s, c.end_s, n_points)
+            pos[:, 0] -= pos[0, 0]
+            # periodic height over the exact cycle: remove the (sub-millimetre) end-to-end drift of the bracket
+            pos[:, 2] -= np.linspace(0.0, pos[-1, 2] - pos[0, 2], n_points) - 0.5 * (pos[-1, 2] - pos[0, 2])
             comx.append(pos[:, 0])
             comz.append(pos[:, 2])
         notes.append(f"CoM: double integration of the GRF (largest mean vertical acceleration removed "

@@ -2,8 +2,8 @@
 
 * **Footfalls.** Every plate or belt is searched for stances (:func:`gaitmodels.gait.events.detect_stances`). A
   stance is given to a foot by, in this order: the foot the source states for the plate (per-foot files); the
-  nearer heel marker to the centre of pressure at mid-stance; the lateral position of the centre of pressure (left
-  of the walking line = left foot). Feet are called ``"right"``/``"left"``.
+  foot of the marker-based footfall (heel strike, toe-off) that matches it in time; the lateral position of the centre of
+  pressure (left of the walking line = left foot). Feet are called ``"right"``/``"left"``.
 * **Per-foot force.** The sum, over the plates, of each plate's force (minus its unloaded baseline) inside that
   foot's stances; zero outside them. So a foot's force is assembled across several overground plates.
 * **Kinematic fallback.** With no plates, touchdowns come from heel markers (lowest point after swing) and liftoffs
@@ -143,27 +143,18 @@ def _stance_cop(plate: ForcePlate, td: float, lo: float) -> np.ndarray:
     return cop.mean(axis=0) if len(cop) else np.full(3, np.nan)
 
 
-def _assign_foot(plate: ForcePlate, td: float, lo: float, markers: Markers | None, cop: np.ndarray) -> str | None:
-    """Foot of one stance from the plate label or the nearer heel marker; None if neither decides."""
+def _assign_foot(plate: ForcePlate, td: float, lo: float, kinematic: list[Footfall]) -> str | None:
+    """Foot of one stance: the plate's stated foot, else the foot of the marker-based footfall whose touchdown and
+    liftoff match it best (mean |Δt| over the events both know, below 0.15 s); None if neither decides. (The nearest
+    heel is not used: at mid-stance the swinging foot passes right beside the stance foot.)"""
     if plate.foot is not None:
         return plate.foot
-    if markers is None or not np.all(np.isfinite(cop)):
-        return None
-    from gaitmodels.io.aliases import find_marker
-
-    mid = 0.5 * ((td if np.isfinite(td) else plate.time[0]) + (lo if np.isfinite(lo) else plate.time[-1]))
-    dist = {}
-    for foot, canon in (("right", "RHEE"), ("left", "LHEE")):
-        name = find_marker(markers, canon)
-        if name is None:
-            return None
-        p = markers.positions[name]
-        ok = np.all(np.isfinite(p), axis=1)
-        if ok.sum() < 2:
-            return None
-        xy = np.array([np.interp(mid, markers.time[ok], p[ok, k]) for k in (0, 1)])
-        dist[foot] = float(np.hypot(*(xy - cop[:2])))
-    return min(dist, key=dist.get)
+    best, best_err = None, 0.15
+    for k in kinematic:
+        diffs = [abs(a - b) for a, b in ((td, k.touchdown_s), (lo, k.liftoff_s)) if np.isfinite(a) and np.isfinite(b)]
+        if diffs and np.mean(diffs) < best_err:
+            best, best_err = k.foot, float(np.mean(diffs))
+    return best
 
 
 def detect_footfalls(
@@ -173,6 +164,12 @@ def detect_footfalls(
     notes: list[str] = []
     found: list[tuple[int, float, float, str | None, np.ndarray]] = []
     stances: dict[str, Stances] = {}
+    kinematic: list[Footfall] = []
+    if trial.markers is not None and any(p.foot is None for p in trial.plates):
+        try:
+            kinematic = kinematic_footfalls(trial.markers)
+        except (MissingDataError, InsufficientDataError):
+            kinematic = []
     for i, plate in enumerate(trial.plates):
         label = f"{trial.source.name}: {plate.name}"
         try:
@@ -184,7 +181,7 @@ def detect_footfalls(
         notes.extend(f"{plate.name}: {m}" for m in st.flagged)
         for td, lo in zip(st.touchdown_s, st.liftoff_s):
             cop = _stance_cop(plate, td, lo)
-            found.append((i, td, lo, _assign_foot(plate, td, lo, trial.markers, cop), cop))
+            found.append((i, td, lo, _assign_foot(plate, td, lo, kinematic), cop))
     if not found:
         raise InsufficientDataError(
             f"{trial.source}: no stance on any force plate — the vertical force never shows walking "
@@ -224,10 +221,23 @@ def detect_footfalls(
 
 
 def kinematic_footfalls(markers: Markers) -> list[Footfall]:
-    """Footfalls from heel markers (touchdown: lowest point after swing) and toe markers (liftoff: last frame on
-    the floor before the toe rises); no force needed."""
+    """Footfalls from markers alone.
+
+    Touchdown: the heel marker reaches its lowest point after swing (:func:`~gaitmodels.gait.events.floor_contacts`;
+    Xiang et al. 2023). Liftoff: the toe marker is farthest behind the pelvis (minimum of x_toe − x_pelvis; Zeni,
+    Richards & Higginson 2008), which holds overground and on a treadmill; without pelvis markers, the last frame
+    of the toe marker on the floor before it rises (later than the force-based toe-off by up to ~0.1 s).
+    """
+    from scipy.signal import find_peaks
+
+    from gaitmodels.gait.com import pelvis_centroid
     from gaitmodels.io.aliases import find_marker
 
+    try:
+        pelvis_x = pelvis_centroid(markers).position[:, 0]
+    except (MissingDataError, InsufficientDataError):
+        pelvis_x = None
+    t = markers.time
     out = []
     for foot, heel, toe in (("right", "RHEE", "RTOE"), ("left", "LHEE", "LTOE")):
         hname, tname = find_marker(markers, heel), find_marker(markers, toe)
@@ -236,10 +246,21 @@ def kinematic_footfalls(markers: Markers) -> list[Footfall]:
                 f"kinematic gait events need heel markers (RHEE and LHEE or an alias); markers present: "
                 f"{', '.join(markers.names)}. Add your names to the alias table (gaitmodels.io.aliases)"
             )
-        tds, _ = floor_contacts(markers.time, markers.positions[hname][:, 2])
-        los = floor_contacts(markers.time, markers.positions[tname][:, 2])[1] if tname else np.array([])
-        for td in tds:
-            after = los[los > td]
+        tds, _ = floor_contacts(t, markers.positions[hname][:, 2])
+        los = np.array([])
+        if tname is not None:
+            toe_pos = markers.positions[tname]
+            if pelvis_x is not None:
+                rel = toe_pos[:, 0] - pelvis_x
+                ok = np.isfinite(rel)
+                rel = np.interp(t, t[ok], rel[ok]) if ok.sum() > 5 else rel
+                idx, _ = find_peaks(-rel, prominence=0.1, distance=max(1, int(0.4 * markers.rate_hz)))
+                los = t[idx]
+            else:
+                los = floor_contacts(t, toe_pos[:, 2])[1]
+        for k, td in enumerate(tds):
+            nxt = tds[k + 1] if k + 1 < len(tds) else np.inf
+            after = los[(los > td) & (los < nxt)]
             out.append(Footfall(foot, float(td), float(after[0]) if len(after) else np.nan, "kinematic"))
         first_lo = los[los < (tds[0] if len(tds) else np.inf)]
         if len(first_lo):  # a stance under way at the start of the record
@@ -306,7 +327,8 @@ def steady_windows(cycles: list[GaitCycle], *, rel_tol: float = 0.05, min_cycles
     """Runs of consecutive cycles at near-constant stride time (see module docstring).
 
     A cycle joins the current window when its duration is within ``rel_tol`` of the window's median stride time
-    and it starts where the previous one ended (no missing cycle between). Edge cycles more than three robust SDs
+    and it starts where the previous one ended (no missing cycle between); a single cycle outside the tolerance
+    between two inside it stays in the window (stride-time scatter of slow walking). Edge cycles more than three robust SDs
     from the window median are then trimmed as part of the speed transition.
     """
     windows: list[SteadyWindow] = []
@@ -333,11 +355,17 @@ def steady_windows(cycles: list[GaitCycle], *, rel_tol: float = 0.05, min_cycles
             windows.append(SteadyWindow(cycles[run[0]].start_s, cycles[run[-1]].end_s, tuple(run),
                                         float(d.mean()), float(d.std(ddof=1))))
 
+    def fits(i: int, med: float) -> bool:
+        return abs(cycles[i].duration_s - med) <= rel_tol * med
+
     for i, c in enumerate(cycles):
         if run:
             med = float(np.median([cycles[j].duration_s for j in run]))
             contiguous = abs(c.start_s - cycles[run[-1]].end_s) < 1e-9
-            if contiguous and abs(c.duration_s - med) <= rel_tol * med:
+            # one odd cycle inside a plateau does not end it; two in a row do
+            lone_outlier = i + 1 < len(cycles) and fits(i + 1, med) and abs(
+                cycles[i + 1].start_s - c.end_s) < 1e-9
+            if contiguous and (fits(i, med) or lone_outlier):
                 run.append(i)
                 continue
             close()
@@ -381,9 +409,13 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None) -> Gai
     bw = mass * G if mass else None
     if trial.plates:
         if bw is None:
-            from gaitmodels.gait.com import require_mass
-
-            require_mass(mass, str(trial.source))
+            est = estimate_mass(trial, opt)
+            hint = (f" The force suggests {est[0]:.1f} kg (mean vertical GRF over {est[1]} whole cycle(s) on the "
+                    f"plates); pass --mass {est[0]:.1f} to use it." if est else "")
+            raise MissingDataError(
+                f"{trial.source}: body mass is needed (1% body-weight contact threshold) but is unknown; pass "
+                f"--mass KG or a subjects table (--subjects CSV).{hint}"
+            )
         footfalls, foot_forces, stances, more = detect_footfalls(trial, bw, opt.events)
         notes += more
         if trial.markers is not None:
@@ -412,3 +444,34 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None) -> Gai
             f"fewer than {opt.min_cycles} consecutive steady cycles: one window holds all {len(cycles)} cycles"
         )
     return GaitEvents(lead, tuple(footfalls), tuple(cycles), tuple(windows), foot_forces, bw, stances, tuple(notes))
+
+
+def mass_from_force(events: GaitEvents) -> tuple[float, int] | None:
+    """Body mass [kg] implied by the force: mean total vertical GRF / g over the cycles whose every stance was on a
+    plate (momentum balance over a whole cycle of steady walking). Returns (mass, number of cycles) or None."""
+    ff = events.foot_forces
+    if ff is None:
+        return None
+    ok = np.logical_and.reduce([ff.complete[f] for f in FEET])
+    total = ff.total[:, 2]
+    means = []
+    for c in events.cycles:
+        sel = (ff.time >= c.start_s) & (ff.time <= c.end_s)
+        if sel.sum() > 2 and ok[sel].all():
+            means.append(np.trapezoid(total[sel], ff.time[sel]) / (ff.time[sel][-1] - ff.time[sel][0]))
+    return (float(np.mean(means)) / G, len(means)) if means else None
+
+
+def estimate_mass(trial: Trial, options: CycleOptions | None = None) -> tuple[float, int] | None:
+    """Mass estimate for a trial without one: events with a provisional body weight (the 99th percentile of the
+    largest plate's vertical force / 1.15, a typical first-peak height), then :func:`mass_from_force`."""
+    if not trial.plates:
+        return None
+    peak = max(float(np.nanpercentile(p.vertical, 99)) for p in trial.plates)
+    from dataclasses import replace
+
+    provisional = trial.with_subject(replace(trial.subject, mass_kg=peak / 1.15 / G))
+    try:
+        return mass_from_force(detect_gait_events(provisional, options))
+    except (InsufficientDataError, MissingDataError):
+        return None

@@ -87,9 +87,16 @@ def read_trc(path: str | Path, *, units: str | None = None) -> RawRecording:
     names = [t.strip() for t in name_tokens[2:] if t.strip()]
     if not names:
         raise DataFormatError(f"{path}: no marker names in the header (line 4)")
-    if len(set(names)) != len(names):
-        dup = sorted({n for n in names if names.count(n) > 1})
-        raise DataFormatError(f"{path}: duplicate marker names {dup} in the header; rename them in the file")
+    if len(set(names)) != len(names):  # keep every column: later duplicates get a _2, _3 suffix
+        seen: dict[str, int] = {}
+        unique = []
+        for n in names:
+            seen[n] = seen.get(n, 0) + 1
+            unique.append(n if seen[n] == 1 else f"{n}_{seen[n]}")
+        notes["trc_names"] = "duplicate marker names renamed: " + ", ".join(
+            f"{n} → {u}" for n, u in zip(names, unique, strict=True) if n != u
+        )
+        names = unique
 
     table = numeric_table("\n".join(lines[5:]), path=path, what="marker data")
     data = table.to_numpy()

@@ -14,6 +14,7 @@ speed). The subject table (:func:`read_subjects_table`) has columns ``subject, m
 
 from __future__ import annotations
 
+import io
 import re
 from pathlib import Path
 
@@ -132,8 +133,6 @@ def _subjects_frame(path: Path) -> pd.DataFrame:
     body = "\n".join(ln for ln in text.split("\n") if not ln.lstrip().startswith("#"))
     check_delimiter([body.lstrip("\n").split("\n", 1)[0]], path=path, sep=",", fmt="subjects CSV")
     try:
-        import io
-
         df = pd.read_csv(io.StringIO(body), engine="c")
     except (ValueError, pd.errors.ParserError) as exc:
         raise DataFormatError(f"{path}: cannot parse the subjects table ({str(exc).splitlines()[0][:160]})") from exc

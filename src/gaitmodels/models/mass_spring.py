@@ -604,10 +604,8 @@ def _assemble(
     xdd = {k: sign * v for k, v in zdd.items()}
     sides = ("left", "right")
     knee_force = {sd: knee_spring_force(masses.shank_kg, xdd[f"shank_{sd}"], vgrf[i]) for i, sd in enumerate(sides)}
-    knee = {
-        sd: knee_stiffness(masses.shank_kg, x[f"thigh_{sd}"], x[f"shank_{sd}"], xdd[f"shank_{sd}"], vgrf[i])
-        for i, sd in enumerate(sides)
-    }
+    with np.errstate(divide="ignore", invalid="ignore"):  # eq. 3, as knee_stiffness but reusing the spring force
+        knee = {sd: knee_force[sd] / (x[f"shank_{sd}"] - x[f"thigh_{sd}"]) for sd in sides}
     if opts.pelvis_method == "newton":
         pelvis_x, net = pelvis_newton(
             masses, f, vgrf[0], vgrf[1], (xdd["thigh_left"], xdd["thigh_right"]),

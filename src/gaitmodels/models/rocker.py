@@ -1,7 +1,7 @@
 """Roll factor and walking style: the 2-DOF inverted pendulum with an arced foot (Xiang et al. 2023).
 
-Paper: Xiang et al. 2023, "2-DOF inverted pendulum walking model with an arced foot" (roll factor ρ), building on
-Gard's rocker-foot roll factor. Implemented equations and SPEC_NOTES §2 corrections:
+Paper: Xiang, Guo, Wang, Hashimoto, Liu, Liu 2023, "Modeling and Analysis of Foot Function in Human Gait Using a
+Two-Degrees-of-Freedom Inverted Pendulum Model with an Arced Foot" (roll factor ρ), building on Gard's rocker foot. Implemented equations and SPEC_NOTES §2 corrections:
 
 * eq. 1  Gard's roll factor ``ρ_G = 1/(1 − r/L)`` and its inverse, the equivalent rocker radius ``r = L(1 − 1/ρ)``
   (for Xiang's ρ this is ``r = L f/S_l``).
@@ -12,8 +12,8 @@ Gard's rocker-foot roll factor. Implemented equations and SPEC_NOTES §2 correct
 * eq. 9  ``N_C = (1 − 2ξ) √(2 − ρ) / T_0`` with ``T_0 = √(L/g)``: **steps per second**, not per minute as printed
   (SPEC_NOTES §2.3 item 1); both units are returned. ξ is the gait-cycle fraction of ONE double-support phase
   (two per cycle), default 0.10 (SPEC_NOTES §2.3 item 3). The printed "period" T is 1/ω, a time constant.
-* eq. 10 ``V = S_l N_C``; eq. 12 ``Δh = ρ f²/(8L(ρ − 1)²) = S_l²/(8ρL)`` (small-angle sagitta of the virtual-leg arc of
-  radius ρL) and the exact arc ``ρL − √((ρL)² − S_l²/4)`` (SPEC_NOTES §2.3 item 5). Eqs. 6–7 and 11 are not
+* eq. 10 ``V = S_l N_C``; eq. 12 ``Δh = ρ f²/(8L(ρ − 1)²) = S_l²/(8ρL)`` (small-angle sagitta of the virtual-leg arc
+  of radius ρL) and the exact arc ``ρL − √((ρL)² − S_l²/4)`` (SPEC_NOTES §2.3 item 5). Eqs. 6–7 and 11 are not
   implemented (undefined geometry, §2.3 item 7).
 * §2.3 walking styles, classified from ``r_s = S_l/f`` (SPEC_NOTES §2.3 item 4): ``r_s ≤ 1`` small broken steps (the
   paper's "ρ < 1", unreachable as written), ``1 < r_s < 2`` inefficient (ρ > 2), ``r_s ≥ 2`` inverted-pendulum walking
@@ -24,8 +24,8 @@ Gard's rocker-foot roll factor. Implemented equations and SPEC_NOTES §2 correct
   joint-angle characteristic points and their linear regressions on ρ.
 
 Domains and guards. The model needs ``S_l > f`` (``ρ > 1``); the printed dynamics also need ``ρ < 2``; the exact arc
-needs ``S_l/2 ≤ ρL``. Quantities diverge as ρ → 1⁺ (S_l, V → ∞), which is the model's behaviour, not a guard. Outside a
-domain every function raises :class:`~gaitmodels.errors.InvalidParameterError` (``invalid="raise"``, default) or puts
+needs ``S_l/2 ≤ ρL``. Quantities diverge as ρ → 1⁺ (S_l, V → ∞), which is the model's behaviour, not a guard. Outside
+a domain every function raises :class:`~gaitmodels.errors.InvalidParameterError` (``invalid="raise"``, default) or puts
 NaN in those elements (``invalid="nan"``, for per-step arrays). Configuration values (foot and leg length, ξ) are
 always checked and raise.
 """
@@ -34,7 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -42,6 +42,9 @@ from scipy import optimize, stats
 
 from gaitmodels.constants import G
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 Dynamics = Literal["printed", "exact"]
 ExcursionForm = Literal["eq12", "exact_arc"]
@@ -97,7 +100,9 @@ def _domain(ok: np.ndarray, values: np.ndarray, bad: np.ndarray, invalid: OnInva
 # --- eqs. 1–3: roll factor, step length, rocker radius ------------------------------------------------------------
 
 
-def roll_factor(step_length_m: npt.ArrayLike, foot_length_m: npt.ArrayLike, *, invalid: OnInvalid = "raise") -> FloatOrArray:
+def roll_factor(
+    step_length_m: npt.ArrayLike, foot_length_m: npt.ArrayLike, *, invalid: OnInvalid = "raise"
+) -> FloatOrArray:
     """Roll factor ``ρ = 1 + f/(S_l − f) = S_l/(S_l − f)`` (Xiang eq. 2).
 
     Parameters
@@ -124,13 +129,16 @@ def roll_factor(step_length_m: npt.ArrayLike, foot_length_m: npt.ArrayLike, *, i
             ok, rho, s, invalid,
             "step length {bad:g} m is not longer than the foot length" + (f" {float(f):g} m" if f.ndim == 0 else "")
             + ": the roll-factor model (Xiang et al. 2023 eq. 2, ρ = S_l/(S_l − f)) needs S_l > f; a step no longer "
-            "than the foot is classified as 'small broken steps' and has no model prediction. Check that both lengths are in metres and that the step length is one step "
+            "than the foot is classified as 'small broken steps' and has no model prediction. Check that both "
+            "lengths are in metres and that the step length is one step "
             "(half a stride).",
         )
     )
 
 
-def step_length(roll_factor: npt.ArrayLike, foot_length_m: npt.ArrayLike, *, invalid: OnInvalid = "raise") -> FloatOrArray:
+def step_length(
+    roll_factor: npt.ArrayLike, foot_length_m: npt.ArrayLike, *, invalid: OnInvalid = "raise"
+) -> FloatOrArray:
     """Step length ``S_l = ρ f/(ρ − 1)`` [m] (Xiang eq. 3, the inverse of eq. 2); needs ρ > 1."""
     rho = np.asarray(roll_factor, dtype=float)
     f = _positive(foot_length_m, "foot_length_m")
@@ -143,7 +151,9 @@ def step_length(roll_factor: npt.ArrayLike, foot_length_m: npt.ArrayLike, *, inv
     )
 
 
-def gard_roll_factor(rocker_radius_m: npt.ArrayLike, leg_length_m: npt.ArrayLike, *, invalid: OnInvalid = "raise") -> FloatOrArray:
+def gard_roll_factor(
+    rocker_radius_m: npt.ArrayLike, leg_length_m: npt.ArrayLike, *, invalid: OnInvalid = "raise"
+) -> FloatOrArray:
     """Gard's rocker roll factor ``ρ_G = L_V/L = 1/(1 − r/L)`` (Xiang eq. 1); needs 0 ≤ r < L."""
     r = np.asarray(rocker_radius_m, dtype=float)
     L = _positive(leg_length_m, "leg_length_m")
@@ -232,7 +242,8 @@ def com_excursion_m(
 ) -> FloatOrArray:
     """Predicted vertical CoM excursion Δh [m].
 
-    ``form="eq12"``: ``Δh = ρ f²/(8L(ρ − 1)²) = S_l²/(8ρL)`` (Xiang eq. 12, small-angle sagitta of the virtual-leg arc);
+    ``form="eq12"``: ``Δh = ρ f²/(8L(ρ − 1)²) = S_l²/(8ρL)`` (Xiang eq. 12, small-angle sagitta of the virtual-leg
+    arc);
     ``form="exact_arc"``: ``ρL − √((ρL)² − S_l²/4)``, the exact sagitta (2–3 % larger; needs S_l/2 ≤ ρL).
     """
     rho = np.asarray(roll_factor, dtype=float)
@@ -481,7 +492,9 @@ class RecognitionResult:
                 "confusion": self.confusion.tolist(), "n_true": dict(self.n_true), "styles": list(STYLES)}
 
 
-def recognition_accuracy(true_styles: Sequence[str] | np.ndarray, predicted_styles: Sequence[str] | np.ndarray) -> RecognitionResult:
+def recognition_accuracy(
+    true_styles: Sequence[str] | np.ndarray, predicted_styles: Sequence[str] | np.ndarray
+) -> RecognitionResult:
     """Per-style recognition accuracy and error rate over labelled steps (Xiang §3.3 and Table 1).
 
     Accuracy = correct / steps truly of the style; error rate = steps of other styles mistaken for this style / steps
@@ -491,7 +504,9 @@ def recognition_accuracy(true_styles: Sequence[str] | np.ndarray, predicted_styl
     t = np.asarray(true_styles, dtype=str)
     p = np.asarray(predicted_styles, dtype=str)
     if t.shape != p.shape or t.ndim != 1:
-        raise InvalidParameterError(f"true and predicted labels must be 1-D and equally long, got {t.shape} and {p.shape}")
+        raise InvalidParameterError(
+            f"true and predicted labels must be 1-D and equally long, got {t.shape} and {p.shape}"
+        )
     _check_labels(t, "true_styles")
     _check_labels(p, "predicted_styles")
     confusion = np.array([[np.sum((t == a) & (p == b)) for b in STYLES] for a in STYLES], dtype=int)
@@ -515,8 +530,8 @@ def recognition_accuracy(true_styles: Sequence[str] | np.ndarray, predicted_styl
 def foot_length_from_markers(heel: npt.ArrayLike, toe: npt.ArrayLike) -> float:
     """Foot length [m]: median over frames of the horizontal (x–y) heel-to-toe marker distance.
 
-    Frames where either marker is NaN are ignored. Note the foot length is only as good as the markers: a toe marker on
-    the 2nd metatarsal head (plug-in gait TOE) gives the heel-to-forefoot length, shorter than the foot; give the
+    Frames where either marker is NaN are ignored. Note the foot length is only as good as the markers: a toe marker
+    on the 2nd metatarsal head (plug-in gait TOE) gives the heel-to-forefoot length, shorter than the foot; give the
     measured foot length when it is known (the paper measured it directly).
     """
     h = np.asarray(heel, dtype=float)
@@ -546,6 +561,7 @@ class StepAnalysis:
     style : walking style per step (:func:`classify_steps`).
     foot_length_m, belt_speed_m_s : inputs used.
     n_skipped : intervals between two strikes of the same foot (a missed strike), not counted as steps.
+    notes : hints for the user (e.g. steps shorter than the foot with no belt speed given).
     """
 
     strike_time_s: np.ndarray
@@ -584,7 +600,8 @@ class StepAnalysis:
     def style_shares(self) -> dict[WalkingStyle, float]:
         return style_shares(self.style)
 
-    def to_dataframe(self):  # -> pandas.DataFrame
+    def to_dataframe(self) -> pd.DataFrame:
+        """One row per step."""
         import pandas as pd
 
         cols = ("strike_time_s", "leading_foot", "step_length_m", "step_time_s", "cadence_steps_per_min",
@@ -624,14 +641,16 @@ def analyse_steps(
     Notes
     -----
     All strikes are merged in time order; each interval between strikes of opposite feet is one step, ending at the
-    later strike. Intervals between two strikes of the same foot (a missed strike) are skipped and counted.
+    later strike. Intervals between two strikes of the same foot (a missed strike) are skipped and counted; strikes
+    with a NaN time or heel position are dropped first (so they show up as skipped intervals).
     """
     f = float(_positive(foot_length_m, "foot_length_m"))
     v = float(belt_speed_m_s)
     if not np.isfinite(v) or v < 0:
         raise InvalidParameterError(f"belt_speed_m_s must be ≥ 0 (belt moving backwards, −x), got {belt_speed_m_s!r}")
     parts = []
-    for side, times, xs in (("left", left_strike_times_s, left_heel_x_m), ("right", right_strike_times_s, right_heel_x_m)):
+    feet = (("left", left_strike_times_s, left_heel_x_m), ("right", right_strike_times_s, right_heel_x_m))
+    for side, times, xs in feet:
         t = np.asarray(times, dtype=float).ravel()
         x = np.asarray(xs, dtype=float).ravel()
         if t.shape != x.shape:
@@ -654,6 +673,10 @@ def analyse_steps(
             f"median step length {np.median(length):.3f} m is not positive: the heel positions must be along the "
             "walking direction (+x); on a treadmill give belt_speed_m_s"
         )
+    notes = []
+    if v == 0.0 and np.median(length) <= f:
+        notes.append(f"median step length {np.median(length):.3f} m is not longer than the foot ({f:.3f} m): small "
+                     "broken steps, or a treadmill recording analysed without belt_speed_m_s")
     return StepAnalysis(
         strike_time_s=t[1:][alternate],
         leading_foot=foot[1:][alternate],
@@ -666,6 +689,7 @@ def analyse_steps(
         foot_length_m=f,
         belt_speed_m_s=v,
         n_skipped=int(np.sum(~alternate)),
+        notes=tuple(notes),
     )
 
 
@@ -711,7 +735,8 @@ def sagittal_joint_angles(
 
     These are planar angles, close to but not identical with plug-in gait's YXZ Cardan angles used by the paper.
     """
-    arrs = {n: np.asarray(a, dtype=float) for n, a in dict(hip=hip, knee=knee, ankle=ankle, heel=heel, toe=toe).items()}
+    given = dict(hip=hip, knee=knee, ankle=ankle, heel=heel, toe=toe)
+    arrs = {n: np.asarray(a, dtype=float) for n, a in given.items()}
     shape = arrs["hip"].shape
     for name, a in arrs.items():
         if a.ndim != 2 or a.shape[1] != 3 or a.shape != shape:
@@ -730,10 +755,12 @@ def sagittal_joint_angles(
                           ankle_deg=np.degrees(foot - shank))
 
 
-CHARACTERISTIC_POINTS: tuple[str, ...] = ("Hmax", "Hmin", "Hspan", "Kmax1", "Kmax2", "Amax1", "Amin1", "Amax2", "Amin2")
+CHARACTERISTIC_POINTS: tuple[str, ...] = (
+    "Hmax", "Hmin", "Hspan", "Kmax1", "Kmax2", "Amax1", "Amin1", "Amax2", "Amin2"
+)
 
 DEFAULT_WINDOWS: Mapping[str, tuple[str, str, float, float]] = {
-    # name: (joint, "max"|"min", window start %, window end %) of the cycle from heel strike (0 %) to heel strike (100 %)
+    # name: (joint, "max"|"min", window start %, window end %); 0 % = heel strike, 100 % = next heel strike
     "Hmax": ("hip", "max", 0.0, 100.0),     # peak flexion of the thigh (terminal swing)
     "Hmin": ("hip", "min", 0.0, 100.0),     # peak extension of the thigh (terminal stance)
     "Kmax1": ("knee", "max", 0.0, 35.0),    # stance (loading-response) flexion peak, shock absorption
@@ -784,7 +811,9 @@ def characteristic_points(
             raise InvalidParameterError(f"{name}_deg must be one time-normalised cycle (≥ 21 samples, all joints the "
                                         f"same length); got shape {c.shape}")
         if not np.all(np.isfinite(c)):
-            raise MissingDataError(f"{name}_deg contains NaN; fill or drop the cycle before taking characteristic points")
+            raise MissingDataError(
+                f"{name}_deg contains NaN; fill or drop the cycle before taking characteristic points"
+            )
     phase = np.linspace(0.0, 100.0, n)
     values: dict[str, float] = {}
     where: dict[str, float] = {}
@@ -823,8 +852,10 @@ def regress_on_roll_factor(roll_factors: npt.ArrayLike, values: npt.ArrayLike) -
     if ok.sum() < 3 or np.ptp(x[ok]) == 0:
         raise InsufficientDataError(f"need ≥ 3 trials with distinct roll factors for a regression, got {ok.sum()}")
     res = stats.linregress(x[ok], y[ok])
-    return RollFactorRegression(slope=float(res.slope), intercept=float(res.intercept), r_squared=float(res.rvalue**2),
-                                p_value=float(res.pvalue), slope_stderr=float(res.stderr), n=int(ok.sum()))
+    return RollFactorRegression(
+        slope=float(res.slope), intercept=float(res.intercept), r_squared=float(res.rvalue**2),
+        p_value=float(res.pvalue), slope_stderr=float(res.stderr), n=int(ok.sum()),
+    )
 
 
 def regress_characteristic_points(

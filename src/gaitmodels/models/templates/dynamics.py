@@ -53,7 +53,7 @@ PARAM_NAMES: tuple[str, ...] = ("mass_kg", "rest_length_m", "hip_offset_m", "vp_
 """Order of the parameter vector ``par`` every CasADi function takes."""
 
 LEG_OUTPUTS: tuple[str, ...] = ("hip", "leg_length", "leg_angle", "spring_force", "hip_torque", "grf_x", "grf_z")
-"""Outputs of :func:`leg_function`: hip (x_h, z_h) and per leg (A, B): ℓ [m], θ [rad], F_s [N], τ [N m], F_x, F_z [N]."""
+"""Outputs of :func:`leg_function`: hip (x_h, z_h), then per leg (A, B) ℓ, θ, F_s, τ, F_x, F_z (SI units)."""
 
 KN = 1000.0  # N/m per kN/m
 
@@ -122,7 +122,8 @@ def _check_support(support: str) -> str:
 
 def _check_psi(psi: str) -> str:
     if psi not in ("theta-phi", "theta+phi"):
-        raise InvalidParameterError(f"psi convention must be 'theta-phi' (corrected) or 'theta+phi' (printed), got {psi!r}")
+        raise InvalidParameterError(
+            f"psi convention must be 'theta-phi' (corrected) or 'theta+phi' (printed), got {psi!r}")
     return psi
 
 
@@ -140,7 +141,8 @@ def hip_position(model: ModelName, s: Any, par: Any) -> tuple[Any, Any]:
 
 
 def single_leg(
-    x_h: Any, z_h: Any, phi: Any, foot_x: Any, k_kn_per_m: Any, par: Any, *, vpp: bool, psi: PsiConvention = "theta-phi"
+    x_h: Any, z_h: Any, phi: Any, foot_x: Any, k_kn_per_m: Any, par: Any, *, vpp: bool,
+    psi: PsiConvention = "theta-phi",
 ) -> dict[str, Any]:
     """Force of one stance leg, eqs. 1, 3, 5, 6 (symbolic-safe: only CasADi operations).
 

@@ -156,12 +156,13 @@ def find_periodic_gait(
     def start(energy: float) -> float:
         if midstance_height_guess_m is not None:
             return float(midstance_height_guess_m)
-        grid = np.linspace(ell0 * max(np.cos(theta), 0.9), ell0 * 0.999, 41)
+        grid = np.linspace(ell0 * max(np.cos(theta), 0.9), ell0 * 0.999, 25)
         scores = [np.linalg.norm(residual(z, 0.0, energy)[:2]) for z in grid]
         return float(grid[int(np.argmin(scores))])
 
     z0 = start(energy0)
-    fixed_energy = root(lambda v: residual(v[0], v[1], energy0)[:2], [z0, 0.0], method="hybr", options={"xtol": 1e-12})
+    fixed_energy = root(lambda v: residual(v[0], v[1], energy0)[:2], [z0, 0.0], method="hybr",
+                        options={"xtol": 1e-12})
     guess = [*fixed_energy.x, energy0]
     if speed_m_per_s is None:
         solution, unknowns = fixed_energy, guess

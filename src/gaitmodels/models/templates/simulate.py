@@ -213,7 +213,7 @@ class Simulation:
         )
 
     def evaluate(self, t: np.ndarray | Sequence[float] | float) -> Trajectory:
-        """States and per-leg forces at arbitrary times inside the simulation (a boundary belongs to the later phase)."""
+        """States and per-leg forces at any times inside the simulation (a boundary belongs to the later phase)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         tol = 1e-12 * max(1.0, abs(self.t_end_s))
         if np.any(t < self.t_start_s - tol) or np.any(t > self.t_end_s + tol):
@@ -230,7 +230,8 @@ class Simulation:
         return _concat(parts, order)
 
 
-def _sample_phase(model: str, params: TemplateParams, psi: str, phase: Phase, t: np.ndarray, index: int) -> Trajectory:
+def _sample_phase(model: str, params: TemplateParams, psi: str, phase: Phase, t: np.ndarray,
+                  index: int) -> Trajectory:
     t = np.clip(t, phase.t_start_s, phase.t_end_s)
     state = np.atleast_2d(phase.solution(t).T).reshape(len(t), -1)
     swing = np.isnan(phase.feet)
@@ -360,7 +361,8 @@ def simulate(
         f_leg = leg_function(model, support, psi)
         theta_td = abs(angle_at(n_touchdowns)) if support != "AB" else 0.0
 
-        def rhs(tt: float, yy: np.ndarray, f_dyn: Any = f_dyn, par: np.ndarray = par, fe: np.ndarray = feet_eval) -> Any:
+        def rhs(tt: float, yy: np.ndarray, f_dyn: Any = f_dyn, par: np.ndarray = par,
+                fe: np.ndarray = feet_eval) -> Any:
             rate = zero_rate if stiffness_rate is None else np.asarray(stiffness_rate(tt), dtype=float)
             return np.asarray(f_dyn(yy, rate, fe, par)).ravel()
 

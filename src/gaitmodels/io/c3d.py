@@ -1,0 +1,213 @@
+"""C3D files through ezc3d: markers (``POINT``) and force platforms (ezc3d ``extract_forceplat_data``).
+
+Markers are in the file's ``POINT:UNITS`` (converted to m) and lab axes (Z is usually vertical); samples with a
+negative residual (ezc3d gives NaN) or exactly (0, 0, 0) are missing → NaN, never zero. Duplicate labels (e.g.
+``RKNE`` twice in c3d.org's ``Gait.c3d``, the second being the medial knee) are renamed to their ``POINT:DESCRIPTIONS``
+entry when that is unique, else ``<label>_2``; the rename is noted. Force platforms: force [N], centre of pressure
+and the moment ``Tz`` (free moment vector) as ezc3d computes them in the lab frame, in the file's units.
+
+ezc3d can hang or crash on corrupt files, so the header and the parameter-section chain are validated in Python
+first (:func:`_validate`); anything inconsistent is a :class:`~gaitmodels.errors.DataFormatError`.
+"""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import numpy as np
+
+from gaitmodels.errors import DataFormatError
+from gaitmodels.io._text import RawMarkers, RawPlate, RawRecording, length_scale
+
+__all__ = ["read_c3d", "is_c3d"]
+
+_MOMENT_UNITS = {"nmm": 1e-3, "n.mm": 1e-3, "n·mm": 1e-3, "nm": 1.0, "n.m": 1.0, "n·m": 1.0}
+
+
+def is_c3d(head: bytes) -> bool:
+    """True when the first bytes look like a C3D header (byte 2 = 0x50)."""
+    return len(head) >= 2 and head[1] == 0x50 and head[0] >= 2
+
+
+def _validate(path: Path, data: bytes) -> None:
+    """Check the header and parameter section so that ezc3d never sees a structurally broken file."""
+
+    def bad(what: str) -> DataFormatError:
+        return DataFormatError(f"{path}: not a valid C3D file ({what}); the file is corrupt or truncated")
+
+    size = len(data)
+    if size < 512 or not is_c3d(data):
+        raise bad("no C3D header: byte 2 must be 0x50")
+    ps = (data[0] - 1) * 512
+    if ps + 512 > size:
+        raise bad("parameter section beyond the end of the file")
+    n_blocks, proc = data[ps + 2], data[ps + 3]
+    if proc not in (84, 85, 86) or n_blocks == 0:
+        raise bad(f"processor type {proc} / {n_blocks} parameter blocks")
+    end = "<" if proc in (84, 85) else ">"
+    if ps + 512 * n_blocks > size:
+        raise bad("parameter blocks beyond the end of the file")
+    words = struct.unpack(end + "256h", data[:512])
+    n_points, n_analog, first, last, data_block = words[1], words[2], words[3], words[4], words[8]
+    float_data = (data[13] & 0x80) if proc == 85 else struct.unpack(end + "f", data[12:16])[0] < 0
+    if n_points < 0 or n_analog < 0 or data_block < 1 or (data_block - 1) * 512 > size:
+        raise bad("negative counts or data start outside the file")
+    n_frames = (last & 0xFFFF) - (first & 0xFFFF) + 1
+    frame_bytes = (4 * n_points + n_analog) * (4 if float_data else 2)
+    if n_frames > 0 and (data_block - 1) * 512 + n_frames * frame_bytes > size:
+        raise bad(f"header promises {n_frames} frames of {frame_bytes} bytes, more than the file holds")
+    # walk the parameter chain: name length, group id, name, offset to next, then (parameters) type/dims/data
+    groups: dict[int, str] = {}
+    scalars: dict[tuple[int, str], float] = {}
+    pos, stop, seen = ps + 4, ps + 512 * n_blocks, 0
+    while pos + 2 <= stop:
+        n_chars = abs(struct.unpack("b", data[pos : pos + 1])[0])
+        if n_chars == 0:
+            break
+        group_id = struct.unpack("b", data[pos + 1 : pos + 2])[0]
+        name_end = pos + 2 + n_chars
+        if name_end + 2 > stop:
+            raise bad("parameter record beyond the parameter section")
+        name = data[pos + 2 : name_end].decode("ascii", "replace").upper()
+        offset = struct.unpack(end + "h", data[name_end : name_end + 2])[0]
+        nxt = name_end + offset
+        if group_id < 0:
+            groups[-group_id] = name
+        elif group_id > 0:  # a parameter: type, ndims, dims, data
+            q = name_end + 2
+            if q + 2 > stop:
+                raise bad("parameter header cut off")
+            kind, ndim = struct.unpack("b", data[q : q + 1])[0], data[q + 1]
+            if kind not in (-1, 1, 2, 4) or q + 2 + ndim > stop:
+                raise bad(f"parameter of unknown type {kind}")
+            n = int(np.prod(list(data[q + 2 : q + 2 + ndim]), dtype=np.int64)) if ndim else 1
+            start = q + 2 + ndim
+            if start + n * abs(kind) > stop or (offset != 0 and start + n * abs(kind) > nxt):
+                raise bad("parameter data overruns its record")
+            if n >= 1 and kind == 2:
+                scalars[(group_id, name)] = struct.unpack(end + "H", data[start : start + 2])[0]
+            elif n >= 1 and kind == 4 and proc != 85:
+                scalars[(group_id, name)] = struct.unpack(end + "f", data[start : start + 4])[0]
+        if offset == 0:
+            break
+        if offset < 0 or nxt <= pos or nxt > stop:
+            raise bad("broken parameter chain")
+        pos, seen = nxt, seen + 1
+        if seen > 100_000:
+            raise bad("endless parameter chain")
+    # the parameters that size the data section (ezc3d trusts them over the header)
+    par = {(groups.get(g, "?"), n): v for (g, n), v in scalars.items()}
+    values = [v for v in par.values()]
+    if not all(np.isfinite(v) for v in values):
+        raise bad("non-finite parameter value")
+    frames = max(n_frames, int(par.get(("POINT", "FRAMES"), 0)))
+    points = max(n_points, int(par.get(("POINT", "USED"), 0)))
+    ratio = par.get(("ANALOG", "RATE"), 0.0) / max(par.get(("POINT", "RATE"), 0.0), 1e-9)
+    analog = max(n_analog, int(par.get(("ANALOG", "USED"), 0) * min(max(ratio, 0.0), 1e6)))
+    need = (data_block - 1) * 512 + frames * (4 * points + analog) * (4 if float_data else 2)
+    if frames > 0 and need > size:
+        raise bad(f"the parameters promise {frames} frames of {points} points and {analog} analog values, more "
+                  "than the file holds")
+
+
+def _value(params: dict, group: str, name: str, default=None):
+    try:
+        return params[group][name]["value"]
+    except (KeyError, TypeError):
+        return default
+
+
+def _labels(params: dict, n: int) -> tuple[list[str], list[str]]:
+    labels = [str(s).strip() for s in _value(params, "POINT", "LABELS", [])]
+    k = 2
+    while len(labels) < n and _value(params, "POINT", f"LABELS{k}") is not None:
+        labels += [str(s).strip() for s in _value(params, "POINT", f"LABELS{k}")]
+        k += 1
+    labels = (labels + [f"point_{i + 1}" for i in range(len(labels), n)])[:n]
+    desc = [str(s).strip() for s in _value(params, "POINT", "DESCRIPTIONS", [])][:n]
+    desc += [""] * (n - len(desc))
+    return labels, desc
+
+
+def _unique(labels: list[str], desc: list[str]) -> tuple[list[str], list[str]]:
+    out, renamed = [], []
+    for i, lab in enumerate(labels):
+        name = lab or f"point_{i + 1}"
+        if name in out:
+            d = desc[i]
+            new = d if d and d not in out and desc.count(d) == 1 and d not in labels else f"{name}_{out.count(name) + 1}"
+            while new in out:
+                new += "_"
+            renamed.append(f"{name} → {new}")
+            name = new
+        out.append(name)
+    return out, renamed
+
+
+def read_c3d(path: str | Path, *, units: str | None = None) -> RawRecording:
+    """Read a C3D file: markers (m) and force platforms (N, m, N·m), in the file's lab axes.
+
+    Parameters
+    ----------
+    units : {"mm", "cm", "m"}, optional
+        Overrides ``POINT:UNITS`` for the markers.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise DataFormatError(f"{path}: cannot read the file ({exc.strerror or exc})") from exc
+    if not raw:
+        raise DataFormatError(f"{path}: the file is empty; re-export the recording")
+    _validate(path, raw)
+    import ezc3d
+
+    notes: dict[str, str] = {}
+    try:
+        c = ezc3d.c3d(str(path), extract_forceplat_data=True)
+    except Exception as exc:  # noqa: BLE001 - the C++ binding raises many types
+        try:
+            c = ezc3d.c3d(str(path))
+        except Exception as exc2:  # noqa: BLE001
+            raise DataFormatError(f"{path}: ezc3d cannot read this C3D file ({exc2}); it is corrupt") from exc2
+        notes["c3d_platforms"] = f"force platforms could not be extracted ({exc}); markers only"
+    params = c["parameters"]
+    points = np.asarray(c["data"]["points"], dtype=float)
+    n_points, n_frames = (points.shape[1], points.shape[2]) if points.ndim == 3 else (0, 0)
+    markers = None
+    if n_points and n_frames >= 2:
+        rate = float(c["header"]["points"]["frame_rate"])
+        if not np.isfinite(rate) or rate <= 0:
+            raise DataFormatError(f"{path}: POINT rate {rate} Hz is not a positive rate")
+        unit_field = str((_value(params, "POINT", "UNITS", ["mm"]) or ["mm"])[0]).strip()
+        unit = units or unit_field
+        scale = length_scale(unit, path=path, field="POINT:UNITS" if units is None else "units=")
+        notes["marker_units"] = f"{unit} (from {'units= argument' if units else 'POINT:UNITS'})"
+        labels, renamed = _unique(*_labels(params, n_points))
+        if renamed:
+            notes["c3d_labels"] = "duplicate labels renamed: " + ", ".join(renamed)
+        xyz = points[:3].transpose(1, 2, 0) * scale  # (points, frames, 3)
+        residual = np.asarray(c["data"]["meta_points"]["residuals"], dtype=float)[0]
+        missing = (residual < 0) | np.all(xyz == 0, axis=2)
+        xyz[missing] = np.nan
+        time = np.arange(n_frames) / rate
+        markers = RawMarkers(time, {lab: xyz[i] for i, lab in enumerate(labels)}, rate, unit)
+    plates = []
+    for k, fp in enumerate(c["data"].get("platform", []), start=1):
+        force = np.asarray(fp["force"], dtype=float).T
+        if force.shape[0] < 2:
+            continue
+        rate = float(c["header"]["analogs"]["frame_rate"])
+        pscale = length_scale(str(fp.get("unit_position", "mm")), path=path, field=f"platform {k} position unit")
+        mscale = _MOMENT_UNITS.get(str(fp.get("unit_moment", "Nmm")).strip().lower(), 1e-3)
+        fscale = 1e3 if str(fp.get("unit_force", "N")).strip().lower() == "kn" else 1.0
+        cop = np.asarray(fp["center_of_pressure"], dtype=float).T * pscale
+        moment = np.asarray(fp["Tz"], dtype=float).T * mscale
+        time = np.arange(force.shape[0]) / rate
+        plates.append(RawPlate(f"plate {k}", time, force * fscale, cop, rate, moment))
+    if plates:
+        notes["force_units"] = "force, COP and Tz from ezc3d extract_forceplat_data, converted from the file's units"
+    if markers is None and not plates:
+        raise DataFormatError(f"{path}: the C3D file holds neither marker frames nor force platforms")
+    return RawRecording(markers=markers, plates=tuple(plates), notes=notes)

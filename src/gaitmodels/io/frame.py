@@ -1,0 +1,376 @@
+"""Source axes → the library's lab frame (x forward = walking direction, y left = z × x, z up), with checks.
+
+Readers deliver SI values in the file's own axes (:class:`~gaitmodels.io._text.RawRecording`). This module
+
+1. checks that the stated vertical axis and units are plausible: the spread of the markers' median positions is
+   largest along the vertical; the pelvis markers' median height is 0.3–2.5 m (any marker: 0.05–2.5 m); the ground
+   reaction force is largest along the vertical and mostly positive while loaded; the COP lies within 50 m of the
+   origin. A failure is a :class:`~gaitmodels.errors.UnitsError` naming the file, the value found and the
+   ``units=`` / ``vertical_axis=`` fix;
+2. detects the walking direction from the data, never assuming it (``forward=`` overrides), in this order:
+   overground pelvis progression (linear fit of the pelvis markers' horizontal position, ≥ 0.3 m/s; without pelvis
+   markers all markers); on a treadmill the feet, which move backward in stance (median horizontal velocity of the
+   foot markers while each is in its lowest 40 % of heights); with forces only the ground reaction force
+   (fore-aft = the horizontal axis with the larger GRF variation; per stance the late-minus-early fore-aft force
+   points forward: braking then propulsion). The detected direction is snapped to the nearest signed source axis;
+   if nothing shows a direction (a standing trial, a few samples) the source's first horizontal axis is used and
+   the note says "assumed";
+3. rotates markers, forces, COP and moments about the vertical with one proper rotation (right-handed), sets the
+   COP to NaN where the plate is unloaded (vertical force < :data:`COP_MIN_FORCE_N`), and decides
+   ``Trial.treadmill`` (format statement, else pelvis progression < 0.3 m/s with moving feet → treadmill, else for
+   forces only ≥ 4 stances on one plate → treadmill belt), recording the evidence in the notes.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+import numpy as np
+
+from gaitmodels.errors import InvalidParameterError, UnitsError
+from gaitmodels.io._text import LENGTH_UNITS, RawMarkers, RawPlate
+from gaitmodels.io.aliases import find_marker
+from gaitmodels.trial import ForcePlate, Markers
+
+__all__ = ["COP_MIN_FORCE_N", "OVERGROUND_MIN_SPEED_M_S", "parse_axis", "to_lab", "rotation"]
+
+COP_MIN_FORCE_N = 10.0
+"""Below this vertical force [N] a plate counts as unloaded and its COP is NaN."""
+OVERGROUND_MIN_SPEED_M_S = 0.3
+"""Pelvis progression speed [m/s] separating overground walking from walking on a treadmill."""
+_FEET_MIN_SPEED_M_S = 0.2
+_PELVIS = ("RASI", "LASI", "RPSI", "LPSI", "SACR")
+_FEET = ("RHEE", "LHEE", "RTOE", "LTOE", "RMT1", "LMT1", "RMT5", "LMT5", "RANK", "LANK")
+_NAMES = "xyz"
+
+
+def parse_axis(spec: str, *, what: str) -> tuple[int, float]:
+    """``"y"``, ``"+y"``, ``"-z"`` (any case) → (axis index, sign)."""
+    text = str(spec).strip().lower()
+    sign = -1.0 if text.startswith("-") else 1.0
+    text = text.lstrip("+-")
+    if text not in ("x", "y", "z"):
+        raise InvalidParameterError(f"{what}={spec!r}: use one of 'x', 'y', 'z' with an optional sign, e.g. '-z'")
+    return _NAMES.index(text), sign
+
+
+def _fmt(idx: int, sign: float) -> str:
+    return f"{'+' if sign > 0 else '-'}{_NAMES[idx].upper()}"
+
+
+def rotation(vertical: tuple[int, float], forward: tuple[int, float]) -> np.ndarray:
+    """Rows = lab x (forward), y (left = z × x), z (up) in source coordinates: ``p_lab = R @ p_src``."""
+    ez = np.zeros(3)
+    ez[vertical[0]] = vertical[1]
+    ex = np.zeros(3)
+    ex[forward[0]] = forward[1]
+    return np.vstack([ex, np.cross(ez, ex), ez])
+
+
+def _apply(R: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """``a @ R.T`` for a signed permutation ``R`` without mixing NaN of one component into another."""
+    idx = np.argmax(np.abs(R), axis=1)
+    return a[:, idx] * R[np.arange(3), idx]
+
+
+def _nanmedian(a: np.ndarray, axis: int | None = None) -> np.ndarray:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmedian(a, axis=axis)
+
+
+def _pelvis(markers: RawMarkers, aliases: Mapping[str, Iterable[str]] | None) -> list[str]:
+    return [n for c in _PELVIS if (n := find_marker(markers.positions, c, aliases)) is not None]
+
+
+def _unit_hint(height_m: float, unit: str) -> str:
+    """Which length unit would make a median height of ``height_m`` (read as ``unit``) plausible."""
+    raw = height_m / LENGTH_UNITS.get(unit.lower(), 1.0)
+    for cand in ("mm", "cm", "m"):
+        if 0.3 <= raw * LENGTH_UNITS[cand] <= 2.5:
+            return f"pass units='{cand}'"
+    return "check the units and the vertical axis"
+
+
+def _check_markers(
+    markers: RawMarkers, vertical: tuple[int, float], path: Path, aliases: Mapping[str, Iterable[str]] | None
+) -> list[str]:
+    """Plausibility of the vertical axis and units of the markers; returns the pelvis marker names used."""
+    medians = np.array([_nanmedian(p, axis=0) for p in markers.positions.values()]).reshape(-1, 3)
+    medians = medians[np.all(np.isfinite(medians), axis=1)]
+    if medians.shape[0] == 0:
+        return []
+    idx, sign = vertical
+    if medians.shape[0] >= 4:
+        spread = np.ptp(medians, axis=0)
+        best = int(np.argmax(spread))
+        if best != idx and spread[best] > 1.2 * spread[idx]:
+            raise UnitsError(
+                f"{path}: the markers span {spread[best]:.3g} m along {_NAMES[best].upper()} but only "
+                f"{spread[idx]:.3g} m along the stated vertical {_NAMES[idx].upper()}; {_NAMES[best].upper()} looks "
+                f"vertical — pass vertical_axis='{_NAMES[best]}'"
+            )
+    pelvis = _pelvis(markers, aliases)
+    if pelvis:
+        heights = np.concatenate([markers.positions[n][:, idx] for n in pelvis]) * sign
+        lo, hi, what = 0.3, 2.5, f"pelvis markers ({', '.join(pelvis)})"
+    else:
+        heights = medians[:, idx] * sign
+        lo, hi, what = 0.05, 2.5, "markers"
+    h = float(_nanmedian(heights))
+    if not np.isfinite(h):
+        return pelvis
+    if h < 0 and lo <= -h <= hi:
+        raise UnitsError(
+            f"{path}: the median height of the {what} is {h:.3g} m along {_fmt(idx, sign)}: the vertical axis points "
+            f"down; pass vertical_axis='{'-' if sign > 0 else '+'}{_NAMES[idx]}'"
+        )
+    if not lo <= h <= hi:
+        raise UnitsError(
+            f"{path}: the median height of the {what} is {h:.4g} m (units read as '{markers.units}', vertical "
+            f"{_fmt(idx, sign)}), outside {lo}–{hi} m, so it cannot be right; {_unit_hint(h, markers.units)} "
+            "or vertical_axis='x'/'y'/'z' to read_trial"
+        )
+    return pelvis
+
+
+def _loaded(plates: tuple[RawPlate, ...], idx: int, sign: float) -> list[tuple[RawPlate, np.ndarray]]:
+    out = []
+    for p in plates:
+        fz = p.force[:, idx] * sign
+        peak = np.nanmax(np.abs(fz)) if np.isfinite(fz).any() else 0.0
+        if peak >= 50.0:
+            out.append((p, np.abs(fz) > max(20.0, 0.2 * peak)))
+    return out
+
+
+def _check_forces(plates: tuple[RawPlate, ...], vertical: tuple[int, float], path: Path) -> None:
+    idx, sign = vertical
+    loaded = _loaded(plates, idx, sign)
+    if not loaded:
+        return
+    f = np.vstack([p.force[m] for p, m in loaded])
+    horizontal_known = np.isfinite(f).all(axis=1)
+    if horizontal_known.sum() >= 5:
+        size = _nanmedian(np.abs(f[horizontal_known]), axis=0)
+        best = int(np.argmax(size))
+        if best != idx:
+            raise UnitsError(
+                f"{path}: while loaded the ground reaction force is largest along {_NAMES[best].upper()} (median "
+                f"{size[best]:.0f} N) not along the stated vertical {_NAMES[idx].upper()} ({size[idx]:.0f} N); "
+                f"{_NAMES[best].upper()} looks vertical — pass vertical_axis='{_NAMES[best]}'"
+            )
+    fz = f[:, idx] * sign
+    if np.mean(fz > 0) < 0.5:
+        raise UnitsError(
+            f"{path}: the vertical force along {_fmt(idx, sign)} is mostly negative while loaded; the file may store "
+            f"the force on the plate, or the axis points down — pass vertical_axis='{'-' if sign > 0 else '+'}"
+            f"{_NAMES[idx]}'"
+        )
+    cops = [p.cop[m] for p, m in loaded]
+    cop = np.vstack(cops) if cops else np.empty((0, 3))
+    cop = cop[np.isfinite(cop).all(axis=1)]
+    if cop.size and np.max(np.abs(cop)) > 50.0:
+        raise UnitsError(
+            f"{path}: the centre of pressure reaches {np.max(np.abs(cop)):.4g} m from the origin, which cannot be "
+            "right; the COP is probably in mm — pass units='mm' (or the unit the file uses) to read_trial"
+        )
+
+
+def _snap(v: np.ndarray, horizontal: list[int]) -> tuple[tuple[int, float], float]:
+    """Horizontal vector → nearest signed source axis and the angle [deg] between them."""
+    comps = np.abs(v[horizontal])
+    k = horizontal[int(np.argmax(comps))]
+    angle = float(np.degrees(np.arctan2(np.min(comps), np.max(comps))))
+    return (k, float(np.sign(v[k]) or 1.0)), angle
+
+
+def _slope(time: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Least-squares velocity (per column) over the finite samples of ``x`` (n, 3); NaN with < 3 samples."""
+    ok = np.isfinite(x).all(axis=1)
+    if ok.sum() < 3 or np.ptp(time[ok]) <= 0:
+        return np.full(3, np.nan)
+    t = time[ok] - time[ok].mean()
+    return (t @ (x[ok] - x[ok].mean(axis=0))) / (t @ t)
+
+
+def _progression(markers: RawMarkers, pelvis: list[str], horizontal: list[int]) -> tuple[np.ndarray, str] | None:
+    names = pelvis or list(markers.positions)
+    slopes = np.array([_slope(markers.time, markers.positions[n]) for n in names])
+    slopes = slopes[np.isfinite(slopes).all(axis=1)]
+    if not slopes.size:
+        return None
+    v = np.zeros(3)
+    v[horizontal] = _nanmedian(slopes[:, horizontal], axis=0)
+    return v, ("pelvis" if pelvis else "all-marker") + f" ({', '.join(names[:5])}{'...' if len(names) > 5 else ''})"
+
+
+def _feet_velocity(
+    markers: RawMarkers, vertical: int, horizontal: list[int], aliases: Mapping[str, Iterable[str]] | None
+) -> tuple[np.ndarray, list[str]] | None:
+    names = [n for c in _FEET if (n := find_marker(markers.positions, c, aliases)) is not None]
+    vs = []
+    for n in names:
+        p = markers.positions[n]
+        ok = np.isfinite(p).all(axis=1)
+        if ok.sum() < 10:
+            continue
+        vel = np.gradient(p[ok], markers.time[ok], axis=0)
+        h = p[ok, vertical]
+        stance = h <= np.percentile(h, 40)
+        vs.append(np.median(vel[stance], axis=0))
+    if not vs:
+        return None
+    v = np.zeros(3)
+    v[horizontal] = np.median(np.array(vs)[:, horizontal], axis=0)
+    return v, names
+
+
+def _stances(p: RawPlate, idx: int, sign: float) -> list[tuple[int, int]]:
+    fz = p.force[:, idx] * sign
+    if not np.isfinite(fz).any() or np.nanmax(fz) < 100.0:
+        return []
+    on = np.nan_to_num(fz, nan=0.0) > max(50.0, 0.2 * np.nanmax(fz))
+    edges = np.flatnonzero(np.diff(np.r_[0, on.astype(np.int8), 0]))
+    min_len = max(3, int(0.15 * p.rate_hz))
+    return [(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= min_len]
+
+
+def _grf_direction(
+    plates: tuple[RawPlate, ...], vertical: tuple[int, float], horizontal: list[int]
+) -> tuple[tuple[int, float], str] | None:
+    idx, sign = vertical
+    runs = [(p, a, b) for p in plates for a, b in _stances(p, idx, sign)]
+    runs = [(p, a, b) for p, a, b in runs if np.isfinite(p.force[a:b][:, horizontal]).all()]
+    if not runs:
+        return None
+    pooled = np.vstack([p.force[a:b] for p, a, b in runs])
+    k = horizontal[int(np.argmax(np.std(pooled[:, horizontal], axis=0)))]
+    votes = []
+    for p, a, b in runs:
+        q = max(1, (b - a) // 4)
+        votes.append(np.sign(p.force[b - q : b, k].mean() - p.force[a : a + q, k].mean()))
+    total = float(np.sum(votes))
+    if total == 0:
+        return None
+    s = float(np.sign(total))
+    agree = sum(1 for v in votes if v == s)
+    return (k, s), (
+        f"ground reaction force: fore-aft axis {_NAMES[k].upper()} (larger horizontal GRF variation); braking then "
+        f"propulsion points {_fmt(k, s)} in {agree} of {len(votes)} stances"
+    )
+
+
+def to_lab(
+    markers: RawMarkers | None,
+    plates: tuple[RawPlate, ...],
+    *,
+    path: Path,
+    vertical_axis: str,
+    forward: str | None = None,
+    treadmill: bool | None = None,
+    aliases: Mapping[str, Iterable[str]] | None = None,
+) -> tuple[Markers | None, tuple[ForcePlate, ...], bool | None, dict[str, str]]:
+    """Check plausibility, detect the walking direction and rotate everything into the lab frame.
+
+    Parameters
+    ----------
+    markers, plates : source-axis data in SI units (from a reader)
+    path : the file named in messages
+    vertical_axis : e.g. ``"y"`` or ``"-z"``: the source axis pointing up
+    forward : e.g. ``"-z"``: the source axis of the walking direction; None = detect from the data
+    treadmill : what the format states (WBDS walkT/walkO), None = decide from the data
+
+    Returns
+    -------
+    markers, plates in the lab frame, the treadmill flag, notes (axes, direction evidence, treadmill evidence)
+    """
+    vert = parse_axis(vertical_axis, what="vertical_axis")
+    horizontal = [i for i in range(3) if i != vert[0]]
+    notes: dict[str, str] = {}
+    pelvis = _check_markers(markers, vert, path, aliases) if markers is not None and markers.positions else []
+    _check_forces(plates, vert, path)
+
+    fwd: tuple[int, float] | None = None
+    evidence = ""
+    walking_markers: bool | None = None
+    speed = np.nan
+    if forward is not None:
+        fwd = parse_axis(forward, what="forward")
+        if fwd[0] == vert[0]:
+            raise InvalidParameterError(f"forward={forward!r} is the vertical axis; give a horizontal axis")
+        evidence = "given by forward= argument"
+    if markers is not None and markers.positions:
+        prog = _progression(markers, pelvis, horizontal)
+        if prog is not None:
+            v, what = prog
+            speed = float(np.linalg.norm(v))
+            if speed >= OVERGROUND_MIN_SPEED_M_S:
+                walking_markers = True
+                if fwd is None:
+                    fwd, angle = _snap(v, horizontal)
+                    evidence = f"{what} progression {speed:.2f} m/s towards {_fmt(*fwd)} (heading {angle:.0f}° off)"
+            else:
+                feet = _feet_velocity(markers, vert[0], horizontal, aliases)
+                if feet is not None and np.linalg.norm(feet[0]) >= _FEET_MIN_SPEED_M_S:
+                    walking_markers = True
+                    if fwd is None:
+                        fwd, angle = _snap(-feet[0], horizontal)
+                        evidence = (
+                            f"{what} progression only {speed:.2f} m/s; the feet ({', '.join(feet[1][:4])}) move "
+                            f"{np.linalg.norm(feet[0]):.2f} m/s backward in stance → forward {_fmt(*fwd)}"
+                        )
+                else:
+                    walking_markers = False
+    if fwd is None:
+        grf = _grf_direction(plates, vert, horizontal)
+        if grf is not None:
+            fwd, evidence = grf
+    if fwd is None:
+        fwd = (horizontal[0], 1.0)
+        evidence = (
+            f"ASSUMED {_fmt(*fwd)}: the data show no walking direction (no progression, no moving feet, no usable "
+            "stance in the forces); pass forward='±x/±y/±z' to set it"
+        )
+    R = rotation(vert, fwd)
+    notes["source_axes"] = f"vertical {_fmt(*vert)}, forward {_fmt(*fwd)}"
+    notes["lab_transform"] = ", ".join(
+        f"{lab} = {'+' if R[i][np.argmax(np.abs(R[i]))] > 0 else '-'}{_NAMES[int(np.argmax(np.abs(R[i])))].upper()}"
+        for i, lab in enumerate("xyz")
+    ) + " (source axes; right-handed)"
+    notes["forward"] = evidence
+
+    if treadmill is not None:
+        pass
+    elif walking_markers is not None:
+        if walking_markers and speed < OVERGROUND_MIN_SPEED_M_S:
+            treadmill = True
+            notes["treadmill"] = f"treadmill: pelvis progression {speed:.2f} m/s < 0.3 m/s while the feet move"
+        elif walking_markers:
+            treadmill = False
+            notes["treadmill"] = f"overground: pelvis progression {speed:.2f} m/s ≥ 0.3 m/s"
+        else:
+            notes["treadmill"] = f"unknown: no walking in the markers (progression {speed:.2f} m/s, feet still)"
+    elif plates:
+        counts = [len(_stances(p, *vert)) for p in plates]
+        if max(counts, default=0) >= 4:
+            treadmill = True
+            notes["treadmill"] = f"treadmill: {max(counts)} stances on one plate/belt (overground plates take 1–2)"
+        else:
+            notes["treadmill"] = "unknown: forces only, too few stances per plate to tell"
+
+    lab_markers = None
+    if markers is not None:
+        pos = {n: _apply(R, p) for n, p in markers.positions.items()}
+        lab_markers = Markers(time=markers.time, positions=pos, rate_hz=markers.rate_hz)
+    lab_plates = []
+    for p in plates:
+        force = _apply(R, p.force)
+        cop = _apply(R, p.cop)
+        with np.errstate(invalid="ignore"):
+            cop[~(force[:, 2] >= COP_MIN_FORCE_N)] = np.nan
+        free = None if p.moment is None else _apply(R, p.moment)[:, 2]
+        lab_plates.append(ForcePlate(p.name, p.time, force, cop, p.rate_hz, free, p.foot))  # type: ignore[arg-type]
+    return lab_markers, tuple(lab_plates), treadmill, notes

@@ -1,0 +1,71 @@
+"""Fit-quality metrics of Kelly & Wensing 2024 (§2.5): ε_C, ε_G and ε_tp, as defined in SPEC_NOTES §3.3 item 11.
+
+- ``ε_C = √(mean_j ‖y_j − y_hum(t_j)‖²) / L_leg`` — Euclidean per-point CoM error (x, z) over the model's points,
+  at absolute time since heel strike, divided by the leg length (the alternative RMSE over the 2n scalars is √2
+  smaller; this library uses the per-point Euclidean form).
+- ``ε_G = √(mean_j (F_z,model − F_z,hum)²) / (M g)`` — vertical GRF per leg, both legs pooled, the human force
+  evaluated at the model's absolute times (wrapping periodically when the model time exceeds the human cycle).
+- ``ε_tp = √((1/4) Σ_k (t_k,model − t_k,hum)²)`` — RMSE of the four phase durations [s].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from gaitmodels.constants import G
+from gaitmodels.errors import InvalidParameterError
+
+
+def com_error(model_xz: npt.ArrayLike, human_xz: npt.ArrayLike, leg_length_m: float) -> float:
+    """ε_C: CoM RMSE (Euclidean per point) divided by the leg length; inputs (n, 2) arrays of (x, z) [m]."""
+    model, human = np.asarray(model_xz, float), np.asarray(human_xz, float)
+    if model.shape != human.shape or model.ndim != 2 or model.shape[1] != 2 or len(model) == 0:
+        raise InvalidParameterError(f"ε_C needs two (n, 2) CoM arrays of equal shape, got {model.shape}, {human.shape}")
+    if not leg_length_m > 0:
+        raise InvalidParameterError(f"ε_C needs a positive leg length, got {leg_length_m!r}")
+    return float(np.sqrt(np.mean(np.sum((model - human) ** 2, axis=1))) / leg_length_m)
+
+
+def grf_error(
+    model_time_s: npt.ArrayLike,
+    model_force_z_n: npt.ArrayLike,
+    human_time_s: npt.ArrayLike,
+    human_force_z_n: npt.ArrayLike,
+    mass_kg: float,
+    *,
+    period_s: float | None = None,
+    g: float = G,
+) -> float:
+    """ε_G: vertical-GRF RMSE over both legs pooled, divided by body weight.
+
+    Parameters
+    ----------
+    model_time_s : (n,) absolute model times since heel strike [s].
+    model_force_z_n : (n, L) model vertical force per leg [N] (L legs, columns matching the human ones).
+    human_time_s : (m,) increasing times of the human force, from 0 (heel strike) [s].
+    human_force_z_n : (m, L) measured vertical force per foot [N].
+    mass_kg : body mass [kg].
+    period_s : human cycle time used to wrap model times (default the last human time).
+    """
+    t = np.asarray(model_time_s, float)
+    fm = np.asarray(model_force_z_n, float).reshape(len(t), -1)
+    th = np.asarray(human_time_s, float)
+    fh = np.asarray(human_force_z_n, float).reshape(len(th), -1)
+    if fm.shape[1] != fh.shape[1] or len(th) < 2 or np.any(np.diff(th) <= 0):
+        raise InvalidParameterError("ε_G needs matching leg columns and increasing human times")
+    if not mass_kg > 0:
+        raise InvalidParameterError(f"ε_G needs a positive body mass, got {mass_kg!r}")
+    period = float(th[-1] if period_s is None else period_s)
+    rel = t - th[0]
+    local = th[0] + np.where((rel >= 0) & (rel <= period), rel, np.mod(rel, period))
+    human = np.column_stack([np.interp(local, th, fh[:, k]) for k in range(fh.shape[1])])
+    return float(np.sqrt(np.mean((fm - human) ** 2)) / (mass_kg * g))
+
+
+def timing_error(model_durations_s: npt.ArrayLike, human_durations_s: npt.ArrayLike) -> float:
+    """ε_tp: RMSE of the four phase durations (DS1, SS1, DS2, SS2) [s]."""
+    m, h = np.asarray(model_durations_s, float), np.asarray(human_durations_s, float)
+    if m.shape != (4,) or h.shape != (4,):
+        raise InvalidParameterError(f"ε_tp needs four phase durations each, got {m.shape}, {h.shape}")
+    return float(np.sqrt(np.mean((m - h) ** 2)))

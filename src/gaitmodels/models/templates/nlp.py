@@ -1,0 +1,285 @@
+"""Direct-collocation transcription of the Kelly & Wensing 2024 template fit (§2.4, the optimisation problem).
+
+One gait cycle from heel strike of leg A, four phases DS1 (A leading) → SS1 (on A) → DS2 (B leading) → SS2 (on B),
+each on normalised time τ ∈ [0, 1] scaled by its duration variable t_f,p, with N Radau elements of d points
+(25 × 4 by default, as the paper and the authors' code). The dynamics are :func:`~.dynamics.dynamics_function`
+(eqs. 1–7 with the SPEC_NOTES §3.1 corrections). Objective (paper eq. 8): ``Σ_j w_j ‖y_j − y_hum(t_j)‖²`` with
+``y = (x, z)`` of the CoM and the human Fourier fits evaluated at the absolute time t_j since heel strike;
+``w_j = α·h_p b_m + (1 − α)·b_m/N`` — α = 1 the SPEC_NOTES §3.3 item 3 quadrature weights in absolute time
+(∫‖e‖² dt, m²·s, default), α = 0 the authors' normalised-time weighting (SPEC_NOTES §5).
+
+Constraints (paper §2.4, SPEC_NOTES §3.3 items 7, 8, 10 and §5 where the paper is silent):
+
+- collocation of the dynamics and continuity of every state across elements and phases, except the stiffness of
+  leg B at its touchdown (start of DS2), a fresh decision variable in the varying variant (§3.3 item 8);
+- touchdown at rest length: ``z_h = ℓ0 cos θ_TD``, ``p = x_h + ℓ0 sin θ_TD`` (θ_TD > 0 is the angle of the
+  leading leg behind the vertical, in [5°, 45°] as the authors' code), for A at t = 0 and B at the start of DS2;
+- liftoff at rest length (Geyer 2006 / the authors' code: the trailing leg is back at ℓ0 at the start of SS);
+- no tension: ``ℓ_i ≤ ℓ0`` for every stance leg at every collocation point; no foot slip (one foot position per
+  stance);
+- ``ż ≤ −1 mm/s`` at the start of each DS (the paper's "CoM vertical velocity negative at the start of DS");
+- the four durations sum to the measured cycle time and each lies within ±δ of the human value (bounds).
+
+Variants: ``"varying"`` has k̇ (kN/m/s) piecewise constant per element for every stance leg (0 for a swing leg);
+``"constant"`` has k̇ = 0 and each leg keeps one stiffness over the cycle (per-leg constant k; the authors'
+code additionally ties the two legs, available through bounds in the caller).
+
+The human data (Fourier coefficients, cycle time, mass, the VPP presets, weighting) are NLP *parameters* and every
+data-dependent bound is a solve-time bound, so one solver serves every trial; :func:`build_solver` caches it per
+:class:`NlpConfig`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any, Literal
+
+import casadi as ca
+import numpy as np
+
+from gaitmodels.errors import InvalidParameterError
+from gaitmodels.models.templates.collocation import radau_scheme
+from gaitmodels.models.templates.dynamics import (
+    STATE_NAMES,
+    dynamics_function,
+    hip_position,
+    leg_function,
+    state_size,
+)
+
+StiffnessVariant = Literal["constant", "varying"]
+
+PHASES: tuple[str, ...] = ("DS1", "SS1", "DS2", "SS2")
+SUPPORT: tuple[str, ...] = ("AB", "A", "AB", "B")
+STANCE: tuple[tuple[int, ...], ...] = ((0, 1), (0,), (0, 1), (1,))
+"""Indices of the stance legs (0 = A, 1 = B) per phase."""
+
+@dataclass(frozen=True)
+class NlpConfig:
+    """Everything that changes the NLP's structure (one cached solver per value).
+
+    Attributes
+    ----------
+    model : {"bslip", "vpp"}; stiffness : {"constant", "varying"}
+    n_elements, degree : Radau grid per phase (25 × 4 in the paper).
+    n_harmonics : harmonics of the human Fourier fits (8 in the paper).
+    psi : ψ convention of eq. 5 (VPP), "theta-phi" = SPEC_NOTES §3.1 correction.
+    symbolic : "SX" (default, fast) or "MX" (the naive benchmark configuration, no expansion).
+    hessian : "exact" (default) or "limited-memory" (naive benchmark configuration).
+    max_iter : IPOPT iteration cap per attempt (500 as the paper).
+    tol : IPOPT convergence tolerance.
+    """
+
+    model: str = "bslip"
+    stiffness: str = "varying"
+    n_elements: int = 25
+    degree: int = 4
+    n_harmonics: int = 8
+    psi: str = "theta-phi"
+    symbolic: str = "SX"
+    hessian: str = "exact"
+    max_iter: int = 500
+    tol: float = 1e-8
+
+    def __post_init__(self) -> None:
+        if self.model not in STATE_NAMES:
+            raise InvalidParameterError(f"model must be 'bslip' or 'vpp', got {self.model!r}")
+        if self.stiffness not in ("constant", "varying"):
+            raise InvalidParameterError(f"stiffness must be 'constant' or 'varying', got {self.stiffness!r}")
+        if not (1 <= self.n_elements <= 200 and 1 <= self.degree <= 9):
+            raise InvalidParameterError(
+                f"collocation grid needs 1–200 elements and 1–9 points, got {self.n_elements} × {self.degree}")
+        if self.symbolic not in ("SX", "MX") or self.hessian not in ("exact", "limited-memory"):
+            raise InvalidParameterError("symbolic must be 'SX' or 'MX', hessian 'exact' or 'limited-memory'")
+
+    @property
+    def n_points(self) -> int:
+        return self.n_elements * self.degree
+
+
+def param_layout(n_harmonics: int) -> tuple[tuple[str, int], ...]:
+    """Order and sizes of the NLP parameter vector."""
+    n_fourier = 2 + 2 * n_harmonics  # a0, slope, a_1..a_N, b_1..b_N
+    return (("fourier_x", n_fourier), ("fourier_z", n_fourier), ("period_s", 1), ("mass_kg", 1),
+            ("hip_offset_m", 1), ("vp_ds_m", 1), ("vp_ss_m", 1), ("inertia_kg_m2", 1), ("g", 1),
+            ("absolute_weighting", 1), ("objective_scale", 1), ("kdot_penalty", 1))
+
+
+class _Layout:
+    """Named blocks of a flat symbolic vector (decision variables or parameters)."""
+
+    def __init__(self) -> None:
+        self.blocks: dict[str, tuple[int, tuple[int, int]]] = {}
+        self.size = 0
+
+    def add(self, name: str, rows: int, cols: int = 1) -> None:
+        self.blocks[name] = (self.size, (rows, cols))
+        self.size += rows * cols
+
+    def take(self, vector: Any, name: str) -> Any:
+        start, (rows, cols) = self.blocks[name]
+        return ca.reshape(vector[start : start + rows * cols], rows, cols)
+
+    def put(self, vector: np.ndarray, name: str, value: Any) -> None:
+        start, (rows, cols) = self.blocks[name]
+        vector[start : start + rows * cols] = np.broadcast_to(np.asarray(value, float), (rows, cols)).ravel(order="F")
+
+    def get(self, vector: np.ndarray, name: str) -> np.ndarray:
+        start, (rows, cols) = self.blocks[name]
+        return np.asarray(vector[start : start + rows * cols]).reshape((rows, cols), order="F")
+
+
+@dataclass(frozen=True)
+class CollocationNlp:
+    """A built solver and the maps to fill and read its vectors.
+
+    ``x`` blocks: ``durations`` (4,), ``rest_length`` (1,), ``theta_td`` (2,) (A at t = 0, B at DS2),
+    ``feet`` (3,) = (p_B trailing in DS1, p_A, p_B from DS2), ``X0..X3`` (n_state, N·d + 1) states per phase
+    (column 0 = phase start, then the collocation points), and for the varying variant ``U0..U3``
+    (n_stance, N) stiffness rates per element. ``g`` blocks are documented in :func:`build_solver`.
+    """
+
+    config: NlpConfig
+    solver: ca.Function
+    x: _Layout
+    p: _Layout
+    g_bounds: tuple[np.ndarray, np.ndarray]
+    g_sum_index: int
+    build_time_s: float
+    outputs: ca.Function  # (x, p) -> absolute times and human reference at the collocation points
+
+
+def _fourier(coef: Any, t: Any, n: int, omega: Any) -> Any:
+    value = coef[0] + coef[1] * t
+    for i in range(1, n + 1):
+        value = value + coef[1 + i] * ca.cos(i * omega * t) + coef[1 + n + i] * ca.sin(i * omega * t)
+    return value
+
+
+@lru_cache(maxsize=None)
+def build_solver(config: NlpConfig) -> CollocationNlp:
+    """Transcribe the fit NLP for one (model, stiffness variant, grid, solver settings) and create its IPOPT solver.
+
+    Cached: the first call per configuration pays the build (symbolic derivatives), later calls return it.
+    Constraint vector ``g``: collocation residuals, continuity, touchdown/liftoff geometry and the duration sum
+    (equalities, bounds 0 except the sum, whose bound is the human cycle time set per solve), then the
+    no-tension inequalities ``ℓ_i − ℓ0 ≤ 0``.
+    """
+    t_start = time.perf_counter()
+    sym = ca.SX if config.symbolic == "SX" else ca.MX
+    model, n_el, d = config.model, config.n_elements, config.degree
+    nx = state_size(model)
+    k_idx = nx - 2
+    scheme = radau_scheme(d)
+    D, b = scheme.derivative, scheme.weights
+    varying = config.stiffness == "varying"
+
+    xl = _Layout()
+    xl.add("durations", 4)
+    xl.add("rest_length", 1)
+    xl.add("theta_td", 2)
+    xl.add("feet", 3)
+    for ph in range(4):
+        xl.add(f"X{ph}", nx, n_el * d + 1)
+    if varying:
+        for ph in range(4):
+            xl.add(f"U{ph}", len(STANCE[ph]), n_el)
+    pl = _Layout()
+    for name, size in param_layout(config.n_harmonics):
+        pl.add(name, size)
+
+    w = sym.sym("w", xl.size)
+    p = sym.sym("p", pl.size)
+    P = {name: pl.take(p, name) for name in pl.blocks}
+    durations, ell0 = xl.take(w, "durations"), xl.take(w, "rest_length")
+    theta, feet = xl.take(w, "theta_td"), xl.take(w, "feet")
+    p_b1, p_a, p_b2 = feet[0], feet[1], feet[2]
+    phase_feet = [ca.vertcat(p_a, p_b1), ca.vertcat(p_a, 0), ca.vertcat(p_a, p_b2), ca.vertcat(0, p_b2)]
+    omega = 2 * np.pi / P["period_s"]
+    alpha = P["absolute_weighting"]
+
+    eq: list[Any] = []
+    ineq: list[Any] = []
+    cost = 0
+    penalty = 0
+    times, ref = [], []
+    t0 = 0
+    for ph in range(4):
+        X = xl.take(w, f"X{ph}")
+        support = SUPPORT[ph]
+        vp = P["vp_ds_m"] if support == "AB" else P["vp_ss_m"]
+        par = ca.vertcat(P["mass_kg"], ell0, P["hip_offset_m"], vp, P["inertia_kg_m2"], P["g"])
+        f_dyn = dynamics_function(model, support, config.psi)
+        f_leg = leg_function(model, support, config.psi)
+        h = durations[ph] / n_el
+        for e in range(n_el):
+            cols = X[:, e * d : e * d + d + 1]
+            if varying:
+                U = xl.take(w, f"U{ph}")
+                rate = [0, 0]
+                for row, leg in enumerate(STANCE[ph]):
+                    rate[leg] = U[row, e]
+                kdot = ca.vertcat(*rate)
+                penalty = penalty + h * ca.sumsqr(U[:, e])
+            else:
+                kdot = ca.DM.zeros(2)
+            slopes = ca.mtimes(cols, D[:, 1:])
+            for j in range(1, d + 1):
+                s = cols[:, j]
+                eq.append(slopes[:, j - 1] - h * f_dyn(s, kdot, phase_feet[ph], par))
+                t = t0 + h * (e + scheme.nodes[j])
+                y_ref = ca.vertcat(_fourier(P["fourier_x"], t, config.n_harmonics, omega),
+                                   _fourier(P["fourier_z"], t, config.n_harmonics, omega))
+                weight = b[j - 1] * (alpha * h + (1 - alpha) / n_el)
+                cost = cost + weight * ca.sumsqr(s[:2] - y_ref)
+                times.append(t)
+                ref.append(y_ref)
+        # no tension at every point of the phase (including its start)
+        lengths = f_leg(X, phase_feet[ph], par)[1]
+        for leg in STANCE[ph]:
+            ineq.append(ca.vec(lengths[leg, :]) - ell0)
+        # phase-start conditions
+        start = X[:, 0]
+        if support == "AB":  # heel strike of the leading leg at rest length
+            lead = 0 if ph == 0 else 1
+            x_h, z_h = hip_position(model, start, par)
+            foot = p_a if lead == 0 else p_b2
+            eq.append(ca.vertcat(z_h - ell0 * ca.cos(theta[lead]), foot - x_h - ell0 * ca.sin(theta[lead])))
+        else:  # trailing leg lifted off at rest length: its length at the end of the previous DS
+            trail = 1 if ph == 1 else 0
+            prev = xl.take(w, f"X{ph - 1}")[:, -1]
+            par_ds = ca.vertcat(P["mass_kg"], ell0, P["hip_offset_m"], P["vp_ds_m"], P["inertia_kg_m2"], P["g"])
+            length = leg_function(model, "AB", config.psi)(prev, phase_feet[ph - 1], par_ds)[1]
+            eq.append(length[trail] - ell0)
+        if ph > 0:  # continuity from the previous phase's end
+            prev = xl.take(w, f"X{ph - 1}")[:, -1]
+            keep = [i for i in range(nx) if not (varying and ph == 2 and i == k_idx + 1)]
+            eq.append(start[keep] - prev[keep])
+        t0 = t0 + durations[ph]
+
+    g_eq = ca.vertcat(*eq)
+    n_eq = g_eq.shape[0]
+    g_sum = ca.sum1(durations)
+    g_ineq = ca.vertcat(*ineq)
+    g = ca.vertcat(g_eq, g_sum, g_ineq)
+    lbg = np.concatenate([np.zeros(n_eq), [0.0], np.full(g_ineq.shape[0], -np.inf)])
+    ubg = np.concatenate([np.zeros(n_eq), [0.0], np.zeros(g_ineq.shape[0])])
+    objective = P["objective_scale"] * cost + (P["kdot_penalty"] * penalty if varying else 0)
+
+    opts: dict[str, Any] = {
+        "print_time": False,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": config.max_iter,
+        "ipopt.tol": config.tol,
+        "ipopt.linear_solver": "mumps",
+        "ipopt.hessian_approximation": config.hessian,
+    }
+    solver = ca.nlpsol(f"fit_{model}_{config.stiffness}", "ipopt", {"x": w, "p": p, "f": objective, "g": g}, opts)
+    outputs = ca.Function("fit_outputs", [w, p], [ca.horzcat(*times), ca.horzcat(*ref), cost])
+    return CollocationNlp(
+        config=config, solver=solver, x=xl, p=pl, g_bounds=(lbg, ubg), g_sum_index=n_eq,
+        build_time_s=time.perf_counter() - t_start, outputs=outputs,
+    )

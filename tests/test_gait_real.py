@@ -1,0 +1,159 @@
+"""The gait pipeline on the real recordings in ../shared/data: events, windows, averaged cycles, CoM, belt speed."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import shared_data
+
+from gaitmodels.constants import G
+from gaitmodels.errors import InvalidParameterError, MissingDataError
+from gaitmodels.gait.averaging import average_cycle
+from gaitmodels.gait.cycles import detect_gait_events, estimate_mass, mass_from_force
+from gaitmodels.io import read_trial
+
+
+def with_mass(trial, mass, leg=None):
+    return trial.with_subject(replace(trial.subject, mass_kg=mass, leg_length_m=leg or trial.subject.leg_length_m))
+
+
+@pytest.fixture(scope="module")
+def camargo():
+    trial = with_mass(read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot")), 74.8, 0.95)
+    return trial, detect_gait_events(trial)
+
+
+@pytest.fixture(scope="module")
+def gait2354():
+    trial = with_mass(read_trial(shared_data("opensim_gait2354", "subject01_walk1.trc")), 72.6)
+    return trial, detect_gait_events(trial)
+
+
+def test_camargo_speed_plateaus_are_separate_windows(camargo):
+    trial, ev = camargo
+    strides = [w.mean_stride_s for w in ev.windows]
+    assert strides == pytest.approx([1.56, 1.01, 0.905, 1.24], abs=0.02)  # the plateaus of the data README
+    assert all(w.n_cycles >= 15 for w in ev.windows)
+    for w in ev.windows:  # a window is contiguous cycles, all near its mean stride time
+        d = np.array([ev.cycles[i].duration_s for i in w.cycle_indices])
+        assert np.all(np.diff(w.cycle_indices) == 1)
+        assert np.abs(d - np.median(d)).max() < 0.1 * np.median(d)
+    # windows do not overlap
+    assert all(a.end_s <= b.start_s + 1e-9 for a, b in zip(ev.windows[:-1], ev.windows[1:]))
+
+
+def test_camargo_default_window_is_the_longest_and_never_mixes(camargo):
+    trial, ev = camargo
+    avg = average_cycle(trial, events=ev)
+    longest = max(ev.windows, key=lambda w: w.n_cycles)
+    assert avg.window == longest and avg.n_cycles == longest.n_cycles
+    assert avg.duration_s == pytest.approx(longest.mean_stride_s)
+    assert 0.55 <= avg.duty_factor <= 0.65
+    ds = avg.phase_durations_s[[0, 2]] / avg.duration_s
+    assert np.all((ds >= 0.06) & (ds <= 0.15))
+    assert avg.phase_durations_s.sum() == pytest.approx(avg.duration_s)
+    first = average_cycle(trial, events=ev, window=0)
+    assert first.duration_s == pytest.approx(1.56, abs=0.02)
+    with pytest.raises(InvalidParameterError, match="window 9 does not exist"):
+        average_cycle(trial, events=ev, window=9)
+
+
+def test_camargo_mass_balance_and_grf_com(camargo):
+    trial, ev = camargo
+    est = mass_from_force(ev)
+    assert est is not None and est[1] >= 100
+    assert est[0] == pytest.approx(74.8, rel=0.05)  # README: the mean force corresponds to ~77 kg
+    avg = average_cycle(trial, events=ev)
+    assert avg.com_method == "grf"
+    assert avg.belt_speed.source == "centre of pressure"
+    assert 1.2 < avg.speed_m_s < 2.0
+    # CoM from GRF: the vertical excursion of walking (2–6 cm), mean height = the leg length given
+    assert 0.02 < np.ptp(avg.com_z.mean) < 0.06
+    assert np.mean(avg.com_z.mean) == pytest.approx(0.95, abs=1e-3)
+    # belt frame: x_hum = x_lab + v_belt t progresses at the belt speed
+    assert avg.com_x.mean[-1] / avg.duration_s == pytest.approx(avg.speed_m_s, rel=1e-3)
+    # Fourier fits reproduce the averaged CoM
+    assert np.abs(avg.com_fourier_z(avg.time) - avg.com_z.mean).max() < 5e-4
+    assert np.abs(avg.com_fourier_x(avg.time) - avg.com_x.mean).max() < 5e-4
+
+
+def test_gait2354_single_cycle_with_estimated_belt_speed(gait2354):
+    trial, ev = gait2354
+    assert trial.treadmill is True and trial.belt_speed_m_s is None
+    assert len(ev.cycles) == 1
+    c = ev.cycles[0]
+    assert c.start_s == pytest.approx(0.61, abs=0.01) and c.end_s == pytest.approx(1.84, abs=0.01)  # README
+    assert np.all(c.phase_durations_s > 0.1)
+    avg = average_cycle(trial, events=ev)
+    assert avg.com_method == "pelvis" and avg.belt_speed.source == "foot markers"
+    assert avg.speed_m_s == pytest.approx(1.13, abs=0.05)
+    assert 0.9 < np.mean(avg.com_z.mean) < 1.1  # pelvis height
+    # mean total vertical force over the whole cycle = body weight (both feet on the belts' plates)
+    est = mass_from_force(ev)
+    assert est[0] == pytest.approx(72.6, rel=0.02)
+
+
+def test_cop_belt_speed_is_biased_low(gait2354):
+    """The poorer COP estimate, measured against the foot-marker estimate on the same trial."""
+    from gaitmodels.gait import com
+
+    trial, ev = gait2354
+    c = ev.cycles[0]
+    ff = ev.foot_forces
+    right = com.belt_speed_from_cop(ff.time, ff.cop["right"][:, 0], [(c.events_s[1], c.events_s[2])])
+    markers = average_cycle(trial, events=ev).belt_speed.value_m_s
+    bias = right / markers - 1
+    assert -0.35 < bias < -0.15  # ≈ −25%: the COP rolls forward along the foot in stance
+
+
+@pytest.mark.parametrize(
+    ("folder", "name", "mass", "n_cycles"),
+    [
+        ("bmc_walk", "walk1.trc", 72.5, 2),
+        ("addbio_subject4", "walking4.trc", 62.6, 1),
+        ("c3d_gait", "Gait.c3d", 70.0, 1),
+    ],
+)
+def test_overground_cycles_mix_plate_and_marker_events(folder, name, mass, n_cycles):
+    trial = with_mass(read_trial(shared_data(folder, name)), mass)
+    ev = detect_gait_events(trial)
+    assert len(ev.cycles) == n_cycles
+    assert any(f.source == "kinematic" for f in ev.footfalls)  # stances off the plates
+    avg = average_cycle(trial, events=ev)
+    assert 0.55 <= avg.duty_factor <= 0.68
+    assert np.all(avg.phase_durations_s[[0, 2]] / avg.duration_s < 0.2)
+    assert 1.0 < avg.speed_m_s < 1.6
+    assert 0.85 < np.mean(avg.com_z.mean) < 1.1
+
+
+def test_feet_are_assigned_by_marker_events():
+    trial = with_mass(read_trial(shared_data("bmc_walk", "walk1.trc")), 72.5)
+    ev = detect_gait_events(trial)
+    plates = [(f.foot, f.source) for f in ev.footfalls if f.source != "kinematic"]
+    # heel markers: left lands on plate 6, right on 5, left on 3, right on 4
+    assert plates == [("left", "plate 6"), ("right", "plate 5"), ("left", "plate 3"), ("right", "plate 4")]
+
+
+def test_missing_mass_names_the_estimate():
+    trial = read_trial(shared_data("bmc_walk", "walk1.trc"))
+    assert trial.subject.mass_kg is None
+    est = estimate_mass(trial)
+    assert est is not None and est[0] == pytest.approx(72.5, abs=1.0)
+    with pytest.raises(MissingDataError, match=r"pass --mass 72\.\d"):
+        detect_gait_events(trial)
+
+
+def test_noisy_offset_baseline_single_foot_signal():
+    """gatk_vgrf: one foot, ~46 stances, baseline dipping to −23 N between stances."""
+    trial = read_trial(shared_data("gatk_vgrf", "example_vertical_grf.csv"))
+    from gaitmodels.gait.events import detect_stances
+
+    plate = trial.plates[0]
+    st = detect_stances(plate.time, plate.vertical, 70 * G)
+    assert 44 <= st.complete.sum() <= 47
+    stride = np.diff(st.touchdown_s[st.complete])
+    stance = (st.liftoff_s - st.touchdown_s)[st.complete]
+    assert np.median(stride) == pytest.approx(1.19, abs=0.05)
+    assert 0.6 < np.median(stance / np.median(stride)) < 0.7

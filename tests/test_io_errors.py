@@ -1,0 +1,184 @@
+"""Bad input → a specific GaitModelsError naming the file, the field and the fix; fuzzed files never crash."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from conftest import shared_data
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from gaitmodels.errors import DataFormatError, GaitModelsError, InvalidParameterError, UnitsError
+from gaitmodels.io import read_trial
+from gaitmodels.io.c3d import read_c3d
+from gaitmodels.io.forces import read_forces
+from gaitmodels.io.mot import read_mot
+from gaitmodels.io.trc import read_trc
+from gaitmodels.io.vgrf_csv import read_vgrf_csv
+from gaitmodels.io.wbds import read_subjects_table, read_wbds_forces, read_wbds_markers
+
+TRC = ("opensim_gait2354", "subject01_walk1.trc")
+
+
+def _copy(src: Path, dst: Path, transform=lambda t: t) -> Path:
+    dst.write_text(transform(src.read_text()))
+    return dst
+
+
+def test_empty_file(tmp_path):
+    p = tmp_path / "walk.trc"
+    p.write_text("")
+    with pytest.raises(DataFormatError, match=r"walk\.trc.*empty"):
+        read_trial(p)
+
+
+def test_truncated_trc_names_numframes(tmp_path):
+    lines = shared_data(*TRC).read_text().splitlines()
+    p = tmp_path / "cut.trc"
+    p.write_text("\n".join(lines[:60]) + "\n")
+    with pytest.raises(DataFormatError, match=r"cut\.trc.*NumFrames says 151.*cut off"):
+        read_trial(p)
+
+
+def test_truncated_mid_row(tmp_path):
+    text = shared_data("camargo_treadmill", "treadmill_01_01_grf.mot").read_text()[:20000]
+    p = tmp_path / "cut_grf.mot"
+    p.write_text(text.rsplit("\t", 5)[0])
+    with pytest.raises(DataFormatError, match=r"cut_grf\.mot.*(cut off|nRows)"):
+        read_trial(p)
+
+
+def test_comma_separated_trc(tmp_path):
+    p = _copy(shared_data(*TRC), tmp_path / "comma.trc", lambda t: t.replace("\t", ","))
+    with pytest.raises(DataFormatError, match=r"comma\.trc.*tab-separated.*','"):
+        read_trial(p)
+
+
+def test_unknown_format(tmp_path):
+    p = tmp_path / "notes.xyz"
+    p.write_text("hello world\nnothing here\n")
+    with pytest.raises(DataFormatError, match=r"notes\.xyz.*unknown format.*supported"):
+        read_trial(p)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(DataFormatError, match="no such file"):
+        read_trial(tmp_path / "absent.trc")
+
+
+def test_pelvis_900_m_is_a_units_error(tmp_path):
+    p = _copy(shared_data(*TRC), tmp_path / "units.trc", lambda t: t.replace("\tmm\t", "\tm\t", 1))
+    with pytest.raises(UnitsError, match=r"units\.trc.*pelvis.*1060 m.*units='mm'") as info:
+        read_trial(p)
+    assert "Units" in str(info.value) or "'m'" in str(info.value)
+    assert read_trial(p, units="mm").markers is not None  # the suggested fix works
+
+
+def test_wrong_vertical_axis_says_which_looks_vertical():
+    with pytest.raises(UnitsError, match=r"Y looks vertical.*vertical_axis='y'"):
+        read_trial(shared_data(*TRC), vertical_axis="z")
+    with pytest.raises(UnitsError, match=r"vertical_axis='y'"):
+        read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"), vertical_axis="z")
+
+
+def test_upside_down_forces(tmp_path):
+    with pytest.raises(UnitsError, match=r"mostly negative.*vertical_axis='\+y'"):
+        read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"), vertical_axis="-y")
+
+
+def test_cop_in_mm_declared_as_m():
+    with pytest.raises(UnitsError, match=r"centre of pressure.*units='mm'"):
+        read_trial(shared_data("bmc_walk", "walk1.forces"), units={"cop": "m"})
+
+
+def test_bad_number_names_file(tmp_path):
+    p = _copy(shared_data("addbio_subject4", "walking4_grf.mot"), tmp_path / "bad_grf.mot",
+              lambda t: t.replace("0.053828", "0.05x828", 1))  # fmt: skip
+    with pytest.raises(DataFormatError, match=r"bad_grf\.mot.*numbers"):
+        read_trial(p)
+
+
+def test_bad_arguments():
+    with pytest.raises(InvalidParameterError, match="forward"):
+        read_trial(shared_data(*TRC), forward="up")
+    with pytest.raises(InvalidParameterError, match="vertical axis"):
+        read_trial(shared_data(*TRC), forward="y")
+    with pytest.raises(InvalidParameterError, match="units="):
+        read_trial(shared_data(*TRC), units={"marker": "mm"})
+
+
+def test_forward_override():
+    t = read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"), forward="+z")
+    assert t.notes["forward"] == "given by forward= argument" and t.notes["source_axes"].endswith("forward +Z")
+
+
+def test_subjects_table_missing_row_and_bad_mass(tmp_path):
+    from gaitmodels.errors import MissingDataError
+
+    with pytest.raises(MissingDataError, match="no row for trial"):
+        read_trial(shared_data(*TRC), subjects_table=shared_data("wbds_format", "wbds_young_subjects.csv"))
+    p = tmp_path / "s.csv"
+    p.write_text("subject,mass_kg,leg_m\n1,-5,0.9\n")
+    with pytest.raises(DataFormatError, match=r"s\.csv.*mass_kg.*> 0"):
+        read_subjects_table(p)
+
+
+# ---- fuzz: truncated, mutated and random input may raise only GaitModelsError ----
+
+SEEDS = {
+    "trc": (("addbio_subject4", "walking1.trc"), read_trc),
+    "mot": (("addbio_subject4", "walking1_grf.mot"), read_mot),
+    "forces": (("bmc_walk", "walk2.forces"), read_forces),
+    "wbds_mkr": (("wbds_format", "WBDS01walkT05mkr_head.txt"), read_wbds_markers),
+    "wbds_grf": (("wbds_format", "WBDS01walkT05grf_head.txt"), read_wbds_forces),
+    "csv": (("gatk_vgrf", "example_vertical_grf.csv"), read_vgrf_csv),
+    "c3d": (("c3d_gait", "Gait.c3d"), read_c3d),
+}
+SUFFIX = {"trc": ".trc", "mot": "_grf.mot", "forces": ".forces", "wbds_mkr": "WBDS01walkT05mkr.txt",
+          "wbds_grf": "WBDS01walkT05grf.txt", "csv": ".csv", "c3d": ".c3d"}  # fmt: skip
+
+_edit = st.tuples(st.floats(0, 1), st.binary(min_size=0, max_size=8), st.integers(0, 8))
+_case = st.one_of(
+    st.tuples(st.just("truncate"), st.floats(0, 1), st.just([])),
+    st.tuples(st.just("mutate"), st.floats(0, 1), st.lists(_edit, min_size=1, max_size=6)),
+    st.tuples(st.just("random"), st.binary(max_size=600), st.just([])),
+    st.tuples(st.just("text"), st.text(max_size=300), st.just([])),
+)
+
+
+def _fuzzed(seed: bytes, case, *, keep_all: bool = False) -> bytes:
+    kind, arg, edits = case
+    if kind == "truncate":
+        return seed[: int(arg * len(seed))]
+    if kind == "random":
+        return arg
+    if kind == "text":
+        return seed[:400] + arg.encode("utf-8", "replace")
+    data = bytearray(seed if keep_all else seed[:30000])  # text seeds: keep the mutated files small and fast
+    for where, new, drop in edits:
+        i = int(where * len(data))
+        data[i : i + drop] = new
+    return bytes(data)
+
+
+@pytest.mark.parametrize("fmt", list(SEEDS))
+def test_fuzz_reader_raises_only_package_errors(fmt, tmp_path_factory):
+    parts, reader = SEEDS[fmt]
+    seed = shared_data(*parts).read_bytes()
+    folder = tmp_path_factory.mktemp(f"fuzz_{fmt}")
+    counter = iter(range(10**6))
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+    @given(case=_case)
+    def run(case):
+        name = SUFFIX[fmt] if fmt.startswith("wbds") else f"f{next(counter)}{SUFFIX[fmt]}"
+        path = folder / name
+        path.write_bytes(_fuzzed(seed, case, keep_all=fmt == "c3d"))
+        for call in (reader, read_trial):
+            try:
+                call(path)
+            except GaitModelsError:
+                pass
+
+    run()

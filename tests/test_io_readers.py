@@ -1,0 +1,169 @@
+"""Real recordings in ../shared/data load with lab axes (x forward, z up), SI units and exact WBDS parsing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import shared_data
+
+from gaitmodels.constants import G
+from gaitmodels.io import find_marker, read_subjects_table, read_trial
+from gaitmodels.io.mot import read_mot
+from gaitmodels.io.wbds import read_wbds_forces, read_wbds_markers
+
+
+def _pelvis(trial):
+    m = trial.markers
+    names = [n for c in ("RASI", "LASI", "RPSI", "LPSI", "SACR") if (n := find_marker(m, c))]
+    assert names, m.names
+    return np.nanmean(np.stack([m.positions[n] for n in names]), axis=0)
+
+
+def _x_progress(p):
+    ok = np.isfinite(p[:, 0])
+    return p[ok, 0][-1] - p[ok, 0][0]
+
+
+@pytest.mark.parametrize(
+    ("parts", "height", "overground"),
+    [
+        (("addbio_subject4", "walking1.trc"), (0.92, 1.0), True),
+        (("addbio_subject4", "walking2.trc"), (0.92, 1.0), True),
+        (("addbio_subject4", "walking4.trc"), (0.92, 1.0), True),
+        (("bmc_walk", "walk1.trc"), (0.95, 1.1), True),
+        (("bmc_walk", "walk2.trc"), (0.95, 1.1), True),
+        (("c3d_gait", "Gait.c3d"), (0.85, 1.0), True),
+        (("opensim_gait2354", "subject01_walk1.trc"), (0.95, 1.1), False),
+        (("opensim_gait2354", "subject01_static.trc"), (0.95, 1.1), None),
+    ],
+)
+def test_marker_files_lab_frame(parts, height, overground):
+    trial = read_trial(shared_data(*parts))
+    p = _pelvis(trial)
+    assert height[0] < np.nanmedian(p[:, 2]) < height[1]
+    assert trial.treadmill is (None if overground is None else not overground)
+    if overground:  # walking direction detected: the pelvis progresses along +x, not sideways
+        assert _x_progress(p) > 1.0
+        assert abs(np.nanmedian(np.diff(p[:, 1]))) < abs(np.nanmedian(np.diff(p[:, 0])))
+    heel = trial.markers.positions[find_marker(trial.markers, "RHEE")]
+    assert 0.0 < np.nanmin(heel[:, 2]) < 0.12  # heel near the floor: z is up, metres
+
+
+def test_pair_either_file_and_forces_si():
+    a = read_trial(shared_data("addbio_subject4", "walking4.trc"))
+    b = read_trial(shared_data("addbio_subject4", "walking4_grf.mot"))
+    assert [f.name for f in a.files] == ["walking4.trc", "walking4_grf.mot"] == [f.name for f in b.files]
+    assert a.markers.names == b.markers.names and len(a.plates) == len(b.plates) == 2
+    plate = a.plates[0]
+    assert plate.rate_hz == pytest.approx(100.0)
+    loaded = plate.force[:, 2] > 50
+    assert np.all(np.isfinite(plate.cop[loaded])) and np.all(np.isnan(plate.cop[plate.force[:, 2] < 10]))
+    # COP of the stance lies under the feet: within 0.4 m of the heel markers' x range
+    heels = np.concatenate([a.markers.positions[find_marker(a.markers, c)][:, 0] for c in ("RHEE", "LHEE")])
+    assert np.nanmin(heels) - 0.4 < np.nanmedian(plate.cop[loaded, 0]) < np.nanmax(heels) + 0.4
+
+
+def test_opensim_treadmill_pair_mass_and_direction():
+    trial = read_trial(shared_data("opensim_gait2354", "subject01_walk1.trc"))
+    assert trial.treadmill is True and "feet" in trial.notes["forward"]
+    assert {p.name for p in trial.plates} == {"ground_force", "1_ground_force"}
+    total = sum(p.force[:, 2] for p in trial.plates)
+    assert np.mean(total) / G == pytest.approx(72.6, rel=0.05)
+    # heel markers move backward (−x) in stance on a treadmill
+    heel = trial.markers.positions[find_marker(trial.markers, "RHEE")]
+    low = heel[:, 2] < np.nanpercentile(heel[:, 2], 30)
+    assert np.median(np.gradient(heel[:, 0], trial.markers.time)[low]) < -0.5
+
+
+def test_camargo_forces_only_direction_and_weight():
+    trial = read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"))
+    assert trial.markers is None and len(trial.plates) == 2 and trial.treadmill is True
+    assert trial.notes["source_axes"] == "vertical +Y, forward -Z"  # camargo walks towards −Z
+    assert trial.duration_s == pytest.approx(143, abs=1)
+    total = trial.plates[0].force[:, 2] + trial.plates[1].force[:, 2]
+    assert np.mean(total) / G == pytest.approx(77.0, rel=0.03)
+    # braking (−x) in the first quarter of a stance, propulsion (+x) in the last
+    fz, fx = trial.plates[0].force[:, 2], trial.plates[0].force[:, 0]
+    on = np.flatnonzero(np.diff((fz > 100).astype(int)) == 1)[:20]
+    off = np.flatnonzero(np.diff((fz > 100).astype(int)) == -1)
+    a, b = on[5], off[off > on[5]][0]
+    q = (b - a) // 4
+    assert fx[a : a + q].mean() < 0 < fx[b - q : b].mean()
+    assert trial.plates[0].free_moment is not None
+
+
+def test_bmc_plates_and_unloaded_cop():
+    trial = read_trial(shared_data("bmc_walk", "walk1.forces"))
+    assert trial.files[0].name == "walk1.trc" and len(trial.plates) == 7
+    assert all(p.rate_hz == 450.0 for p in trial.plates)
+    unloaded = trial.plates[0].force[:, 2] == 0
+    assert unloaded.any() and np.all(np.isnan(trial.plates[0].cop[unloaded]))
+    peak = max(np.max(p.force[:, 2]) for p in trial.plates)
+    assert 500 < peak < 1500  # N
+
+
+def test_c3d_gaps_are_nan_and_platforms():
+    trial = read_trial(shared_data("c3d_gait", "Gait.c3d"))
+    rasi = trial.markers.positions["RASI"]
+    missing = np.isnan(rasi).all(axis=1)
+    assert 0.5 < missing.mean() < 0.7 and not np.any(rasi == 0)
+    assert "R.Knee.Medial" in trial.markers.names and find_marker(trial.markers, "RKNM") == "R.Knee.Medial"
+    assert len(trial.plates) == 2 and trial.plates[0].rate_hz == 1000.0
+    assert 600 < np.max(trial.plates[0].force[:, 2]) < 1100
+
+
+def test_gatk_csv_keeps_negative_baseline():
+    trial = read_trial(shared_data("gatk_vgrf", "example_vertical_grf.csv"))
+    fz = trial.plates[0].force[:, 2]
+    assert trial.plates[0].rate_hz == pytest.approx(100, rel=0.01)
+    assert fz.min() < -15 and fz.max() > 500
+    assert trial.duration_s == pytest.approx(55.6, abs=0.2)
+    assert np.isnan(trial.plates[0].force[:, :2]).all()
+    assert trial.plates[0].time[0] == pytest.approx(534.133513)
+
+
+def test_camargo_mot_columns_by_name():
+    rec = read_mot(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"))
+    p = rec.plates[0]
+    assert p.time.size == 28611 and p.force[0].tolist() == [-7.22787, 354.291, 3.25202]
+    assert p.cop[0].tolist() == [0.693603, 0.0, -0.837122] and p.moment[0].tolist() == [296.48, 14.0823, -151.008]
+
+
+# ---- WBDS excerpts: exact values ----
+
+
+def test_wbds_markers_exact():
+    rec = read_wbds_markers(shared_data("wbds_format", "WBDS01walkT05mkr_head.txt"))
+    m = rec.markers
+    assert m.time.tolist() == [0.0, 0.007, 0.027] and m.rate_hz == 150.0 and rec.treadmill is True
+    assert len(m.positions) == 22 and list(m.positions)[:2] == ["R.ASIS", "L.ASIS"]
+    assert m.positions["R.ASIS"][0].tolist() == pytest.approx([2.40098, 0.956231, 1.35077], abs=1e-12)
+    assert np.isnan(m.positions["R.ASIS"][2]).all() and not np.isnan(m.positions["L.ASIS"][2]).any()
+    assert m.positions["L.MT5"][2].tolist() == pytest.approx([2.29534, 0.0923854, 1.07837], abs=1e-12)
+
+
+def test_wbds_forces_exact_sample_index_time():
+    rec = read_wbds_forces(shared_data("wbds_format", "WBDS01walkT05grf_head.txt"))
+    p1, p2 = rec.plates
+    assert p1.time.tolist() == pytest.approx([i / 300 for i in range(8)])
+    assert p1.rate_hz == 300.0
+    assert p1.force[0].tolist() == [0.0, 0.0, 0.0] and np.signbit(p1.force[0]).all()  # "-0" tokens
+    assert p1.force[6].tolist() == [-4.88, -15.87, -3.74]
+    assert p2.cop[0].tolist() == pytest.approx([2.40083, 0.0, 1.26501])
+    assert p2.moment[0].tolist() == pytest.approx([0.0, 17.6345, 0.0])  # Ty 17634.5 N·mm about Y
+
+
+def test_wbds_trial_with_subjects_table():
+    table = shared_data("wbds_format", "wbds_young_subjects.csv")
+    trial = read_trial(shared_data("wbds_format", "WBDS01walkT05grf_head.txt"), subjects_table=table)
+    assert trial.subject.mass_kg == 74.3 and trial.subject.leg_length_m == 0.89
+    assert trial.belt_speed_m_s == 1.21 and trial.treadmill is True
+    assert trial.subject.sources["mass_kg"].endswith("wbds_young_subjects.csv")
+    assert [f.name for f in trial.files] == [
+        "WBDS01walkT05mkr_head.txt", "WBDS01walkT05grf_head.txt", "wbds_young_subjects.csv",
+    ]  # fmt: skip
+    # lab frame: Y-up file → z up; plate 2 loaded (558 N) with COP at the file's 2.40 m, 1.27 m
+    assert trial.plates[1].force[0, 2] == pytest.approx(558.01)
+    assert np.isnan(trial.plates[0].cop[0]).all()  # unloaded plate: parked COP → NaN
+    subjects = read_subjects_table(table)
+    assert len(subjects) == 24 and subjects["WBDS24"].mass_kg == 69.55
