@@ -155,6 +155,7 @@ def register(app: typer.Typer) -> None:
         com: Annotated[ComChoice, typer.Option("--com", help="CoM method.")] = ComChoice.auto,
         belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed [m/s].")] = None,
         min_cycles: Annotated[int, typer.Option("--min-cycles", help="Fewest cycles of a steady window.")] = 12,
+        require: Annotated[int, typer.Option("--require", help="Fewest cycles the average must hold.")] = 1,
         out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet and PNG here.")] = None,
         json: JsonOpt = False,
     ) -> None:
@@ -165,7 +166,8 @@ def register(app: typer.Typer) -> None:
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects)
         opt = CycleOptions(min_cycles=min_cycles)
         ev = detect_gait_events(trial, opt)
-        avg = average_cycle(trial, options=opt, events=ev, window=window, com=com.value, belt_speed_m_s=belt_speed)
+        avg = average_cycle(trial, options=opt, events=ev, window=window, com=com.value, belt_speed_m_s=belt_speed,
+                           required_cycles=require)
         summary = avg.summary() | {"windows": [w.to_dict() for w in ev.windows]}
         if out is not None:
             from gaitmodels.report.figures import plot_average_cycle

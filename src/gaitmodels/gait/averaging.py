@@ -198,6 +198,7 @@ def average_cycle(
     com_height_m: float | None = None,
     n_points: int = 1001,
     max_gap_s: float = 0.1,
+    required_cycles: int = 1,
 ) -> AverageCycle:
     """Average the cycles of one steady-state window of ``trial``.
 
@@ -219,6 +220,8 @@ def average_cycle(
         Samples of the normalised cycle.
     max_gap_s : float
         Longest marker gap bridged by a spline [s].
+    required_cycles : int
+        Fewest cycles the average must hold (:class:`InsufficientDataError` otherwise).
     """
     opt = options or CycleOptions()
     ev = events or detect_gait_events(trial, opt)
@@ -324,6 +327,11 @@ def average_cycle(
         raise InsufficientDataError(f"{label}: no cycle has the CoM over its whole duration")
     cycles = [c for c, k in zip(cycles, keep) if k]
     comx, comz = comx[keep], comz[keep]
+    if len(cycles) < required_cycles:
+        raise InsufficientDataError(
+            f"{label}: {len(cycles)} usable gait cycle(s) in window {window}, fewer than the {required_cycles} "
+            "required; record a longer trial, pick another window (--window), or lower the requirement (--require)"
+        )
 
     durations = np.array([c.duration_s for c in cycles])
     phases = np.array([c.phase_durations_s for c in cycles])

@@ -188,6 +188,11 @@ def detect_footfalls(
             f"(threshold {0.01 * body_weight_n:.1f} N = 1% of body weight). Check the mass, the vertical axis, "
             "and that the file holds walking"
         )
+    if not any(np.isfinite(td) and np.isfinite(lo) for _, td, lo, _, _ in found):
+        raise InsufficientDataError(
+            f"{trial.source}: no complete gait cycle — the vertical force never goes from unloaded to loaded and back "
+            f"on any plate (standing, or no walking in this signal?)"
+        )
     # Unassigned stances: left of the walking line (larger y) is the left foot.
     lateral = np.array([f[4][1] for f in found])
     if any(f[3] is None for f in found):

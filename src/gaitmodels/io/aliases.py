@@ -29,15 +29,9 @@ from gaitmodels.trial import Markers
 __all__ = ["DEFAULT_ALIASES", "find_marker", "get_marker", "merge_aliases", "normalise"]
 
 
-def _both(right: Sequence[str]) -> dict[str, tuple[str, ...]]:
-    """Right-side names ``R*``/``r*`` → the same entry for the left side (``R`` ↔ ``L`` in first letter)."""
-    out = {}
-    for side, letter in (("R", "r"), ("L", "l")):
-        names = []
-        for n in right:
-            names.append(letter + n[1:] if n[0] in "rR" else n)
-        out[side] = tuple(names)
-    return out
+def _left(right: Sequence[str]) -> tuple[str, ...]:
+    """Right-side names → left-side names (first letter ``R``/``r`` → ``L``/``l``)."""
+    return tuple({"R": "L", "r": "l"}.get(n[0], n[0]) + n[1:] for n in right)
 
 
 # Right-side entries; the left entries are derived (first letter r → l). Order = preference.
@@ -62,9 +56,8 @@ _RIGHT: dict[str, tuple[str, ...]] = {
 def _build() -> Mapping[str, tuple[str, ...]]:
     table: dict[str, tuple[str, ...]] = {}
     for key, right in _RIGHT.items():
-        sides = _both(right)
-        for side in ("R", "L"):
-            table[side + key] = sides[side]
+        table["R" + key] = right
+        table["L" + key] = _left(right)
     table["SACR"] = ("SACR", "SACRUM", "V.Sacral", "VSAC", "VSACRAL", "S1", "MPSI")
     table["C7"] = ("C7", "CV7", "VC7")
     return MappingProxyType(table)

@@ -6,7 +6,8 @@ negative residual (ezc3d gives NaN) or exactly (0, 0, 0) are missing → NaN, ne
 entry when that is unique, else ``<label>_2``; the rename is noted. Force platforms: force [N], centre of pressure
 and the moment ``Tz`` (free moment vector) as ezc3d computes them in the lab frame, in the file's units.
 
-ezc3d can hang or crash on corrupt files, so the header and the parameter-section chain are validated in Python
+ezc3d can hang or crash on corrupt files, so it runs in a child process (a crash or hang becomes a
+DataFormatError), and the header and the parameter-section chain are validated in Python
 first (:func:`_validate`); anything inconsistent is a :class:`~gaitmodels.errors.DataFormatError`.
 """
 
@@ -111,6 +112,72 @@ def _validate(path: Path, data: bytes) -> None:
                   "than the file holds")
 
 
+_TIMEOUT_S = 60.0
+
+
+def _ezc3d_child(path: str, conn) -> None:  # pragma: no cover - runs in the child process
+    """Read with ezc3d and send plain arrays and strings back (ezc3d objects do not pickle)."""
+    try:
+        import ezc3d
+
+        note = ""
+        try:
+            c = ezc3d.c3d(path, extract_forceplat_data=True)
+        except Exception as exc:  # noqa: BLE001 - the C++ binding raises many types
+            c = ezc3d.c3d(path)
+            note = f"force platforms could not be extracted ({exc}); markers only"
+        point = {k: {"value": v["value"]} for k, v in c["parameters"]["POINT"].items()
+                 if isinstance(v, dict) and "value" in v}
+        platforms = [
+            {"force": np.asarray(fp["force"]), "center_of_pressure": np.asarray(fp["center_of_pressure"]),
+             "Tz": np.asarray(fp["Tz"]), "unit_position": str(fp.get("unit_position", "mm")),
+             "unit_moment": str(fp.get("unit_moment", "Nmm")), "unit_force": str(fp.get("unit_force", "N"))}
+            for fp in c["data"].get("platform", [])
+        ]
+        conn.send(("ok", {
+            "parameters": {"POINT": point}, "note": note, "platforms": platforms,
+            "point_rate": float(c["header"]["points"]["frame_rate"]),
+            "analog_rate": float(c["header"]["analogs"]["frame_rate"]),
+            "points": np.asarray(c["data"]["points"]),
+            "residuals": np.asarray(c["data"]["meta_points"]["residuals"]),
+        }))
+    except Exception as exc:  # noqa: BLE001
+        conn.send(("error", str(exc)))
+    finally:
+        conn.close()
+
+
+def _read_isolated(path: Path) -> dict:
+    """Run ezc3d in a child process: on some corrupt files it segfaults or hangs, which must not take the
+    caller (or a whole study) down with it. A crash or a hang becomes a :class:`DataFormatError`."""
+    import multiprocessing as mp
+    import sys
+
+    ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+    receiver, sender = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_ezc3d_child, args=(str(path), sender), daemon=True)
+    proc.start()
+    sender.close()
+    try:
+        if not receiver.poll(_TIMEOUT_S):
+            raise DataFormatError(f"{path}: ezc3d did not finish reading within {_TIMEOUT_S:.0f} s; the C3D file "
+                                  "is probably corrupt — re-export it")
+        try:
+            status, payload = receiver.recv()
+        except EOFError:
+            proc.join(5)
+            raise DataFormatError(f"{path}: ezc3d crashed reading this C3D file (exit code {proc.exitcode}); the "
+                                  "file is corrupt — re-export it") from None
+    finally:
+        receiver.close()
+        if proc.is_alive():
+            proc.kill()
+        proc.join(5)
+    if status != "ok":
+        raise DataFormatError(f"{path}: ezc3d cannot read this C3D file ({payload}); it is corrupt")
+    return payload
+
+
 def _value(params: dict, group: str, name: str, default=None):
     try:
         return params[group][name]["value"]
@@ -161,23 +228,16 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> RawRecording:
     if not raw:
         raise DataFormatError(f"{path}: the file is empty; re-export the recording")
     _validate(path, raw)
-    import ezc3d
-
+    c = _read_isolated(path)
     notes: dict[str, str] = {}
-    try:
-        c = ezc3d.c3d(str(path), extract_forceplat_data=True)
-    except Exception as exc:  # noqa: BLE001 - the C++ binding raises many types
-        try:
-            c = ezc3d.c3d(str(path))
-        except Exception as exc2:  # noqa: BLE001
-            raise DataFormatError(f"{path}: ezc3d cannot read this C3D file ({exc2}); it is corrupt") from exc2
-        notes["c3d_platforms"] = f"force platforms could not be extracted ({exc}); markers only"
+    if c["note"]:
+        notes["c3d_platforms"] = c["note"]
     params = c["parameters"]
-    points = np.asarray(c["data"]["points"], dtype=float)
+    points = np.asarray(c["points"], dtype=float)
     n_points, n_frames = (points.shape[1], points.shape[2]) if points.ndim == 3 else (0, 0)
     markers = None
     if n_points and n_frames >= 2:
-        rate = float(c["header"]["points"]["frame_rate"])
+        rate = c["point_rate"]
         if not np.isfinite(rate) or rate <= 0:
             raise DataFormatError(f"{path}: POINT rate {rate} Hz is not a positive rate")
         unit_field = str((_value(params, "POINT", "UNITS", ["mm"]) or ["mm"])[0]).strip()
@@ -188,17 +248,17 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> RawRecording:
         if renamed:
             notes["c3d_labels"] = "duplicate labels renamed: " + ", ".join(renamed)
         xyz = points[:3].transpose(1, 2, 0) * scale  # (points, frames, 3)
-        residual = np.asarray(c["data"]["meta_points"]["residuals"], dtype=float)[0]
+        residual = np.asarray(c["residuals"], dtype=float)[0]
         missing = (residual < 0) | np.all(xyz == 0, axis=2)
         xyz[missing] = np.nan
         time = np.arange(n_frames) / rate
         markers = RawMarkers(time, {lab: xyz[i] for i, lab in enumerate(labels)}, rate, unit)
     plates = []
-    for k, fp in enumerate(c["data"].get("platform", []), start=1):
+    for k, fp in enumerate(c["platforms"], start=1):
         force = np.asarray(fp["force"], dtype=float).T
         if force.shape[0] < 2:
             continue
-        rate = float(c["header"]["analogs"]["frame_rate"])
+        rate = c["analog_rate"]
         pscale = length_scale(str(fp.get("unit_position", "mm")), path=path, field=f"platform {k} position unit")
         mscale = _MOMENT_UNITS.get(str(fp.get("unit_moment", "Nmm")).strip().lower(), 1e-3)
         fscale = 1e3 if str(fp.get("unit_force", "N")).strip().lower() == "kn" else 1.0

@@ -29,8 +29,8 @@ def plot_average_cycle(avg: AverageCycle, path: Path, *, title: str | None = Non
         (axes[1], avg.com_z, avg.com_fourier_z(t), "CoM height [m]"),
     ):
         mean = ms.mean - (trend if ax is axes[0] else 0.0)
-        ax.fill_between(t, mean - ms.sd, mean + ms.sd, color="C0", alpha=0.25, lw=0, label="human ± SD")
-        ax.plot(t, mean, color="C0", lw=1.5, label="human mean")
+        ax.fill_between(t, mean - ms.sd, mean + ms.sd, color="C0", alpha=0.25, lw=0, label="recording ± SD")
+        ax.plot(t, mean, color="C0", lw=1.5, label="recording mean")
         ax.plot(t, fit, color="k", lw=0.8, ls=":", label="Fourier fit")
         ax.set_ylabel(label)
         _phase_lines(ax, avg)

@@ -124,7 +124,10 @@ class _Layout:
 
     def put(self, vector: np.ndarray, name: str, value: Any) -> None:
         start, (rows, cols) = self.blocks[name]
-        vector[start : start + rows * cols] = np.broadcast_to(np.asarray(value, float), (rows, cols)).ravel(order="F")
+        value = np.asarray(value, float)
+        if value.ndim == 1 and cols == 1:
+            value = value[:, None]
+        vector[start : start + rows * cols] = np.broadcast_to(value, (rows, cols)).ravel(order="F")
 
     def get(self, vector: np.ndarray, name: str) -> np.ndarray:
         start, (rows, cols) = self.blocks[name]
@@ -152,9 +155,13 @@ class CollocationNlp:
 
 
 def _fourier(coef: Any, t: Any, n: int, omega: Any) -> Any:
+    """a0 + c1·t + Σ a_i cos(iωt) + b_i sin(iωt) elementwise in t, harmonics by the angle-addition recurrence."""
+    c1, s1 = ca.cos(omega * t), ca.sin(omega * t)
+    c, s = c1, s1
     value = coef[0] + coef[1] * t
     for i in range(1, n + 1):
-        value = value + coef[1 + i] * ca.cos(i * omega * t) + coef[1 + n + i] * ca.sin(i * omega * t)
+        value = value + coef[1 + i] * c + coef[1 + n + i] * s
+        c, s = c * c1 - s * s1, s * c1 + c * s1
     return value
 
 
@@ -198,6 +205,13 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
     p_b1, p_a, p_b2 = feet[0], feet[1], feet[2]
     phase_feet = [ca.vertcat(p_a, p_b1), ca.vertcat(p_a, 0), ca.vertcat(p_a, p_b2), ca.vertcat(0, p_b2)]
     omega = 2 * np.pi / P["period_s"]
+    # one phase's collocation operator: slopes at the N·d points = X @ d_phase (X = start + points)
+    d_phase = np.zeros((n_el * d + 1, n_el * d))
+    for e in range(n_el):
+        d_phase[e * d : e * d + d + 1, e * d : e * d + d] = D[:, 1:]
+    d_phase = ca.DM(ca.sparsify(ca.DM(d_phase)))
+    tau_phase = ca.DM((np.arange(n_el)[:, None] + scheme.nodes[None, 1:]).ravel()[None, :])
+    b_phase = ca.DM(np.tile(b, n_el)[None, :])
     alpha = P["absolute_weighting"]
 
     eq: list[Any] = []
@@ -214,28 +228,22 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
         f_dyn = dynamics_function(model, support, config.psi)
         f_leg = leg_function(model, support, config.psi)
         h = durations[ph] / n_el
-        for e in range(n_el):
-            cols = X[:, e * d : e * d + d + 1]
-            if varying:
-                U = xl.take(w, f"U{ph}")
-                rate = [0, 0]
-                for row, leg in enumerate(STANCE[ph]):
-                    rate[leg] = U[row, e]
-                kdot = ca.vertcat(*rate)
-                penalty = penalty + h * ca.sumsqr(U[:, e])
-            else:
-                kdot = ca.DM.zeros(2)
-            slopes = ca.mtimes(cols, D[:, 1:])
-            for j in range(1, d + 1):
-                s = cols[:, j]
-                eq.append(slopes[:, j - 1] - h * f_dyn(s, kdot, phase_feet[ph], par))
-                t = t0 + h * (e + scheme.nodes[j])
-                y_ref = ca.vertcat(_fourier(P["fourier_x"], t, config.n_harmonics, omega),
-                                   _fourier(P["fourier_z"], t, config.n_harmonics, omega))
-                weight = b[j - 1] * (alpha * h + (1 - alpha) / n_el)
-                cost = cost + weight * ca.sumsqr(s[:2] - y_ref)
-                times.append(t)
-                ref.append(y_ref)
+        if varying:  # k̇ per element, repeated over its d points; 0 for a swing leg
+            U = xl.take(w, f"U{ph}")
+            rows = [U[STANCE[ph].index(leg), :] if leg in STANCE[ph] else ca.DM.zeros(1, n_el) for leg in (0, 1)]
+            kdot = ca.vertcat(*rows)[:, np.repeat(np.arange(n_el), d).tolist()]
+            penalty = penalty + h * ca.sumsqr(U)
+        else:
+            kdot = ca.DM.zeros(2, n_el * d)
+        points = X[:, 1:]
+        eq.append(ca.vec(ca.mtimes(X, d_phase) - h * f_dyn(points, kdot, phase_feet[ph], par)))
+        t = t0 + h * tau_phase
+        y_ref = ca.vertcat(_fourier(P["fourier_x"], t, config.n_harmonics, omega),
+                           _fourier(P["fourier_z"], t, config.n_harmonics, omega))
+        weight = b_phase * (alpha * h + (1 - alpha) / n_el)
+        cost = cost + ca.sum2(weight * ca.sum1((points[:2, :] - y_ref) ** 2))
+        times.append(t)
+        ref.append(y_ref)
         # no tension at every point of the phase (including its start)
         lengths = f_leg(X, phase_feet[ph], par)[1]
         for leg in STANCE[ph]:

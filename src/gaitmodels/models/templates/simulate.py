@@ -268,6 +268,36 @@ def _per_touchdown(value: float | Sequence[float] | None, name: str) -> Callable
     return pick
 
 
+class _BufferedFunction:
+    """Numeric evaluation of a ``casadi.Function`` through its buffer API (~100× less call overhead than
+    ``f(...)``); dense column inputs, outputs returned as fresh dense 1-D arrays (column-major)."""
+
+    def __init__(self, f: Any) -> None:
+        self._buffer, self._eval = f.buffer()
+        self._args = [np.zeros(f.numel_in(i)) for i in range(f.n_in())]
+        self._res = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+        self._scatter = []
+        for i in range(f.n_out()):
+            sp = f.sparsity_out(i)
+            rows, cols = sp.get_triplet()
+            self._scatter.append((sp.numel(), np.asarray(rows, int) + sp.size1() * np.asarray(cols, int)))
+        for i, a in enumerate(self._args):
+            self._buffer.set_arg(i, memoryview(a))
+        for i, r in enumerate(self._res):
+            self._buffer.set_res(i, memoryview(r))
+
+    def __call__(self, *args: Any) -> list[np.ndarray]:
+        for slot, value in zip(self._args, args):
+            slot[:] = np.ravel(value)
+        self._eval()
+        out = []
+        for (size, index), res in zip(self._scatter, self._res):
+            dense = np.zeros(size)
+            dense[index] = res
+            out.append(dense)
+        return out
+
+
 def _event(fun: Callable[[float, np.ndarray], float], direction: float) -> Callable[[float, np.ndarray], float]:
     fun.terminal = True  # type: ignore[attr-defined]
     fun.direction = direction  # type: ignore[attr-defined]
@@ -357,14 +387,14 @@ def simulate(
         stance = [i for i, leg in enumerate(LEGS) if leg in support]
         par = params.vector(support)
         feet_eval = np.nan_to_num(feet_now)
-        f_dyn = dynamics_function(model, support, psi)
-        f_leg = leg_function(model, support, psi)
+        f_dyn = _BufferedFunction(dynamics_function(model, support, psi))
+        f_leg = _BufferedFunction(leg_function(model, support, psi))
         theta_td = abs(angle_at(n_touchdowns)) if support != "AB" else 0.0
 
         def rhs(tt: float, yy: np.ndarray, f_dyn: Any = f_dyn, par: np.ndarray = par,
                 fe: np.ndarray = feet_eval) -> Any:
             rate = zero_rate if stiffness_rate is None else np.asarray(stiffness_rate(tt), dtype=float)
-            return np.asarray(f_dyn(yy, rate, fe, par)).ravel()
+            return f_dyn(yy, rate, fe, par)[0]
 
         def legs_at(yy: np.ndarray, f_leg: Any = f_leg, par: np.ndarray = par, fe: np.ndarray = feet_eval) -> Any:
             return f_leg(yy, fe, par)

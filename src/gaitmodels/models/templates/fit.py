@@ -1,0 +1,733 @@
+"""Fitting the B-SLIP and VPP templates to an averaged human gait cycle (Kelly & Wensing 2024, §2.4–2.5).
+
+:class:`FitTarget` holds what the fit needs from the data (human CoM Fourier fits, cycle and phase durations, mass,
+leg length, per-foot vertical GRF for scoring); :func:`fit_template` solves the direct-collocation NLP of
+:mod:`.nlp` (one cached IPOPT solver per configuration, the data as NLP parameters) and returns a
+:class:`TemplateFit`: the optimised trajectories, k(t), model GRF, the metrics ε_C, ε_G, ε_tp of
+:mod:`gaitmodels.metrics` (SPEC_NOTES §3.3 item 11), a forward re-simulation of the optimised controls with
+:func:`~.simulate.simulate` (scipy ``solve_ivp``) and physical checks. :func:`fit_variants` runs the four
+variants, seeding each varying fit from its constant twin.
+
+Decisions where the paper is silent (documented, SPEC_NOTES §3.3/§5):
+
+- durations within ±``duration_tolerance_s`` (0.02 s, the authors' code) of the human ones, summing exactly to
+  the measured cycle time;
+- bounds from the authors' code: θ_TD ∈ [5°, 45°], ℓ0 = leg length ± 0.4 m, ẋ = mean speed ± 0.5 m/s, trunk
+  angle −5°…10° and rate ±100°/s (VPP); ż is bounded ±1 m/s (authors ±0.5) and ≤ −1 mm/s at the start of DS;
+- k̇ ∈ ±100 kN/m/s in every phase (the paper; the authors' code used ±500 in DS);
+- retries: while the objective exceeds ``retry_threshold`` (1e-4, paper) up to ``max_retries`` (4) further
+  attempts; an attempt that did not converge is re-seeded from its own result (the paper), one that converged
+  above the threshold from the data guess with another stiffness guess (re-solving from a converged point would
+  return the same point); the best converged attempt is kept;
+- initial guess from the data: CoM position and velocity from the Fourier fits; ℓ0 from the no-slip stance
+  geometry ``x(t_LO) − x(t_TD) = √(ℓ0² − z_h,TD²) + √(ℓ0² − z_h,LO²)`` of both legs (the pelvis CoM can sit
+  above the measured leg length); θ_TD and the feet from the same geometry; k = m g / (vertical CoM range + 3 cm);
+  k̇ = 0; VPP trunk 0.05 rad;
+- the objective is scaled internally by ``1e4/(T L²)`` (order one); the reported objective is unscaled.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import brentq
+
+from gaitmodels.constants import G
+from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
+from gaitmodels.gait.fourier import FourierSeries, fit_fourier
+from gaitmodels.metrics import com_error, grf_error, timing_error
+from gaitmodels.models.templates.dynamics import KN, STATE_NAMES, TemplateParams, leg_function
+from gaitmodels.models.templates.nlp import PHASES, STANCE, SUPPORT, CollocationNlp, NlpConfig, build_solver
+from gaitmodels.models.templates.simulate import PiecewiseRate, simulate
+
+K_BOUNDS_KN_PER_M = (5.0, 50.0)
+KDOT_BOUND_KN_PER_M_S = 100.0
+THETA_BOUNDS_RAD = (np.deg2rad(5.0), np.deg2rad(45.0))
+TRUNK_BOUNDS_RAD = (np.deg2rad(-5.0), np.deg2rad(10.0))
+TRUNK_RATE_BOUND_RAD_S = np.deg2rad(100.0)
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass(frozen=True)
+class FitTarget:
+    """The human data a template fit needs (one averaged gait cycle from heel strike of foot A).
+
+    Attributes
+    ----------
+    com_fourier_x : FourierSeries
+        Fore-aft CoM [m] vs time since heel strike [s]: linear + 8 harmonics (belt frame on a treadmill).
+    com_fourier_z : FourierSeries
+        Vertical CoM [m] (absolute height), 8 harmonics.
+    cycle_time_s : float
+    phase_durations_s : (4,) array (DS1, SS1, DS2, SS2) [s]
+    mass_kg, leg_length_m : float
+    speed_m_s : float
+        Mean walking speed (belt speed on a treadmill).
+    belt_speed_m_s : float or None
+    force_time_s : (m,) array or None
+        Times of the measured per-foot vertical GRF, 0 … cycle_time_s.
+    force_z_n, force_z_sd_n : (m, 2) arrays or None
+        Mean and SD of the measured vertical GRF, columns (foot A = lead foot, foot B).
+    com_time_s, com_mean_m, com_sd_m : arrays or None
+        The averaged CoM samples (n,) and (n, 2) (x, z) mean ± SD, for figures.
+    label : str
+    notes : tuple of str
+    """
+
+    com_fourier_x: FourierSeries
+    com_fourier_z: FourierSeries
+    cycle_time_s: float
+    phase_durations_s: np.ndarray
+    mass_kg: float
+    leg_length_m: float
+    speed_m_s: float
+    belt_speed_m_s: float | None = None
+    force_time_s: np.ndarray | None = None
+    force_z_n: np.ndarray | None = None
+    force_z_sd_n: np.ndarray | None = None
+    com_time_s: np.ndarray | None = None
+    com_mean_m: np.ndarray | None = None
+    com_sd_m: np.ndarray | None = None
+    label: str = ""
+    notes: tuple[str, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        lab = self.label or "fit target"
+        for name, unit, flag in (("mass_kg", "kg", "--mass"), ("leg_length_m", "m", "--leg-length")):
+            value = getattr(self, name)
+            if value is None:
+                raise MissingDataError(f"{lab}: {name} is unknown; the template fit needs it (pass {flag})")
+            if not (np.isfinite(value) and value > 0):
+                raise InvalidParameterError(f"{lab}: {name} must be a positive number of {unit}, got {value!r}")
+        durations = np.asarray(self.phase_durations_s, dtype=float)
+        object.__setattr__(self, "phase_durations_s", durations)
+        if not 0.4 <= self.cycle_time_s <= 3.0:
+            raise InsufficientDataError(
+                f"{lab}: gait cycle of {self.cycle_time_s:.3f} s is outside 0.4–3 s; a template fit needs one full "
+                "walking cycle (heel strike to heel strike of the same foot)")
+        if durations.shape != (4,) or not np.all(np.isfinite(durations)):
+            raise InvalidParameterError(f"{lab}: need four finite phase durations (DS1, SS1, DS2, SS2)")
+        if durations[0] < 0.01 or durations[2] < 0.01:
+            raise InsufficientDataError(
+                f"{lab}: double support of {durations[0]:.3f}/{durations[2]:.3f} s — the walking templates need two "
+                "double-support phases (≥ 10 ms each); this cycle looks like running or mislabelled events")
+        if np.any(durations[[1, 3]] < 0.05):
+            raise InsufficientDataError(f"{lab}: single support shorter than 50 ms ({durations}); not walking")
+        if abs(durations.sum() - self.cycle_time_s) > 0.05 * self.cycle_time_s:
+            raise InvalidParameterError(
+                f"{lab}: phase durations sum to {durations.sum():.3f} s but the cycle lasts {self.cycle_time_s:.3f} s")
+        t = np.linspace(0.0, self.cycle_time_s, 501)
+        z_range = float(np.ptp(self.com_fourier_z(t)))
+        if z_range < 0.005 or z_range > 0.3:
+            raise InsufficientDataError(
+                f"{lab}: vertical CoM excursion {100 * z_range:.2f} cm is outside 0.5–30 cm; no walking template can "
+                "follow it (check the CoM source and units)")
+        if not 0.1 <= self.speed_m_s <= 4.0:
+            raise InsufficientDataError(
+                f"{lab}: mean walking speed {self.speed_m_s:.3f} m/s is outside 0.1–4 m/s; check the belt speed")
+
+    @property
+    def weight_n(self) -> float:
+        return self.mass_kg * G
+
+    @classmethod
+    def from_average_cycle(cls, avg: Any) -> FitTarget:
+        """From an :class:`~gaitmodels.gait.averaging.AverageCycle`; foot A = ``avg.lead_foot``.
+
+        Raises MissingDataError when the subject's mass or leg length is unknown.
+        """
+        label = str(avg.source)
+        for name, flag in (("mass_kg", "--mass"), ("leg_length_m", "--leg-length")):
+            if getattr(avg.subject, name) is None:
+                raise MissingDataError(f"{label}: subject {name} is unknown; the template fit needs it (pass {flag} "
+                                       "or a subjects table)")
+        feet = (avg.lead_foot, avg.other_foot)
+        has_force = all(f in avg.force_z for f in feet)
+        return cls(
+            com_fourier_x=avg.com_fourier_x, com_fourier_z=avg.com_fourier_z, cycle_time_s=float(avg.duration_s),
+            phase_durations_s=np.asarray(avg.phase_durations_s, float), mass_kg=float(avg.subject.mass_kg),
+            leg_length_m=float(avg.subject.leg_length_m), speed_m_s=float(avg.speed_m_s),
+            belt_speed_m_s=None if avg.belt_speed is None else avg.belt_speed.value_m_s,
+            force_time_s=avg.time if has_force else None,
+            force_z_n=np.column_stack([avg.force_z[f].mean for f in feet]) if has_force else None,
+            force_z_sd_n=np.column_stack([avg.force_z[f].sd for f in feet]) if has_force else None,
+            com_time_s=avg.time, com_mean_m=np.column_stack([avg.com_x.mean, avg.com_z.mean]),
+            com_sd_m=np.column_stack([avg.com_x.sd, avg.com_z.sd]), label=label,
+            notes=tuple(avg.notes) + ((f"foot A = {avg.lead_foot}",) if has_force else ("no per-foot force",)),
+        )
+
+    @classmethod
+    def from_recording(cls, rec: Any, *, n_points: int = 1001, leg_length_m: float | None = None) -> FitTarget:
+        """From a :class:`~.synthetic.SyntheticRecording`: fold its complete cycles (heel strikes of A in its events).
+
+        The CoM Fourier fits are least squares over every sample of the complete cycles (belt frame, linear + 8
+        harmonics fore-aft); the per-foot vertical force is resampled per cycle and averaged (mean ± SD).
+        ``leg_length_m`` defaults to the generating gait's rest length.
+        """
+        strikes = np.array([e.time_s for e in rec.events if e.leg == "A" and e.kind == "touchdown"])
+        if len(strikes) < 2:
+            raise InsufficientDataError("synthetic recording holds no complete gait cycle (two heel strikes of A)")
+        cycles, phases = [], []
+        for t0, t1 in zip(strikes[:-1], strikes[1:]):
+            inside = [e for e in rec.events if t0 < e.time_s < t1]
+            kinds = [(e.leg, e.kind) for e in inside]
+            if kinds == [("B", "liftoff"), ("B", "touchdown"), ("A", "liftoff")]:
+                marks = np.array([t0] + [e.time_s for e in inside] + [t1])
+                cycles.append((t0, t1))
+                phases.append(np.diff(marks))
+        if not cycles:
+            raise InsufficientDataError("synthetic recording: no cycle with the event order TD_A, LO_B, TD_B, LO_A")
+        period = float(np.mean([t1 - t0 for t0, t1 in cycles]))
+        start, end = cycles[0][0], cycles[-1][1]
+        sel = (rec.time_com_s >= start) & (rec.time_com_s <= end)
+        t = rec.time_com_s[sel] - start
+        x = rec.com[sel, 0] + rec.belt_speed_m_per_s * rec.time_com_s[sel]
+        fx = fit_fourier(t, x - x[0], period, 8, linear=True)
+        fz = fit_fourier(t, rec.com[sel, 1], period, 8)
+        grid = np.linspace(0.0, period, n_points)
+        forces = np.array([[np.interp(t0 + grid * (t1 - t0) / period, rec.time_force_s, rec.grf_z[:, k])
+                            for k in range(2)] for t0, t1 in cycles]).transpose(0, 2, 1)
+        sd = forces.std(axis=0, ddof=1) if len(cycles) > 1 else np.zeros_like(forces[0])
+        return cls(
+            com_fourier_x=fx, com_fourier_z=fz, cycle_time_s=period, phase_durations_s=np.mean(phases, axis=0),
+            mass_kg=rec.mass_kg, leg_length_m=rec.rest_length_m if leg_length_m is None else leg_length_m,
+            speed_m_s=float(fx.slope), belt_speed_m_s=rec.belt_speed_m_per_s or None,
+            force_time_s=grid, force_z_n=forces.mean(axis=0), force_z_sd_n=sd,
+            com_time_s=grid, com_mean_m=np.column_stack([fx(grid), fz(grid)]), com_sd_m=np.zeros((n_points, 2)),
+            label="synthetic recording", notes=(f"{len(cycles)} synthetic cycles",),
+        )
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """Settings of a template fit (defaults: Kelly & Wensing 2024 and the documented decisions above).
+
+    Attributes
+    ----------
+    n_elements, degree : Radau grid per phase (25 × 4).
+    duration_tolerance_s : δ, each phase within ±δ of the human duration (0.02 s, authors' code).
+    weighting : "absolute" (w_j = h·b_m, SPEC_NOTES §3.3 item 3) or "normalised" (b_m/N per phase, authors' code).
+    retry_threshold, max_retries : re-seeded attempts while the objective exceeds the threshold (1e-4, 4).
+    max_iter, tol : IPOPT settings per attempt.
+    kdot_penalty : optional weight of ∫k̇² dt (varying only, in the scaled objective); 0 = the paper.
+    hip_offset_m, vp_ds_m, vp_ss_m, inertia_kg_m2 : VPP presets (Table 1).
+    resim_tolerance_m : largest CoM deviation of the forward re-simulation accepted as agreement.
+    symbolic, hessian : "SX"/"exact" (fast); "MX"/"limited-memory" reproduce a naive configuration.
+    """
+
+    n_elements: int = 25
+    degree: int = 4
+    duration_tolerance_s: float = 0.02
+    weighting: str = "absolute"
+    retry_threshold: float = 1e-4
+    max_retries: int = 4
+    max_iter: int = 500
+    tol: float = 1e-8
+    kdot_penalty: float = 0.0
+    hip_offset_m: float = 0.1
+    vp_ds_m: float = 0.0
+    vp_ss_m: float = 0.25
+    inertia_kg_m2: float = 4.58
+    resim_tolerance_m: float = 0.005
+    symbolic: str = "SX"
+    hessian: str = "exact"
+
+    def __post_init__(self) -> None:
+        if self.weighting not in ("absolute", "normalised"):
+            raise InvalidParameterError(f"weighting must be 'absolute' or 'normalised', got {self.weighting!r}")
+        if not 0 < self.duration_tolerance_s < 0.5 or self.max_retries < 0 or self.kdot_penalty < 0:
+            raise InvalidParameterError("need 0 < duration_tolerance_s < 0.5 s, max_retries ≥ 0, kdot_penalty ≥ 0")
+
+    def nlp_config(self, model: str, stiffness: str) -> NlpConfig:
+        return NlpConfig(model=model, stiffness=stiffness, n_elements=self.n_elements, degree=self.degree,
+                         symbolic=self.symbolic, hessian=self.hessian, max_iter=self.max_iter, tol=self.tol)
+
+
+@dataclass(frozen=True)
+class TemplateFit:
+    """A template fit and its whole story. Leg arrays are (n, 2) with columns (A, B); n = 4·N·d + 1 points
+    (t = 0, then every collocation point; a phase's last point is its end).
+
+    Attributes
+    ----------
+    model, stiffness : the variant ("bslip"/"vpp", "constant"/"varying").
+    status : IPOPT return status of the kept attempt; success : converged and every check passed.
+    reasons : why it is not a success (empty when it is).
+    iterations : IPOPT iterations summed over attempts; attempts : number of solves.
+    build_time_s : solver construction time (0 when a cached solver was reused); solve_time_s : all attempts.
+    objective : Σ w_j ‖y_j − y_hum‖² of the kept attempt (m²·s with absolute weighting).
+    time_s, phase_index : (n,) absolute time since heel strike and phase (0..3 = DS1, SS1, DS2, SS2).
+    state : (n, n_state) model state (:data:`~.dynamics.STATE_NAMES`); com : (n, 2) CoM (x, z);
+    human_com : (n, 2) human Fourier CoM at the same times.
+    stiffness_kn_per_m, stiffness_rate_kn_per_m_s : (n, 2), NaN for a leg in swing.
+    grf_x, grf_z, leg_length : (n, 2) model forces [N] (0 in swing) and leg lengths (NaN in swing).
+    trunk_angle_rad : (n,) VPP trunk angle φ, None for the B-SLIP.
+    phase_durations_s, human_phase_durations_s : (4,).
+    touchdown_angles_rad : (θ_A at t = 0, θ_B at DS2), from the vertical.
+    feet_m : (p_B in DS1, p_A, p_B from DS2); rest_length_m : ℓ0.
+    eps_com, eps_grf, eps_timing_s : the metrics (ε_G NaN without a measured per-foot force).
+    resim_status, resim_max_deviation_m : forward re-simulation (solve_ivp) result and its largest CoM deviation
+        from the collocation solution over their common span; resim_phase_durations_s.
+    checks : name → bool.
+    """
+
+    model: str
+    stiffness: str
+    status: str
+    success: bool
+    reasons: tuple[str, ...]
+    iterations: int
+    attempts: int
+    build_time_s: float
+    solve_time_s: float
+    objective: float
+    time_s: np.ndarray
+    phase_index: np.ndarray
+    state: np.ndarray
+    com: np.ndarray
+    human_com: np.ndarray
+    stiffness_kn_per_m: np.ndarray
+    stiffness_rate_kn_per_m_s: np.ndarray
+    grf_x: np.ndarray
+    grf_z: np.ndarray
+    leg_length: np.ndarray
+    trunk_angle_rad: np.ndarray | None
+    phase_durations_s: np.ndarray
+    human_phase_durations_s: np.ndarray
+    touchdown_angles_rad: np.ndarray
+    feet_m: np.ndarray
+    rest_length_m: float
+    leg_length_m: float
+    mass_kg: float
+    eps_com: float
+    eps_grf: float
+    eps_timing_s: float
+    resim_status: str
+    resim_max_deviation_m: float
+    resim_phase_durations_s: np.ndarray
+    checks: dict[str, bool]
+    solution: np.ndarray = field(repr=False)
+
+    @property
+    def label(self) -> str:
+        return f"{'B-SLIP' if self.model == 'bslip' else 'VPP'} ({'C' if self.stiffness == 'constant' else 'V'})"
+
+    def stiffness_range_kn_per_m(self) -> tuple[float, float]:
+        return float(np.nanmin(self.stiffness_kn_per_m)), float(np.nanmax(self.stiffness_kn_per_m))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Scalars and short vectors (the ``gaitmodels fit --json`` payload)."""
+        k_min, k_max = self.stiffness_range_kn_per_m()
+        return {
+            "model": self.model, "stiffness": self.stiffness, "status": self.status, "success": self.success,
+            "reasons": list(self.reasons), "iterations": self.iterations, "attempts": self.attempts,
+            "solve_time_s": self.solve_time_s, "build_time_s": self.build_time_s, "objective": self.objective,
+            "eps_com": self.eps_com, "eps_grf": self.eps_grf, "eps_timing_s": self.eps_timing_s,
+            "stiffness_kn_per_m": {"min": k_min, "max": k_max}, "rest_length_m": self.rest_length_m,
+            "touchdown_angles_deg": np.rad2deg(self.touchdown_angles_rad).tolist(),
+            "phase_durations_s": self.phase_durations_s.tolist(),
+            "human_phase_durations_s": self.human_phase_durations_s.tolist(),
+            "feet_m": self.feet_m.tolist(),
+            "trunk_angle_deg": None if self.trunk_angle_rad is None else
+            {"min": float(np.rad2deg(self.trunk_angle_rad.min())), "max": float(np.rad2deg(self.trunk_angle_rad.max()))},
+            "resim_status": self.resim_status, "resim_max_deviation_m": self.resim_max_deviation_m,
+            "checks": dict(self.checks),
+        }
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """One row per point: time, phase, CoM (model, human), per-leg k, k̇, GRF, leg length (SI, k in kN/m)."""
+        cols: dict[str, Any] = {"time_s": self.time_s, "phase": np.array(PHASES)[self.phase_index],
+                                "com_x_m": self.com[:, 0], "com_z_m": self.com[:, 1],
+                                "human_com_x_m": self.human_com[:, 0], "human_com_z_m": self.human_com[:, 1]}
+        for i, leg in enumerate("AB"):
+            cols[f"stiffness_{leg}_kn_per_m"] = self.stiffness_kn_per_m[:, i]
+            cols[f"stiffness_rate_{leg}_kn_per_m_s"] = self.stiffness_rate_kn_per_m_s[:, i]
+            cols[f"grf_{leg}_x_n"] = self.grf_x[:, i]
+            cols[f"grf_{leg}_z_n"] = self.grf_z[:, i]
+            cols[f"leg_length_{leg}_m"] = self.leg_length[:, i]
+        if self.trunk_angle_rad is not None:
+            cols["trunk_angle_rad"] = self.trunk_angle_rad
+        return pd.DataFrame(cols)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+def _parameters(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> np.ndarray:
+    p = np.zeros(nlp.p.size)
+    for name, series in (("fourier_x", target.com_fourier_x), ("fourier_z", target.com_fourier_z)):
+        n = nlp.config.n_harmonics
+        if series.n_harmonics != n:
+            raise InvalidParameterError(f"{target.label}: CoM Fourier fits need {n} harmonics, got {series.n_harmonics}")
+        if abs(series.period_s - target.cycle_time_s) > 1e-9 * max(1.0, target.cycle_time_s):
+            raise InvalidParameterError(f"{target.label}: Fourier period {series.period_s} s ≠ cycle time")
+        nlp.p.put(p, name, np.concatenate([[series.a0, series.slope], series.a, series.b]))
+    values = {"period_s": target.cycle_time_s, "mass_kg": target.mass_kg, "hip_offset_m": options.hip_offset_m,
+              "vp_ds_m": options.vp_ds_m, "vp_ss_m": options.vp_ss_m, "inertia_kg_m2": options.inertia_kg_m2,
+              "g": G, "absolute_weighting": 1.0 if options.weighting == "absolute" else 0.0,
+              "objective_scale": _objective_scale(target), "kdot_penalty": options.kdot_penalty}
+    for name, value in values.items():
+        nlp.p.put(p, name, value)
+    return p
+
+
+def _objective_scale(target: FitTarget) -> float:
+    return 1e4 / (target.cycle_time_s * target.leg_length_m**2)
+
+
+def _node_times(durations: np.ndarray, n_el: int, nodes: np.ndarray) -> list[np.ndarray]:
+    """Absolute times of each phase's columns (start, then the collocation points)."""
+    starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    tau = np.concatenate([[0.0], (np.arange(n_el)[:, None] + nodes[None, 1:]).ravel()]) / n_el
+    return [starts[i] + durations[i] * tau for i in range(4)]
+
+
+def _hip(model: str, x: np.ndarray, z: np.ndarray, phi: np.ndarray | float, options: FitOptions):
+    if model == "bslip":
+        return x, z
+    return x - options.hip_offset_m * np.sin(phi), z - options.hip_offset_m * np.cos(phi)
+
+
+def _rest_length_guess(target: FitTarget, model: str, options: FitOptions, phi: float) -> float:
+    """ℓ0 from the no-slip stance geometry of both legs (see the module docstring)."""
+    d = target.phase_durations_s
+    fx, fz = target.com_fourier_x, target.com_fourier_z
+    spans = ((0.0, d[:3].sum()), (d[:2].sum(), target.cycle_time_s + d[0]))  # (TD, LO) of A and B
+    guesses = []
+    for t_td, t_lo in spans:
+        (x0, x1), (z0, z1) = (_hip(model, fx(np.array([t_td, t_lo])), fz(np.array([t_td, t_lo])), phi, options))
+        reach = x1 - x0
+        top = max(z0, z1)
+
+        def gap(ell: float) -> float:
+            return np.sqrt(max(ell**2 - z0**2, 0.0)) + np.sqrt(max(ell**2 - z1**2, 0.0)) - reach
+
+        if reach > 0 and gap(top + 1.0) > 0:
+            guesses.append(brentq(gap, top, top + 1.0))
+    lo, hi = target.leg_length_m - 0.4, target.leg_length_m + 0.4
+    ell0 = float(np.mean(guesses)) if guesses else target.leg_length_m
+    return float(np.clip(ell0, lo + 1e-3, hi - 1e-3))
+
+
+def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, k_scale: float = 1.0) -> np.ndarray:
+    cfg = nlp.config
+    model = cfg.model
+    names = STATE_NAMES[model]
+    w = np.zeros(nlp.x.size)
+    d = target.phase_durations_s
+    phi = 0.05
+    ell0 = _rest_length_guess(target, model, options, phi if model == "vpp" else 0.0)
+    z_range = float(np.ptp(target.com_fourier_z(np.linspace(0, target.cycle_time_s, 201))))
+    k0 = float(np.clip(k_scale * target.mass_kg * G / (z_range + 0.03) / KN, *K_BOUNDS_KN_PER_M))
+    fx, fz = target.com_fourier_x, target.com_fourier_z
+    scheme_nodes = np.concatenate([[0.0], _radau_nodes(cfg.degree)])
+    times = _node_times(d, cfg.n_elements, scheme_nodes)
+    for ph, t in enumerate(times):
+        X = np.zeros((len(names), len(t)))
+        X[names.index("x")], X[names.index("z")] = fx(t), fz(t)
+        X[names.index("xdot")], X[names.index("zdot")] = fx(t, 1), fz(t, 1)
+        if model == "vpp":
+            X[names.index("phi")] = phi
+        X[-2:] = k0
+        if ph in (0, 2):
+            X[names.index("zdot"), 0] = min(X[names.index("zdot"), 0], -0.01)
+        nlp.x.put(w, f"X{ph}", X)
+    p_phi = phi if model == "vpp" else 0.0
+    tt = np.array([0.0, d[:2].sum(), d[0]])  # TD of A, TD of B, LO of B
+    xh, zh = _hip(model, fx(tt), fz(tt), p_phi, options)
+    zh = np.minimum(zh, ell0 * np.cos(THETA_BOUNDS_RAD[0]))
+    theta = np.clip(np.arccos(zh[:2] / ell0), THETA_BOUNDS_RAD[0] + 1e-3, THETA_BOUNDS_RAD[1] - 1e-3)
+    p_a = xh[0] + ell0 * np.sin(theta[0])
+    p_b2 = xh[1] + ell0 * np.sin(theta[1])
+    p_b1 = xh[2] - np.sqrt(max(ell0**2 - zh[2] ** 2, 0.0))
+    nlp.x.put(w, "durations", d)
+    nlp.x.put(w, "rest_length", ell0)
+    nlp.x.put(w, "theta_td", theta)
+    nlp.x.put(w, "feet", [p_b1, p_a, p_b2])
+    return w
+
+
+def _radau_nodes(degree: int) -> np.ndarray:
+    from gaitmodels.models.templates.collocation import radau_scheme
+
+    return radau_scheme(degree).nodes[1:]
+
+
+def _bounds(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
+    cfg = nlp.config
+    names = STATE_NAMES[cfg.model]
+    lb, ub = np.full(nlp.x.size, -np.inf), np.full(nlp.x.size, np.inf)
+    d, delta = target.phase_durations_s, options.duration_tolerance_s
+    nlp.x.put(lb, "durations", np.maximum(d - delta, 0.5 * d))
+    nlp.x.put(ub, "durations", d + delta)
+    nlp.x.put(lb, "rest_length", target.leg_length_m - 0.4)
+    nlp.x.put(ub, "rest_length", target.leg_length_m + 0.4)
+    nlp.x.put(lb, "theta_td", THETA_BOUNDS_RAD[0])
+    nlp.x.put(ub, "theta_td", THETA_BOUNDS_RAD[1])
+    x_ref = target.com_fourier_x(np.linspace(0.0, target.cycle_time_s, 201))
+    nlp.x.put(lb, "feet", x_ref.min() - 2.0)
+    nlp.x.put(ub, "feet", x_ref.max() + 2.0)
+    v = target.com_fourier_x.slope if target.com_fourier_x.slope > 0 else target.speed_m_s
+    low = {"x": x_ref.min() - 0.5, "z": 0.3, "xdot": v - 0.5, "zdot": -1.0, "phi": TRUNK_BOUNDS_RAD[0],
+           "phidot": -TRUNK_RATE_BOUND_RAD_S, "k_A": K_BOUNDS_KN_PER_M[0], "k_B": K_BOUNDS_KN_PER_M[0]}
+    high = {"x": x_ref.max() + 0.5, "z": 3.0, "xdot": v + 0.5, "zdot": 1.0, "phi": TRUNK_BOUNDS_RAD[1],
+            "phidot": TRUNK_RATE_BOUND_RAD_S, "k_A": K_BOUNDS_KN_PER_M[1], "k_B": K_BOUNDS_KN_PER_M[1]}
+    n_col = cfg.n_points + 1
+    for ph in range(4):
+        lo = np.tile(np.array([low[n] for n in names])[:, None], (1, n_col))
+        hi = np.tile(np.array([high[n] for n in names])[:, None], (1, n_col))
+        if ph in (0, 2):  # CoM falling at the start of double support (paper §2.4)
+            hi[names.index("zdot"), 0] = -1e-3
+        nlp.x.put(lb, f"X{ph}", lo)
+        nlp.x.put(ub, f"X{ph}", hi)
+        if cfg.stiffness == "varying":
+            nlp.x.put(lb, f"U{ph}", -KDOT_BOUND_KN_PER_M_S)
+            nlp.x.put(ub, f"U{ph}", KDOT_BOUND_KN_PER_M_S)
+    return lb, ub
+
+
+def _solve_once(nlp: CollocationNlp, w0: np.ndarray, p: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+                lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, str, int, float, float]:
+    start = time.perf_counter()
+    sol = nlp.solver(x0=w0, p=p, lbx=lb, ubx=ub, lbg=lbg, ubg=ubg)
+    elapsed = time.perf_counter() - start
+    stats = nlp.solver.stats()
+    w = np.asarray(sol["x"]).ravel()
+    cost = float(nlp.outputs(w, p)[2])
+    return w, str(stats["return_status"]), int(stats["iter_count"]), elapsed, cost
+
+
+def fit_template(
+    target: FitTarget,
+    model: str = "bslip",
+    stiffness: str = "varying",
+    options: FitOptions | None = None,
+    *,
+    initial: np.ndarray | TemplateFit | None = None,
+) -> TemplateFit:
+    """Fit one template variant to a human gait cycle (Kelly & Wensing 2024 eq. 8 with the constraints of §2.4).
+
+    Parameters
+    ----------
+    target : FitTarget
+    model : {"bslip", "vpp"}
+    stiffness : {"constant", "varying"}
+    options : FitOptions
+    initial : a previous fit (e.g. the constant-stiffness twin, for a warm start) or a raw solution vector of the
+        same configuration; default the data-based guess.
+
+    Returns
+    -------
+    TemplateFit
+        ``success`` is False, with ``reasons``, when the solver did not converge or a physical check failed.
+    """
+    opts = options or FitOptions()
+    cfg = opts.nlp_config(model, stiffness)
+    fresh = cfg not in _built
+    nlp = build_solver(cfg)
+    _built.add(cfg)
+    p = _parameters(nlp, target, opts)
+    lb, ub = _bounds(nlp, target, opts)
+    lbg, ubg = nlp.g_bounds[0].copy(), nlp.g_bounds[1].copy()
+    lbg[nlp.g_sum_index] = ubg[nlp.g_sum_index] = target.cycle_time_s
+    w0 = _seed(nlp, target, opts, initial)
+    attempts: list[tuple[np.ndarray, str, int, float, float]] = []
+    k_scales = (1.0, 1.5, 0.67, 2.0, 0.5)
+    for attempt in range(1 + opts.max_retries):
+        result = _solve_once(nlp, w0, p, lb, ub, lbg, ubg)
+        attempts.append(result)
+        w, status, _, _, cost = result
+        if status in CONVERGED and cost <= opts.retry_threshold:
+            break
+        if attempt == opts.max_retries:
+            break
+        w0 = w if status not in CONVERGED else _initial_guess(nlp, target, opts, k_scales[(attempt + 1) % 5])
+    converged = [a for a in attempts if a[1] in CONVERGED]
+    best = min(converged, key=lambda a: a[4]) if converged else attempts[-1]
+    return _result(nlp, target, opts, best, attempts, nlp.build_time_s if fresh else 0.0, p)
+
+
+_built: set[NlpConfig] = set()
+
+
+def _seed(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, initial: Any) -> np.ndarray:
+    if initial is None:
+        return _initial_guess(nlp, target, opts)
+    if isinstance(initial, TemplateFit):
+        if initial.model != nlp.config.model:
+            raise InvalidParameterError(f"cannot seed a {nlp.config.model} fit from a {initial.model} fit")
+        return _convert_solution(initial, nlp)
+    w = np.asarray(initial, float).ravel()
+    if w.shape != (nlp.x.size,):
+        raise InvalidParameterError(f"initial solution has {w.size} entries, the NLP has {nlp.x.size}")
+    return w
+
+
+def _convert_solution(fit: TemplateFit, nlp: CollocationNlp) -> np.ndarray:
+    """Reuse a fit's durations, ℓ0, angles, feet and states (controls 0) as the seed of another configuration."""
+    w = np.zeros(nlp.x.size)
+    n_col = nlp.config.n_points + 1
+    if len(fit.time_s) != 4 * (n_col - 1) + 1:
+        raise InvalidParameterError("seed fit uses another collocation grid")
+    nlp.x.put(w, "durations", fit.phase_durations_s)
+    nlp.x.put(w, "rest_length", fit.rest_length_m)
+    nlp.x.put(w, "theta_td", fit.touchdown_angles_rad)
+    nlp.x.put(w, "feet", fit.feet_m)
+    for ph in range(4):
+        cols = np.concatenate([[_phase_start(fit, ph)], np.flatnonzero(fit.phase_index == ph)[-(n_col - 1):]])
+        nlp.x.put(w, f"X{ph}", fit.state[cols].T)
+    return w
+
+
+def _phase_start(fit: TemplateFit, ph: int) -> int:
+    return 0 if ph == 0 else int(np.flatnonzero(fit.phase_index == ph - 1)[-1])
+
+
+def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tuple, attempts: list, build_s: float,
+            p: np.ndarray) -> TemplateFit:
+    cfg = nlp.config
+    model, names = cfg.model, STATE_NAMES[cfg.model]
+    nx, n_col = len(names), cfg.n_points + 1
+    w, status, _, _, cost = best
+    X = [nlp.x.get(w, f"X{ph}") for ph in range(4)]
+    U = [nlp.x.get(w, f"U{ph}") if cfg.stiffness == "varying" else np.zeros((len(STANCE[ph]), cfg.n_elements))
+         for ph in range(4)]
+    durations = nlp.x.get(w, "durations").ravel()
+    ell0 = float(nlp.x.get(w, "rest_length")[0, 0])
+    theta = nlp.x.get(w, "theta_td").ravel()
+    feet = nlp.x.get(w, "feet").ravel()
+    times_out, ref = (np.asarray(v) for v in nlp.outputs(w, p)[:2])
+    times = np.concatenate([[0.0], times_out.ravel()])
+    params = TemplateParams(mass_kg=target.mass_kg, rest_length_m=ell0, hip_offset_m=opts.hip_offset_m,
+                            vp_ds_m=opts.vp_ds_m, vp_ss_m=opts.vp_ss_m, inertia_kg_m2=opts.inertia_kg_m2)
+    phase_feet = [(feet[1], feet[0]), (feet[1], 0.0), (feet[1], feet[2]), (0.0, feet[2])]
+
+    state = np.vstack([X[0][:, :1].T] + [X[ph][:, 1:].T for ph in range(4)])
+    phase_index = np.concatenate([[0]] + [np.full(n_col - 1, ph) for ph in range(4)])
+    n = len(times)
+    k = state[:, nx - 2:].copy()
+    kdot = np.zeros((n, 2))
+    grf_x, grf_z, lengths = np.zeros((n, 2)), np.zeros((n, 2)), np.full((n, 2), np.nan)
+    for ph in range(4):
+        rows = np.flatnonzero(phase_index == ph)
+        legs = leg_function(model, SUPPORT[ph], cfg.psi).call(
+            [state[rows].T, np.array(phase_feet[ph]), params.vector(SUPPORT[ph])])
+        legs = [np.asarray(v).T for v in legs]
+        grf_x[rows], grf_z[rows] = legs[5], legs[6]
+        local = np.concatenate([[0], np.repeat(np.arange(cfg.n_elements), cfg.degree)]) if ph == 0 else \
+            np.repeat(np.arange(cfg.n_elements), cfg.degree)
+        for row, leg in enumerate(STANCE[ph]):
+            lengths[rows, leg] = legs[1][:, leg]
+            kdot[rows, leg] = U[ph][row, local]
+        for leg in (0, 1):
+            if leg not in STANCE[ph]:
+                k[rows, leg] = np.nan
+                kdot[rows, leg] = np.nan
+    com = state[:, :2]
+    human = np.vstack([state[:1, :2] * np.nan, ref.T])
+    t0_ref = np.array([target.com_fourier_x(0.0), target.com_fourier_z(0.0)])
+    human[0] = t0_ref
+    pts = slice(1, None)  # the 4·N·d collocation points (the metrics' points)
+    eps_c = com_error(com[pts], human[pts], target.leg_length_m)
+    eps_g = float("nan")
+    if target.force_z_n is not None:
+        eps_g = grf_error(times[pts], grf_z[pts], target.force_time_s, target.force_z_n, target.mass_kg,
+                          period_s=target.cycle_time_s)
+    eps_t = timing_error(durations, target.phase_durations_s)
+
+    resim_status, deviation, resim_durations = _resimulate(model, cfg, opts, params, X, U, durations, theta, feet,
+                                                           times, com)
+    tol_len = 1e-6
+    stance_over = np.nanmax(lengths - ell0)
+    k_all = state[:, nx - 2:]
+    checks = {
+        "converged": status in CONVERGED,
+        "no_tension": bool(stance_over <= tol_len),
+        "stiffness_in_bounds": bool(np.all(k_all >= K_BOUNDS_KN_PER_M[0] - 1e-6)
+                                    and np.all(k_all <= K_BOUNDS_KN_PER_M[1] + 1e-6)
+                                    and np.all(np.abs(np.concatenate([u.ravel() for u in U]))
+                                               <= KDOT_BOUND_KN_PER_M_S + 1e-6)),
+        "durations": bool(abs(durations.sum() - target.cycle_time_s) <= 1e-6 and np.all(
+            np.abs(durations - target.phase_durations_s) <= opts.duration_tolerance_s + 1e-6)),
+        "resimulation": bool(resim_status == "completed" and deviation <= opts.resim_tolerance_m),
+    }
+    reasons = []
+    if not checks["converged"]:
+        reasons.append(f"IPOPT did not converge: {status}")
+    if not checks["no_tension"]:
+        reasons.append(f"a stance leg is longer than ℓ0 by {1000 * stance_over:.3f} mm (tension)")
+    if not checks["stiffness_in_bounds"]:
+        reasons.append("stiffness or stiffness rate outside its bounds")
+    if not checks["durations"]:
+        reasons.append("phase durations violate the timing constraints")
+    if not checks["resimulation"]:
+        reasons.append(f"forward re-simulation {resim_status!r} deviates {1000 * deviation:.2f} mm from the "
+                       f"collocation solution (tolerance {1000 * opts.resim_tolerance_m:.1f} mm)")
+    return TemplateFit(
+        model=model, stiffness=cfg.stiffness, status=status, success=not reasons, reasons=tuple(reasons),
+        iterations=sum(a[2] for a in attempts), attempts=len(attempts), build_time_s=build_s,
+        solve_time_s=sum(a[3] for a in attempts), objective=cost, time_s=times, phase_index=phase_index,
+        state=state, com=com, human_com=human, stiffness_kn_per_m=k, stiffness_rate_kn_per_m_s=kdot,
+        grf_x=grf_x, grf_z=grf_z, leg_length=lengths,
+        trunk_angle_rad=state[:, names.index("phi")] if model == "vpp" else None,
+        phase_durations_s=durations, human_phase_durations_s=target.phase_durations_s.copy(),
+        touchdown_angles_rad=theta, feet_m=feet, rest_length_m=ell0, leg_length_m=target.leg_length_m,
+        mass_kg=target.mass_kg, eps_com=eps_c, eps_grf=eps_g, eps_timing_s=eps_t, resim_status=resim_status,
+        resim_max_deviation_m=deviation, resim_phase_durations_s=resim_durations, checks=checks, solution=w,
+    )
+
+
+def _resimulate(model: str, cfg: NlpConfig, opts: FitOptions, params: TemplateParams, X: list, U: list,
+                durations: np.ndarray, theta: np.ndarray, feet: np.ndarray, times: np.ndarray,
+                com: np.ndarray) -> tuple[str, float, np.ndarray]:
+    """Integrate the optimised controls forward with :func:`~.simulate.simulate` from the optimised start."""
+    names = STATE_NAMES[model]
+    starts = np.concatenate([[0.0], np.cumsum(durations)])
+    breaks = np.concatenate([starts[ph] + durations[ph] * np.arange(cfg.n_elements) / cfg.n_elements
+                             for ph in range(4)] + [[starts[-1]]])
+    rates = np.zeros((4 * cfg.n_elements, 2))
+    for ph in range(4):
+        for row, leg in enumerate(STANCE[ph]):
+            rates[ph * cfg.n_elements:(ph + 1) * cfg.n_elements, leg] = U[ph][row]
+    end = X[3][:, -1]
+    ell0 = params.rest_length_m
+    z_end = float(_hip(model, end[0], end[1], end[names.index("phi")] if model == "vpp" else 0.0, opts)[1])
+    theta_end = float(np.arccos(min(z_end / ell0, np.cos(1e-3)))) if z_end < ell0 else float(theta[0])
+    start = X[0][:, 0]
+    # the touching-down leg sits at ℓ0 to solver precision: give the simulator ℓ0 ≥ the start lengths
+    legs0 = leg_function(model, "AB", cfg.psi)(start, np.array([feet[1], feet[0]]), params.vector("AB"))
+    sim_params = replace(params, rest_length_m=max(ell0, float(np.max(np.asarray(legs0[1])))))
+    try:
+        sim = simulate(model, start, [feet[1], feet[0]], sim_params, touchdown_angle_rad=[theta[1], theta_end],
+                       stiffness_rate=PiecewiseRate(breaks, rates) if cfg.stiffness == "varying" else None,
+                       touchdown_stiffness_kn_per_m=[float(X[2][names.index("k_B"), 0]), float(start[-2])],
+                       n_phases=4, samples_per_phase=2, method="LSODA", rtol=1e-8, atol=1e-10)
+    except Exception as exc:  # noqa: BLE001 - report any integration failure as a failed check
+        return f"error: {exc}", float("inf"), np.full(4, np.nan)
+    inside = times <= sim.t_end_s
+    deviation = float(np.max(np.linalg.norm(sim.evaluate(times[inside]).state[:, :2] - com[inside], axis=1)))
+    resim = sim.durations_s
+    return sim.status, deviation, np.pad(resim, (0, max(0, 4 - len(resim))), constant_values=np.nan)[:4]
+
+
+def fit_variants(
+    target: FitTarget,
+    models: tuple[str, ...] = ("bslip", "vpp"),
+    variants: tuple[str, ...] = ("constant", "varying"),
+    options: FitOptions | None = None,
+    *,
+    warm_start: bool = True,
+) -> list[TemplateFit]:
+    """Fit several variants; with ``warm_start`` each varying fit is seeded from its constant twin's solution."""
+    out: list[TemplateFit] = []
+    for model in models:
+        twin = None
+        for variant in variants:
+            seed = twin if (warm_start and variant == "varying" and twin is not None) else None
+            fit = fit_template(target, model, variant, options, initial=seed)
+            if variant == "constant" and fit.checks["converged"]:
+                twin = fit
+            out.append(fit)
+    return out

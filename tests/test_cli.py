@@ -1,0 +1,122 @@
+"""The command line on real recordings and on bad input: JSON payloads, exit status 2 with a specific message."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import shared_data
+
+from gaitmodels.cli import main
+from gaitmodels.io import read_trial
+from gaitmodels.io.trc import write_trc
+from gaitmodels.trial import Markers
+
+
+def run(capsys, *args):
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_cycles_json_on_camargo_lists_windows(capsys, tmp_path):
+    path = shared_data("camargo_treadmill", "treadmill_01_01_grf.mot")
+    code, out, _ = run(capsys, "cycles", path, "--mass", 74.8, "--leg-length", 0.95, "--json", "--out", tmp_path)
+    assert code == 0
+    d = json.loads(out)
+    for key in ("n_cycles", "cycle_duration_s", "phase_durations_s", "duty_factor", "speed_m_s",
+                "com_vertical_range_m", "windows"):
+        assert key in d
+    assert len(d["phase_durations_s"]) == 4 and len(d["windows"]) == 4
+    assert set(d["windows"][0]) == {"start_s", "end_s", "cycles", "mean_stride_time_s", "sd_stride_time_s"}
+    assert d["n_cycles"] == max(w["cycles"] for w in d["windows"])
+    for suffix in ("csv", "parquet", "png"):
+        assert (tmp_path / f"treadmill_01_01_grf_cycle.{suffix}").stat().st_size > 0
+    import pandas as pd
+
+    df = pd.read_parquet(tmp_path / "treadmill_01_01_grf_cycle.parquet")
+    assert len(df) == 1001 and df["time_s"].iloc[-1] == pytest.approx(d["cycle_duration_s"])
+    code, out, _ = run(capsys, "cycles", path, "--mass", 74.8, "--leg-length", 0.95, "--json", "--window", 3)
+    assert json.loads(out)["cycle_duration_s"] == pytest.approx(d["windows"][3]["mean_stride_time_s"])
+
+
+def test_cycles_json_on_gait2354_reports_the_estimated_belt_speed(capsys):
+    path = shared_data("opensim_gait2354", "subject01_walk1_grf.mot")  # either file of the pair
+    code, out, _ = run(capsys, "cycles", path, "--mass", 72.6, "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["n_cycles"] == 1 and d["treadmill"] is True
+    assert d["belt_speed_m_s"] == pytest.approx(1.13, abs=0.05) and d["belt_speed_source"] == "foot markers"
+    assert all(p > 0.1 for p in d["phase_durations_s"])
+
+
+def test_inspect_reports_markers_plates_cycles_and_mass_estimate(capsys):
+    code, out, _ = run(capsys, "inspect", shared_data("bmc_walk", "walk1.trc"), "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert len(d["markers"]["names"]) == 28 and d["markers"]["rate_hz"] == 150
+    assert len(d["plates"]) == 7 and d["plates"][0]["rate_hz"] == 450
+    assert d["mass_estimate_kg"]["value"] == pytest.approx(72.5, abs=1.0)
+    assert "mass" in d["events"]["error"]  # events need the mass: the error says so and gives the estimate
+    code, out, _ = run(capsys, "inspect", shared_data("bmc_walk", "walk1.trc"), "--mass", 72.5, "--json")
+    assert json.loads(out)["events"]["cycles"] == 2
+    code, out, _ = run(capsys, "inspect", shared_data("bmc_walk", "walk1.trc"))
+    assert code == 0 and "plate 7" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "pattern"),
+    [
+        (["--mass", -5], "--mass must be a positive"),
+        (["--mass", 74.8, "--leg-length", 0.95, "--require", 50], "fewer than the 50 required"),
+        (["--mass", 74.8, "--leg-length", 0.95, "--com", "pelvis"], "pelvis"),
+        (["--mass", 74.8, "--leg-length", 0.95, "--window", 7], "window 7 does not exist"),
+        (["--mass", 74.8], "reference height"),
+    ],
+)
+def test_bad_options_exit_2_with_a_specific_message(capsys, args, pattern):
+    code, out, err = run(capsys, "cycles", shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"), *args)
+    assert code == 2 and out == ""
+    assert pattern in " ".join(err.split())
+    assert "Traceback" not in err
+
+
+def test_missing_mass_gives_the_fix(capsys):
+    code, _, err = run(capsys, "cycles", shared_data("bmc_walk", "walk1.trc"))
+    assert code == 2 and "--mass" in err and "72." in err
+
+
+def test_no_walking_in_a_force_signal(capsys, tmp_path):
+    t = np.arange(0, 10, 0.01)
+    standing = tmp_path / "standing.csv"
+    standing.write_text("\n".join(f"{a:.2f},{700 + np.sin(a):.2f}" for a in t))
+    code, _, err = run(capsys, "cycles", standing, "--mass", 70)
+    assert code == 2 and "no complete gait cycle" in err
+    empty_plate = tmp_path / "nothing.csv"
+    empty_plate.write_text("\n".join(f"{a:.2f},{np.sin(a):.2f}" for a in t))
+    code, _, err = run(capsys, "cycles", empty_plate, "--mass", 70)
+    assert code == 2 and "no stance" in err
+
+
+def test_all_nan_pelvis_marker_and_unknown_format(capsys, tmp_path):
+    trial = read_trial(shared_data("opensim_gait2354", "subject01_walk1.trc"))
+    pos = dict(trial.markers.positions)
+    pos["R.ASIS"] = np.full_like(pos["R.ASIS"], np.nan)
+    write_trc(tmp_path / "walk.trc", Markers(trial.markers.time, pos, trial.markers.rate_hz))
+    (tmp_path / "walk_grf.mot").write_text(shared_data("opensim_gait2354", "subject01_walk1_grf.mot").read_text())
+    code, _, err = run(capsys, "cycles", tmp_path / "walk.trc", "--mass", 72.6, "--com", "pelvis")
+    assert code == 2 and "R.ASIS" in err and "NaN" in err
+    odd = tmp_path / "walk.xyz"
+    odd.write_text("hello")
+    code, _, err = run(capsys, "inspect", odd)
+    assert code == 2 and "walk.xyz" in err
+
+
+def test_units_that_cannot_be_right(capsys, tmp_path):
+    trial = read_trial(shared_data("opensim_gait2354", "subject01_walk1.trc"))
+    big = Markers(trial.markers.time, {k: v * 1000 for k, v in trial.markers.positions.items()}, 60.0)
+    write_trc(tmp_path / "huge.trc", big, units="m")  # a pelvis 900+ m above the floor
+    code, _, err = run(capsys, "inspect", tmp_path / "huge.trc")
+    assert code == 2 and "huge.trc" in err and "units" in err.lower()

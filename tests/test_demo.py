@@ -1,0 +1,53 @@
+"""The README's main job: `gaitmodels demo` on its own SYNTHETIC recording, end to end."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from gaitmodels.cli import main
+from gaitmodels.synthetic import SyntheticWalk, synthetic_trial
+
+
+def test_synthetic_trial_is_physical_and_labelled():
+    trial, rec = synthetic_trial(SyntheticWalk(n_cycles=4, com_noise_m=0.0, force_noise_n=0.0))
+    assert "SYNTHETIC" in trial.notes["synthetic"] and trial.subject.subject_id == "SYNTHETIC"
+    # pelvis-marker centroid is the template CoM
+    m = trial.markers.positions
+    centroid = (m["RASI"] + m["LASI"] + m["RPSI"] + m["LPSI"]) / 4
+    assert np.abs(centroid[:, [0, 2]] - rec.com).max() < 1e-12
+    # momentum balance: mean total vertical force over whole cycles = m g
+    fz = sum(p.vertical for p in trial.plates)
+    t = trial.plates[0].time
+    whole = t < 4 * rec.gait.cycle_time_s
+    assert np.mean(fz[whole]) == pytest.approx(80.0 * 9.81, rel=2e-3)
+    # stance feet move with the belt; heels rest on the floor in stance
+    heel = m["RHEE"]
+    assert heel[:, 2].min() == pytest.approx(0.03, abs=1e-9)
+
+
+def test_demo_writes_a_labelled_report_and_recovers_the_truth(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path / "rep"), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["synthetic"] is True and "SYNTHETIC" in summary["label"]
+    for rel in ("summary.json", "REPORT.md", "data/SYNTHETIC_walk.trc", "data/SYNTHETIC_walk_grf.mot",
+                "data/SYNTHETIC_README.txt", "cycles/SYNTHETIC_cycle.csv", "cycles/SYNTHETIC_cycle.parquet",
+                "cycles/SYNTHETIC_cycle.png", "stiffness/stiffness_universal.csv"):
+        assert (tmp_path / "rep" / rel).stat().st_size > 0, rel
+    assert "SYNTHETIC DATA" in (tmp_path / "rep" / "REPORT.md").read_text()
+    c = summary["cycles"]
+    # read back from the written files: the gait's own timing and the belt speed from the foot markers
+    from gaitmodels.synthetic import synthetic_trial as make
+
+    _, rec = make()
+    truth = rec.gait.durations
+    assert c["cycle_duration_s"] == pytest.approx(rec.gait.cycle_time_s, abs=2e-3)
+    # the 1% BW threshold crosses ~1 ms after the template's touchdown
+    assert c["phase_durations_s"] == pytest.approx([truth.ds1_s, truth.ss1_s, truth.ds2_s, truth.ss2_s], abs=3e-3)
+    assert c["belt_speed_source"] == "foot markers"
+    assert c["speed_m_s"] == pytest.approx(1.1, rel=1e-3)
+    assert summary["roll_factor"]["style"] == "inverted_pendulum"
+    assert 1.3 < summary["roll_factor"]["roll_factor"] < 1.9
+    assert summary["stiffness_universal"]["inputs"]["stride_frequency_hz"] == pytest.approx(1 / c["cycle_duration_s"])
