@@ -157,3 +157,27 @@ def test_noisy_offset_baseline_single_foot_signal():
     stance = (st.liftoff_s - st.touchdown_s)[st.complete]
     assert np.median(stride) == pytest.approx(1.19, abs=0.05)
     assert 0.6 < np.median(stance / np.median(stride)) < 0.7
+
+
+@pytest.mark.parametrize("name", ["walk1.trc", "walk2.trc"])
+def test_right_side_is_right_in_the_lab_frame(name):
+    """walk1.trc reads mirrored (right-side markers on the left of a right-handed frame); walk2.trc does not.
+    In the lab frame both have the right side at y < 0, and forces/COP follow the same transform."""
+    from gaitmodels.io.aliases import get_marker
+
+    trial = read_trial(shared_data("bmc_walk", name))
+    m = trial.markers
+    for pair in ("ASI", "PSI", "HEE"):
+        assert np.nanmedian(get_marker(m, "R" + pair)[:, 1] - get_marker(m, "L" + pair)[:, 1]) < -0.05
+    assert ("MIRRORED" in trial.notes["lab_transform"]) == (name == "walk1.trc")
+    # the COP of each stance lies under the foot that made it
+    trial = with_mass(trial, 72.5)
+    ev = detect_gait_events(trial)
+    for f in ev.footfalls:
+        if f.source == "kinematic" or not np.isfinite(f.liftoff_s) or not np.isfinite(f.touchdown_s):
+            continue
+        plate = next(p for p in trial.plates if p.name == f.source)
+        mid = 0.5 * (f.touchdown_s + f.liftoff_s)
+        cop_y = np.nanmedian(plate.cop[np.abs(plate.time - mid) < 0.1, 1])
+        heel_y = np.nanmedian(get_marker(m, ("R" if f.foot == "right" else "L") + "HEE")[:, 1])
+        assert abs(cop_y - heel_y) < 0.08

@@ -28,7 +28,8 @@ ComMethod = Literal["auto", "pelvis", "grf"]
 
 @dataclass(frozen=True)
 class MeanSd:
-    """Mean and standard deviation (ddof=1) across cycles of one signal on the normalised cycle."""
+    """Mean and standard deviation (ddof=1) across cycles of one signal on the normalised cycle (NaN where no cycle
+    has the signal, e.g. a foot's force during a stance off the force plates)."""
 
     mean: np.ndarray
     sd: np.ndarray
@@ -156,7 +157,14 @@ def _resample(t: np.ndarray, y: np.ndarray, t0: float, t1: float, n_points: int)
 
 
 def _mean_sd(stack: np.ndarray) -> MeanSd:
-    return MeanSd(stack.mean(axis=0), stack.std(axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1:]))
+    """Mean and SD over cycles (axis 0), ignoring cycles where a sample is NaN; NaN where no cycle has it."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean = np.nanmean(stack, axis=0)
+        sd = np.nanstd(stack, axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1:])
+    return MeanSd(mean, np.where(np.isfinite(mean), np.nan_to_num(sd), np.nan))
 
 
 def _single_supports(cycles: list[GaitCycle], lead: str) -> dict[str, list[tuple[float, float]]]:
@@ -342,8 +350,12 @@ def average_cycle(
     if ev.foot_forces is not None:
         ff = ev.foot_forces
         for foot, f in ff.force.items():
-            st = np.array([_resample(ff.time, f, c.start_s, c.end_s, n_points) for c in cycles])
+            known = np.where(ff.complete[foot][:, None], f, np.nan)  # NaN inside stances no plate saw
+            st = np.array([_resample(ff.time, known, c.start_s, c.end_s, n_points) for c in cycles])
             force_z[foot], force_x[foot] = _mean_sd(st[:, :, 2]), _mean_sd(st[:, :, 0])
+            if np.isnan(force_z[foot].mean).any():
+                notes.append(f"{foot} foot force unknown over {np.isnan(force_z[foot].mean).mean():.0%} of the cycle "
+                             "(a stance off the force plates): NaN there")
     heights = {}
     if trial.markers is not None:
         m = trial.markers

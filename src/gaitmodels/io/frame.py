@@ -15,7 +15,9 @@ Readers deliver SI values in the file's own axes (:class:`~gaitmodels.io._text.R
    points forward: braking then propulsion). The detected direction is snapped to the nearest signed source axis;
    if nothing shows a direction (a standing trial, a few samples) the source's first horizontal axis is used and
    the note says "assumed";
-3. rotates markers, forces, COP and moments about the vertical with one proper rotation (right-handed), sets the
+3. rotates markers, forces, COP and moments about the vertical with one proper rotation (right-handed) — unless the
+   right-side markers then lie left of the left-side ones (a left-handed source frame or swapped R/L labels, as in
+   ``bmc_walk/walk1.trc`` but not ``walk2.trc``), where the lateral axis is mirrored and the note says so —, sets the
    COP to NaN where the plate is unloaded (vertical force < :data:`COP_MIN_FORCE_N`), and decides
    ``Trial.treadmill`` (format statement, else pelvis progression < 0.3 m/s with moving feet → treadmill, else for
    forces only ≥ 4 stances on one plate → treadmill belt), recording the evidence in the notes.
@@ -263,6 +265,25 @@ def _grf_direction(
     )
 
 
+def _describe(R: np.ndarray) -> str:
+    """``x = +X, y = -Z, z = +Y`` for a signed permutation ``R`` (lab = R @ source)."""
+    idx = np.argmax(np.abs(R), axis=1)
+    return ", ".join(f"{lab} = {'+' if R[i, idx[i]] > 0 else '-'}{_NAMES[idx[i]].upper()}" for i, lab in enumerate("xyz"))
+
+
+def _right_markers_on_left(pos: Mapping[str, np.ndarray], aliases: Mapping[str, Iterable[str]] | None) -> bool:
+    """True when the right-side markers (ASIS, PSIS, heel, knee, ankle pairs) lie on the +y (left) side of their
+    left-side partners in most frames: a left-handed source frame (or a mirrored export)."""
+    votes = []
+    for pair in ("ASI", "PSI", "HEE", "KNE", "ANK", "GTR"):
+        r, l = find_marker(pos, "R" + pair, aliases), find_marker(pos, "L" + pair, aliases)
+        if r and l:
+            d = _nanmedian(pos[r][:, 1] - pos[l][:, 1])
+            if np.isfinite(d) and abs(d) > 0.02:
+                votes.append(d > 0)
+    return bool(votes) and sum(votes) > len(votes) / 2
+
+
 def to_lab(
     markers: RawMarkers | None,
     plates: tuple[RawPlate, ...],
@@ -336,10 +357,7 @@ def to_lab(
         )
     R = rotation(vert, fwd)
     notes["source_axes"] = f"vertical {_fmt(*vert)}, forward {_fmt(*fwd)}"
-    notes["lab_transform"] = ", ".join(
-        f"{lab} = {'+' if R[i][np.argmax(np.abs(R[i]))] > 0 else '-'}{_NAMES[int(np.argmax(np.abs(R[i])))].upper()}"
-        for i, lab in enumerate("xyz")
-    ) + " (source axes; right-handed)"
+    notes["lab_transform"] = _describe(R) + " (source axes; right-handed)"
     notes["forward"] = evidence
 
     if treadmill is not None:
@@ -364,6 +382,14 @@ def to_lab(
     lab_markers = None
     if markers is not None:
         pos = {n: _apply(R, p) for n, p in markers.positions.items()}
+        if _right_markers_on_left(pos, aliases):
+            R = np.diag([1.0, -1.0, 1.0]) @ R
+            pos = {n: _apply(R, p) for n, p in markers.positions.items()}
+            notes["lab_transform"] = _describe(R) + (
+                " (source axes; MIRRORED: read as right-handed, the right-side markers lay left of the left-side "
+                "ones — a left-handed source frame or swapped R/L labels — so the lateral axis is mirrored to put "
+                "the right side at y < 0)"
+            )
         lab_markers = Markers(time=markers.time, positions=pos, rate_hz=markers.rate_hz)
     lab_plates = []
     for p in plates:
@@ -371,6 +397,6 @@ def to_lab(
         cop = _apply(R, p.cop)
         with np.errstate(invalid="ignore"):
             cop[~(force[:, 2] >= COP_MIN_FORCE_N)] = np.nan
-        free = None if p.moment is None else _apply(R, p.moment)[:, 2]
+        free = None if p.moment is None else _apply(R, p.moment)[:, 2] * np.linalg.det(R)  # a pseudovector
         lab_plates.append(ForcePlate(p.name, p.time, force, cop, p.rate_hz, free, p.foot))  # type: ignore[arg-type]
     return lab_markers, tuple(lab_plates), treadmill, notes
