@@ -70,6 +70,7 @@ class NlpConfig:
     hessian : "exact" (default) or "limited-memory" (naive benchmark configuration).
     max_iter : IPOPT iteration cap per attempt (500 as the paper).
     tol : IPOPT convergence tolerance.
+    ipopt_options : further IPOPT options as ``(("name", value), ...)`` (hashable), e.g. for experiments.
     """
 
     model: str = "bslip"
@@ -82,6 +83,7 @@ class NlpConfig:
     hessian: str = "exact"
     max_iter: int = 500
     tol: float = 1e-8
+    ipopt_options: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         if self.model not in STATE_NAMES:
@@ -244,10 +246,14 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
         cost = cost + ca.sum2(weight * ca.sum1((points[:2, :] - y_ref) ** 2))
         times.append(t)
         ref.append(y_ref)
-        # no tension at every point of the phase (including its start)
+        # no tension at every point of the phase, except where an equality already puts the leg at ℓ0 (the
+        # leading leg at heel strike, the trailing leg at liftoff): a duplicate active constraint breaks LICQ
         lengths = f_leg(X, phase_feet[ph], par)[1]
         for leg in STANCE[ph]:
-            ineq.append(ca.vec(lengths[leg, :]) - ell0)
+            cols = list(range(n_el * d + 1))
+            if support == "AB":
+                cols = cols[1:] if leg == (0 if ph == 0 else 1) else cols[:-1]
+            ineq.append(ca.vec(lengths[leg, cols]) - ell0)
         # phase-start conditions
         start = X[:, 0]
         if support == "AB":  # heel strike of the leading leg at rest length
@@ -285,6 +291,7 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
         "ipopt.linear_solver": "mumps",
         "ipopt.hessian_approximation": config.hessian,
     }
+    opts.update({f"ipopt.{name}": value for name, value in config.ipopt_options})
     solver = ca.nlpsol(f"fit_{model}_{config.stiffness}", "ipopt", {"x": w, "p": p, "f": objective, "g": g}, opts)
     outputs = ca.Function("fit_outputs", [w, p], [ca.horzcat(*times), ca.horzcat(*ref), cost])
     return CollocationNlp(
