@@ -6,7 +6,6 @@ into its message on stderr and exit status 2, without a traceback.
 
 from __future__ import annotations
 
-import click
 import typer
 
 from gaitmodels.cli._common import err_console
@@ -38,12 +37,12 @@ def main(argv: list[str] | None = None) -> int:
     except GaitModelsError as exc:
         err_console.print(f"[bold red]error:[/bold red] {exc}", highlight=False, soft_wrap=True)
         return 2
-    except click.exceptions.Exit as exc:
+    except typer.Exit as exc:
         return int(exc.exit_code)
-    except click.ClickException as exc:
-        exc.show()
-        return int(exc.exit_code)
-    except click.exceptions.Abort:
+    except typer.Abort:
         err_console.print("aborted")
         return 1
+    except typer.TyperException as exc:  # usage errors (bad option, missing argument): click-style message
+        exc.show()
+        return int(getattr(exc, "exit_code", 2))
     return 0

@@ -217,6 +217,7 @@ class FitOptions:
     hip_offset_m, vp_ds_m, vp_ss_m, inertia_kg_m2 : VPP presets (Table 1).
     resim_tolerance_m : largest CoM deviation of the forward re-simulation accepted as agreement.
     symbolic, hessian : "SX"/"exact" (fast); "MX"/"limited-memory" reproduce a naive configuration.
+    ipopt_options : extra IPOPT options ``(("name", value), ...)``.
     """
 
     n_elements: int = 25
@@ -235,6 +236,7 @@ class FitOptions:
     resim_tolerance_m: float = 0.005
     symbolic: str = "SX"
     hessian: str = "exact"
+    ipopt_options: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         if self.weighting not in ("absolute", "normalised"):
@@ -244,7 +246,8 @@ class FitOptions:
 
     def nlp_config(self, model: str, stiffness: str) -> NlpConfig:
         return NlpConfig(model=model, stiffness=stiffness, n_elements=self.n_elements, degree=self.degree,
-                         symbolic=self.symbolic, hessian=self.hessian, max_iter=self.max_iter, tol=self.tol)
+                         symbolic=self.symbolic, hessian=self.hessian, max_iter=self.max_iter, tol=self.tol,
+                         ipopt_options=self.ipopt_options)
 
 
 @dataclass(frozen=True)
