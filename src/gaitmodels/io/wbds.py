@@ -10,6 +10,10 @@ Trial files are tab separated with one header row:
 overground; ``xx`` is the subject number, ``yy`` the trial (treadmill T01..T08 = 40 % ... 145 % of the preferred
 speed). The subject table (:func:`read_subjects_table`) has columns ``subject, mass_kg, leg_m, T01..T08``
 (treadmill speeds, m/s); subject ``i`` ↔ trial prefix ``WBDS{i:02d}``.
+
+Writers (:func:`write_wbds_markers`, :func:`write_wbds_forces`, :func:`write_subjects_table`) produce the same layout
+from lab-frame data (axes ``LAB_TO_OPENSIM``: X forward, Y up, Z right; mm; 150 Hz markers and 300 Hz plates, the
+rates the readers assume), so that the readers and :func:`~gaitmodels.io.read_trial` read them back.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from gaitmodels.errors import DataFormatError
+from gaitmodels.errors import DataFormatError, InvalidParameterError
 from gaitmodels.io._text import (
     RawMarkers,
     RawPlate,
@@ -31,9 +35,12 @@ from gaitmodels.io._text import (
     numeric_table,
     read_text,
 )
-from gaitmodels.trial import Subject
+from gaitmodels.trial import ForcePlate, Markers, Subject
 
 __all__ = [
+    "write_wbds_markers",
+    "write_wbds_forces",
+    "write_subjects_table",
     "MARKER_RATE_HZ",
     "FORCE_RATE_HZ",
     "WBDS_NAME",
@@ -203,3 +210,114 @@ def read_subjects_speeds(path: str | Path) -> dict[str, dict[str, float]]:
         _key(df["subject"].iloc[i]): {c: v for c in speed_cols if (v := _number(df, i, c, path)) is not None}
         for i in range(len(df))
     }
+
+
+# --- writers (same layout as the real files) ---------------------------------------------------------------------
+
+
+def _fmt(v: float) -> str:
+    return "NaN" if not np.isfinite(v) else f"{v:.6g}"
+
+
+def _check_rate(path: Path, what: str, rate_hz: float, expected: float) -> None:
+    if abs(rate_hz - expected) > 1e-6 * expected:
+        raise InvalidParameterError(
+            f"{path}: WBDS {what} files are read at {expected:g} Hz, the data are at {rate_hz:g} Hz; resample first "
+            f"(e.g. SyntheticWalk(marker_rate_hz={MARKER_RATE_HZ:g}, force_rate_hz={FORCE_RATE_HZ:g}))"
+        )
+
+
+def _write_rows(path: Path, header: list[str], data: np.ndarray, first: list[str]) -> Path:
+    lines = ["\t".join(header)]
+    lines += [f + "\t" + "\t".join(_fmt(v) for v in row) for f, row in zip(first, data)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def write_wbds_markers(path: str | Path, markers: Markers) -> Path:
+    """Write lab-frame markers as ``WBDS..mkr.txt``: ``Time`` [s], then ``<name>X <name>Y <name>Z`` in mm.
+
+    Axes ``p_file = LAB_TO_OPENSIM @ p_lab`` (Y up); NaN is written as ``NaN``. The markers must be at 150 Hz.
+    Names are written as given (use the WBDS names, e.g. ``R.ASIS``, for a file that looks like the real set).
+    """
+    from gaitmodels.io.trc import LAB_TO_OPENSIM
+
+    path = Path(path)
+    _check_rate(path, "marker", markers.rate_hz, MARKER_RATE_HZ)
+    header, cols = ["Time"], []
+    for name in markers.names:
+        header += [f"{name}{a}" for a in "XYZ"]
+        cols.extend((markers.positions[name] @ LAB_TO_OPENSIM.T * 1000.0).T)
+    data = np.column_stack(cols) if cols else np.zeros((len(markers), 0))
+    return _write_rows(path, header, data, [f"{t:.6g}" for t in markers.time])
+
+
+def write_wbds_forces(path: str | Path, plates: tuple[ForcePlate, ...] | list[ForcePlate]) -> Path:
+    """Write lab-frame plates as ``WBDS..grf.txt``: ``Time`` = sample index 1, 2, ... (300 Hz), then per plate
+    ``Fx Fy Fz`` [N], ``COPx COPy COPz`` [mm] (NaN where unloaded) and ``Ty`` (free moment about Y) [N·mm].
+
+    All plates must share one time vector at 300 Hz starting at t = 0 (the reader maps index → (index − 1)/300 s).
+    """
+    from gaitmodels.io.trc import LAB_TO_OPENSIM
+
+    path = Path(path)
+    plates = list(plates)
+    if not plates:
+        raise InvalidParameterError(f"{path}: no plates to write")
+    time = plates[0].time
+    header, cols = ["Time"], []
+    for k, pl in enumerate(plates, start=1):
+        _check_rate(path, "force", pl.rate_hz, FORCE_RATE_HZ)
+        if pl.time.shape != time.shape or not np.allclose(pl.time, time):
+            raise InvalidParameterError(f"{path}: plate {pl.name} has another time vector; resample before writing")
+        header += [f"{q}{k}" for q in ("Fx", "Fy", "Fz", "COPx", "COPy", "COPz", "Ty")]
+        cols.extend((pl.force @ LAB_TO_OPENSIM.T).T)
+        cols.extend((pl.cop @ LAB_TO_OPENSIM.T * 1000.0).T)
+        cols.append(np.zeros(time.size) if pl.free_moment is None else pl.free_moment * 1000.0)
+    index = np.rint((time - time[0]) * FORCE_RATE_HZ).astype(int) + 1
+    if not np.allclose((index - 1) / FORCE_RATE_HZ, time - time[0], atol=0.25 / FORCE_RATE_HZ):
+        raise InvalidParameterError(f"{path}: the plate samples are not evenly spaced at {FORCE_RATE_HZ:g} Hz")
+    return _write_rows(path, header, np.column_stack(cols), [str(i) for i in index])
+
+
+def write_subjects_table(
+    path: str | Path,
+    subjects: dict[str, Subject],
+    speeds: dict[str, dict[str, float]] | None = None,
+    *,
+    comment: str | None = None,
+) -> Path:
+    """Write a subjects CSV in the layout of ``wbds_young_subjects.csv`` (read back by :func:`read_subjects_table`).
+
+    Parameters
+    ----------
+    subjects : {"WBDS01": Subject, ...}; ``WBDSnn`` keys are written as the number ``nn``, others as they are.
+    speeds : {"WBDS01": {"T01": 0.49, ...}} treadmill speeds [m/s] (columns ``T..``, NaN where absent).
+    comment : text written as leading ``#`` lines (e.g. that the data are synthetic).
+
+    Columns: ``subject, mass_kg, leg_m`` then ``foot_length_m``/``height_m`` when any subject has them, then the
+    speed columns in sorted order.
+    """
+    path = Path(path)
+    speeds = speeds or {}
+    optional = [c for c in ("foot_length_m", "height_m") if any(getattr(s, c) is not None for s in subjects.values())]
+    speed_cols = sorted({c for v in speeds.values() for c in v})
+    rows = []
+    for key, s in subjects.items():
+        m = re.fullmatch(r"WBDS(\d+)", key, re.IGNORECASE)
+        if "," in key or "#" in key:
+            raise InvalidParameterError(f"{path}: subject key {key!r} may not contain ',' or '#'")
+        row = {"subject": str(int(m[1])) if m else key, "mass_kg": s.mass_kg, "leg_m": s.leg_length_m}
+        row |= {c: getattr(s, c) for c in optional}
+        row |= {c: speeds.get(key, {}).get(c) for c in speed_cols}
+        rows.append(row)
+    header = ["subject", "mass_kg", "leg_m", *optional, *speed_cols]
+    lines = [f"# {ln}" for ln in (comment or "").splitlines()]
+    lines.append(",".join(header))
+    for row in rows:
+        lines.append(",".join(row["subject"] if c == "subject" else ("" if row[c] is None else f"{row[c]:.6g}")
+                              for c in header))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path

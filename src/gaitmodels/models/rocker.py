@@ -527,18 +527,25 @@ def recognition_accuracy(
 # --- array-level step analysis ------------------------------------------------------------------------------------
 
 
-def foot_length_from_markers(heel: npt.ArrayLike, toe: npt.ArrayLike) -> float:
-    """Foot length [m]: median over frames of the horizontal (x–y) heel-to-toe marker distance.
+def foot_length_from_markers(
+    heel: npt.ArrayLike, toe: npt.ArrayLike, *, distance: Literal["horizontal", "3d"] = "horizontal"
+) -> float:
+    """Foot length [m]: median over frames of the heel-to-toe marker distance.
 
-    Frames where either marker is NaN are ignored. Note the foot length is only as good as the markers: a toe marker
-    on the 2nd metatarsal head (plug-in gait TOE) gives the heel-to-forefoot length, shorter than the foot; give the
-    measured foot length when it is known (the paper measured it directly).
+    ``distance="horizontal"`` (default; standing trials, foot flat): the x–y distance. ``distance="3d"`` (walking
+    trials): the 3-D distance, which does not change as the foot tilts in swing (heel and toe markers sit on one rigid
+    segment) and exceeds the flat-foot horizontal length only by Δz²/(2f) (< 1 mm for a 2 cm marker height
+    difference). Frames where either marker is NaN are ignored. The foot length is only as good as the markers: a toe
+    marker on the 2nd metatarsal head (plug-in gait TOE) gives the heel-to-forefoot length, shorter than the foot;
+    give the measured foot length when it is known (the paper measured it directly).
     """
     h = np.asarray(heel, dtype=float)
     t = np.asarray(toe, dtype=float)
     if h.shape != t.shape or h.ndim != 2 or h.shape[1] != 3:
         raise InvalidParameterError(f"heel and toe must be (n, 3) arrays of equal shape, got {h.shape} and {t.shape}")
-    d = np.hypot(t[:, 0] - h[:, 0], t[:, 1] - h[:, 1])
+    if distance not in ("horizontal", "3d"):
+        raise InvalidParameterError(f"distance must be 'horizontal' or '3d', got {distance!r}")
+    d = np.hypot(t[:, 0] - h[:, 0], t[:, 1] - h[:, 1]) if distance == "horizontal" else np.linalg.norm(t - h, axis=1)
     d = d[np.isfinite(d)]
     if d.size == 0:
         raise MissingDataError("heel and toe markers have no frame in common; foot length cannot be derived — "

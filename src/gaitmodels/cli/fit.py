@@ -1,0 +1,145 @@
+"""``gaitmodels fit``: fit the B-SLIP / VPP templates (constant or varying stiffness) to a trial's averaged cycle.
+
+Kelly & Wensing 2024: writes trajectories (CSV + Parquet) and figures in the style of the paper's Figs 5 and 7
+(human CoM ± SD with the model CoM and gait events; k(t); model vs measured vertical GRF with its SD band).
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from gaitmodels.cli._common import console, print_json
+from gaitmodels.cli.gait import ComChoice, ForcesOpt, JsonOpt, LegOpt, MassOpt, SubjectsOpt, load_trial
+
+
+class ModelChoice(str, Enum):
+    bslip = "bslip"
+    vpp = "vpp"
+    all = "all"
+
+
+class StiffnessChoice(str, Enum):
+    constant = "constant"
+    varying = "varying"
+
+
+SUMMARY_KEYS = ("model", "stiffness", "status", "success", "iterations", "attempts", "solve_time_s", "build_time_s",
+                "objective", "eps_com", "eps_grf", "eps_timing_s", "stiffness_kn_per_m", "rest_length_m")
+
+
+def plot_fit(fits: list, target, path: Path) -> Path:
+    """CoM (human mean ± SD, model, gait events), k(t) per leg, vertical GRF (model vs measured ± SD); PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(4, 1, figsize=(7, 10), sharex=True, constrained_layout=True)
+    if target.com_time_s is not None:
+        t = target.com_time_s
+        trend = target.com_fourier_x.a0 + target.com_fourier_x.slope * t
+        for ax, k, off in ((axes[0], 0, trend), (axes[1], 1, 0.0)):
+            mean, sd = target.com_mean_m[:, k] - off, target.com_sd_m[:, k]
+            ax.fill_between(t, mean - sd, mean + sd, color="0.85", label="human ± SD")
+            ax.plot(t, mean, color="k", lw=1.2, label="human")
+    if target.force_z_n is not None:
+        tf = target.force_time_s
+        for k, leg in enumerate("AB"):
+            m, sd = target.force_z_n[:, k] / target.weight_n, target.force_z_sd_n[:, k] / target.weight_n
+            axes[3].fill_between(tf, m - sd, m + sd, color="0.85")
+            axes[3].plot(tf, m, color="k", lw=1.0, ls="-" if leg == "A" else "--")
+    for fit in fits:
+        line = axes[0].plot(fit.time_s, fit.com[:, 0] - (target.com_fourier_x.a0 + target.com_fourier_x.slope
+                                                         * fit.time_s), lw=1.2, label=fit.label)[0]
+        axes[1].plot(fit.time_s, fit.com[:, 1], lw=1.2, color=line.get_color())
+        for k, ls in ((0, "-"), (1, "--")):
+            axes[2].plot(fit.time_s, fit.stiffness_kn_per_m[:, k], ls=ls, color=line.get_color())
+            axes[3].plot(fit.time_s, fit.grf_z[:, k] / target.weight_n, ls=ls, color=line.get_color())
+    for ax in axes:
+        for t_event in np.cumsum(target.phase_durations_s)[:-1]:
+            ax.axvline(t_event, color="0.6", lw=0.8, ls=":")
+    axes[0].set_ylabel("CoM fore-aft − trend [m]")
+    axes[1].set_ylabel("CoM height [m]")
+    axes[2].set_ylabel("leg stiffness [kN/m]\n(A solid, B dashed)")
+    axes[3].set_ylabel("vertical GRF [BW]\n(A solid, B dashed)")
+    axes[3].set_xlabel("time since heel strike of A [s]")
+    axes[0].legend(fontsize=7, loc="best")
+    fig.suptitle(target.label, fontsize=9)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def fit(
+        path: Annotated[Path, typer.Argument(help="Recording (either file of a markers + forces pair).")],
+        model: Annotated[ModelChoice, typer.Option("--model", help="Template model (all = the four variants).")]
+        = ModelChoice.bslip,
+        stiffness: Annotated[StiffnessChoice, typer.Option("--stiffness", help="Leg stiffness variant.")]
+        = StiffnessChoice.varying,
+        forces: ForcesOpt = None,
+        mass: MassOpt = None,
+        leg_length: LegOpt = None,
+        subjects: SubjectsOpt = None,
+        window: Annotated[Optional[int], typer.Option("--window", help="Steady window index (default: longest).")]
+        = None,
+        com: Annotated[ComChoice, typer.Option("--com", help="CoM method.")] = ComChoice.auto,
+        belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed [m/s].")]
+        = None,
+        out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet and PNG here.")] = None,
+        json: JsonOpt = False,
+    ) -> None:
+        """Fit B-SLIP/VPP templates (Kelly & Wensing 2024) to the averaged cycle; print ε_C, ε_G, ε_tp."""
+        from gaitmodels.gait.averaging import average_cycle
+        from gaitmodels.models.templates.fit import FitTarget, fit_template, fit_variants
+
+        trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects)
+        avg = average_cycle(trial, window=window, com=com.value, belt_speed_m_s=belt_speed)
+        target = FitTarget.from_average_cycle(avg)
+        if model == ModelChoice.all:
+            fits = fit_variants(target)
+        else:
+            fits = [fit_template(target, model.value, stiffness.value)]
+        rows = [{k: fit.to_dict()[k] for k in SUMMARY_KEYS} | {"reasons": list(fit.reasons)} for fit in fits]
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            written = []
+            for fit, row in zip(fits, rows):
+                stem = out / f"{trial.name}_{fit.model}_{fit.stiffness}"
+                df = fit.to_dataframe()
+                df.to_csv(f"{stem}.csv", index=False)
+                df.to_parquet(f"{stem}.parquet", index=False)
+                row["outputs"] = [f"{stem}.csv", f"{stem}.parquet"]
+                written += row["outputs"]
+            name = "all" if model == ModelChoice.all else f"{model.value}_{stiffness.value}"
+            figure = plot_fit(fits, target, out / f"{trial.name}_fit_{name}.png")
+            for row in rows:
+                row["figure"] = str(figure)
+            written.append(str(figure))
+        if json:
+            print_json(rows if model == ModelChoice.all else rows[0])
+            return
+        table = Table(title=f"{path.name}: template fits (Kelly & Wensing 2024)")
+        for col in ("variant", "status", "ok", "iter", "solve [s]", "ε_C", "ε_G", "ε_tp [s]", "k [kN/m]", "ℓ0 [m]"):
+            table.add_column(col)
+        for fit in fits:
+            k_min, k_max = fit.stiffness_range_kn_per_m()
+            table.add_row(fit.label, fit.status, "yes" if fit.success else "[red]no[/red]", str(fit.iterations),
+                          f"{fit.solve_time_s:.2f}", f"{fit.eps_com:.4f}", f"{fit.eps_grf:.3f}",
+                          f"{fit.eps_timing_s:.4f}", f"{k_min:.1f}–{k_max:.1f}", f"{fit.rest_length_m:.3f}")
+        console.print(table)
+        for fit in fits:
+            for reason in fit.reasons:
+                console.print(f"[yellow]{fit.label}: {reason}[/yellow]")
+        for note in target.notes:
+            console.print(f"note: {note}")
+        if out is not None:
+            for w in written:
+                console.print(f"wrote {w}")
