@@ -51,3 +51,10 @@ def test_demo_writes_a_labelled_report_and_recovers_the_truth(tmp_path, capsys):
     assert summary["roll_factor"]["style"] == "inverted_pendulum"
     assert 1.3 < summary["roll_factor"]["roll_factor"] < 1.9
     assert summary["stiffness_universal"]["inputs"]["stride_frequency_hz"] == pytest.approx(1 / c["cycle_duration_s"])
+    # the constant-stiffness B-SLIP fit recovers the generating parameters through files, events and averaging
+    fits = {(f["model"], f["stiffness"]): f for f in summary["template_fits"]}
+    assert len(fits) == 4 and all(f["success"] for f in fits.values())
+    bc = fits[("bslip", "constant")]
+    assert bc["rest_length_m"] == pytest.approx(1.0, rel=0.01)
+    assert bc["stiffness_kn_per_m"]["min"] == pytest.approx(20.0, rel=0.05)
+    assert (tmp_path / "rep" / "fits" / "SYNTHETIC_fits.png").stat().st_size > 0

@@ -27,6 +27,7 @@ from gaitmodels.cli import data as _data; _data.register(app)  # noqa: E402, E70
 from gaitmodels.cli import rollfactor as _rollfactor; _rollfactor.register(app)  # noqa: E402, E702
 from gaitmodels.cli import stiffness as _stiffness; _stiffness.register(app)  # noqa: E402, E702
 from gaitmodels.cli import demo as _demo; _demo.register(app)  # noqa: E402, E702
+from gaitmodels.cli import study as _study; _study.register(app)  # noqa: E402, E702
 from gaitmodels.cli import fit as _fit; _fit.register(app)  # noqa: E402, E702
 # (end of command registration)
 

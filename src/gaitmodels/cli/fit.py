@@ -33,8 +33,9 @@ SUMMARY_KEYS = ("model", "stiffness", "status", "success", "iterations", "attemp
                 "objective", "eps_com", "eps_grf", "eps_timing_s", "stiffness_kn_per_m", "rest_length_m")
 
 
-def plot_fit(fits: list, target, path: Path) -> Path:
-    """CoM (human mean ± SD, model, gait events), k(t) per leg, vertical GRF (model vs measured ± SD); PNG."""
+def plot_fit(fits: list, target, path: Path, *, synthetic: bool = False) -> Path:
+    """CoM (human mean ± SD, model, gait events), k(t) per leg, vertical GRF (model vs measured ± SD); PNG.
+    ``synthetic=True`` labels the figure as SYNTHETIC data (the demo)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -70,7 +71,7 @@ def plot_fit(fits: list, target, path: Path) -> Path:
     axes[3].set_ylabel("vertical GRF [BW]\n(A solid, B dashed)")
     axes[3].set_xlabel("time since heel strike of A [s]")
     axes[0].legend(fontsize=7, loc="best")
-    fig.suptitle(target.label, fontsize=9)
+    fig.suptitle(("SYNTHETIC DATA — " if synthetic else "") + target.label, fontsize=9)
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path

@@ -1,19 +1,29 @@
 """``gaitmodels rollfactor``: the roll-factor model of Xiang et al. 2023 (see :mod:`gaitmodels.models.rocker`).
 
-Model-only mode: ``gaitmodels rollfactor --step-length M --foot-length M --leg-length M``. The length options are
-optional at the Typer level so that a positional recording PATH (which derives step and foot length itself) can be
-added to this same command later; the model-only mode checks that all three are given.
+Two modes in one command:
+
+* model only: ``gaitmodels rollfactor --step-length M --foot-length M --leg-length M [--json]``;
+* a recording: ``gaitmodels rollfactor PATH [--forces F] [--foot-length M] [--leg-length M] [--static PATH]
+  [--belt-speed M_S] [--out DIR] [--json]`` — step-by-step ρ, walking styles, measured vs predicted gait parameters
+  and joint-angle characteristic points (:mod:`gaitmodels.models.rocker_recording`); ``--out`` writes the per-step
+  CSV and two PNG figures (ρ per step with the style bands; predicted vs measured gait parameters).
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any, Optional
 
+import numpy as np
 import typer
 
 from gaitmodels.cli._common import console, err_console, print_json
+from gaitmodels.cli.gait import ForcesOpt, MassOpt
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.models import rocker
+
+if TYPE_CHECKING:
+    from gaitmodels.models.rocker_recording import RecordingAnalysis
 
 # Plausible ranges [m], to catch centimetres passed as metres before the model turns them into nonsense.
 _RANGES_M = {"--step-length": (0.0, 3.0), "--foot-length": (0.05, 0.5), "--leg-length": (0.2, 1.6)}
@@ -102,7 +112,145 @@ def _print_report(rep: dict[str, Any]) -> None:
         err_console.print(f"[yellow]note:[/yellow] {note}", highlight=False)
 
 
+def _fmt(v: float | None, spec: str) -> str:
+    return "—" if v is None or v != v else format(v, spec)  # None/NaN → dash
+
+
+def _print_recording(a: RecordingAnalysis, outputs: list[Path]) -> None:
+    from rich.table import Table
+
+    d = a.to_dict()
+    par, rho = d["parameters"], d["roll_factor"]
+    steps = Table(title=f"{Path(a.source).name}: steps (heel strikes from {par['heel_strikes']})")
+    for col in ("strike (s)", "foot", "S_l (m)", "S_l/f", "ρ", "style", "step time (s)", "CoM exc. (cm)"):
+        steps.add_column(col)
+    st = d["steps"]
+    for k in range(a.steps.n_steps):
+        steps.add_row(f"{st['strike_time_s'][k]:.3f}", st["leading_foot"][k], f"{st['step_length_m'][k]:.3f}",
+                      f"{st['step_to_foot_ratio'][k]:.2f}", _fmt(st["roll_factor"][k], ".3f"),
+                      st["style"][k].replace("_", " "), f"{st['step_time_s'][k]:.3f}",
+                      _fmt(100 * st["com_excursion_m"][k], ".2f"))
+    console.print(steps)
+    shares = ", ".join(f"{k.replace('_', ' ')} {100 * v:.0f}%" for k, v in d["style_shares"].items())
+    console.print(
+        f"ρ median {_fmt(rho['median'], '.3f')} (range {_fmt(rho['min'], '.3f')}–{_fmt(rho['max'], '.3f')}); "
+        f"styles: {shares}\nfoot length {par['foot_length_m']:.3f} m ({par['foot_length_source']})\n"
+        f"leg length {_fmt(par['leg_length_m'], '.3f')} m ({par['leg_length_source'] or 'unknown'})"
+        + (f"\nbelt speed {par['belt_speed_m_s']:.3f} m/s ({par['belt_speed_source']})" if par["treadmill"] else ""),
+        highlight=False,
+    )
+    cmp = Table(title="measured vs model at the median ρ")
+    for col in ("", "measured", "model (2 − ρ, printed)", "model (1/ρ, exact)"):
+        cmp.add_column(col)
+    pred, exact = d["predicted"] or {}, d["predicted_exact"] or {}
+    for key, label, scale, spec in (("step_length_m", "step length (m)", 1, ".3f"),
+                                    ("cadence_steps_per_min", "cadence (steps/min)", 1, ".1f"),
+                                    ("speed_m_s", "speed (m/s)", 1, ".3f"),
+                                    ("com_excursion_m", "CoM excursion (cm)", 100, ".2f")):
+        vals = [d["measured"].get(key), pred.get(key), exact.get(key)]
+        cmp.add_row(label, *(_fmt(None if v is None else scale * v, spec) for v in vals))
+    console.print(cmp)
+    cp = d["characteristic_points_deg"]
+    if cp:
+        console.print("characteristic points (deg), median of " f"{len(cp['per_cycle'])} cycle(s): "
+                      + ", ".join(f"{k} {v:.1f}" for k, v in cp["median"].items()), highlight=False)
+    for o in outputs:
+        console.print(f"wrote {o}", highlight=False)
+    for note in d["notes"]:
+        err_console.print(f"[yellow]note:[/yellow] {note}", highlight=False)
+
+
+def write_recording_outputs(a: RecordingAnalysis, out: Path, stem: str) -> list[Path]:
+    """Write ``<stem>_rollfactor_steps.csv`` and the two figures (PNG, matplotlib Agg) into ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    csv, fig1, fig2 = (out / f"{stem}_rollfactor_{n}" for n in ("steps.csv", "steps.png", "parameters.png"))
+    a.steps_dataframe().to_csv(csv, index=False)
+
+    s = a.steps
+    rho = s.roll_factor
+    k = np.arange(1, s.n_steps + 1)
+    top = max(2.6, float(np.nanmax(rho)) + 0.2) if np.isfinite(rho).any() else 2.6
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    ax.axhspan(1.0, 2.0, color="C2", alpha=0.15, label="inverted-pendulum walking (1 < ρ ≤ 2, S_l ≥ 2f)")
+    ax.axhspan(2.0, top, color="C1", alpha=0.15, label="inefficient walking (ρ > 2, f < S_l < 2f)")
+    ax.plot(k, rho, "o-", color="C0", label="ρ per step")
+    broken = ~np.isfinite(rho)
+    if broken.any():
+        ax.plot(k[broken], np.full(broken.sum(), 1.02), "x", color="C3", ms=9,
+                label="small broken steps (S_l ≤ f, no ρ)")
+    if np.isfinite(a.median_roll_factor):
+        ax.axhline(a.median_roll_factor, color="k", lw=0.8, ls="--", label=f"median ρ = {a.median_roll_factor:.3f}")
+    ax.set_xlim(0.5, s.n_steps + 0.5)
+    ax.set_ylim(1.0, top)
+    ax.set_xticks(k)
+    ax.set_xlabel("step")
+    ax.set_ylabel("roll factor ρ = S_l/(S_l − f)")
+    ax.set_title(f"{stem}: roll factor per step (f = {a.foot.value_m:.3f} m)")
+    ax.legend(loc="upper right", fontsize=7)
+    fig.savefig(fig1, dpi=120)
+    plt.close(fig)
+
+    meas = a.measured
+    fig, axes = plt.subplots(1, 4, figsize=(11, 3.6), constrained_layout=True)
+    labels = ("measured", "model 2 − ρ", "model 1/ρ")
+    for ax, (key, title, scale) in zip(axes, (("step_length_m", "step length [m]", 1),
+                                              ("cadence_steps_per_min", "cadence [steps/min]", 1),
+                                              ("speed_m_s", "speed [m/s]", 1),
+                                              ("com_excursion_m", "CoM excursion [cm]", 100))):
+        vals = [meas[key]] + [np.nan if p is None else float(getattr(p, key))
+                              for p in (a.predicted, a.predicted_exact)]
+        ax.bar(labels, [scale * v for v in vals], color=["0.4", "C0", "C9"])
+        ax.set_title(title, fontsize=9)
+        ax.tick_params(axis="x", labelrotation=30, labelsize=8)
+    fig.suptitle(f"{stem}: measured vs predicted at the median ρ = {_fmt(a.median_roll_factor, '.3f')}")
+    fig.savefig(fig2, dpi=120)
+    plt.close(fig)
+    return [csv, fig1, fig2]
+
+
+def recording_command(
+    path: Path,
+    *,
+    forces: Path | None = None,
+    mass: float | None = None,
+    foot_length: float | None = None,
+    leg_length: float | None = None,
+    static: Path | None = None,
+    belt_speed: float | None = None,
+    double_support_fraction: float = rocker.DEFAULT_DOUBLE_SUPPORT_FRACTION,
+    out: Path | None = None,
+) -> tuple[RecordingAnalysis, dict[str, Any], list[Path]]:
+    """Recording mode: read the trial (and static trial), analyse, optionally write outputs; returns the analysis,
+    its JSON document and the files written."""
+    from gaitmodels.cli.gait import load_trial
+    from gaitmodels.models.rocker_recording import analyse_recording
+
+    if foot_length is not None:
+        lo, hi = _RANGES_M["--foot-length"]
+        if not lo < foot_length < hi:
+            raise InvalidParameterError(f"--foot-length {foot_length} m is outside the plausible range ({lo}, {hi}) "
+                                        "m; give it in metres (e.g. 0.25, not 25)")
+    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length)
+    static_trial = load_trial(static) if static is not None else None
+    a = analyse_recording(trial, static=static_trial, foot_length_m=foot_length, belt_speed_m_s=belt_speed,
+                          double_support_fraction=double_support_fraction)
+    doc = a.to_dict()
+    outputs = write_recording_outputs(a, out, trial.name) if out is not None else []
+    if outputs:
+        doc["outputs"] = [str(o) for o in outputs]
+    return a, doc, outputs
+
+
 def rollfactor_command(
+    path: Annotated[
+        Optional[Path], typer.Argument(help="Recording (.trc/.c3d/... with heel markers, or forces); omit for the "
+                                            "model-only mode.")
+    ] = None,
     step_length: Annotated[float | None, typer.Option("--step-length", help="Step length S_l (one step), m.")] = None,
     foot_length: Annotated[float | None, typer.Option("--foot-length", help="Foot length f, m.")] = None,
     leg_length: Annotated[float | None, typer.Option("--leg-length", help="Leg length L, m.")] = None,
@@ -114,11 +262,41 @@ def rollfactor_command(
     dynamics: Annotated[
         str, typer.Option("--dynamics", help="'printed' (2 − ρ, the paper's eq. 8) or 'exact' (1/ρ).")
     ] = "printed",
+    forces: ForcesOpt = None,
+    mass: MassOpt = None,
+    static: Annotated[
+        Optional[Path], typer.Option("--static", help="Standing trial of the subject (foot and leg length).")
+    ] = None,
+    belt_speed: Annotated[
+        Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed [m/s] (else recorded/estimated).")
+    ] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", help="Write the steps CSV and PNG figures here.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document.")] = False,
 ) -> None:
-    """Roll factor ρ = S_l/(S_l − f), walking style and the model's cadence, speed and CoM excursion."""
+    """Roll factor ρ = S_l/(S_l − f), walking style and the model's cadence, speed and CoM excursion — for given
+    lengths, or step by step from a recording (PATH)."""
     if dynamics not in ("printed", "exact"):
         raise InvalidParameterError(f"--dynamics must be 'printed' or 'exact', got {dynamics!r}")
+    if path is not None:
+        if step_length is not None:
+            raise InvalidParameterError("--step-length is for the model-only mode; with a recording PATH the step "
+                                        "lengths are measured")
+        if dynamics != "printed":
+            raise InvalidParameterError("--dynamics is for the model-only mode; a recording reports both the "
+                                        "printed (predicted) and the exact (predicted_exact) dynamics")
+        a, doc, outputs = recording_command(
+            path, forces=forces, mass=mass, foot_length=foot_length, leg_length=leg_length, static=static,
+            belt_speed=belt_speed, double_support_fraction=double_support_fraction, out=out)
+        if as_json:
+            print_json(doc)
+        else:
+            _print_recording(a, outputs)
+        return
+    given = {"--forces": forces, "--mass": mass, "--static": static, "--belt-speed": belt_speed, "--out": out}
+    extra = [k for k, v in given.items() if v is not None]
+    if extra:
+        raise InvalidParameterError(f"{', '.join(extra)} need(s) a recording PATH; the model-only mode takes "
+                                    "--step-length, --foot-length and --leg-length")
     lengths = _check_lengths({"--step-length": step_length, "--foot-length": foot_length, "--leg-length": leg_length})
     rep = model_report(lengths["--step-length"], lengths["--foot-length"], lengths["--leg-length"],
                        double_support_fraction=double_support_fraction, dynamics=dynamics)  # type: ignore[arg-type]

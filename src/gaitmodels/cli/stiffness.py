@@ -1,20 +1,26 @@
 """``gaitmodels stiffness``: vertical knee/hip stiffness over the gait cycle (Zhao, Cao & Liao 2023).
 
-Universal equations (Table 1) from ``--mass --leg-length --cadence``. The inputs are options, not positionals, so a
-recording ``PATH`` argument can be added to the same command later (then mass/leg length may come from the
-recording's subject).
+Two modes in one command:
+
+* universal equations (Table 1) from ``--mass --leg-length --cadence``;
+* a recording ``PATH`` (markers with joint and pelvis markers + per-foot force): the subject's own stiffness,
+  harmonics and R² of the fits, and the pelvis of the model (universal and subject coefficients) against the measured
+  pelvis over the strides (:mod:`gaitmodels.models.mass_spring_recording`). Mass and leg length come from the
+  recording's subject unless given; the stride frequency comes from the cycles.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, Optional
 
 import numpy as np
+import pandas as pd
 import typer
 
 from gaitmodels.cli._common import console, print_json
-from gaitmodels.errors import MissingDataError
+from gaitmodels.cli.gait import ForcesOpt, JsonOpt, LegOpt, MassOpt, SubjectsOpt, load_trial
+from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.models.mass_spring import (
     PERRY_PHASES,
     StiffnessProfile,
@@ -23,10 +29,16 @@ from gaitmodels.models.mass_spring import (
     universal_stiffness_profile,
 )
 
+if TYPE_CHECKING:
+    from gaitmodels.models.mass_spring_recording import RecordingStiffness
 
-def stiffness_report(profile: StiffnessProfile) -> dict[str, Any]:
-    """The JSON document of the command (per-leg summaries, poles, pelvis errors, inputs, options, notes)."""
-    summ = profile.summary()
+
+def stiffness_report(profile: StiffnessProfile, initial_contact: tuple[float, float] = (0.0, 0.5)) -> dict[str, Any]:
+    """The JSON document of the command (per-leg summaries, poles, pelvis errors, inputs, options, notes).
+
+    ``initial_contact`` = (left, right) heel-strike cycle fractions for the Perry phase windows.
+    """
+    summ = profile.summary(initial_contact)
     err = pelvis_validation(profile) if profile.reference_pelvis_z_m is not None else None
     return {
         "source": profile.source,
@@ -64,8 +76,103 @@ def _shade_phases(ax: Any, initial_contact: float) -> None:
             ax.axvspan(x0, x1, color=color, alpha=alpha, lw=0)
 
 
-def write_figures(profile: StiffnessProfile, out_dir: Path) -> list[Path]:
-    """Figures in the style of Zhao et al. Figs 8–10 (knee, hip with VGRF; pelvis model vs reference)."""
+def recording_report(res: RecordingStiffness) -> dict[str, Any]:
+    """The JSON document of the recording mode: the subject's profile report plus fits, harmonics and validation.
+
+    ``pelvis_error_pp``/``_rmse_pp``/``_paper`` map ``"universal"``, ``"subject"`` and ``"measured_average"`` (the
+    averaged measured pelvis itself, the floor set by stride-to-stride variability) to the error over the strides.
+    """
+    doc = stiffness_report(res.profile, res.initial_contact)
+    val = res.validation
+    doc |= {
+        "source": res.source,
+        "inputs": doc["inputs"] | {
+            "leg_length_source": next((n for n in res.notes if n.startswith("leg length")), "given / subject"),
+            "cycle_duration_s": res.signals.duration_s,
+            "cycles_averaged": res.n_cycles,
+            "right_initial_contact_cycle_fraction": res.signals.right_initial_contact,
+        },
+        "markers_used": dict(res.signals.markers_used),
+        "pelvis_error_pp": {k: v.e_pp for k, v in val.items()},
+        "pelvis_error_rmse_pp": {k: v.rmse_pp for k, v in val.items()},
+        "pelvis_error_paper": {k: v.e_paper for k, v in val.items()},
+        "pelvis_error_samples": {k: v.n_samples for k, v in val.items()},
+        "pelvis_error_paper_excluded_samples": {k: v.n_excluded_paper for k, v in val.items()},
+        "fit_r2": dict(res.fit_r2),
+        "harmonics": {leg: {sig: {"amplitudes": c.amplitudes, "phases_rad": c.phases, "scale": c.scale}
+                            for sig, c in table.items()} for leg, table in res.coefficients.items()},
+        "vgrf_mean_bw": dict(res.vgrf_mean_bw),
+        "universal": {
+            "knee_stiffness_n_per_m": res.universal.summary()["knee"],
+            "hip_stiffness_n_per_m": res.universal.summary()["hip"],
+            "pole_locations_cycle_fraction": dict(res.universal.pole_locations_cycle_fraction),
+        },
+        "notes": list(res.notes),
+    }
+    return doc
+
+
+def harmonics_dataframe(res: RecordingStiffness) -> pd.DataFrame:
+    """One row per (leg, signal, harmonic): amplitude per leg length or body weight, phase [rad], fit R²."""
+    rows = []
+    for leg, table in res.coefficients.items():
+        for sig, c in table.items():
+            r2 = res.fit_r2["pelvis" if sig == "pelvis" else f"{sig}_{leg}"]
+            rows += [{"leg": leg, "signal": sig, "harmonic": n + 1, "amplitude": a, "phase_rad": ph,
+                      "scale": c.scale, "fit_r2": r2} for n, (a, ph) in enumerate(zip(c.amplitudes, c.phases))]
+    return pd.DataFrame(rows)
+
+
+def write_recording_figures(res: RecordingStiffness, out_dir: Path) -> list[Path]:
+    """Measured averaged signals vs their harmonic fits, and the pelvis over the strides (measured vs models)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = res.signals.cycle_fraction
+    t = s * res.signals.duration_s
+    fig, axes = plt.subplots(3, 2, figsize=(10, 9), sharex=True)
+    panels = [["pelvis"], ["vgrf_left", "vgrf_right"], ["thigh_left", "thigh_right"], ["knee_left", "knee_right"],
+              ["shank_left", "shank_right"], ["ankle_left", "ankle_right"]]  # fmt: skip
+    for ax, keys in zip(axes.ravel(), panels):
+        for key, color in zip(keys, ("tab:blue", "tab:orange")):
+            y = res.signals.signals[key]
+            off = 0.0 if key.startswith("vgrf") else float(np.nanmean(y))
+            ax.plot(s, y - off, color=color, lw=2, alpha=0.5, label=f"{key} measured")
+            ax.plot(s, res.fits[key](t) - off, color=color, lw=1, ls="--", label=f"fit R²={res.fit_r2[key]:.3f}")
+        ax.set_ylabel("VGRF [N]" if keys[0].startswith("vgrf") else "vertical displacement [m]")
+        ax.legend(fontsize=7, loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("cycle fraction t/T (left heel strike at 0)")
+    fig.suptitle(f"Averaged signals vs {res.fits['pelvis'].n_harmonics}-harmonic fits (eqs. 6–7)")
+    fig.tight_layout()
+    paths = [out_dir / "harmonic_fits.png"]
+    fig.savefig(paths[0], dpi=120)
+    plt.close(fig)
+    if res.strides is not None:
+        st = res.strides
+        fig, ax = plt.subplots(figsize=(9, 3.8))
+        ax.plot(st.time_s, st.measured_z_m, "k.", ms=3, label="measured (pelvis markers)")
+        for name in ("universal", "subject"):
+            ax.plot(st.time_s, st.model_z_m[name], lw=1.2, label=f"model, {name} (E_pp {res.validation[name].e_pp:.3f})")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("pelvis vertical displacement [m]")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        paths.append(out_dir / "pelvis_strides.png")
+        fig.savefig(paths[-1], dpi=120)
+        plt.close(fig)
+    return paths
+
+
+def write_figures(
+    profile: StiffnessProfile, out_dir: Path, initial_contact: tuple[float, float] = (0.0, 0.5)
+) -> list[Path]:
+    """Figures in the style of Zhao et al. Figs 8–10 (knee, hip with VGRF; pelvis model vs reference).
+
+    ``initial_contact`` = (left, right) heel-strike cycle fractions for the phase shading.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -75,7 +182,7 @@ def write_figures(profile: StiffnessProfile, out_dir: Path) -> list[Path]:
     written = []
     for joint in ("knee", "hip"):
         fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-        for ax, side, ic in zip(axes[:2], ("left", "right"), (0.0, 0.5)):
+        for ax, side, ic in zip(axes[:2], ("left", "right"), initial_contact):
             _shade_phases(ax, ic)
             k = profile.stiffness(joint, side)
             ax.plot(s, np.ma.filled(k.astype(float), np.nan), color="k", lw=1)
@@ -110,28 +217,98 @@ def write_figures(profile: StiffnessProfile, out_dir: Path) -> list[Path]:
     return written
 
 
+def _print_summaries(report: dict[str, Any]) -> None:
+    for joint in ("knee", "hip"):
+        for side, summ in report[f"{joint}_stiffness_n_per_m"].items():
+            console.print(
+                f"{joint:4s} {side:5s} median {summ.median:11.1f}  LR {summ.loading_response:11.1f}  "
+                f"MSt {summ.mid_stance:11.1f}  TSt {summ.terminal_stance:11.1f}  swing {summ.swing:11.1f} N/m"
+            )
+    for key, locs in report["pole_locations_cycle_fraction"].items():
+        console.print(f"poles {key}: {', '.join(f'{v:.4f}' for v in locs)}")
+
+
+def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_length: float | None,
+               subjects: Path | None, sex: str | None, window: int | None, paper_literal: bool,
+               out: Path | None, as_json: bool) -> None:  # fmt: skip
+    from gaitmodels.models.mass_spring_recording import recording_stiffness
+
+    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects)
+    res = recording_stiffness(trial, window=window, sex=sex, paper_literal=paper_literal)  # type: ignore[arg-type]
+    report = recording_report(res)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        csv, hcsv = out / f"{trial.name}_stiffness_profile.csv", out / f"{trial.name}_harmonics.csv"
+        res.profile.to_dataframe().to_csv(csv, index=False)
+        harmonics_dataframe(res).to_csv(hcsv, index=False)
+        report["files"] = [csv, hcsv, *write_figures(res.profile, out, res.initial_contact),
+                           *write_recording_figures(res, out)]  # fmt: skip
+    if as_json:
+        print_json(report)
+        return
+    inp = report["inputs"]
+    console.print(f"[bold]{path.name}[/bold]: {res.n_cycles} cycle(s), T {inp['cycle_duration_s']:.3f} s, "
+                  f"M {inp['mass_kg']:.1f} kg, l {inp['leg_length_m']:.3f} m, {inp['sex']}")  # fmt: skip
+    _print_summaries(report)
+    console.print("fit R²: " + ", ".join(f"{k} {v:.3f}" for k, v in res.fit_r2.items()))
+    for name in ("universal", "subject"):
+        console.print(
+            f"pelvis model ({name}) vs measured over the strides: E_pp {report['pelvis_error_pp'][name]:.3f}, "
+            f"RMSE/p-p {report['pelvis_error_rmse_pp'][name]:.3f}, eq. 13 literal {report['pelvis_error_paper'][name]:.3f}"
+        )
+    for n in res.notes:
+        console.print(f"note: {n}", highlight=False)
+    for f in report.get("files", []):
+        console.print(f"wrote {f}")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("stiffness")
     def stiffness(
-        mass: Annotated[float | None, typer.Option("--mass", help="Body mass [kg].")] = None,
-        leg_length: Annotated[float | None, typer.Option("--leg-length", help="Leg length [m] (0.5–1.3).")] = None,
-        cadence: Annotated[
-            float | None, typer.Option("--cadence", help="Cadence [steps/min] (40–200); stride frequency = ÷120.")
+        path: Annotated[
+            Optional[Path], typer.Argument(help="Recording with joint + pelvis markers and per-foot force (optional).")
         ] = None,
-        sex: Annotated[str, typer.Option("--sex", help="male or female (de Leva segment masses).")] = "male",
+        forces: ForcesOpt = None,
+        mass: MassOpt = None,
+        leg_length: LegOpt = None,
+        subjects: SubjectsOpt = None,
+        cadence: Annotated[
+            Optional[float], typer.Option("--cadence", help="Cadence [steps/min] (40–200), universal mode; ÷120 = f.")
+        ] = None,
+        sex: Annotated[
+            Optional[str], typer.Option("--sex", help="male or female (de Leva; default the subject's, else male).")
+        ] = None,
+        window: Annotated[Optional[int], typer.Option("--window", help="Steady window index (default: longest).")] = None,
         paper_literal: Annotated[
             bool, typer.Option("--paper-literal", help="Printed eqs. 4 and 12 (no VGRF offset, y used as x).")
         ] = False,
-        out: Annotated[Path | None, typer.Option("--out", help="Write profile CSV and PNG figures here.")] = None,
-        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document.")] = False,
+        out: Annotated[Optional[Path], typer.Option("--out", help="Write profile CSV and PNG figures here.")] = None,
+        as_json: JsonOpt = False,
     ) -> None:
-        """Knee and hip vertical stiffness of both legs over the gait cycle (Zhao, Cao & Liao 2023)."""
+        """Knee and hip vertical stiffness of both legs over the gait cycle (Zhao, Cao & Liao 2023).
+
+        Without PATH: the universal equations from --mass, --leg-length and --cadence. With PATH: the subject's own
+        stiffness from the recording, harmonic fits and the pelvis validation over its strides.
+        """
+        if path is not None:
+            if cadence is not None:
+                raise InvalidParameterError(
+                    "--cadence is for the universal equations; with a recording the stride frequency comes from its cycles"
+                )
+            _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, sex=sex,
+                       window=window, paper_literal=paper_literal, out=out, as_json=as_json)  # fmt: skip
+            return
+        extra = [n for n, v in (("--forces", forces), ("--subjects", subjects), ("--window", window)) if v is not None]
+        if extra:
+            raise InvalidParameterError(f"{', '.join(extra)} need a recording PATH (universal mode takes none)")
         missing = [name for name, v in (("--mass", mass), ("--leg-length", leg_length), ("--cadence", cadence))
                    if v is None]  # fmt: skip
         if missing:
-            raise MissingDataError(f"the universal equations need {', '.join(missing)} (kg, m, steps/min)")
+            raise MissingDataError(
+                f"the universal equations need {', '.join(missing)} (kg, m, steps/min), or give a recording PATH"
+            )
         profile = universal_stiffness_profile(
-            mass, leg_length, stride_frequency_from_cadence(cadence), sex=sex, paper_literal=paper_literal
+            mass, leg_length, stride_frequency_from_cadence(cadence), sex=sex or "male", paper_literal=paper_literal
         )
         report = stiffness_report(profile)
         if out is not None:
@@ -143,14 +320,7 @@ def register(app: typer.Typer) -> None:
             print_json(report)
             return
         console.print(f"[bold]{profile.source}[/bold]  pelvis: {profile.options.pelvis_method}")
-        for joint in ("knee", "hip"):
-            for side, summ in report[f"{joint}_stiffness_n_per_m"].items():
-                console.print(
-                    f"{joint:4s} {side:5s} median {summ.median:11.1f}  LR {summ.loading_response:11.1f}  "
-                    f"MSt {summ.mid_stance:11.1f}  TSt {summ.terminal_stance:11.1f}  swing {summ.swing:11.1f} N/m"
-                )
-        for key, locs in report["pole_locations_cycle_fraction"].items():
-            console.print(f"poles {key}: {', '.join(f'{v:.4f}' for v in locs)}")
+        _print_summaries(report)
         if report["pelvis_error_pp"] is not None:
             console.print(
                 f"pelvis model vs Table 1 (350 samples): E_pp {report['pelvis_error_pp']:.3f}, "

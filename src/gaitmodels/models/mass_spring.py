@@ -48,10 +48,20 @@ VgrfNegative = Literal["keep", "clip", "stance_mask"]
 
 # --- segment masses (de Leva 1996 as used by the paper, SPEC_NOTES §1.2) -----------------------------------------
 
+DE_LEVA_1996: Mapping[str, Mapping[str, tuple[float, float]]] = MappingProxyType(
+    {
+        "male": MappingProxyType({"thigh": (0.1416, 0.4095), "shank": (0.0433, 0.4459), "foot": (0.0137, 0.4415)}),
+        "female": MappingProxyType({"thigh": (0.1478, 0.3612), "shank": (0.0481, 0.4416), "foot": (0.0129, 0.4014)}),
+    }
+)
+"""de Leva 1996 Table 4, lower limb: (mass fraction of body mass, centre-of-mass location as a fraction of the
+segment length from the proximal endpoint). Endpoints: thigh hip joint centre → knee joint centre; shank knee joint
+centre → lateral malleolus; foot heel → tip of the longest toe."""
+
 SEGMENT_FRACTIONS: Mapping[str, Mapping[str, float]] = MappingProxyType(
     {
-        "male": MappingProxyType({"thigh": 0.1416, "shank_foot": 0.0433 + 0.0137}),
-        "female": MappingProxyType({"thigh": 0.1478, "shank_foot": 0.0481 + 0.0129}),
+        sex: MappingProxyType({"thigh": d["thigh"][0], "shank_foot": d["shank"][0] + d["foot"][0]})
+        for sex, d in DE_LEVA_1996.items()
     }
 )
 """Per-segment mass fractions (one limb). HAT = head + trunk + 2·(upper arm + forearm + hand) is the remainder
@@ -735,7 +745,8 @@ def universal_stiffness_profile(
 # --- from a subject's own signals --------------------------------------------------------------------------------
 
 
-def _r2(y: np.ndarray, fit: np.ndarray) -> float:
+def r_squared(y: np.ndarray, fit: np.ndarray) -> float:
+    """Coefficient of determination of ``fit`` against the samples ``y`` (NaN samples of ``y`` ignored)."""
     ok = np.isfinite(y)
     ss = np.sum((y[ok] - y[ok].mean()) ** 2)
     return float(1.0 - np.sum((y[ok] - fit[ok]) ** 2) / ss) if ss > 0 else float("nan")
@@ -752,7 +763,7 @@ def _as_series(name: str, sig: Signal, t: np.ndarray, period_s: float, n_harmoni
     if y.shape != t.shape:
         raise InvalidParameterError(f"{name}: expected {t.size} samples on the cycle grid, got shape {y.shape}")
     fs = fit_fourier(t, y, period_s, n_harmonics)
-    return fs, _r2(y, fs(t))
+    return fs, r_squared(y, fs(t))
 
 
 def subject_stiffness_profile(

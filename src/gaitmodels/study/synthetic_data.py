@@ -20,7 +20,7 @@ import numpy as np
 from gaitmodels.synthetic import FOOT_LENGTH_M, SYNTHETIC_LABEL, SyntheticWalk
 from gaitmodels.trial import Markers, Subject
 
-__all__ = ["SYNTHETIC_SUBJECTS", "SYNTHETIC_SPEEDS", "SyntheticSubject", "write_synthetic_wbds"]
+__all__ = ["SYNTHETIC_SUBJECTS", "SYNTHETIC_SPEEDS", "SyntheticSubject", "run_synthetic_study", "write_synthetic_wbds"]
 
 _WBDS_NAMES = {"ASI": "ASIS", "PSI": "PSIS", "HEE": "Heel", "ANK": "Ankle", "KNE": "Knee", "TOE": "MT2",
                "HJC": "HJC"}  # fmt: skip
@@ -106,3 +106,28 @@ def write_synthetic_wbds(
         encoding="utf-8",
     )
     return written
+
+
+def run_synthetic_study(
+    out: str | Path,
+    *,
+    analyses: tuple[str, ...] | None = None,
+    workers: int | None = 2,
+    progress: bool = False,
+) -> dict:
+    """Demo: write the SYNTHETIC WBDS data set to ``out/study-data``, run the study into ``out/study.sqlite`` and
+    write its report to ``out/study-report`` (index.html). Rerunning reuses finished tasks. Returns a JSON-ready
+    summary (counts, paths, ``"synthetic": True``)."""
+    from gaitmodels.report.study_report import build_study_report
+    from gaitmodels.study.definition import load_definition
+    from gaitmodels.study.execution import run_study
+
+    out = Path(out)
+    data = out / "study-data"
+    if not (data / f"{SYNTHETIC_LABEL}_README.txt").is_file():
+        write_synthetic_wbds(data)
+    summary = run_study(load_definition(data, analyses=analyses), out / "study.sqlite", workers=workers,
+                        progress=progress)
+    report = build_study_report(out / "study.sqlite", out / "study-report", title="gaitmodels demo study")
+    return {"synthetic": True, "data": str(data), "db": str(out / "study.sqlite"), "report": report["index"],
+            "run": summary.to_dict()}

@@ -1,0 +1,73 @@
+"""Benchmark: Kelly & Wensing 2024 template fits (B-SLIP/VPP × constant/varying) on one real gait cycle.
+
+Per variant: the solver build time (first fit in this process), the median IPOPT solve time per fit over
+``repeats`` fits after the build (all attempts of a fit; the cached solver reused, data-based initial guess), the
+median wall time per fit (solve + result, metrics and the ``solve_ivp`` re-simulation), and a same-run comparison
+against a deliberately naive configuration of the same NLP: MX without expansion and a limited-memory Hessian,
+capped at ``naive_iter`` iterations. Targets (issue 3): median solve ≤ 0.3 s, build ≤ 2 s per variant.
+
+Run: ``/work/venv/bin/python benchmarks/bench_fit.py [repeats] [naive_iter]``. Uses the ``opensim_gait2354`` cycle
+from ../shared/data (72.6 kg, leg length 1.067 m = ASIS height of the static trial) when present, else a synthetic
+periodic B-SLIP gait.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from gaitmodels.models.templates.fit import FitOptions, FitTarget, fit_template
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "opensim_gait2354" / "subject01_walk1.trc"
+VARIANTS = (("bslip", "constant"), ("bslip", "varying"), ("vpp", "constant"), ("vpp", "varying"))
+
+
+def _target() -> tuple[FitTarget, str]:
+    if DATA.exists():
+        from gaitmodels.gait.averaging import average_cycle
+        from gaitmodels.io import read_trial
+
+        trial = read_trial(DATA)
+        trial = trial.with_subject(replace(trial.subject, mass_kg=72.6, leg_length_m=1.067))
+        return FitTarget.from_average_cycle(average_cycle(trial)), "opensim_gait2354 (real, pelvis CoM)"
+    from gaitmodels.models.templates import TemplateParams, find_periodic_gait, synthesize_recording
+
+    gait = find_periodic_gait(TemplateParams(mass_kg=80.0, rest_length_m=1.0), 20.0, np.deg2rad(21.0),
+                              speed_m_per_s=1.1)
+    return FitTarget.from_recording(synthesize_recording(gait, com_noise_m=0.001, seed=1)), "synthetic B-SLIP"
+
+
+def main(repeats: int = 5, naive_iter: int = 300) -> None:
+    target, label = _target()
+    print(f"cycle: {label}, T = {target.cycle_time_s:.3f} s; {repeats} fits per variant after the build")
+    rows = []
+    naive = FitOptions(symbolic="MX", hessian="limited-memory", max_iter=naive_iter, max_retries=0)
+    for model, stiffness in VARIANTS:
+        first = fit_template(target, model, stiffness)
+        solves, walls = [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            fit = fit_template(target, model, stiffness)
+            walls.append(time.perf_counter() - t0)
+            solves.append(fit.solve_time_s)
+        slow = fit_template(target, model, stiffness, naive)
+        rows.append((model, stiffness, first.build_time_s, statistics.median(solves), statistics.median(walls),
+                     fit.iterations, fit.success, fit.eps_com, slow.build_time_s, slow.solve_time_s, slow.iterations,
+                     slow.status, slow.eps_com))
+    head = (f"{'variant':16s} {'build s':>8s} {'solve s':>8s} {'wall s':>7s} {'iter':>5s} {'ok':>3s} {'eps_C':>8s} | "
+            f"{'naive build':>11s} {'naive solve':>11s} {'iter':>5s} {'eps_C':>8s} {'status':22s} {'ratio':>6s}")
+    print(head)
+    print("-" * len(head))
+    for m, s, b, sv, w, it, ok, ec, nb, ns, nit, nst, nec in rows:
+        print(f"{m + ' ' + s:16s} {b:8.2f} {sv:8.3f} {w:7.3f} {it:5d} {'y' if ok else 'n':>3s} {ec:8.5f} | "
+              f"{nb:11.2f} {ns:11.2f} {nit:5d} {nec:8.5f} {nst[:22]:22s} {ns / sv:6.1f}")
+    print("targets: median solve ≤ 0.3 s, build ≤ 2 s per variant; ratio = naive solve / median solve")
+
+
+if __name__ == "__main__":
+    main(*(int(a) for a in sys.argv[1:3]))

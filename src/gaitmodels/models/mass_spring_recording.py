@@ -1,0 +1,565 @@
+"""Zhao, Cao & Liao 2023 multi-mass-spring model from a subject's own recording (issue 4 items 4–5).
+
+From a :class:`~gaitmodels.trial.Trial` (markers + per-foot force) through its averaged gait cycle
+(:func:`~gaitmodels.gait.averaging.average_cycle`) to the model inputs, their harmonics (eqs. 6–7, φ = atan2,
+SPEC_NOTES §1.1), the subject's own knee/hip stiffness (eqs. 3–5 as corrected in
+:mod:`gaitmodels.models.mass_spring`) and the validation of the model pelvis against the measured pelvis over the
+trial's strides (eq. 13 literal with its guard, and E_pp / RMSE-p-p, SPEC_NOTES §1.4 item 4).
+
+Segment centres of mass (vertical position only; de Leva 1996 Table 4, :data:`~gaitmodels.models.mass_spring.DE_LEVA_1996`):
+
+* **hip** = hip joint centre ``RHJC``/``LHJC``; documented substitute: greater trochanter ``RGTR``/``LGTR``;
+* **knee** = mean of the lateral and medial epicondyle markers ``RKNE``+``RKNM`` where both exist, else ``RKNE``;
+* **lateral malleolus** ``RANK`` = de Leva's distal shank endpoint; the **ankle** signal (Table 1's ankle column) is
+  the mean of ``RANK``+``RMED`` where both exist, else ``RANK``;
+* **thigh CoM** = hip + c_thigh·(knee − hip); **shank CoM** = knee + c_shank·(lateral malleolus − knee);
+* **shank mass = shank + foot** (the paper's m_s, SPEC_NOTES §1.2), so by default (``shank_com="shank_foot"``) the
+  shank signal is the mass-weighted CoM of shank and foot, foot CoM = heel + c_foot·(toe − heel) from ``RHEE`` and
+  ``RTOE`` (the alias table may substitute the second metatarsal head for the toe tip; noted).
+  ``shank_com="shank"`` uses the shank CoM alone (no foot markers needed).
+
+Pelvis: the pelvis-marker centroid (:func:`gaitmodels.gait.com.pelvis_centroid`, the paper's Vicon pelvis), averaged
+over the cycles and, for validation, as recorded over the strides. Per-foot vertical GRF: the averaged per-foot force;
+where a foot's force is unknown (a stance off the plates: NaN in the average) it is filled from the other foot half a
+cycle later (eq. 11 symmetry), which the result's notes state.
+
+Time origin: every averaged signal is rotated so that t = 0 is the **left** heel strike (the paper's convention for
+Table 1; resolution one grid sample); the right heel strike then falls at ``right_initial_contact`` (≈ 0.5). The
+harmonic coefficients of each leg are referred to that leg's own heel strike, so a cohort of them is a Table-1-like
+table usable as ``table=`` for :func:`~gaitmodels.models.mass_spring.universal_stiffness_profile`.
+
+Leg length, when neither given nor in the subject: the mean height above the floor (lab z = 0) of the hip marker
+(HJC, else GTR) at each leg's mid single support, averaged over both legs (within ~1–2 cm of the standing
+trochanter height; noted).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Literal
+
+import numpy as np
+
+from gaitmodels.constants import G
+from gaitmodels.errors import InvalidParameterError, MissingDataError
+from gaitmodels.gait.averaging import AverageCycle, average_cycle
+from gaitmodels.gait.cycles import CycleOptions, GaitEvents, detect_gait_events
+from gaitmodels.gait.fourier import FourierSeries, fit_fourier
+from gaitmodels.io.aliases import find_marker, normalise
+from gaitmodels.models.mass_spring import (
+    DE_LEVA_1996,
+    PelvisErrors,
+    StiffnessProfile,
+    StiffnessSummary,
+    cohort_table,
+    cycle_grid,
+    pelvis_errors,
+    r_squared,
+    subject_stiffness_profile,
+    universal_stiffness_profile,
+)
+from gaitmodels.models.zhao_table1 import HarmonicCoefficients
+from gaitmodels.trial import Markers, Sex, Trial
+
+ShankCom = Literal["shank_foot", "shank"]
+SIDES = ("left", "right")
+LEG_SIGNALS = ("thigh", "knee", "shank", "ankle", "vgrf")
+_PREFIX = {"left": "L", "right": "R"}
+_ROLES = ("hip", "knee_lateral", "knee_medial", "ankle_lateral", "ankle_medial", "heel", "toe")
+_MT2 = {normalise(n) for n in ("RMT2", "R.MT2", "R_2meta", "LMT2", "L.MT2", "L_2meta")}
+
+
+# --- markers -----------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LegMarkers:
+    """Source names of the markers used for one leg (None where not used / absent)."""
+
+    hip: str
+    knee_lateral: str
+    knee_medial: str | None
+    ankle_lateral: str
+    ankle_medial: str | None
+    heel: str | None
+    toe: str | None
+    hip_is_trochanter: bool
+
+
+def leg_markers(
+    names: Markers | Iterable[str],
+    side: str,
+    *,
+    shank_com: ShankCom = "shank_foot",
+    aliases: Mapping[str, Iterable[str]] | None = None,
+) -> tuple[LegMarkers | None, list[str]]:
+    """The markers of one leg for the segment centres of mass, and the canonical names that are missing.
+
+    Returns ``(None, missing)`` when a required marker is absent (see the module docstring for the choice).
+    """
+    p = _PREFIX[side]
+    got = {c: find_marker(names, p + c, aliases) for c in ("HJC", "GTR", "KNE", "KNM", "ANK", "MED", "HEE", "TOE")}
+    missing = []
+    if got["HJC"] is None and got["GTR"] is None:
+        missing.append(f"{p}HJC (or {p}GTR)")
+    missing += [p + c for c in ("KNE", "ANK") if got[c] is None]
+    if shank_com == "shank_foot":
+        missing += [p + c for c in ("HEE", "TOE") if got[c] is None]
+    if missing:
+        return None, missing
+    foot = shank_com == "shank_foot"
+    return LegMarkers(
+        hip=got["HJC"] or got["GTR"], knee_lateral=got["KNE"], knee_medial=got["KNM"], ankle_lateral=got["ANK"],
+        ankle_medial=got["MED"], heel=got["HEE"] if foot else None, toe=got["TOE"] if foot else None,
+        hip_is_trochanter=got["HJC"] is None,
+    ), []  # fmt: skip
+
+
+def _require_leg_markers(
+    names: Markers | Iterable[str], where: str, shank_com: ShankCom, aliases: Mapping[str, Iterable[str]] | None
+) -> dict[str, LegMarkers]:
+    out, missing = {}, []
+    for side in SIDES:
+        lm, miss = leg_markers(names, side, shank_com=shank_com, aliases=aliases)
+        missing += miss
+        if lm is not None:
+            out[side] = lm
+    pelvis_ok = all(find_marker(names, c, aliases) for c in ("RASI", "LASI")) and (
+        all(find_marker(names, c, aliases) for c in ("RPSI", "LPSI")) or find_marker(names, "SACR", aliases)
+    )
+    if not pelvis_ok:
+        missing.append("pelvis markers RASI, LASI and RPSI+LPSI (or SACR)")
+    if missing:
+        present = list(names.names if isinstance(names, Markers) else names)
+        foot = any(m[1:] in ("HEE", "TOE") for m in missing)
+        hint = " (or use shank_com='shank' to do without the foot markers)" if foot else ""
+        raise MissingDataError(
+            f"{where}: the segment centres of mass of the stiffness model need markers that are missing: "
+            f"{', '.join(missing)}{hint}. Markers present: {', '.join(present) or 'none'}. Joint-centre markers are "
+            "required (thigh/shank cluster markers alone are not used); map your names with aliases={'RKNE': [...]}"
+        )
+    return out
+
+
+def _segment_z(h: Mapping[str, np.ndarray], lm: LegMarkers, sex: Sex, shank_com: ShankCom) -> dict[str, np.ndarray]:
+    """Vertical positions [m] of the hip, knee, ankle and the thigh and shank(+foot) centres of mass."""
+    dl = DE_LEVA_1996[sex]
+    hip = h[lm.hip]
+    knee = h[lm.knee_lateral] if lm.knee_medial is None else 0.5 * (h[lm.knee_lateral] + h[lm.knee_medial])
+    lmal = h[lm.ankle_lateral]
+    ankle = lmal if lm.ankle_medial is None else 0.5 * (lmal + h[lm.ankle_medial])
+    thigh = hip + dl["thigh"][1] * (knee - hip)
+    shank = knee + dl["shank"][1] * (lmal - knee)
+    if shank_com == "shank_foot":
+        foot = h[lm.heel] + dl["foot"][1] * (h[lm.toe] - h[lm.heel])
+        ms, mf = dl["shank"][0], dl["foot"][0]
+        shank = (ms * shank + mf * foot) / (ms + mf)
+    return {"hip": hip, "thigh": thigh, "knee": knee, "shank": shank, "ankle": ankle}
+
+
+# --- the averaged cycle as model signals ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RecordingSignals:
+    """A subject's averaged cycle as model signals, t = 0 at the left heel strike (module docstring).
+
+    Attributes
+    ----------
+    cycle_fraction : (n,) array
+        Periodic grid k/n.
+    duration_s : float
+        Mean cycle duration T [s].
+    signals : mapping
+        ``pelvis``, ``{thigh,knee,shank,ankle}_{left,right}`` vertical positions [m] (z-up, means not removed),
+        ``vgrf_{left,right}`` [N] (NaN where the foot's force is unknown).
+    right_initial_contact : float
+        Cycle fraction of the right heel strike.
+    left_shift : float
+        Cycle fraction of the left heel strike in the source average (0 when its lead foot is the left).
+    mass_kg, leg_length_m, sex
+    markers_used : mapping
+        Role → source marker name(s).
+    notes : tuple of str
+    """
+
+    cycle_fraction: np.ndarray
+    duration_s: float
+    signals: Mapping[str, np.ndarray]
+    right_initial_contact: float
+    left_shift: float
+    mass_kg: float
+    leg_length_m: float
+    sex: Sex
+    markers_used: Mapping[str, str]
+    notes: tuple[str, ...] = ()
+
+
+def _event_fractions(avg: AverageCycle) -> np.ndarray:
+    """TD_A, LO_B, TD_B, LO_A, TD_A' as cycle fractions of the average."""
+    ph = np.asarray(avg.phase_durations_s, dtype=float)
+    return np.concatenate([[0.0], np.cumsum(ph) / ph.sum()])
+
+
+def leg_length_from_markers(avg: AverageCycle, hips: Mapping[str, str]) -> float:
+    """Mean height [m] of each leg's hip marker (HJC or GTR) at its mid single support, over both legs.
+
+    Lab z = 0 is the floor. Mid single support of foot A (the lead foot) is the middle of SS1, of foot B of SS2.
+    """
+    ev = _event_fractions(avg)
+    mid = {avg.lead_foot: 0.5 * (ev[1] + ev[2]), avg.other_foot: 0.5 * (ev[3] + ev[4])}
+    s = avg.cycle_fraction
+    return float(np.mean([np.interp(mid[side], s, avg.heights[hips[side]].mean) for side in SIDES]))
+
+
+def recording_signals(
+    avg: AverageCycle,
+    *,
+    sex: Sex | None = None,
+    mass_kg: float | None = None,
+    leg_length_m: float | None = None,
+    shank_com: ShankCom = "shank_foot",
+    aliases: Mapping[str, Iterable[str]] | None = None,
+) -> RecordingSignals:
+    """Thigh/knee/shank/ankle vertical positions per leg, pelvis and per-foot VGRF from an averaged cycle.
+
+    Parameters
+    ----------
+    avg : AverageCycle
+        Averaged with the pelvis-marker CoM (``com="pelvis"``); its ``com_z`` is the measured pelvis.
+    sex : {"male", "female"}, optional
+        de Leva fractions; default the subject's, else male (noted).
+    mass_kg, leg_length_m : float, optional
+        Default the subject's; the leg length is otherwise derived from the markers
+        (:func:`leg_length_from_markers`, noted).
+    shank_com : {"shank_foot", "shank"}
+        Shank signal = CoM of shank + foot (default, the paper's shank mass) or of the shank alone.
+    aliases : mapping, optional
+        Extra marker names (see :mod:`gaitmodels.io.aliases`).
+
+    Raises
+    ------
+    MissingDataError
+        Joint/pelvis markers absent from the averaged cycle (names listed), no per-foot force, unknown mass.
+    """
+    where = str(avg.source)
+    notes: list[str] = []
+    if shank_com not in ("shank_foot", "shank"):
+        raise InvalidParameterError(f"shank_com must be 'shank_foot' or 'shank', got {shank_com!r}")
+    if sex is not None and sex not in DE_LEVA_1996:
+        raise InvalidParameterError(f"sex must be 'male' or 'female' (de Leva 1996 fractions), got {sex!r}")
+    if avg.com_method != "pelvis":
+        raise MissingDataError(
+            f"{where}: the measured pelvis is the pelvis-marker centroid, but the cycle was averaged with the "
+            f"{avg.com_method!r} CoM; average it with com='pelvis' (needs RASI, LASI and RPSI+LPSI or SACR)"
+        )
+    legs = _require_leg_markers(list(avg.heights), f"{where} (averaged cycle)", shank_com, aliases)
+    if not avg.force_z or all(np.isnan(avg.force_z[f].mean).all() for f in SIDES if f in avg.force_z):
+        raise MissingDataError(
+            f"{where}: per-foot vertical GRF is missing (no force plates or no stance on them); the stiffness model "
+            "needs the vertical force of at least one foot (give the forces file with --forces)"
+        )
+    subj = avg.subject
+    mass = mass_kg if mass_kg is not None else subj.mass_kg
+    if mass is None:
+        raise MissingDataError(f"{where}: body mass is unknown; pass --mass KG or a subjects table")
+    if sex is None:
+        sex = subj.sex or "male"
+        if subj.sex is None:
+            notes.append("sex not given: de Leva male fractions used (pass --sex female to change)")
+    for side, lm in legs.items():
+        p = _PREFIX[side]
+        if lm.hip_is_trochanter:
+            notes.append(f"{p}HJC absent: greater trochanter {lm.hip} stands for the hip joint centre")
+        if lm.knee_medial is None:
+            notes.append(f"{p}KNM absent: knee joint centre height = lateral knee marker {lm.knee_lateral}")
+        if lm.toe is not None and normalise(lm.toe) in _MT2:
+            notes.append(f"{p}TOE absent: foot CoM from heel to the 2nd metatarsal head {lm.toe} (not the toe tip)")
+    if leg_length_m is None:
+        leg_length_m = subj.leg_length_m
+        if leg_length_m is None:
+            leg_length_m = leg_length_from_markers(avg, {s: legs[s].hip for s in SIDES})
+            kind = "greater trochanter" if legs["left"].hip_is_trochanter else "hip joint centre"
+            notes.append(f"leg length {leg_length_m:.3f} m derived from the {kind} height above the floor (lab z = 0) "
+                         "at mid single support, mean of both legs")  # fmt: skip
+
+    n = avg.time.size - 1  # drop the endpoint: periodic grid k/n
+    used_names = {getattr(lm, r) for lm in legs.values() for r in _ROLES} - {None}
+    drift = {k: abs(float(v.mean[-1] - v.mean[0])) for k, v in avg.heights.items() if k in used_names}
+    drift["pelvis"] = abs(float(avg.com_z.mean[-1] - avg.com_z.mean[0]))
+    worst = max(drift, key=drift.get)
+    if drift[worst] > 5e-3:
+        notes.append(f"averaged cycle not periodic: {worst} ends {1e3 * drift[worst]:.1f} mm from its start (few "
+                     "cycles, speed change); kept as measured, the periodic fits smooth the jump")  # fmt: skip
+    heights = {k: v.mean[:n] for k, v in avg.heights.items()}
+    raw: dict[str, np.ndarray] = {"pelvis": np.asarray(avg.com_z.mean[:n], dtype=float)}
+    for side, lm in legs.items():
+        for key, z in _segment_z(heights, lm, sex, shank_com).items():
+            if key != "hip":
+                raw[f"{key}_{side}"] = z
+    for side in SIDES:
+        fz = avg.force_z.get(side)
+        raw[f"vgrf_{side}"] = np.full(n, np.nan) if fz is None else np.asarray(fz.mean[:n], dtype=float)
+
+    ev = _event_fractions(avg)
+    left_shift = 0.0 if avg.lead_foot == "left" else float(ev[2])
+    k = int(round(left_shift * n)) % n
+    right_ic = float(ev[2]) if avg.lead_foot == "left" else (1.0 - k / n) % 1.0
+    if k:
+        notes.append(f"cycle rotated to start at the left heel strike ({k}/{n} samples; the average starts at the "
+                     f"{avg.lead_foot} heel strike)")  # fmt: skip
+    signals = {key: np.roll(v, -k) for key, v in raw.items()}
+    used = {"pelvis": "pelvis-marker centroid (averaged CoM)"}
+    for side, lm in legs.items():
+        for role in _ROLES:
+            name = getattr(lm, role)
+            if name is not None:
+                used[f"{role}_{side}"] = name
+    return RecordingSignals(
+        cycle_fraction=cycle_grid(n), duration_s=float(avg.duration_s), signals=MappingProxyType(signals),
+        right_initial_contact=right_ic, left_shift=left_shift, mass_kg=float(mass), leg_length_m=float(leg_length_m),
+        sex=sex, markers_used=MappingProxyType(used), notes=tuple(notes),
+    )  # fmt: skip
+
+
+# --- validation over the strides -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StridePelvis:
+    """Measured pelvis over the strides of the averaged window vs the periodic model pelvis.
+
+    ``measured_z_m`` is the pelvis-marker centroid height with its mean over these samples removed;
+    ``cycle_fraction`` is each sample's fraction of its own cycle, from the left heel strike; ``model_z_m`` maps a
+    model name to the model pelvis at those fractions.
+    """
+
+    time_s: np.ndarray
+    measured_z_m: np.ndarray
+    cycle_fraction: np.ndarray
+    model_z_m: Mapping[str, np.ndarray]
+
+
+def stride_pelvis(
+    trial: Trial,
+    events: GaitEvents,
+    avg: AverageCycle,
+    left_shift: float,
+    models: Mapping[str, tuple[np.ndarray, np.ndarray]],
+) -> StridePelvis:
+    """The measured pelvis over the cycles of ``avg``'s window and each model at the same cycle fractions.
+
+    ``models`` maps a name to ``(cycle_fraction, z)`` of a periodic model profile (t = 0 at left heel strike).
+    Cycle fractions are piecewise linear in time between the lead foot's heel strikes, as in the average.
+    """
+    from gaitmodels.gait.com import pelvis_centroid
+
+    if trial.markers is None:
+        raise MissingDataError(f"{trial.source}: the pelvis validation needs markers (pelvis-marker centroid)")
+    pc = pelvis_centroid(trial.markers, label=str(trial.source))
+    t, z = pc.time, pc.position[:, 2]
+    ts, zs, fs = [], [], []
+    for i in avg.window.cycle_indices:
+        c = events.cycles[i]
+        sel = (t >= c.start_s) & (t < c.end_s) & np.isfinite(z)
+        ts.append(t[sel])
+        zs.append(z[sel])
+        fs.append(((t[sel] - c.start_s) / c.duration_s - left_shift) % 1.0)
+    time, zm, frac = np.concatenate(ts), np.concatenate(zs), np.concatenate(fs)
+    if time.size < 2:
+        raise MissingDataError(f"{trial.source}: no pelvis samples inside the averaged cycles")
+    model = {name: np.interp(frac, s, y, period=1.0) for name, (s, y) in models.items()}
+    return StridePelvis(time, zm - zm.mean(), frac, MappingProxyType(model))
+
+
+# --- the whole recording analysis ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RecordingStiffness:
+    """The Zhao et al. analysis of one recording.
+
+    Attributes
+    ----------
+    signals : RecordingSignals
+    profile : StiffnessProfile
+        The subject's own stiffness profile (:func:`subject_stiffness_profile`; reference pelvis = measured average).
+    universal : StiffnessProfile
+        Table 1 (universal equations) at the subject's mass, leg length and stride frequency.
+    fits : mapping
+        Signal key → FourierSeries fitted to the averaged signal (``n_harmonics``); VGRF fitted after the half-cycle
+        fill.
+    fit_r2 : mapping
+        Signal key → R² of the fit against the measured averaged samples (filled VGRF samples excluded).
+    coefficients : mapping
+        ``{"left"|"right": {"pelvis"|"thigh"|"knee"|"shank"|"ankle"|"vgrf": HarmonicCoefficients}}``; amplitudes per
+        leg length (VGRF per body weight), phases referred to that leg's heel strike.
+    vgrf_mean_bw : mapping
+        Cycle-mean VGRF per foot in body weights (the A₀ the table omits; 0.5 by symmetry).
+    strides : StridePelvis or None
+    validation : mapping
+        ``"universal"``, ``"subject"`` (model pelvis of each) and ``"measured_average"`` (the averaged measured pelvis
+        itself: the floor set by stride-to-stride variability) → PelvisErrors over the strides.
+    notes : tuple of str
+    """
+
+    signals: RecordingSignals
+    profile: StiffnessProfile
+    universal: StiffnessProfile
+    fits: Mapping[str, FourierSeries]
+    fit_r2: Mapping[str, float]
+    coefficients: Mapping[str, Mapping[str, HarmonicCoefficients]]
+    vgrf_mean_bw: Mapping[str, float]
+    strides: StridePelvis | None
+    validation: Mapping[str, PelvisErrors]
+    notes: tuple[str, ...] = ()
+    n_cycles: int = 0
+    source: str = ""
+
+    @property
+    def initial_contact(self) -> tuple[float, float]:
+        """(left, right) heel-strike cycle fractions."""
+        return 0.0, self.signals.right_initial_contact
+
+    def summary(self) -> dict[str, dict[str, StiffnessSummary]]:
+        """The subject's knee/hip stiffness summaries, Perry windows from each leg's own heel strike."""
+        return self.profile.summary(self.initial_contact)
+
+    def table(self, leg: Literal["left", "right"] = "left") -> Mapping[str, HarmonicCoefficients]:
+        """A Table-1-like coefficient table of this subject (one leg), usable as ``table=``."""
+        if leg not in SIDES:
+            raise InvalidParameterError(f"leg must be 'left' or 'right', got {leg!r}")
+        return self.coefficients[leg]
+
+
+def _wrap(phase: np.ndarray) -> np.ndarray:
+    return np.angle(np.exp(1j * phase))
+
+
+def _coefficients(
+    fits: Mapping[str, FourierSeries], right_ic: float, leg_length_m: float, weight_n: float
+) -> dict[str, dict[str, HarmonicCoefficients]]:
+    """Eq. 7 per signal and leg, phases referred to the leg's heel strike (right: φ + 2πn·t_ic/T)."""
+    out: dict[str, dict[str, HarmonicCoefficients]] = {}
+    for leg in SIDES:
+        shift = 0.0 if leg == "left" else right_ic
+        table = {}
+        for sig in ("pelvis", *LEG_SIGNALS):
+            fs = fits["pelvis" if sig == "pelvis" else f"{sig}_{leg}"]
+            amp, ph = fs.amplitudes_phases()
+            n = np.arange(1, amp.size + 1)
+            scale, value = ("body_weight", weight_n) if sig == "vgrf" else ("leg_length", leg_length_m)
+            table[sig] = HarmonicCoefficients(amp / value, _wrap(ph + 2 * np.pi * n * shift), scale)
+        out[leg] = MappingProxyType(table)
+    return out
+
+
+def recording_stiffness(
+    trial: Trial,
+    *,
+    window: int | None = None,
+    sex: Sex | None = None,
+    leg_length_m: float | None = None,
+    n_harmonics: int = 6,
+    shank_com: ShankCom = "shank_foot",
+    paper_literal: bool = False,
+    aliases: Mapping[str, Iterable[str]] | None = None,
+    options: CycleOptions | None = None,
+    eps_m: float = 1e-4,
+) -> RecordingStiffness:
+    """Subject's own stiffness, harmonics and pelvis validation from a recording (issue 4 items 4–5).
+
+    Steps: check markers and force → :func:`detect_gait_events` → :func:`average_cycle` (pelvis CoM, the steady
+    window ``window``, default the longest) → :func:`recording_signals` → harmonic fits (``n_harmonics`` each, R²
+    against the averaged samples) → :func:`subject_stiffness_profile` (fitted displacements, sampled VGRF with the
+    half-cycle fill) and :func:`universal_stiffness_profile` (Table 1 at the subject's M, l, f = 1/T) → the model
+    pelvis of each against the measured pelvis over the window's strides (:func:`pelvis_errors`: E_pp primary,
+    RMSE/p-p, eq. 13 literal guarded at ``eps_m``).
+
+    Raises
+    ------
+    MissingDataError
+        No markers, joint or pelvis markers missing (names listed), no force plates / per-foot force, no mass.
+    """
+    where = str(trial.source)
+    if trial.markers is None:
+        raise MissingDataError(f"{where}: the stiffness model needs marker trajectories (joint and pelvis markers)")
+    _require_leg_markers(trial.markers, where, shank_com, aliases)
+    if not trial.plates:
+        raise MissingDataError(
+            f"{where}: per-foot vertical GRF is missing (no force plates in the recording); give the forces file "
+            "with --forces"
+        )
+    if n_harmonics < 1:
+        raise InvalidParameterError(f"n_harmonics must be at least 1, got {n_harmonics}")
+    ev = detect_gait_events(trial, options)
+    avg = average_cycle(trial, options=options, events=ev, window=window, com="pelvis")
+    rs = recording_signals(avg, sex=sex, leg_length_m=leg_length_m, shank_com=shank_com, aliases=aliases)
+    sig, s, T = rs.signals, rs.cycle_fraction, rs.duration_s
+    t = s * T
+    fits = {k: fit_fourier(t, y, T, n_harmonics) for k, y in sig.items() if not k.startswith("vgrf")}
+    r2 = {k: r_squared(sig[k], fs(t)) for k, fs in fits.items()}
+    disp = {k: fs for k, fs in fits.items() if k != "pelvis"}
+    profile = subject_stiffness_profile(
+        thigh_left_z_m=disp["thigh_left"], shank_left_z_m=disp["shank_left"], thigh_right_z_m=disp["thigh_right"],
+        shank_right_z_m=disp["shank_right"], vgrf_left_n=sig["vgrf_left"], vgrf_right_n=sig["vgrf_right"],
+        pelvis_z_m=fits["pelvis"], mass_kg=rs.mass_kg, cycle_period_s=T, sex=rs.sex, leg_length_m=rs.leg_length_m,
+        n_harmonics=n_harmonics, paper_literal=paper_literal,
+    )  # fmt: skip
+    weight = rs.mass_kg * G
+    vgrf_mean = {}
+    for side in SIDES:
+        filled = getattr(profile, f"vgrf_{side}_n")
+        fits[f"vgrf_{side}"] = fit_fourier(t, filled, T, n_harmonics)
+        r2[f"vgrf_{side}"] = r_squared(sig[f"vgrf_{side}"], fits[f"vgrf_{side}"](t))
+        vgrf_mean[side] = float(np.mean(filled) / weight)
+    universal = universal_stiffness_profile(
+        rs.mass_kg, rs.leg_length_m, 1.0 / T, sex=rs.sex, n_points=s.size, paper_literal=paper_literal
+    )
+    models = {
+        "universal": (universal.cycle_fraction, universal.pelvis_z_m),
+        "subject": (profile.cycle_fraction, profile.pelvis_z_m),
+        "measured_average": (s, sig["pelvis"] - np.mean(sig["pelvis"])),
+    }
+    strides = stride_pelvis(trial, ev, avg, rs.left_shift, models)
+    validation = {name: pelvis_errors(strides.measured_z_m, z, eps_m) for name, z in strides.model_z_m.items()}
+    notes = [*rs.notes, *profile.notes, *(f"cycles: {n}" for n in avg.notes)]
+    notes.append(f"pelvis validation over {strides.time_s.size} samples of {avg.window.n_cycles} stride(s) "
+                 f"({strides.time_s[-1] - strides.time_s[0]:.2f} s); the paper uses 3.5 s at 100 Hz")  # fmt: skip
+    return RecordingStiffness(
+        signals=rs, profile=profile, universal=universal, fits=MappingProxyType(fits), fit_r2=MappingProxyType(r2),
+        coefficients=MappingProxyType(_coefficients(fits, rs.right_initial_contact, rs.leg_length_m, weight)),
+        vgrf_mean_bw=MappingProxyType(vgrf_mean), strides=strides, validation=MappingProxyType(validation),
+        notes=tuple(notes), n_cycles=avg.n_cycles, source=where,
+    )  # fmt: skip
+
+
+def recording_cohort_table(
+    results: Sequence[RecordingStiffness],
+    leg: Literal["left", "right"] = "left",
+    method: Literal["amplitude_phase", "complex"] = "amplitude_phase",
+) -> Mapping[str, HarmonicCoefficients]:
+    """Cohort mean coefficient table over recordings (the paper's step that produced Table 1), usable as ``table=``.
+
+    One subject table per recording (:meth:`RecordingStiffness.table`); see
+    :func:`~gaitmodels.models.mass_spring.cohort_coefficients` for the averaging (mean amplitude, circular-mean phase).
+    """
+    if not results:
+        raise InvalidParameterError("recording_cohort_table needs at least one recording result")
+    return cohort_table([r.table(leg) for r in results], method)
+
+
+__all__ = [
+    "LegMarkers",
+    "RecordingSignals",
+    "RecordingStiffness",
+    "StridePelvis",
+    "leg_length_from_markers",
+    "leg_markers",
+    "recording_cohort_table",
+    "recording_signals",
+    "recording_stiffness",
+    "stride_pelvis",
+]

@@ -1,0 +1,605 @@
+"""Roll-factor analysis of a recording, step by step (Xiang et al. 2023 §3.3–3.4): a Trial → :mod:`rocker` inputs.
+
+The model lives in :mod:`gaitmodels.models.rocker`; this module only measures its inputs and comparison values on a
+:class:`~gaitmodels.trial.Trial` (it reads no files: a static trial is passed as a Trial too).
+
+* **Heel strikes** (paper §3.3, SPEC_NOTES §2.3 item 6): where the heel marker reaches its lowest point after swing
+  (:func:`~gaitmodels.gait.events.floor_contacts` arrivals), heel position = the heel marker's x at that instant.
+  Without heel markers: force touchdowns (1 % body weight, :func:`~gaitmodels.gait.cycles.detect_gait_events`) with
+  the heel position taken as the median centre of pressure over the first 30 ms of the stance (the COP starts under
+  the heel); the body mass for the threshold is estimated from the force when unknown (noted).
+* **Step length** (:func:`rocker.analyse_steps`): heel-to-heel distance along x between consecutive strikes of
+  opposite feet (half the heel-to-heel stride); on a treadmill plus belt speed × step time (the distance in the belt
+  frame). The belt speed is the one given, else the recorded one, else estimated like
+  :func:`~gaitmodels.gait.averaging.average_cycle` does (stance heel marker in mid single support, else COP), and
+  reported.
+* **Foot length** f, first found of: given; ``Subject.foot_length_m``; a static trial (horizontal heel-to-toe marker
+  distance, median over frames, mean of both feet); the walking trial itself (3-D heel-to-toe distance, invariant to
+  foot tilt). The toe marker is the toe tip where the marker set has one; the 2nd-metatarsal-head substitute (MT2,
+  BMC/WBDS sets) underestimates f by ~3–5 cm and so overestimates ρ — a note says so.
+* **Leg length** L (needed only for the predictions), first found of: ``Subject.leg_length_m`` (file, table or
+  ``--leg-length``); from markers of the static trial, else of the walking trial: hip-joint-centre height (HJC
+  marker), else greater-trochanter height (GTR), else the ASIS-to-medial-malleolus distance (lateral malleolus if no
+  medial marker; a clinical "true leg length", ≈ hip-centre height because the ASIS–hip-centre and malleolus–floor
+  offsets nearly cancel). Heights are above the lab floor z = 0. Static trial: median over frames; walking trial:
+  95th percentile over frames (mid-stance / heel strike, when the leg is nearly straight). Both feet averaged. With
+  none of these, the predictions are omitted with a note (never a guessed L).
+* **Measured values** beside the predictions for the trial's median ρ: step length = median per-step step length;
+  cadence = 60 × steps / their total time (the paper's counting definition); speed = total step length / total
+  time (belt frame on a treadmill); CoM vertical excursion = median over steps of the peak-to-peak height of the
+  pelvis-marker centroid (:func:`~gaitmodels.gait.com.pelvis_centroid`) between the heel strikes that bound the step
+  (the model's Δh is the rise from double support to mid-stance, once per step); without pelvis markers, the range of
+  the averaged cycle's CoM height (:func:`~gaitmodels.gait.averaging.average_cycle`, GRF integration).
+* **Joint angles** (:func:`rocker.sagittal_joint_angles`) per gait cycle (heel strike to the next of the same foot
+  with exactly one strike of the other foot between), resampled to 101 points, then
+  :func:`rocker.characteristic_points`. Joint centres: hip = HJC marker, else the GTR marker (substitute: lateral
+  skin marker over the trochanter, ~at hip-centre height); knee = midpoint of lateral and medial knee markers, else
+  the lateral marker; ankle = midpoint of the malleoli, else the lateral malleolus; foot = heel → toe marker; pelvis
+  tilt from mid-PSIS (or the sacral marker) → mid-ASIS when present, else a level pelvis. Missing markers → omitted
+  with a note.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from gaitmodels.errors import GaitModelsError, InsufficientDataError, InvalidParameterError, MissingDataError
+from gaitmodels.gait.averaging import BeltSpeed
+from gaitmodels.gait.cycles import GaitEvents
+from gaitmodels.io.aliases import find_marker, normalise
+from gaitmodels.models import rocker
+from gaitmodels.trial import Markers, Trial
+
+SIDES = (("left", "L"), ("right", "R"))
+COP_WINDOW_S = 0.03
+"""Force route: the heel position is the median COP x over the first 30 ms of a stance."""
+WALKING_HEIGHT_PERCENTILE = 95.0
+"""Leg length from a walking trial: this percentile of the hip-marker height (the straight-leg instants)."""
+N_CYCLE_POINTS = 101
+
+
+@dataclass(frozen=True)
+class Length:
+    """A length used by the analysis [m] and where it came from (markers named), per side when measured."""
+
+    value_m: float
+    source: str
+    per_side_m: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class HeelStrikes:
+    """Heel-strike times [s] and heel x [m] per foot ("left"/"right"), how they were found, and the force events
+    when they came from force (reused for the belt speed)."""
+
+    times_s: dict[str, np.ndarray]
+    heel_x_m: dict[str, np.ndarray]
+    source: str
+    events: GaitEvents | None = None
+    notes: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class CycleCharacteristicPoints:
+    """Fig. 3 characteristic points of one gait cycle of one foot."""
+
+    foot: str
+    start_s: float
+    end_s: float
+    points: rocker.CharacteristicPoints
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"foot": self.foot, "start_s": self.start_s, "end_s": self.end_s, **self.points.to_dict()}
+
+
+# --- heel strikes ------------------------------------------------------------------------------------------------
+
+
+def _marker_pair(m: Markers | None, canon: str) -> dict[str, str | None]:
+    """Source names of the left/right marker ``L<canon>``/``R<canon>`` (None where absent)."""
+    return {side: (find_marker(m, p + canon) if m is not None else None) for side, p in SIDES}
+
+
+def heel_strikes(trial: Trial) -> HeelStrikes:
+    """Heel strikes per foot from the heel markers (lowest point), else from force (see the module docstring).
+
+    Raises
+    ------
+    MissingDataError
+        Neither heel markers on both feet nor force plates.
+    """
+    from gaitmodels.gait.events import floor_contacts
+
+    m = trial.markers
+    names = _marker_pair(m, "HEE")
+    usable = {s: n for s, n in names.items() if n is not None and np.isfinite(m.positions[n][:, 2]).sum() >= 5}
+    if m is not None and len(usable) == 2:
+        times, xs = {}, {}
+        for side, name in usable.items():
+            pos = m.positions[name]
+            t, _ = floor_contacts(m.time, pos[:, 2])
+            ok = np.isfinite(pos[:, 0])
+            times[side], xs[side] = t, np.interp(t, m.time[ok], pos[ok, 0])
+        return HeelStrikes(times, xs, f"heel markers {usable['right']}, {usable['left']}: lowest point after swing")
+    if trial.plates:
+        return _force_strikes(trial, names)
+    present = ", ".join(m.names) if m is not None else "no markers"
+    raise MissingDataError(
+        f"{trial.source}: the roll-factor analysis needs heel strikes — heel markers on both feet (RHEE and LHEE or "
+        f"an alias; found right {names['right']}, left {names['left']}) or force plates (none). Markers present: "
+        f"{present}. Add your heel-marker names with aliases={{'RHEE': [...], 'LHEE': [...]}} or give the forces "
+        "file (--forces)"
+    )
+
+
+def _force_strikes(trial: Trial, heel_names: dict[str, str | None]) -> HeelStrikes:
+    from gaitmodels.gait.cycles import detect_gait_events, estimate_mass
+
+    notes = [f"no heel markers on both feet (right {heel_names['right']}, left {heel_names['left']}): heel strikes "
+             f"from force touchdowns, heel position = median COP over the first {1000 * COP_WINDOW_S:.0f} ms"]
+    if trial.subject.mass_kg is None:
+        est = estimate_mass(trial)
+        if est is None:
+            raise MissingDataError(f"{trial.source}: body mass unknown (needed for the 1% body-weight touchdown "
+                                   "threshold) and not estimable from the force; pass --mass KG")
+        sources = dict(trial.subject.sources) | {"mass_kg": "estimated from mean vertical GRF"}
+        trial = trial.with_subject(replace(trial.subject, mass_kg=est[0], sources=sources))
+        notes.append(f"body mass {est[0]:.1f} kg estimated from the force (touchdown threshold only)")
+    ev = detect_gait_events(trial)
+    plates = {p.name: p for p in trial.plates}
+    times: dict[str, list[float]] = {"left": [], "right": []}
+    xs: dict[str, list[float]] = {"left": [], "right": []}
+    for f in ev.footfalls:
+        plate = plates.get(f.source)
+        if plate is None or not np.isfinite(f.touchdown_s):
+            continue
+        sel = (plate.time >= f.touchdown_s) & (plate.time <= f.touchdown_s + COP_WINDOW_S)
+        x = plate.cop[sel, 0]
+        if np.isfinite(x).any():
+            times[f.foot].append(f.touchdown_s)
+            xs[f.foot].append(float(np.nanmedian(x)))
+    return HeelStrikes({k: np.array(v) for k, v in times.items()}, {k: np.array(v) for k, v in xs.items()},
+                       "force touchdowns (1% body weight), heel position from the centre of pressure", ev,
+                       tuple(notes))
+
+
+# --- foot and leg length -----------------------------------------------------------------------------------------
+
+
+def _is_mt2(name: str) -> bool:
+    n = normalise(name)
+    return "mt2" in n or "2meta" in n
+
+
+def foot_length(trial: Trial, *, static: Trial | None = None, given_m: float | None = None) -> Length:
+    """Foot length f (see the module docstring for the order of sources and the marker caveats).
+
+    Raises
+    ------
+    MissingDataError
+        Not given and no trial has heel and toe markers: pass ``--foot-length`` or ``--static``.
+    """
+    if given_m is not None:
+        if not (np.isfinite(given_m) and given_m > 0):
+            raise InvalidParameterError(f"foot length must be a positive number of metres, got {given_m!r}")
+        return Length(float(given_m), "given")
+    if trial.subject.foot_length_m is not None:
+        src = trial.subject.sources.get("foot_length_m", "recording")
+        return Length(float(trial.subject.foot_length_m), f"subject ({src})")
+    looked = []
+    for tr, kind, distance in ((static, "static trial", "horizontal"), (trial, "walking trial", "3d")):
+        if tr is None:
+            continue
+        heels, toes = _marker_pair(tr.markers, "HEE"), _marker_pair(tr.markers, "TOE")
+        per_side, used = {}, []
+        for side, _ in SIDES:
+            if heels[side] and toes[side]:
+                try:
+                    per_side[side] = rocker.foot_length_from_markers(
+                        tr.markers.positions[heels[side]], tr.markers.positions[toes[side]], distance=distance)
+                except MissingDataError:
+                    continue
+                used.append(f"{heels[side]}→{toes[side]}")
+        if not per_side:
+            looked.append(f"{kind} {tr.source.name} (heel {heels}, toe {toes})")
+            continue
+        src = (f"{kind} {tr.source.name}: {'horizontal' if distance == 'horizontal' else '3-D'} heel-to-toe marker "
+               f"distance, median over frames, {' and '.join(used)}"
+               + (", mean of both feet" if len(used) > 1 else ""))
+        if any(_is_mt2(toes[s]) for s in per_side):
+            src += ("; toe marker is the 2nd-metatarsal-head substitute (MT2), which underestimates the foot length "
+                    "by ~3–5 cm and so overestimates ρ — give --foot-length if it was measured")
+        return Length(float(np.mean(list(per_side.values()))), src, per_side)
+    raise MissingDataError(
+        f"{trial.source}: foot length unknown and not derivable — no heel and toe markers on a foot in "
+        f"{'; '.join(looked) or 'the trial'}. Pass --foot-length M (measured heel-to-toe length) or --static PATH "
+        "(a standing trial with heel and toe markers)"
+    )
+
+
+def _leg_from_markers(tr: Trial, standing: bool) -> Length | None:
+    m = tr.markers
+    if m is None:
+        return None
+    kind = "static trial" if standing else "walking trial"
+
+    def stat(values: np.ndarray) -> float:
+        v = values[np.isfinite(values)]
+        if v.size == 0:
+            return float("nan")
+        return float(np.median(v) if standing else np.percentile(v, WALKING_HEIGHT_PERCENTILE))
+
+    how = "median over frames" if standing else f"{WALKING_HEIGHT_PERCENTILE:g}th percentile over frames"
+    for canon, what in (("HJC", "hip-joint-centre height"), ("GTR", "greater-trochanter marker height")):
+        names = _marker_pair(m, canon)
+        per = {s: stat(m.positions[n][:, 2]) for s, n in names.items() if n}
+        per = {s: v for s, v in per.items() if np.isfinite(v)}
+        if per:
+            return Length(float(np.mean(list(per.values()))),
+                          f"{kind} {tr.source.name}: {what} above the floor "
+                          f"({', '.join(n for n in names.values() if n)}"
+                          f"), {how}", per)
+    asis = _marker_pair(m, "ASI")
+    per, used = {}, []
+    for side, p in SIDES:
+        mal = find_marker(m, p + "MED") or find_marker(m, p + "ANK")
+        if asis[side] and mal:
+            per[side] = stat(np.linalg.norm(m.positions[asis[side]] - m.positions[mal], axis=1))
+            used.append(f"{asis[side]}–{mal}")
+    per = {s: v for s, v in per.items() if np.isfinite(v)}
+    if per:
+        return Length(float(np.mean(list(per.values()))),
+                      f"{kind} {tr.source.name}: ASIS-to-malleolus distance ({', '.join(used)}), {how}", per)
+    return None
+
+
+def leg_length(trial: Trial, *, static: Trial | None = None) -> Length | None:
+    """Leg length L: the subject's, else derived from markers (module docstring), else None."""
+    s = trial.subject
+    if s.leg_length_m is not None:
+        return Length(float(s.leg_length_m), f"subject ({s.sources.get('leg_length_m', 'recording')})")
+    for tr, standing in ((static, True), (trial, False)):
+        if tr is not None:
+            est = _leg_from_markers(tr, standing)
+            if est is not None:
+                return est
+    return None
+
+
+# --- belt speed, CoM excursion -------------------------------------------------------------------------------------
+
+
+def belt_speed(
+    trial: Trial, strikes: HeelStrikes, given_m_s: float | None = None
+) -> tuple[BeltSpeed | None, list[str]]:
+    """Belt speed for a treadmill trial (given, recorded, else estimated as average_cycle does); None overground."""
+    from gaitmodels.gait.averaging import estimate_belt_speed
+    from gaitmodels.gait.cycles import detect_gait_events
+
+    notes: list[str] = []
+    if given_m_s is not None:
+        if trial.treadmill is False:
+            notes.append("the recording looks overground, but a belt speed was given: analysed as treadmill walking")
+        return BeltSpeed(float(given_m_s), "given"), notes
+    if trial.treadmill is None:
+        notes.append("treadmill/overground not stated by the source: analysed as overground (pass --belt-speed "
+                     "for a treadmill)")
+        return None, notes
+    if not trial.treadmill:
+        return None, notes
+    if trial.belt_speed_m_s is not None:
+        return BeltSpeed(float(trial.belt_speed_m_s), "recorded"), notes
+    if strikes.events is not None:
+        used, ev = trial, strikes.events
+    else:  # heel-marker route: the same kinematic events, without the plates (no mass needed)
+        used = replace(trial, plates=())
+        try:
+            ev = detect_gait_events(used)
+        except GaitModelsError as exc:
+            raise MissingDataError(f"{trial.source}: treadmill belt speed not recorded and not estimable ({exc}); "
+                                   "pass --belt-speed M_PER_S") from exc
+    belt = estimate_belt_speed(used, ev, list(ev.cycles))
+    notes.append(f"belt speed {belt.value_m_s:.3f} m/s estimated from {belt.source} in mid single support")
+    return belt, notes
+
+
+def step_com_excursions(trial: Trial, steps: rocker.StepAnalysis) -> tuple[np.ndarray, str | None, list[str]]:
+    """Per-step CoM vertical excursion [m] (pelvis centroid peak-to-peak between the step's heel strikes), else the
+    averaged cycle's CoM height range for every step. Returns (values, method or None, notes)."""
+    from gaitmodels.gait.averaging import average_cycle
+    from gaitmodels.gait.com import pelvis_centroid
+
+    out = np.full(steps.n_steps, np.nan)
+    if trial.markers is not None:
+        try:
+            pc = pelvis_centroid(trial.markers, label=str(trial.source))
+        except (MissingDataError, InsufficientDataError) as exc:
+            reason = str(exc)
+        else:
+            t, z = pc.time, pc.position[:, 2]
+            for k, (end, dt) in enumerate(zip(steps.strike_time_s, steps.step_time_s)):
+                sel = (t >= end - dt) & (t <= end)
+                if sel.sum() >= 3 and np.isfinite(z[sel]).all():
+                    out[k] = np.ptp(z[sel])
+            return out, f"pelvis centroid ({pc.method}: {', '.join(pc.markers_used)}), peak-to-peak per step", []
+    else:
+        reason = "no markers"
+    try:
+        avg = average_cycle(trial)
+    except GaitModelsError as exc:
+        return out, None, [f"CoM excursion not measured: pelvis-marker CoM unavailable ({reason}); averaged cycle "
+                           f"unavailable ({exc})"]
+    out[:] = np.ptp(avg.com_z.mean)
+    return out, f"range of the averaged cycle's CoM height ({avg.com_method}, {avg.n_cycles} cycles)", [
+        f"pelvis-marker CoM unavailable ({reason})"]
+
+
+# --- joint angles --------------------------------------------------------------------------------------------------
+
+
+def _centre(m: Markers, p: str, lateral: str, medial: str) -> tuple[np.ndarray | None, str]:
+    a, b = find_marker(m, p + lateral), find_marker(m, p + medial)
+    if a and b:
+        return 0.5 * (m.positions[a] + m.positions[b]), f"midpoint {a}/{b}"
+    if a or b:
+        return m.positions[a or b], f"{a or b} (single marker)"
+    return None, ""
+
+
+def _mid(m: Markers, canon: str) -> tuple[np.ndarray | None, str]:
+    names = _marker_pair(m, canon)
+    if all(names.values()):
+        mid = 0.5 * (m.positions[names["left"]] + m.positions[names["right"]])
+        return mid, f"mid {names['right']}/{names['left']}"
+    return None, ""
+
+
+def _leg_segments(m: Markers, p: str) -> tuple[dict[str, np.ndarray], dict[str, str], list[str]]:
+    pts, desc, missing = {}, {}, []
+    hip = find_marker(m, p + "HJC")
+    if hip:
+        pts["hip"], desc["hip"] = m.positions[hip], hip
+    elif gtr := find_marker(m, p + "GTR"):
+        pts["hip"], desc["hip"] = m.positions[gtr], f"{gtr} (greater trochanter as hip-centre substitute)"
+    else:
+        missing.append(f"{p}HJC/{p}GTR")
+    for joint, lat, med in (("knee", "KNE", "KNM"), ("ankle", "ANK", "MED")):
+        arr, d = _centre(m, p, lat, med)
+        if arr is None:
+            missing.append(f"{p}{lat}")
+        else:
+            pts[joint], desc[joint] = arr, d
+    for seg, canon in (("heel", "HEE"), ("toe", "TOE")):
+        n = find_marker(m, p + canon)
+        if n:
+            pts[seg], desc[seg] = m.positions[n], n
+        else:
+            missing.append(p + canon)
+    return pts, desc, missing
+
+
+def cycle_characteristic_points(
+    trial: Trial, strikes: HeelStrikes
+) -> tuple[list[CycleCharacteristicPoints], dict[str, dict[str, str]], list[str]]:
+    """Characteristic points per gait cycle of each foot; returns (cycles, markers used per foot, notes)."""
+    m = trial.markers
+    if m is None:
+        return [], {}, ["joint-angle characteristic points omitted: no markers"]
+    asis, a_desc = _mid(m, "ASI")
+    psis, p_desc = _mid(m, "PSI")
+    if psis is None and (sacr := find_marker(m, "SACR")):
+        psis, p_desc = m.positions[sacr], f"{sacr} (sacrum for mid-PSIS)"
+    pelvis = asis is not None and psis is not None
+    cycles, used, notes = [], {}, []
+    for side, p in SIDES:
+        pts, desc, missing = _leg_segments(m, p)
+        if missing:
+            notes.append(f"{side} joint-angle characteristic points omitted: markers missing ({', '.join(missing)})")
+            continue
+        ang = rocker.sagittal_joint_angles(pts["hip"], pts["knee"], pts["ankle"], pts["heel"], pts["toe"],
+                                           asis=asis if pelvis else None, psis=psis if pelvis else None)
+        desc["pelvis"] = f"{p_desc} → {a_desc}" if pelvis else "level (no pelvis markers)"
+        used[side] = desc
+        own = np.sort(strikes.times_s[side])
+        other = strikes.times_s["right" if side == "left" else "left"]
+        for t0, t1 in zip(own[:-1], own[1:]):
+            if np.sum((other > t0) & (other < t1)) != 1:
+                notes.append(f"{side} cycle {t0:.2f}–{t1:.2f} s skipped: not exactly one strike of the other foot")
+                continue
+            sel = (m.time >= t0) & (m.time <= t1)
+            grid = np.linspace(t0, t1, N_CYCLE_POINTS)
+            curves = []
+            for c in (ang.hip_deg, ang.knee_deg, ang.ankle_deg):
+                ok = sel & np.isfinite(c)
+                curves.append(np.interp(grid, m.time[ok], c[ok]) if ok.sum() >= 0.9 * sel.sum() else None)
+            if any(c is None for c in curves):
+                notes.append(f"{side} cycle {t0:.2f}–{t1:.2f} s skipped: joint markers missing in > 10% of frames")
+                continue
+            points = rocker.characteristic_points(*curves)
+            cycles.append(CycleCharacteristicPoints(side, float(t0), float(t1), points))
+    if not cycles and not any("omitted" in n for n in notes):
+        notes.append("joint-angle characteristic points omitted: no complete gait cycle (heel strike to heel strike "
+                     "of one foot) in the trial")
+    return cycles, used, notes
+
+
+# --- the whole analysis ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RecordingAnalysis:
+    """Roll-factor analysis of one recording (module docstring); ``to_dict`` is the ``rollfactor PATH --json``
+    document.
+
+    Attributes
+    ----------
+    steps : per-step measures and styles (:class:`rocker.StepAnalysis`).
+    strikes : the heel strikes used.
+    foot, leg : foot and leg length with their sources (leg None when unknown: no predictions).
+    belt : treadmill belt speed (None overground).
+    com_excursion_per_step_m, com_method : measured CoM excursion per step and how.
+    predicted, predicted_exact : model predictions for the median ρ (printed (2 − ρ) and exact 1/ρ dynamics).
+    cycles, angle_markers : characteristic points per cycle, and the markers used per foot.
+    """
+
+    source: str
+    steps: rocker.StepAnalysis
+    strikes: HeelStrikes
+    foot: Length
+    leg: Length | None
+    belt: BeltSpeed | None
+    com_excursion_per_step_m: np.ndarray
+    com_method: str | None
+    predicted: rocker.RollFactorPrediction | None
+    predicted_exact: rocker.RollFactorPrediction | None
+    cycles: tuple[CycleCharacteristicPoints, ...]
+    angle_markers: dict[str, dict[str, str]]
+    notes: tuple[str, ...]
+
+    @property
+    def median_roll_factor(self) -> float:
+        return self.steps.median_roll_factor
+
+    @property
+    def measured(self) -> dict[str, float]:
+        exc = self.com_excursion_per_step_m
+        return {
+            "step_length_m": float(np.median(self.steps.step_length_m)),
+            "cadence_steps_per_min": self.steps.mean_cadence_steps_per_min,
+            "speed_m_s": self.steps.mean_speed_m_s,
+            "com_excursion_m": float(np.nanmedian(exc)) if np.isfinite(exc).any() else float("nan"),
+        }
+
+    def characteristic_points_deg(self) -> dict[str, Any] | None:
+        """Median over cycles of each point, and the per-cycle values; None when no cycle was analysed."""
+        if not self.cycles:
+            return None
+        names = [n for n in rocker.CHARACTERISTIC_POINTS if all(n in c.points.values_deg for c in self.cycles)]
+        return {
+            "median": {n: float(np.median([c.points.values_deg[n] for c in self.cycles])) for n in names},
+            "per_cycle": [c.to_dict() for c in self.cycles],
+            "markers": self.angle_markers,
+        }
+
+    def steps_dataframe(self):
+        """One row per step (the ``--out`` CSV)."""
+        df = self.steps.to_dataframe()
+        df["step_to_foot_ratio"] = self.steps.step_length_m / self.foot.value_m
+        df["com_excursion_m"] = self.com_excursion_per_step_m
+        return df
+
+    def to_dict(self) -> dict[str, Any]:
+        def pred(p: rocker.RollFactorPrediction | None) -> dict[str, float] | None:
+            if p is None:
+                return None
+            return {"step_length_m": p.step_length_m, "cadence_steps_per_min": p.cadence_steps_per_min,
+                    "cadence_steps_per_s": p.cadence_steps_per_s, "speed_m_s": p.speed_m_s,
+                    "com_excursion_m": p.com_excursion_m, "com_excursion_exact_arc_m": p.com_excursion_exact_arc_m,
+                    "equivalent_rocker_radius_m": p.equivalent_rocker_radius_m}
+
+        s = self.steps
+        rho = s.roll_factor[np.isfinite(s.roll_factor)]
+        p = self.predicted
+        return {
+            "source": self.source,
+            "roll_factor": {"median": s.median_roll_factor, "per_step": s.roll_factor.tolist(),
+                            "min": float(rho.min()) if rho.size else None,
+                            "max": float(rho.max()) if rho.size else None},
+            "n_steps": s.n_steps,
+            "n_skipped": s.n_skipped,
+            "steps": self.steps_dataframe().to_dict(orient="list"),
+            "style_shares": s.style_shares(),
+            "predicted": pred(p),
+            "predicted_exact": pred(self.predicted_exact),
+            "measured": self.measured,
+            "characteristic_points_deg": self.characteristic_points_deg(),
+            "parameters": {
+                "foot_length_m": self.foot.value_m, "foot_length_source": self.foot.source,
+                "foot_length_per_side_m": self.foot.per_side_m,
+                "leg_length_m": None if self.leg is None else self.leg.value_m,
+                "leg_length_source": None if self.leg is None else self.leg.source,
+                "treadmill": self.belt is not None,
+                "belt_speed_m_s": None if self.belt is None else self.belt.value_m_s,
+                "belt_speed_source": None if self.belt is None else self.belt.source,
+                "double_support_fraction": None if p is None else p.double_support_fraction,
+                "heel_strikes": self.strikes.source,
+                "com_excursion_method": self.com_method,
+            },
+            "notes": list(self.notes),
+        }
+
+
+def analyse_recording(
+    trial: Trial,
+    *,
+    static: Trial | None = None,
+    foot_length_m: float | None = None,
+    belt_speed_m_s: float | None = None,
+    double_support_fraction: float = rocker.DEFAULT_DOUBLE_SUPPORT_FRACTION,
+) -> RecordingAnalysis:
+    """Step-by-step roll factor, styles, measured vs predicted gait parameters and characteristic points of a trial.
+
+    Parameters
+    ----------
+    trial : Trial
+        The walking recording (leg length, if known, in ``trial.subject``).
+    static : Trial, optional
+        A standing trial of the same subject (foot and leg length from its markers).
+    foot_length_m : float, optional
+        Measured foot length [m]; overrides every marker estimate.
+    belt_speed_m_s : float, optional
+        Treadmill belt speed [m/s]; else the recorded one, else estimated (treadmill trials only).
+    double_support_fraction : float
+        ξ of eq. 9 for the predictions.
+
+    Raises
+    ------
+    MissingDataError
+        No heel markers and no force (heel strikes); foot length unknown and not derivable.
+    InsufficientDataError
+        Fewer than two alternating heel strikes.
+    """
+    if belt_speed_m_s is not None and not (np.isfinite(belt_speed_m_s) and 0 <= belt_speed_m_s < 5):
+        raise InvalidParameterError(f"belt speed must be in m/s (0–5), got {belt_speed_m_s}")
+    strikes = heel_strikes(trial)
+    foot = foot_length(trial, static=static, given_m=foot_length_m)
+    notes = list(strikes.notes)
+    if not 0.15 <= foot.value_m <= 0.35:
+        notes.append(f"foot length {foot.value_m:.3f} m is outside the usual 0.15–0.35 m: check the markers "
+                     "or give --foot-length")
+    belt, more = belt_speed(trial, strikes, belt_speed_m_s)
+    notes += more
+    try:
+        steps = rocker.analyse_steps(strikes.times_s["left"], strikes.heel_x_m["left"], strikes.times_s["right"],
+                                     strikes.heel_x_m["right"], foot_length_m=foot.value_m,
+                                     belt_speed_m_s=0.0 if belt is None else belt.value_m_s)
+    except (InsufficientDataError, InvalidParameterError) as exc:
+        raise type(exc)(f"{trial.source}: {exc} (heel strikes from {strikes.source})") from exc
+    notes += steps.notes
+    exc, com_method, more = step_com_excursions(trial, steps)
+    notes += more
+    leg = leg_length(trial, static=static)
+    rho = steps.median_roll_factor
+    predicted = predicted_exact = None
+    if leg is None:
+        notes.append("leg length unknown and not derivable (no HJC, GTR or ASIS + malleolus markers): no model "
+                     "predictions; pass --leg-length M or --static PATH")
+    elif not np.isfinite(rho):
+        notes.append("no step longer than the foot: no roll factor, so no model predictions")
+    else:
+        kw = dict(double_support_fraction=double_support_fraction, invalid="nan")
+        predicted = rocker.predict(rho, foot.value_m, leg.value_m, dynamics="printed", **kw)
+        predicted_exact = rocker.predict(rho, foot.value_m, leg.value_m, dynamics="exact", **kw)
+        if rho >= 2.0:
+            notes.append(f"median ρ = {rho:.3f} ≥ 2: the printed (2 − ρ) dynamics give no cadence or speed; see "
+                         "predicted_exact")
+    cycles, angle_markers, more = cycle_characteristic_points(trial, strikes)
+    notes += more
+    return RecordingAnalysis(
+        source=str(trial.source), steps=steps, strikes=strikes, foot=foot, leg=leg, belt=belt,
+        com_excursion_per_step_m=exc, com_method=com_method, predicted=predicted, predicted_exact=predicted_exact,
+        cycles=tuple(cycles), angle_markers=angle_markers, notes=tuple(notes),
+    )

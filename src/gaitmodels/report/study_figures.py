@@ -1,0 +1,115 @@
+"""Figures of a study (matplotlib, Agg backend, PNG) in the style of Kelly & Wensing 2024 Figs. 3, 4, 6 and 8.
+
+- :func:`plot_inclusion_map` (Fig. 3): subjects × speeds per variant, coloured included (green), outlier (yellow),
+  failed optimisation (red), unprocessable (black).
+- :func:`plot_metric_by_speed` (Figs. 4, 6, 8): mean ± SD of a metric per speed; top row compares model types
+  (B-SLIP vs VPP, for C and for V), bottom row stiffness types (C vs V, for B-SLIP and for VPP); stars from the
+  paired Wilcoxon test (* < 0.05, ** < 0.005, *** < 0.0005).
+- :func:`plot_trial_metrics`: any per-trial metrics (e.g. of the cycles or roll-factor analyses) against speed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
+
+from gaitmodels.study.statistics import ALL_TRIALS, INCLUSION, METRICS, VARIANTS  # noqa: E402
+
+INCLUSION_COLOURS = {"unprocessable": "black", "failed": "tab:red", "outlier": "gold", "included": "tab:green",
+                     "pending": "0.85"}  # fmt: skip
+_PANELS = ((("B-SLIP (C)", "VPP (C)"), "constant stiffness: model type"),
+           (("B-SLIP (V)", "VPP (V)"), "varying stiffness: model type"),
+           (("B-SLIP (C)", "B-SLIP (V)"), "B-SLIP: stiffness type"),
+           (("VPP (C)", "VPP (V)"), "VPP: stiffness type"))  # fmt: skip
+
+
+def _save(fig: plt.Figure, path: Path, title: str, synthetic: bool) -> Path:
+    fig.suptitle(("SYNTHETIC DATA — " if synthetic else "") + title, fontsize=10)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _speeds(labels: pd.Series) -> list[str]:
+    return sorted({str(s) for s in labels.dropna()}, key=lambda s: (len(s), s))
+
+
+def plot_inclusion_map(df: pd.DataFrame, path: Path, *, synthetic: bool = False) -> Path:
+    """Fig. 3 from a table with ``subject_id``, ``speed_label``, ``variant``, ``inclusion``."""
+    cats = [*INCLUSION, "pending"]
+    cmap = ListedColormap([INCLUSION_COLOURS[c] for c in cats])
+    subjects = sorted(df["subject_id"].astype(str).unique())
+    speeds = _speeds(df["speed_label"])
+    fig, axes = plt.subplots(1, len(VARIANTS), figsize=(3 + 1.6 * len(VARIANTS), 1.5 + 0.25 * len(subjects)),
+                             sharey=True, constrained_layout=True)
+    for ax, v in zip(np.atleast_1d(axes), VARIANTS):
+        grid = np.full((len(subjects), len(speeds)), np.nan)
+        for _, r in df[df["variant"] == v].iterrows():
+            grid[subjects.index(str(r["subject_id"])), speeds.index(str(r["speed_label"]))] = cats.index(r["inclusion"])
+        ax.imshow(np.ma.masked_invalid(grid), cmap=cmap, vmin=-0.5, vmax=len(cats) - 0.5, aspect="auto")
+        ax.set_title(v, fontsize=9)
+        ax.set_xticks(range(len(speeds)), speeds, fontsize=7, rotation=90)
+        ax.set_yticks(range(len(subjects)), subjects, fontsize=7)
+    handles = [plt.Rectangle((0, 0), 1, 1, color=INCLUSION_COLOURS[c]) for c in INCLUSION]
+    fig.legend(handles, INCLUSION, loc="lower center", ncol=4, fontsize=8, bbox_to_anchor=(0.5, -0.02))
+    return _save(fig, path, "Subject-trial inclusion map", synthetic)
+
+
+def plot_metric_by_speed(df: pd.DataFrame, comparison: pd.DataFrame, metric: str, path: Path, *,
+                         synthetic: bool = False) -> Path:
+    """Figs. 4/6/8: per-variant mean ± SD of ``metric`` (included trials) by speed, with Wilcoxon stars."""
+    inc = df[df["inclusion"] == "included"]
+    speeds = _speeds(df["speed_label"])
+    xs = np.arange(len(speeds))
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True, constrained_layout=True)
+    for ax, ((a, b), title) in zip(axes.ravel(), _PANELS):
+        for off, v, colour in ((-0.1, a, "tab:blue"), (0.1, b, "tab:orange")):
+            g = inc[inc["variant"] == v].groupby("speed_label")[metric]
+            m = g.mean().reindex(speeds).to_numpy()
+            s = g.std(ddof=1).reindex(speeds).to_numpy()
+            ax.errorbar(xs + off, m, yerr=s, fmt="o-", color=colour, capsize=3, ms=4, label=v)
+        c = comparison[(comparison["metric"] == metric) & (comparison["comparison"] == f"{a} vs. {b}")]
+        top = ax.get_ylim()[1]
+        for i, sp in enumerate(speeds):
+            st = c.loc[c["speed_label"] == sp, "wilcoxon_stars"]
+            if len(st) and st.iloc[0]:
+                ax.text(i, top, st.iloc[0], ha="center", va="top", fontsize=10)
+        allrow = c[c["speed_label"] == ALL_TRIALS]
+        note = f"all trials: n = {int(allrow['n_pairs'].iloc[0])} pairs {allrow['wilcoxon_stars'].iloc[0]}" \
+            if len(allrow) else ""
+        ax.set_title(f"{title}   {note}", fontsize=9)
+        ax.set_ylabel(METRICS.get(metric, metric))
+        ax.legend(fontsize=8)
+    for ax in axes[1]:
+        ax.set_xticks(xs, speeds)
+        ax.set_xlabel("trial speed")
+    return _save(fig, path, f"{METRICS.get(metric, metric)} by trial speed (mean ± SD)", synthetic)
+
+
+def plot_trial_metrics(df: pd.DataFrame, metrics: Sequence[tuple[str, str]], path: Path, *,
+                       synthetic: bool = False) -> Path:
+    """Per-trial ``(analysis, metric)`` values against the speed label, one panel each, one marker per subject."""
+    speeds = _speeds(df["speed_label"])
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4 * len(metrics), 3.5), constrained_layout=True, squeeze=False)
+    for ax, (analysis, metric) in zip(axes[0], metrics):
+        rows = df[(df["analysis"] == analysis) & (df["status"] == "done")]
+        if metric in rows.columns:
+            for subj, g in rows.groupby("subject_id"):
+                ax.plot([speeds.index(str(s)) for s in g["speed_label"]], g[metric], "o-", ms=4, label=str(subj))
+        ax.set_xticks(range(len(speeds)), speeds)
+        ax.set_title(f"{analysis}: {metric}", fontsize=9)
+        ax.set_xlabel("trial speed")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    if handles:
+        axes[0][0].legend(fontsize=7)
+    return _save(fig, path, "Per-trial results", synthetic)

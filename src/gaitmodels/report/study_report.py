@@ -1,0 +1,179 @@
+"""``gaitmodels study report``: tables, figures and one self-contained ``index.html`` from a study database.
+
+Written to ``OUT/``:
+
+* ``tables/`` — CSV + Markdown: ``table2_paired_counts`` (Kelly & Wensing 2024 Table 2), ``table3_eps_com``,
+  ``table5_eps_grf``, ``table6_eps_timing`` (Tables 3, 5, 6: mean ± SD per variant and speed over included trials),
+  ``comparisons`` (every Wilcoxon/F test, reductions), ``headline`` (All-Trials reductions with stars),
+  ``inclusion`` (Fig. 3 data), ``trials`` (status and reason of every task) and ``trial_metrics`` (wide metrics);
+* ``figures/`` — ``fig3_inclusion.png``, ``fig4_eps_com.png``, ``fig6_eps_grf.png``, ``fig8_eps_timing.png``,
+  ``trial_metrics.png``;
+* ``index.html`` — everything above in one file: images as base64 ``data:`` URIs, inline CSS, no script and no
+  external resource. Every string that comes from input files or the database (trial names, paths, subject fields,
+  reasons, labels) is escaped with :func:`html.escape`, so markup in a file name or metadata is shown, never run.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from gaitmodels.report.study_figures import (
+    INCLUSION_COLOURS,
+    plot_inclusion_map,
+    plot_metric_by_speed,
+    plot_trial_metrics,
+)
+from gaitmodels.study import statistics as st
+from gaitmodels.study.store import StudyStore
+
+__all__ = ["build_study_report", "markdown_table", "html_table"]
+
+_TABLES = (("table3_eps_com", "eps_com", "Table 3: CoM tracking error ε_C (÷ leg length), mean ± SD"),
+           ("table5_eps_grf", "eps_grf", "Table 5: vertical GRF error ε_G (÷ body weight), mean ± SD"),
+           ("table6_eps_timing", "eps_timing_s", "Table 6: gait-event timing error ε_tp [s], mean ± SD"))  # fmt: skip
+_FIGS = {"eps_com": "fig4_eps_com", "eps_grf": "fig6_eps_grf", "eps_timing_s": "fig8_eps_timing"}
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;max-width:1200px;color:#222;
+background:#fff;padding:0 1em}
+h1{font-size:1.6em}h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.8em}
+table{border-collapse:collapse;font-size:.85em;margin:.6em 0}td,th{border:1px solid #ccc;padding:.25em .5em;
+text-align:right}th{background:#f0f0f0}td.t{text-align:left;max-width:40em;overflow-wrap:anywhere}
+img{max-width:100%;border:1px solid #ddd}.banner{background:#fff3cd;border:2px solid #d39e00;padding:.6em 1em;
+font-weight:bold}.counts span{display:inline-block;margin-right:1.2em;padding:.2em .6em;border-radius:.3em;color:#fff}
+.note{color:#555;font-size:.9em}
+"""
+
+
+def _text(v: Any) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def markdown_table(df: pd.DataFrame, *, index: bool = True) -> str:
+    """A GitHub-flavoured Markdown table (``|`` in cells escaped)."""
+    d = df.reset_index() if index else df
+    esc = [[_text(v).replace("|", "\\|").replace("\n", " ") for v in row] for row in d.itertuples(index=False)]
+    head = [str(c).replace("|", "\\|") for c in d.columns]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(r) + " |" for r in esc]
+    return "\n".join(lines) + "\n"
+
+
+def html_table(df: pd.DataFrame, *, index: bool = True, text_columns: tuple[str, ...] = ()) -> str:
+    """An HTML table with every header and cell escaped."""
+    d = df.reset_index() if index else df
+    out = ["<table><thead><tr>", *(f"<th>{html.escape(str(c))}</th>" for c in d.columns), "</tr></thead><tbody>"]
+    text_cols = set(text_columns) | {d.columns[0]}
+    for row in d.itertuples(index=False):
+        out.append("<tr>")
+        for c, v in zip(d.columns, row):
+            cls = ' class="t"' if c in text_cols or isinstance(v, str) else ""
+            out.append(f"<td{cls}>{html.escape(_text(v))}</td>")
+        out.append("</tr>")
+    out.append("</tbody></table>")
+    return "".join(out)
+
+
+def _write_table(df: pd.DataFrame, folder: Path, name: str, *, index: bool = True) -> list[Path]:
+    folder.mkdir(parents=True, exist_ok=True)
+    csv, md = folder / f"{name}.csv", folder / f"{name}.md"
+    df.to_csv(csv, index=index)
+    md.write_text(markdown_table(df, index=index), encoding="utf-8")
+    return [csv, md]
+
+
+def _img(path: Path, alt: str) -> str:
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    return f'<p><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}"></p>'
+
+
+def build_study_report(db: str | Path, out: str | Path, *, title: str | None = None) -> dict[str, Any]:
+    """Write the report of the study in ``db`` to ``out`` (see the module docstring); returns a summary dict with
+    the status counts and the written paths."""
+    out = Path(out)
+    tables, figures = out / "tables", out / "figures"
+    written: list[Path] = []
+    with StudyStore(db, create=False) as store:
+        definition = store.meta("definition") or {}
+        counts = store.status_counts()
+        wide = store.metrics_frame()
+        fits = st.fit_table(store)
+    synthetic = bool(definition.get("synthetic"))
+    sections: list[str] = []
+
+    trials = wide[["trial_id", "subject_id", "speed_label", "condition", "analysis", "status", "reason", "attempt",
+                   "run_s", "path"]] if len(wide) else pd.DataFrame()
+    written += _write_table(trials, tables, "trials", index=False)
+    if len(wide):
+        written += _write_table(wide.drop(columns=["options"], errors="ignore"), tables, "trial_metrics", index=False)
+
+    if len(fits):
+        inc = st.inclusion_map(fits)
+        cmp = st.compare(inc)
+        written += _write_table(inc[["trial_id", "subject_id", "speed_label", "variant", "status", "inclusion",
+                                     "reason", "eps_com", "eps_grf", "eps_timing_s"]], tables, "inclusion", index=False)
+        written += _write_table(cmp, tables, "comparisons", index=False)
+        t2 = st.paired_counts_table(cmp)
+        written += _write_table(t2, tables, "table2_paired_counts")
+        head = cmp[cmp["speed_label"] == st.ALL_TRIALS][["comparison", "metric", "n_pairs", "mean_reduction_pct",
+                                                         "wilcoxon_p", "wilcoxon_stars", "sd_reduction_pct", "f_p",
+                                                         "f_stars"]]
+        written += _write_table(head, tables, "headline", index=False)
+        counts_inc = inc.groupby(["variant", "inclusion"]).size().unstack(fill_value=0)
+        fig3 = plot_inclusion_map(inc, figures / "fig3_inclusion.png", synthetic=synthetic)
+        written.append(fig3)
+        sections.append("<h2>Inclusion map (Fig. 3)</h2>" + html_table(counts_inc) + _img(fig3, "inclusion map")
+                        + "<h2>Table 2: subject-trial pairs in each comparison</h2>" + html_table(t2)
+                        + "<h2>Headline results (All Trials, paired subsets)</h2>"
+                        + '<p class="note">Reduction = 100·(1 − variant/base) of the mean (Wilcoxon signed-rank p) '
+                          "and of the SD (F-test p); * p &lt; 0.05, ** p &lt; 0.005, *** p &lt; 0.0005.</p>"
+                        + html_table(head, index=False))
+        for name, metric, caption in _TABLES:
+            t = st.summary_table(inc, metric)
+            written += _write_table(t, tables, name)
+            fig = plot_metric_by_speed(inc, cmp, metric, figures / f"{_FIGS[metric]}.png", synthetic=synthetic)
+            written.append(fig)
+            sections.append(f"<h2>{html.escape(caption)}</h2>" + html_table(t) + _img(fig, caption))
+    else:
+        sections.append('<h2>Template fits</h2><p class="note">No template-fit tasks in this study.</p>')
+
+    other = [(a, m) for a, m in (("cycles", "cycle_duration_s"), ("cycles", "speed_m_s"), ("rollfactor", "roll_factor"),
+                                 ("stiffness", "knee_left_median_n_per_m")) if len(wide) and (wide["analysis"] == a).any()
+             and m in wide.columns]  # fmt: skip
+    if other:
+        fig = plot_trial_metrics(wide, other, figures / "trial_metrics.png", synthetic=synthetic)
+        written.append(fig)
+        sections.append("<h2>Per-trial analyses</h2>" + _img(fig, "per-trial metrics"))
+    bad = trials[trials["status"].isin(["failed", "unprocessable"])] if len(trials) else trials
+    sections.append("<h2>Tasks that did not succeed</h2>" + (html_table(bad, index=False, text_columns=("reason", "path"))
+                                                            if len(bad) else "<p>None.</p>"))
+    sections.append("<h2>All tasks</h2>" + html_table(trials, index=False, text_columns=("reason", "path")))
+
+    title = title or ("Study report" + (f": {definition.get('source')}" if definition.get("source") else ""))
+    badge = "".join(f'<span style="background:{INCLUSION_COLOURS.get(k, "#666") if k != "done" else "#2e7d32"}">'
+                    f"{html.escape(k)} {v}</span>" for k, v in counts.items() if v)
+    banner = ('<p class="banner">SYNTHETIC DATA — generated by gaitmodels, not recordings of people.</p>'
+              if synthetic else "")
+    page = (
+        '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
+        f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>"
+        f"<h1>{html.escape(title)}</h1>{banner}"
+        f'<p class="counts">{badge}</p>'
+        f'<p class="note">Data: {html.escape(str(definition.get("source", "")))} ({html.escape(str(definition.get("kind", "")))}); '
+        f'analyses: {html.escape(", ".join(definition.get("analyses", [])))}; database: {html.escape(str(db))}.</p>'
+        + "".join(sections) + "</body></html>"
+    )
+    index = out / "index.html"
+    out.mkdir(parents=True, exist_ok=True)
+    index.write_text(page, encoding="utf-8")
+    written.append(index)
+    return {"counts": counts, "index": str(index), "files": [str(p) for p in written], "synthetic": synthetic}

@@ -1,0 +1,314 @@
+"""What a study is: the trials (a WBDS-layout folder or a manifest CSV), the analyses, their options, the tasks.
+
+One task = one (trial, analysis). Its key is the sha256 of everything that determines its result (decision, DESIGN
+"Studies at scale"): the bytes of the trial file and of its partner file (forces of a markers + forces pair), the
+subject values used (mass, leg length, foot length, belt speed), the analysis name and version, and the resolved
+options as JSON with sorted keys. Editing a file, a subject value or an option gives a new key, so the task runs
+again; nothing else does.
+
+Data sources:
+
+* **WBDS folder** (:func:`discover_wbds`): trial files ``WBDSxxwalkTyymkr.txt`` (+ ``..grf.txt``), or ``..grf.txt``
+  alone; the subjects table found by name (``*subjects*.csv`` or ``WBDSinfo*.csv``, or given). The speed label is
+  the trial label ``Tyy`` and the belt speed its column of the table.
+* **Manifest CSV** (:func:`read_manifest`): one row per trial; ``#`` lines are comments; columns ``trial`` (path,
+  relative to the manifest's folder; required), ``forces`` (partner file), ``subject``, ``mass_kg``, ``leg_m`` (or
+  ``leg_length_m``), ``foot_length_m``, ``speed_label``, ``speed_m_s`` (belt speed; or ``belt_speed_m_s``) and
+  ``condition``. Empty cells are unknown.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from gaitmodels.errors import DataFormatError, InvalidParameterError, MissingDataError
+
+__all__ = ["TrialSpec", "Task", "StudyDefinition", "discover_wbds", "read_manifest", "load_definition", "file_digest"]
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial of a study and the subject values to use with it.
+
+    Attributes
+    ----------
+    trial_id : unique name in the study (file stem without ``mkr``/``grf`` for WBDS, the manifest's file stem).
+    path : the file passed to :func:`~gaitmodels.io.read_trial`; forces : its partner file, or None.
+    subject_id, mass_kg, leg_length_m, foot_length_m : subject values (None = unknown).
+    speed_label : the speed group of the statistics (e.g. ``"T05"``); speed_m_s : treadmill belt speed or None.
+    condition : free label (e.g. ``"treadmill"``).
+    problem : why the trial cannot be processed, found while defining the study (e.g. no subject row); its tasks
+        are recorded as unprocessable with this reason.
+    """
+
+    trial_id: str
+    path: Path
+    forces: Path | None = None
+    subject_id: str = ""
+    mass_kg: float | None = None
+    leg_length_m: float | None = None
+    foot_length_m: float | None = None
+    speed_label: str = ""
+    speed_m_s: float | None = None
+    condition: str = ""
+    problem: str | None = None
+
+    def subject_values(self) -> dict[str, float | None]:
+        """The values that enter the task key (they change the result)."""
+        return {"mass_kg": self.mass_kg, "leg_length_m": self.leg_length_m, "foot_length_m": self.foot_length_m,
+                "speed_m_s": self.speed_m_s}
+
+    def to_row(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["path"], d["forces"] = str(self.path), None if self.forces is None else str(self.forces)
+        return d
+
+
+@dataclass(frozen=True)
+class Task:
+    """One (trial, analysis) with its resolved options and content key."""
+
+    key: str
+    trial: TrialSpec
+    analysis: str
+    options: Mapping[str, Any]
+
+    @property
+    def options_json(self) -> str:
+        return canonical_json(self.options)
+
+
+def canonical_json(obj: Any) -> str:
+    """JSON with sorted keys and no whitespace (the form hashed into task keys)."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+
+
+def file_digest(path: Path | None) -> str:
+    """sha256 of a file's bytes; ``"none"`` for no file and ``"missing:<name>"`` for one that cannot be read."""
+    if path is None:
+        return "none"
+    h = hashlib.sha256()
+    try:
+        with Path(path).open("rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    except OSError:
+        return f"missing:{Path(path).name}"
+    return h.hexdigest()
+
+
+@dataclass(frozen=True)
+class StudyDefinition:
+    """Trials × analyses with options (see :func:`load_definition`).
+
+    Attributes
+    ----------
+    trials : tuple of TrialSpec
+    analyses : analysis names of :mod:`gaitmodels.study.analyses`, in run order
+    options : per-analysis overrides ``{"cycles": {"min_cycles": 10}}``; a ``"*"`` entry applies to every analysis
+        that has the option
+    source : the folder or manifest the trials came from; kind : ``"wbds"`` or ``"manifest"``
+    synthetic : True when the data set says it is synthetic (a ``SYNTHETIC_README.txt`` beside the trials)
+    """
+
+    trials: tuple[TrialSpec, ...]
+    analyses: tuple[str, ...]
+    options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    source: str = ""
+    kind: str = "manifest"
+    synthetic: bool = False
+
+    def __post_init__(self) -> None:
+        ids = [t.trial_id for t in self.trials]
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        if dup:
+            raise InvalidParameterError(f"{self.source}: trial ids must be unique in a study; repeated: {dup[:5]}")
+        from gaitmodels.study.analyses import get_analysis
+
+        for name in self.analyses:
+            get_analysis(name)
+        unknown = set(self.options) - set(self.analyses) - {"*"}
+        if unknown:
+            raise InvalidParameterError(f"options given for analyses not in the study: {sorted(unknown)}")
+
+    def tasks(self) -> list[Task]:
+        """Every task, trial-major (the trial's analyses in :attr:`analyses` order)."""
+        from gaitmodels.study.analyses import get_analysis, resolve_options
+
+        digests: dict[Path | None, str] = {}
+        out = []
+        for t in self.trials:
+            for p in (t.path, t.forces):
+                if p not in digests:
+                    digests[p] = file_digest(p)
+            for name in self.analyses:
+                overrides = {k: v for k, v in self.options.get("*", {}).items()
+                             if k in get_analysis(name).defaults} | dict(self.options.get(name, {}))
+                opts = resolve_options(name, overrides)
+                payload = canonical_json({
+                    "trial": digests[t.path], "partner": digests[t.forces], "subject": t.subject_values(),
+                    "analysis": name, "version": get_analysis(name).version, "options": opts,
+                })
+                key = hashlib.sha256(payload.encode()).hexdigest()
+                out.append(Task(key, t, name, opts))
+        return out
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready description (stored in the results database)."""
+        return {"source": self.source, "kind": self.kind, "synthetic": self.synthetic, "analyses": list(self.analyses),
+                "options": {k: dict(v) for k, v in self.options.items()}, "n_trials": len(self.trials)}
+
+
+# --- WBDS folder -----------------------------------------------------------------------------------------------
+_WBDS_FILE = re.compile(r"^(?P<stem>(?P<subject>WBDS\d+)walk(?P<mode>[TO])(?P<trial>\d+))(?P<kind>mkr|grf)\.txt$",
+                        re.IGNORECASE)
+
+
+def _find_subjects_table(directory: Path) -> Path:
+    cands = sorted({*directory.glob("*subjects*.csv"), *directory.glob("WBDSinfo*.csv")})
+    if len(cands) == 1:
+        return cands[0]
+    if not cands:
+        raise MissingDataError(
+            f"{directory}: no subjects table found (looked for *subjects*.csv and WBDSinfo*.csv); pass --subjects "
+            "FILE (columns subject, mass_kg, leg_m, T01..T08)")
+    raise InvalidParameterError(f"{directory}: several subjects tables ({', '.join(c.name for c in cands)}); "
+                                "pass --subjects FILE to choose one")
+
+
+def discover_wbds(directory: str | Path, *, subjects_table: str | Path | None = None) -> list[TrialSpec]:
+    """Trials of a WBDS-layout folder with their subject values from the subjects table (see module docstring)."""
+    from gaitmodels.io.wbds import read_subjects_speeds, read_subjects_table
+
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise DataFormatError(f"{directory}: not a folder; give a WBDS-layout folder or a manifest CSV")
+    files: dict[str, dict[str, Path]] = {}
+    for p in sorted(directory.iterdir()):
+        m = _WBDS_FILE.match(p.name)
+        if m and p.is_file():
+            files.setdefault(m["stem"], {})[m["kind"].lower()] = p
+    if not files:
+        raise MissingDataError(f"{directory}: no WBDS trial files (WBDSxxwalkTyymkr.txt / ..grf.txt) found")
+    table = Path(subjects_table) if subjects_table is not None else _find_subjects_table(directory)
+    subjects, speeds = read_subjects_table(table), read_subjects_speeds(table)
+    out = []
+    for stem, kinds in files.items():
+        m = _WBDS_FILE.match(next(iter(kinds.values())).name)
+        key, label = m["subject"].upper(), f"{m['mode'].upper()}{int(m['trial']):02d}"
+        path = kinds.get("mkr") or kinds["grf"]
+        forces = kinds.get("grf") if "mkr" in kinds else None
+        s = subjects.get(key)
+        problem = None if s is not None else f"subject {key} has no row in the subjects table {table.name}"
+        out.append(TrialSpec(
+            trial_id=stem, path=path, forces=forces, subject_id=key,
+            mass_kg=s.mass_kg if s else None, leg_length_m=s.leg_length_m if s else None,
+            foot_length_m=s.foot_length_m if s else None, speed_label=label,
+            speed_m_s=speeds.get(key, {}).get(label) if m["mode"].upper() == "T" else None,
+            condition="treadmill" if m["mode"].upper() == "T" else "overground", problem=problem,
+        ))  # fmt: skip
+    return out
+
+
+# --- manifest --------------------------------------------------------------------------------------------------
+_MANIFEST_COLUMNS = {"trial", "forces", "subject", "mass_kg", "leg_m", "leg_length_m", "foot_length_m", "speed_label",
+                     "speed_m_s", "belt_speed_m_s", "condition", "trial_id"}  # fmt: skip
+
+
+def _cell(row: pd.Series, *names: str) -> str | None:
+    for n in names:
+        if n in row.index:
+            v = row[n]
+            if v is not None and not (isinstance(v, float) and math.isnan(v)) and str(v).strip() != "":
+                return str(v).strip()
+    return None
+
+
+def _positive(row: pd.Series, path: Path, line: int, *names: str) -> float | None:
+    text = _cell(row, *names)
+    if text is None:
+        return None
+    try:
+        v = float(text)
+    except ValueError as exc:
+        raise DataFormatError(f"{path}, row {line}: {names[0]} is {text!r}, not a number") from exc
+    if not (math.isfinite(v) and v > 0):
+        raise DataFormatError(f"{path}, row {line}: {names[0]} is {v:g}; it must be a positive number")
+    return v
+
+
+def read_manifest(path: str | Path) -> list[TrialSpec]:
+    """Trials listed in a manifest CSV (columns in the module docstring)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise DataFormatError(f"{path}: cannot read the manifest ({exc.strerror or exc})") from exc
+    body = "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith("#"))
+    try:
+        df = pd.read_csv(io.StringIO(body), dtype=str, keep_default_na=False)
+    except (ValueError, pd.errors.ParserError) as exc:
+        raise DataFormatError(f"{path}: cannot parse the manifest CSV ({str(exc).splitlines()[0][:160]})") from exc
+    df.columns = [str(c).strip() for c in df.columns]
+    if "trial" not in df.columns:
+        raise DataFormatError(f"{path}: a manifest needs a 'trial' column (file path); found {list(df.columns)}")
+    unknown = set(df.columns) - _MANIFEST_COLUMNS
+    if unknown:
+        raise DataFormatError(f"{path}: unknown manifest column(s) {sorted(unknown)}; known: {sorted(_MANIFEST_COLUMNS)}")
+    base = path.parent
+    out = []
+    for i, row in df.iterrows():
+        line = int(i) + 2
+        trial = _cell(row, "trial")
+        if trial is None:
+            raise DataFormatError(f"{path}, row {line}: the trial cell is empty")
+        p = Path(trial) if Path(trial).is_absolute() else base / trial
+        forces = _cell(row, "forces")
+        fp = None if forces is None else (Path(forces) if Path(forces).is_absolute() else base / forces)
+        out.append(TrialSpec(
+            trial_id=_cell(row, "trial_id") or Path(trial).stem, path=p, forces=fp, subject_id=_cell(row, "subject") or "",
+            mass_kg=_positive(row, path, line, "mass_kg"), leg_length_m=_positive(row, path, line, "leg_m", "leg_length_m"),
+            foot_length_m=_positive(row, path, line, "foot_length_m"), speed_label=_cell(row, "speed_label") or "",
+            speed_m_s=_positive(row, path, line, "speed_m_s", "belt_speed_m_s"), condition=_cell(row, "condition") or "",
+        ))  # fmt: skip
+    if not out:
+        raise MissingDataError(f"{path}: the manifest lists no trials")
+    return out
+
+
+def load_definition(
+    data: str | Path,
+    *,
+    analyses: Sequence[str] | None = None,
+    options: Mapping[str, Mapping[str, Any]] | None = None,
+    subjects_table: str | Path | None = None,
+) -> StudyDefinition:
+    """A study over ``data`` (WBDS folder or manifest ``.csv``); ``analyses`` default to
+    :data:`~gaitmodels.study.analyses.DEFAULT_ANALYSES`."""
+    from gaitmodels.study.analyses import DEFAULT_ANALYSES
+
+    data = Path(data)
+    if data.is_dir():
+        trials, kind, folder = discover_wbds(data, subjects_table=subjects_table), "wbds", data
+    elif data.suffix.lower() == ".csv":
+        if subjects_table is not None:
+            raise InvalidParameterError("--subjects applies to a WBDS folder; a manifest carries the subject values")
+        trials, kind, folder = read_manifest(data), "manifest", data.parent
+    else:
+        raise DataFormatError(f"{data}: give a WBDS-layout folder or a manifest .csv (no such folder or CSV)")
+    from gaitmodels.synthetic import SYNTHETIC_LABEL
+
+    return StudyDefinition(
+        trials=tuple(trials), analyses=tuple(analyses or DEFAULT_ANALYSES), options=dict(options or {}),
+        source=str(data), kind=kind, synthetic=(folder / f"{SYNTHETIC_LABEL}_README.txt").is_file(),
+    )

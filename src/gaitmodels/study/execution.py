@@ -1,0 +1,292 @@
+"""Running a study: tasks on a local process pool (default), in this process, or on a Dask distributed cluster.
+
+The unit of work sent to a worker is one trial's pending tasks (:func:`run_chunk`): the trial is read once, its
+averaged cycle computed once (:func:`~gaitmodels.study.analyses.average_cycle_cached`) and each analysis run in turn;
+each task still has its own result, status and timings. Template-fit solvers are built once per worker process and
+reused (module-level cache in :mod:`gaitmodels.models.templates.fit`). Results are written by the calling process
+only (single writer, one transaction per task) as they arrive, so a kill loses at most the chunks in flight and a
+rerun skips every finished task.
+
+Dask: ``run_study(defn, db, scheduler="tcp://host:8786")`` or ``client=`` / a cluster object. On an HPC system,
+start the workers with dask-jobqueue and pass the cluster::
+
+    from dask_jobqueue import SLURMCluster          # or PBSCluster
+    cluster = SLURMCluster(cores=1, processes=1, memory="2GB", walltime="02:00:00")
+    cluster.scale(jobs=32)
+    run_study(load_definition("WBDS/"), "study.sqlite", client=cluster)
+
+or from the shell ``gaitmodels study run WBDS/ --db study.sqlite --scheduler tcp://HOST:8786`` against a running
+scheduler. Use one thread per worker process (``threads_per_worker=1``): the solver cache is per process, and chunks
+running in threads of one process are serialised by a lock. The workers must have gaitmodels installed and see the
+data files at the same paths (a shared file system).
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from gaitmodels.errors import (
+    DataFormatError,
+    FitFailedError,
+    GaitModelsError,
+    InsufficientDataError,
+    InvalidParameterError,
+    MissingDataError,
+)
+from gaitmodels.study.definition import StudyDefinition, Task, TrialSpec
+from gaitmodels.study.store import FINAL_STATUSES, StudyStore, TaskResult, pack_arrays
+
+__all__ = ["run_study", "run_chunk", "RunSummary", "load_trial_spec"]
+
+_DATA_ERRORS = (DataFormatError, MissingDataError, InsufficientDataError, OSError)
+_RUN_LOCK = threading.Lock()
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """Counts after a run (``skipped`` = already final before this run)."""
+
+    total: int
+    skipped: int
+    ran: int
+    counts: dict[str, int]
+    elapsed_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"total": self.total, "skipped": self.skipped, "ran": self.ran, "counts": self.counts,
+                "elapsed_s": self.elapsed_s}
+
+
+def load_trial_spec(spec: TrialSpec) -> Any:
+    """Read a study trial with its subject values (they override the file's) and belt speed."""
+    from gaitmodels.io import read_trial
+    from gaitmodels.trial import Subject
+
+    if spec.problem:
+        raise MissingDataError(spec.problem)
+    if not spec.path.is_file():
+        raise DataFormatError(f"{spec.path}: trial file not found")
+    src = "study definition"
+    given = {k: v for k, v in (("mass_kg", spec.mass_kg), ("leg_length_m", spec.leg_length_m),
+                               ("foot_length_m", spec.foot_length_m)) if v is not None}  # fmt: skip
+    subject = Subject(**given, subject_id=spec.subject_id or None, sources={k: src for k in given})
+    trial = read_trial(spec.path, forces=spec.forces, subject=subject)
+    if spec.speed_m_s is not None:
+        trial = replace(trial, belt_speed_m_s=float(spec.speed_m_s), notes=dict(trial.notes) | {
+            "belt_speed": f"{spec.speed_m_s} m/s from the study definition"})
+    return trial
+
+
+def _reason(exc: BaseException) -> str:
+    if isinstance(exc, GaitModelsError):
+        return str(exc)
+    tb = traceback.extract_tb(exc.__traceback__)
+    where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
+    return f"{type(exc).__name__}: {exc}{where}"
+
+
+def _split(out: Any) -> tuple[dict[str, float], dict[str, Any] | None, bytes | None, str | None]:
+    import numpy as np
+
+    out = dict(out)
+    arrays, solver, failure = out.pop("arrays", None), out.pop("solver", None), out.pop("failure", None)
+    metrics = {}
+    for k, v in out.items():
+        try:
+            metrics[k] = float(v) if v is not None else float("nan")
+        except (TypeError, ValueError) as exc:
+            raise InvalidParameterError(f"analysis metric {k!r} is {v!r}, not a number; put non-scalars in "
+                                        "'arrays' or 'solver'") from exc
+    blob = pack_arrays({k: np.asarray(v) for k, v in arrays.items()}) if arrays else None
+    return metrics, solver, blob, failure
+
+
+def run_chunk(tasks: Sequence[Task]) -> list[TaskResult]:
+    """Run the tasks of ONE trial in this process (the worker function of every executor)."""
+    from gaitmodels.study.analyses import get_analysis
+
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    results = []
+    with _RUN_LOCK:
+        t0 = time.time()
+        try:
+            trial, load_error = load_trial_spec(tasks[0].trial), None
+        except Exception as exc:  # noqa: BLE001 - any read failure makes the trial unprocessable
+            trial, load_error = None, exc
+        load_s = time.time() - t0
+        for task in tasks:
+            start = time.time()
+            status, reason, metrics, solver, blob = "done", None, {}, None, None
+            if load_error is not None:
+                status, reason = "unprocessable", _reason(load_error)
+            else:
+                try:
+                    metrics, solver, blob, failure = _split(get_analysis(task.analysis).func(trial, task.options))
+                    if failure:
+                        status, reason = "failed", str(failure)
+                except _DATA_ERRORS as exc:
+                    status, reason = "unprocessable", _reason(exc)
+                except FitFailedError as exc:
+                    status, reason = "failed", _reason(exc)
+                except Exception as exc:  # noqa: BLE001 - recorded as failed, the study carries on
+                    status, reason = "failed", _reason(exc)
+            end = time.time()
+            results.append(TaskResult(task.key, status, reason, metrics, solver, blob, worker, start, end,
+                                      load_s, end - start))
+    return results
+
+
+def _chunks(tasks: Sequence[Task]) -> list[list[Task]]:
+    by_trial: dict[str, list[Task]] = {}
+    for t in tasks:
+        by_trial.setdefault(t.trial.trial_id, []).append(t)
+    return list(by_trial.values())
+
+
+# --- executors: each yields lists of TaskResult as chunks complete, submitting at most `window` ahead ----------
+def _serial(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None]) -> Iterator[list[TaskResult]]:
+    for c in chunks:
+        on_submit(c)
+        yield run_chunk(c)
+
+
+def _pool(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None], workers: int) -> Iterator[list[TaskResult]]:
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    ctx = multiprocessing.get_context("spawn")  # no fork of a parent holding threads/SQLite handles
+    todo = list(reversed(chunks))
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+        running = set()
+        while todo or running:
+            while todo and len(running) < 2 * workers:
+                c = todo.pop()
+                on_submit(c)
+                running.add(ex.submit(run_chunk, c))
+            done, running = wait(running, return_when=FIRST_COMPLETED)
+            for f in done:
+                yield f.result()
+
+
+def _dask(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None], scheduler: Any,
+          client: Any) -> Iterator[list[TaskResult]]:
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError as exc:  # pragma: no cover - dask is a dependency
+        raise InvalidParameterError("--scheduler needs dask.distributed (pip install 'dask[distributed]')") from exc
+    own = None
+    if client is None or not isinstance(client, Client):
+        own = client = Client(scheduler if client is None else client)
+    try:
+        n = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()))
+        todo = list(reversed(chunks))
+        ac = as_completed()
+        for _ in range(min(2 * n, len(todo))):
+            c = todo.pop()
+            on_submit(c)
+            ac.add(client.submit(run_chunk, c, pure=False))
+        for fut in ac:
+            result = fut.result()
+            if todo:
+                c = todo.pop()
+                on_submit(c)
+                ac.add(client.submit(run_chunk, c, pure=False))
+            yield result
+    finally:
+        if own is not None:
+            own.close()
+
+
+def run_study(
+    definition: StudyDefinition,
+    db: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    client: Any = None,
+    retry_failed: bool = False,
+    progress: bool = True,
+) -> RunSummary:
+    """Run every unfinished task of ``definition``, writing results to the SQLite file ``db``.
+
+    Parameters
+    ----------
+    definition : StudyDefinition (:func:`~gaitmodels.study.definition.load_definition`)
+    db : results database (created when absent; an existing one is resumed)
+    workers : local worker processes (default ``os.cpu_count()``); ``0`` runs in this process (debugging)
+    scheduler : Dask scheduler address (``tcp://host:8786``); client : a ``dask.distributed.Client`` or a cluster
+        object (LocalCluster, dask-jobqueue SLURMCluster/PBSCluster); either one selects Dask instead of the pool
+    retry_failed : also rerun tasks recorded as failed or unprocessable (default: only pending/interrupted ones)
+    progress : show a rich progress bar (done / failed / unprocessable / remaining, ETA)
+    """
+    if workers is not None and workers < 0:
+        raise InvalidParameterError(f"--workers must be ≥ 0 (0 = in this process), got {workers}")
+    tasks = definition.tasks()
+    t_start = time.time()
+    with StudyStore(db) as store:
+        store.register(definition, tasks)
+        keys = set(store.to_run([t.key for t in tasks], retry_failed=retry_failed))
+        todo = [t for t in tasks if t.key in keys]
+        chunks = _chunks(todo)
+
+        def on_submit(chunk: list[Task]) -> None:
+            store.mark_running([t.key for t in chunk])
+
+        if not chunks:
+            stream: Iterator[list[TaskResult]] = iter(())
+        elif scheduler is not None or client is not None:
+            stream = _dask(chunks, on_submit, scheduler, client)
+        elif workers == 0:
+            stream = _serial(chunks, on_submit)
+        else:
+            stream = _pool(chunks, on_submit, min(workers or os.cpu_count() or 1, len(chunks)))
+        with _Progress(len(todo), enabled=progress) as bar:
+            for results in stream:
+                for r in results:
+                    store.write_result(r)
+                    bar.advance(r.status)
+        counts = store.status_counts()
+    return RunSummary(len(tasks), len(tasks) - len(todo), len(todo), counts, time.time() - t_start)
+
+
+class _Progress:
+    """rich progress bar with done / failed / unprocessable / remaining counts and an ETA."""
+
+    def __init__(self, total: int, *, enabled: bool) -> None:
+        self.total, self.enabled = total, enabled and total > 0
+        self.counts = {s: 0 for s in FINAL_STATUSES}
+
+    def __enter__(self) -> _Progress:
+        if self.enabled:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+            from gaitmodels.cli._common import err_console
+
+            self.bar = Progress(TextColumn("study"), BarColumn(), MofNCompleteColumn(),
+                                TextColumn("{task.fields[counts]}"), TextColumn("ETA"), TimeRemainingColumn(),
+                                console=err_console, transient=False)
+            self.bar.start()
+            self.task = self.bar.add_task("study", total=self.total, counts=self._text())
+        return self
+
+    def _text(self) -> str:
+        c = self.counts
+        left = self.total - sum(c.values())
+        return f"done {c['done']} · failed {c['failed']} · unprocessable {c['unprocessable']} · remaining {left}"
+
+    def advance(self, status: str) -> None:
+        self.counts[status] = self.counts.get(status, 0) + 1
+        if self.enabled:
+            self.bar.update(self.task, advance=1, counts=self._text())
+
+    def __exit__(self, *exc: object) -> None:
+        if self.enabled:
+            self.bar.stop()

@@ -1,0 +1,216 @@
+"""The statistics of Kelly & Wensing 2024 (§2.6, Results) on a table of per-trial fit metrics.
+
+Input: a DataFrame with one row per (trial, variant) and columns ``trial_id``, ``subject_id``, ``speed_label``,
+``variant`` (``"B-SLIP (C)"`` …), ``status`` (``done``/``failed``/``unprocessable``) and the metrics ``eps_com``,
+``eps_grf``, ``eps_timing_s`` (:func:`fit_table` builds it from a study database).
+
+- **Outlier rule** (SPEC_NOTES §3.3 item 12, the recommended reading of "ε_C exceeded twice the SD"): step 1,
+  within each (variant, speed) drop successful trials with ε_C > μ + 2σ (one-sided, σ with n − 1); step 2,
+  "remove and compare", drop a remaining trial j when ε_C,j > μ₋ⱼ + 2σ₋ⱼ of the other step-1 survivors, with all
+  step-2 flags applied simultaneously (order-independent). A σ needs ≥ 2 values; smaller groups flag nothing.
+- **Inclusion map** (Fig. 3): unprocessable / failed (optimisation) / outlier / included.
+- **Tests** (per speed and over all trials) for the four comparisons B-SLIP C vs V, VPP C vs V, B-SLIP vs VPP for C
+  and for V, on pairs (same trial) included in both variants: paired two-sided Wilcoxon signed-rank
+  (``scipy.stats.wilcoxon``, its default exact/normal choice) and the two-sample two-sided F-test of variances
+  (F = s²_base / s²_variant, p = 2·min(F_cdf, F_sf) with (n − 1, n − 1) degrees of freedom, as MATLAB ``vartest2``).
+- **Stars**: * p < 0.05, ** p < 0.005, *** p < 0.0005 (the text; the Fig. 4 caption's 0.01/0.001 is not used).
+- **Headline percentages**: ``100·(1 − mean_variant/mean_base)`` and the same with SDs (SPEC_NOTES §3.2).
+  Decision: the study's tables compute them on the paired subsets (the rows of the comparison); SPEC_NOTES shows
+  the paper's own text mostly used the per-variant rows (two CoM values match the paired reading better).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from gaitmodels.errors import InvalidParameterError
+
+__all__ = ["METRICS", "VARIANTS", "COMPARISONS", "ALL_TRIALS", "INCLUSION", "percent_reduction", "stars",
+           "flag_outliers", "inclusion_map", "paired", "wilcoxon_p", "f_test", "compare", "summary_table",
+           "paired_counts_table", "fit_table"]  # fmt: skip
+
+METRICS = {"eps_com": "ε_C", "eps_grf": "ε_G", "eps_timing_s": "ε_tp [s]"}
+VARIANTS = ("B-SLIP (C)", "B-SLIP (V)", "VPP (C)", "VPP (V)")
+#: (base, variant) of the paper's four comparisons, in the order of its Table 2.
+COMPARISONS = (("B-SLIP (C)", "B-SLIP (V)"), ("VPP (C)", "VPP (V)"), ("B-SLIP (C)", "VPP (C)"),
+               ("B-SLIP (V)", "VPP (V)"))  # fmt: skip
+ALL_TRIALS = "All Trials"
+INCLUSION = ("unprocessable", "failed", "outlier", "included")
+
+
+def percent_reduction(base: float | np.ndarray, variant: float | np.ndarray) -> float | np.ndarray:
+    """100·(1 − variant/base): the reduction from ``base`` to ``variant`` in percent (SPEC_NOTES §3.2)."""
+    return 100.0 * (1.0 - np.asarray(variant, float) / np.asarray(base, float))
+
+
+def stars(p: float) -> str:
+    """``"***"`` p < 0.0005, ``"**"`` < 0.005, ``"*"`` < 0.05, else ``""`` (NaN → ``""``)."""
+    if not np.isfinite(p):
+        return ""
+    return "***" if p < 0.0005 else "**" if p < 0.005 else "*" if p < 0.05 else ""
+
+
+def flag_outliers(values: pd.Series | np.ndarray, *, k: float = 2.0) -> np.ndarray:
+    """Outlier flags of one (variant, speed) group of successful ε_C values (two steps, module docstring).
+
+    Returns a boolean array, True = outlier (step 1 or step 2). NaN values are never flagged and never counted.
+    """
+    x = np.asarray(values, float)
+    ok = np.isfinite(x)
+    out = np.zeros(x.shape, bool)
+    v = x[ok]
+    if v.size >= 2:
+        step1 = v > v.mean() + k * v.std(ddof=1)
+    else:
+        step1 = np.zeros(v.size, bool)
+    keep = v[~step1]
+    step2 = np.zeros(keep.size, bool)
+    if keep.size >= 3:  # leave-one-out σ needs two others
+        n = keep.size
+        s, s2 = keep.sum(), (keep**2).sum()
+        mu = (s - keep) / (n - 1)
+        var = ((s2 - keep**2) - (n - 1) * mu**2) / (n - 2)
+        step2 = keep > mu + k * np.sqrt(np.clip(var, 0.0, None))
+    flags = step1.copy()
+    flags[np.flatnonzero(~step1)] = step2
+    out[np.flatnonzero(ok)] = flags
+    return out
+
+
+def inclusion_map(df: pd.DataFrame, *, metric: str = "eps_com", k: float = 2.0) -> pd.DataFrame:
+    """``df`` with a column ``inclusion`` ∈ {unprocessable, failed, outlier, included} (Fig. 3); tasks of an
+    unfinished study (pending/running) are ``"pending"``.
+
+    Outliers are flagged on ``metric`` within each (variant, speed_label) among the ``done`` rows.
+    """
+    _require(df, ("variant", "speed_label", "status", metric))
+    out = df.copy()
+    status = out["status"].to_numpy()
+    inc = np.select([status == "unprocessable", status == "failed", status == "done"],
+                    ["unprocessable", "failed", "included"], "pending").astype(object)
+    done = (out["status"] == "done").to_numpy()
+    for _, idx in out[done].groupby(["variant", "speed_label"]).groups.items():
+        pos = out.index.get_indexer(idx)
+        inc[pos[flag_outliers(out.loc[idx, metric].to_numpy(), k=k)]] = "outlier"
+    out["inclusion"] = inc
+    return out
+
+
+def _require(df: pd.DataFrame, cols: Sequence[str]) -> None:
+    missing = [c for c in cols if c not in df.columns]
+    if missing:
+        raise InvalidParameterError(f"the metrics table lacks column(s) {missing}; has {list(df.columns)}")
+
+
+def paired(df: pd.DataFrame, base: str, variant: str, metric: str) -> pd.DataFrame:
+    """Rows ``trial_id, speed_label, base, variant`` of trials included in both variants (``inclusion`` column)."""
+    inc = df[df["inclusion"] == "included"]
+    a = inc[inc["variant"] == base].set_index("trial_id")[["speed_label", metric]]
+    b = inc[inc["variant"] == variant].set_index("trial_id")[[metric]]
+    j = a.join(b, how="inner", lsuffix="_base", rsuffix="_variant").dropna()
+    j = j.rename(columns={f"{metric}_base": "base", f"{metric}_variant": "variant"})
+    return j.reset_index()[["trial_id", "speed_label", "base", "variant"]]
+
+
+def wilcoxon_p(x: np.ndarray, y: np.ndarray) -> float:
+    """Two-sided paired Wilcoxon signed-rank p (scipy); NaN with fewer than 2 pairs or all differences zero."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.size < 2 or np.all(x == y):
+        return float("nan")
+    return float(stats.wilcoxon(x, y, alternative="two-sided").pvalue)
+
+
+def f_test(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Two-sample two-sided F-test of equal variances: (F = s²_x/s²_y, p); NaN with < 2 values or zero variance."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.size < 2 or y.size < 2:
+        return float("nan"), float("nan")
+    vx, vy = x.var(ddof=1), y.var(ddof=1)
+    if vy == 0 or vx == 0:
+        return float("nan"), float("nan")
+    f = vx / vy
+    dist = stats.f(x.size - 1, y.size - 1)
+    return float(f), float(min(1.0, 2.0 * min(dist.cdf(f), dist.sf(f))))
+
+
+def compare(df: pd.DataFrame, *, metrics: Sequence[str] = tuple(METRICS),
+            comparisons: Sequence[tuple[str, str]] = COMPARISONS) -> pd.DataFrame:
+    """Per comparison, metric and speed (plus :data:`ALL_TRIALS`): paired counts, means and SDs, reductions [%],
+    Wilcoxon p, F and its p, and stars. ``df`` must carry the ``inclusion`` column (:func:`inclusion_map`)."""
+    _require(df, ("trial_id", "variant", "speed_label", "inclusion"))
+    rows = []
+    speeds = _speed_order(df["speed_label"])
+    for base, variant in comparisons:
+        for metric in metrics:
+            if metric not in df.columns:
+                continue
+            pairs = paired(df, base, variant, metric)
+            for speed in [*speeds, ALL_TRIALS]:
+                p = pairs if speed == ALL_TRIALS else pairs[pairs["speed_label"] == speed]
+                x, y = p["base"].to_numpy(), p["variant"].to_numpy()
+                n = len(p)
+                mb, mv = (x.mean(), y.mean()) if n else (np.nan, np.nan)
+                sb, sv = (x.std(ddof=1), y.std(ddof=1)) if n > 1 else (np.nan, np.nan)
+                pw = wilcoxon_p(x, y)
+                f, pf = f_test(x, y)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    rows.append({
+                        "comparison": f"{base} vs. {variant}", "base": base, "variant": variant, "metric": metric,
+                        "speed_label": speed, "n_pairs": n, "mean_base": mb, "sd_base": sb, "mean_variant": mv,
+                        "sd_variant": sv, "mean_reduction_pct": float(percent_reduction(mb, mv)),
+                        "sd_reduction_pct": float(percent_reduction(sb, sv)), "wilcoxon_p": pw,
+                        "wilcoxon_stars": stars(pw), "f": f, "f_p": pf, "f_stars": stars(pf),
+                    })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _speed_order(labels: pd.Series) -> list[str]:
+    return sorted({str(s) for s in labels.dropna()}, key=lambda s: (len(s), s))
+
+
+def summary_table(df: pd.DataFrame, metric: str, *, variants: Sequence[str] = VARIANTS,
+                  digits: int = 4) -> pd.DataFrame:
+    """Tables 3, 5, 6: rows = variants, columns = speeds + All Trials, cells ``"mean ± SD"`` (``digits``
+    significant digits) over each variant's included trials; empty where a variant has no included trial."""
+    inc = df[df["inclusion"] == "included"]
+    speeds = _speed_order(df["speed_label"])
+    table = {}
+    for v in variants:
+        rows = inc[inc["variant"] == v]
+        cells = {}
+        for s in [*speeds, ALL_TRIALS]:
+            x = (rows if s == ALL_TRIALS else rows[rows["speed_label"] == s])[metric].dropna().to_numpy()
+            cells[s] = "" if x.size == 0 else (f"{x.mean():.{digits}g} ± {x.std(ddof=1):.{digits}g}" if x.size > 1
+                                               else f"{x.mean():.{digits}g}")
+        table[v] = cells
+    out = pd.DataFrame(table).T
+    out.index.name = "variant"
+    return out
+
+
+def paired_counts_table(comparison: pd.DataFrame, metric: str = "eps_com") -> pd.DataFrame:
+    """Table 2: rows = comparisons, columns = speeds + All Trials, cells = number of pairs included in both."""
+    c = comparison[comparison["metric"] == metric]
+    out = c.pivot(index="comparison", columns="speed_label", values="n_pairs")
+    order = [f"{b} vs. {v}" for b, v in COMPARISONS if f"{b} vs. {v}" in out.index]
+    cols = [s for s in c["speed_label"].drop_duplicates() if s in out.columns]
+    out = out.loc[order, cols].astype(int)
+    out.columns.name = None
+    return out
+
+
+def fit_table(store: object) -> pd.DataFrame:
+    """The input of this module from a :class:`~gaitmodels.study.store.StudyStore`: one row per template-fit task."""
+    from gaitmodels.study.analyses import FIT_VARIANTS
+
+    df = store.metrics_frame()  # type: ignore[attr-defined]
+    df = df[df["analysis"].isin(list(FIT_VARIANTS))].copy()
+    df["variant"] = df["analysis"].map({k: v[2] for k, v in FIT_VARIANTS.items()})
+    for m in METRICS:
+        if m not in df.columns:
+            df[m] = np.nan
+    return df.reset_index(drop=True)

@@ -1,0 +1,250 @@
+"""The results store of a study: one SQLite file in WAL mode (stdlib :mod:`sqlite3`).
+
+Tables:
+
+* ``meta(key, value)`` — the study definition (JSON), package version, creation time;
+* ``trials(trial_id, path, forces, subject_id, mass_kg, leg_length_m, foot_length_m, speed_label, speed_m_s,
+  condition, problem)``;
+* ``tasks(key, trial_id, analysis, options, status, reason, attempt, current, worker, submitted_at, started_at,
+  finished_at, load_s, run_s)`` — status ``pending``, ``running``, ``done``, ``failed`` or ``unprocessable``;
+  ``current`` = 1 for the tasks of the last registered definition (the report uses those);
+* ``metrics(task_key, name, value)`` — long format, one row per scalar metric;
+* ``solver(task_key, stats)`` — JSON (status, iterations, attempts, times, reasons);
+* ``trajectories(task_key, npz)`` — compressed ``numpy.savez_compressed`` blob of the task's arrays.
+
+Each task result is written in ONE transaction (old metrics, solver stats and trajectories of the key replaced, the
+task row set to its final status), so a crash or kill loses at most the tasks in flight, and a rerun skips every
+task whose status is final. Only the parent process writes (single writer); readers may open the file at any time.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import sqlite3
+import time
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from gaitmodels.errors import DataFormatError
+
+__all__ = ["TaskResult", "StudyStore", "FINAL_STATUSES", "STATUSES", "pack_arrays", "unpack_arrays"]
+
+STATUSES = ("pending", "running", "done", "failed", "unprocessable")
+FINAL_STATUSES = ("done", "failed", "unprocessable")
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS trials (
+    trial_id TEXT PRIMARY KEY, path TEXT NOT NULL, forces TEXT, subject_id TEXT, mass_kg REAL, leg_length_m REAL,
+    foot_length_m REAL, speed_label TEXT, speed_m_s REAL, condition TEXT, problem TEXT);
+CREATE TABLE IF NOT EXISTS tasks (
+    key TEXT PRIMARY KEY, trial_id TEXT NOT NULL, analysis TEXT NOT NULL, options TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('pending', 'running', 'done', 'failed', 'unprocessable')),
+    reason TEXT, attempt INTEGER NOT NULL DEFAULT 0, current INTEGER NOT NULL DEFAULT 1, worker TEXT,
+    submitted_at REAL, started_at REAL, finished_at REAL, load_s REAL, run_s REAL);
+CREATE INDEX IF NOT EXISTS tasks_status ON tasks (status);
+CREATE TABLE IF NOT EXISTS metrics (task_key TEXT NOT NULL, name TEXT NOT NULL, value REAL,
+    PRIMARY KEY (task_key, name));
+CREATE TABLE IF NOT EXISTS solver (task_key TEXT PRIMARY KEY, stats TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS trajectories (task_key TEXT PRIMARY KEY, npz BLOB NOT NULL);
+"""
+
+
+def pack_arrays(arrays: Mapping[str, np.ndarray]) -> bytes:
+    """Arrays → one compressed ``.npz`` blob."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+    return buf.getvalue()
+
+
+def unpack_arrays(blob: bytes) -> dict[str, np.ndarray]:
+    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
+@dataclass(frozen=True)
+class TaskResult:
+    """What a worker sends back for one task (arrays already packed, so the pickle stays small)."""
+
+    key: str
+    status: str
+    reason: str | None = None
+    metrics: Mapping[str, float] = field(default_factory=dict)
+    solver: Mapping[str, Any] | None = None
+    arrays_npz: bytes | None = None
+    worker: str = ""
+    started_at: float | None = None
+    finished_at: float | None = None
+    load_s: float | None = None
+    run_s: float | None = None
+
+
+class StudyStore:
+    """A study's SQLite database (created on first use). Use as a context manager or call :meth:`close`."""
+
+    def __init__(self, path: str | Path, *, create: bool = True) -> None:
+        self.path = Path(path)
+        if not create and not self.path.is_file():
+            raise DataFormatError(f"{self.path}: no study database here; run `gaitmodels study run DATA --db FILE`")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.conn = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+            self.conn.execute("PRAGMA journal_mode=WAL")
+            self.conn.execute("PRAGMA synchronous=NORMAL")
+            self.conn.executescript(_SCHEMA)
+        except sqlite3.DatabaseError as exc:
+            raise DataFormatError(f"{self.path}: not a gaitmodels study database ({exc})") from exc
+
+    def __enter__(self) -> StudyStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.conn.close()
+
+    def _tx(self) -> _Transaction:
+        return _Transaction(self.conn)
+
+    # --- definition ---
+    def register(self, definition: Any, tasks: Iterable[Any]) -> None:
+        """Record the definition, its trials and tasks (new keys pending; known keys keep their status); the
+        tasks of this definition become the ``current`` ones."""
+        from gaitmodels import __version__
+
+        tasks = list(tasks)
+        now = time.time()
+        with self._tx() as c:
+            c.execute("INSERT OR REPLACE INTO meta VALUES ('definition', ?)", (json.dumps(definition.describe()),))
+            c.execute("INSERT OR REPLACE INTO meta VALUES ('gaitmodels_version', ?)", (str(__version__),))
+            c.execute("INSERT OR IGNORE INTO meta VALUES ('created', ?)", (repr(now),))
+            for t in definition.trials:
+                r = t.to_row()
+                c.execute("INSERT OR REPLACE INTO trials VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+                          (r["trial_id"], r["path"], r["forces"], r["subject_id"], r["mass_kg"], r["leg_length_m"],
+                           r["foot_length_m"], r["speed_label"], r["speed_m_s"], r["condition"], r["problem"]))
+            c.execute("UPDATE tasks SET current = 0")
+            for task in tasks:
+                c.execute("INSERT OR IGNORE INTO tasks (key, trial_id, analysis, options, status) VALUES "
+                          "(?, ?, ?, ?, 'pending')", (task.key, task.trial.trial_id, task.analysis, task.options_json))
+            c.executemany("UPDATE tasks SET current = 1 WHERE key = ?", [(t.key,) for t in tasks])
+
+    def meta(self, key: str) -> Any:
+        row = self.conn.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        if row is None:
+            return None
+        try:
+            return json.loads(row[0])
+        except json.JSONDecodeError:
+            return row[0]
+
+    # --- execution bookkeeping ---
+    def to_run(self, keys: Iterable[str], *, retry_failed: bool = False) -> list[str]:
+        """The keys among ``keys`` that still need running (pending, or running from an interrupted run; with
+        ``retry_failed`` also failed and unprocessable)."""
+        todo = ("pending", "running") + (("failed", "unprocessable") if retry_failed else ())
+        status = dict(self.conn.execute("SELECT key, status FROM tasks").fetchall())
+        return [k for k in keys if status.get(k) in todo]
+
+    def mark_running(self, keys: Iterable[str]) -> None:
+        now = time.time()
+        with self._tx() as c:
+            c.executemany("UPDATE tasks SET status = 'running', attempt = attempt + 1, submitted_at = ? WHERE key = ?",
+                          [(now, k) for k in keys])
+
+    def write_result(self, r: TaskResult) -> None:
+        """Store one task's result atomically (one transaction)."""
+        with self._tx() as c:
+            for table in ("metrics", "solver", "trajectories"):
+                c.execute(f"DELETE FROM {table} WHERE task_key = ?", (r.key,))  # noqa: S608 - fixed table names
+            c.executemany("INSERT INTO metrics VALUES (?, ?, ?)",
+                          [(r.key, n, None if v is None or not np.isfinite(v) else float(v))
+                           for n, v in r.metrics.items()])
+            if r.solver is not None:
+                c.execute("INSERT INTO solver VALUES (?, ?)", (r.key, json.dumps(r.solver, default=str)))
+            if r.arrays_npz is not None:
+                c.execute("INSERT INTO trajectories VALUES (?, ?)", (r.key, sqlite3.Binary(r.arrays_npz)))
+            cur = c.execute(
+                "UPDATE tasks SET status = ?, reason = ?, worker = ?, started_at = ?, finished_at = ?, load_s = ?, "
+                "run_s = ? WHERE key = ?",
+                (r.status, r.reason, r.worker, r.started_at, r.finished_at, r.load_s, r.run_s, r.key))
+            if cur.rowcount != 1:
+                raise DataFormatError(f"{self.path}: result for unknown task {r.key[:12]}")
+
+    # --- reading ---
+    def status_counts(self, *, current_only: bool = True) -> dict[str, int]:
+        where = "WHERE current = 1" if current_only else ""
+        rows = self.conn.execute(f"SELECT status, COUNT(*) FROM tasks {where} GROUP BY status").fetchall()  # noqa: S608
+        return {s: 0 for s in STATUSES} | dict(rows)
+
+    def tasks_frame(self, *, current_only: bool = True) -> pd.DataFrame:
+        """Tasks joined with their trials (one row per task)."""
+        q = ("SELECT t.*, r.path, r.forces, r.subject_id, r.mass_kg, r.leg_length_m, r.foot_length_m, r.speed_label, "
+             "r.speed_m_s, r.condition FROM tasks t LEFT JOIN trials r USING (trial_id)"
+             + (" WHERE t.current = 1" if current_only else "") + " ORDER BY t.trial_id, t.analysis")
+        return pd.read_sql_query(q, self.conn)
+
+    def metrics_frame(self, *, wide: bool = True, current_only: bool = True) -> pd.DataFrame:
+        """Metrics of the tasks; ``wide``: one row per task with a column per metric, plus the task columns."""
+        q = ("SELECT m.task_key AS key, m.name, m.value FROM metrics m JOIN tasks t ON t.key = m.task_key"
+             + (" WHERE t.current = 1" if current_only else ""))
+        long = pd.read_sql_query(q, self.conn)
+        if not wide:
+            return long
+        tasks = self.tasks_frame(current_only=current_only)
+        if long.empty:
+            return tasks
+        table = long.pivot(index="key", columns="name", values="value").reset_index()
+        table.columns.name = None
+        return tasks.merge(table, on="key", how="left")
+
+    def solver_frame(self) -> pd.DataFrame:
+        rows = self.conn.execute("SELECT task_key, stats FROM solver").fetchall()
+        recs = []
+        for key, stats in rows:
+            d = json.loads(stats)
+            recs.append({"key": key} | {k: (json.dumps(v) if isinstance(v, (list, dict)) else v) for k, v in d.items()})
+        return pd.DataFrame(recs)
+
+    def trajectories(self, key: str) -> dict[str, np.ndarray]:
+        row = self.conn.execute("SELECT npz FROM trajectories WHERE task_key = ?", (key,)).fetchone()
+        return {} if row is None else unpack_arrays(row[0])
+
+    def export(self, out_dir: str | Path, formats: Iterable[str] = ("parquet", "csv")) -> list[Path]:
+        """Write ``tasks``, ``metrics`` (wide) and ``solver`` tables as Parquet and/or CSV; returns the paths."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        written = []
+        for name, df in (("tasks", self.tasks_frame()), ("metrics", self.metrics_frame()),
+                         ("solver", self.solver_frame())):  # fmt: skip
+            for fmt in formats:
+                p = out / f"{name}.{fmt}"
+                if fmt == "parquet":
+                    df.to_parquet(p, index=False)
+                elif fmt == "csv":
+                    df.to_csv(p, index=False)
+                else:
+                    raise DataFormatError(f"unknown export format {fmt!r}; use parquet or csv")
+                written.append(p)
+        return written
+
+
+class _Transaction:
+    """``BEGIN IMMEDIATE`` … ``COMMIT`` (``ROLLBACK`` on error) on an autocommit connection."""
+
+    def __init__(self, conn: sqlite3.Connection) -> None:
+        self.conn = conn
+
+    def __enter__(self) -> sqlite3.Connection:
+        self.conn.execute("BEGIN IMMEDIATE")
+        return self.conn
+
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        self.conn.execute("COMMIT" if exc_type is None else "ROLLBACK")

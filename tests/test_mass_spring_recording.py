@@ -1,0 +1,227 @@
+"""Zhao et al. 2023 model from real recordings: segment CoMs, harmonic fits, pelvis validation, cohort table, CLI."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import shared_data
+
+from gaitmodels.cli import main
+from gaitmodels.cli.gait import load_trial
+from gaitmodels.errors import MissingDataError
+from gaitmodels.gait.cycles import estimate_mass
+from gaitmodels.models.mass_spring import DE_LEVA_1996, universal_stiffness_profile
+from gaitmodels.models.mass_spring_recording import recording_cohort_table, recording_stiffness
+from gaitmodels.trial import Markers
+
+ADDBIO_MASS_KG = 62.6  # data README: addbio_subject4 62.6 kg, 1.68 m body height (not leg length)
+
+
+@pytest.fixture(scope="module")
+def addbio_trial():
+    return load_trial(shared_data("addbio_subject4", "walking4.trc"), mass=ADDBIO_MASS_KG)
+
+
+@pytest.fixture(scope="module")
+def addbio(addbio_trial):
+    return recording_stiffness(addbio_trial)
+
+
+@pytest.fixture(scope="module")
+def bmc_mass():
+    """bmc_walk states no mass: the mean vertical GRF / g over walk1's cycle wholly on the plates (72.5 kg)."""
+    est = estimate_mass(load_trial(shared_data("bmc_walk", "walk1.trc"), mass=70.0))
+    assert est is not None and est[0] == pytest.approx(72.47, abs=0.01)
+    return est[0]
+
+
+@pytest.fixture(scope="module")
+def bmc(bmc_mass):
+    return recording_stiffness(load_trial(shared_data("bmc_walk", "walk1.trc"), mass=bmc_mass))
+
+
+SIGNALS = ["pelvis"] + [f"{s}_{leg}" for s in ("thigh", "knee", "shank", "ankle", "vgrf") for leg in ("left", "right")]
+
+
+# --- addbio_subject4 walking4: HJC, lateral knee/ankle, heel/toe; one cycle, left force partly off the plates ------
+
+
+def test_addbio_harmonic_fits_reproduce_averaged_signals(addbio):
+    assert set(addbio.fit_r2) == set(SIGNALS)
+    assert min(addbio.fit_r2.values()) >= 0.95
+    # measured values: every fit of the 6-harmonic series is above 0.99 on this trial
+    assert addbio.fit_r2["pelvis"] == pytest.approx(0.994, abs=2e-3)
+    assert addbio.fit_r2["vgrf_left"] == pytest.approx(0.997, abs=2e-3)
+
+
+def test_addbio_pelvis_errors_universal_and_subject(addbio):
+    v = addbio.validation
+    assert v["universal"].n_samples == v["subject"].n_samples == 112  # one 1.12 s stride at 100 Hz
+    assert v["universal"].e_pp == pytest.approx(0.454, abs=5e-3)
+    assert v["subject"].e_pp == pytest.approx(0.223, abs=5e-3)
+    assert v["subject"].e_pp < v["universal"].e_pp  # the subject's own coefficients predict their pelvis better
+    assert v["universal"].e_paper == pytest.approx(1.283, abs=1e-2)
+    assert v["subject"].e_paper == pytest.approx(-0.501, abs=1e-2)
+    # one stride: the averaged measured pelvis is that stride, so the stride mapping (rotation to the left heel
+    # strike, per-cycle time normalisation) must return it almost exactly
+    assert v["measured_average"].e_pp < 0.005
+
+
+def test_addbio_segment_centres_of_mass_and_inputs(addbio, addbio_trial):
+    rs = addbio.signals
+    used = rs.markers_used
+    assert (used["hip_right"], used["knee_lateral_right"], used["ankle_lateral_right"]) == ("R_HJC", "r_knee", "r_ankle")
+    assert (used["heel_left"], used["toe_left"]) == ("L_calc", "L_toe")
+    assert "knee_medial_right" not in used  # no medial markers in this set: lateral only, noted
+    assert any("RKNM absent" in n for n in addbio.notes)
+    # thigh CoM = HJC + 0.4095 (knee - HJC) (de Leva male) on the averaged heights, rotated to the left heel strike
+    from gaitmodels.gait.averaging import average_cycle
+
+    avg = average_cycle(addbio_trial, com="pelvis")
+    n = avg.time.size - 1
+    k = int(round(rs.left_shift * n))
+    hip, knee = avg.heights["R_HJC"].mean[:n], avg.heights["r_knee"].mean[:n]
+    c = DE_LEVA_1996["male"]["thigh"][1]
+    np.testing.assert_allclose(rs.signals["thigh_right"], np.roll(hip + c * (knee - hip), -k), atol=1e-12)
+    # lead foot is the right one: the left heel strike is about half a cycle in
+    assert rs.left_shift == pytest.approx(0.501, abs=0.01)
+    assert rs.right_initial_contact == pytest.approx(0.499, abs=0.01)
+    # leg length from the HJC height at mid single support: 0.885 m = 0.527 × the 1.68 m body height
+    assert rs.leg_length_m == pytest.approx(0.885, abs=5e-3)
+    assert any(n.startswith("leg length 0.885 m derived") for n in addbio.notes)
+    # left-foot force off the plates for 12 % of the cycle: filled by the half-cycle symmetry, and said so
+    assert any("vgrf_left: 124/1000 samples filled" in n for n in addbio.notes)
+    assert np.isnan(rs.signals["vgrf_left"]).sum() == 124
+    assert np.isfinite(addbio.profile.vgrf_left_n).all()
+    assert addbio.vgrf_mean_bw["left"] == pytest.approx(0.5, abs=0.05)
+
+
+def test_addbio_coefficients_rebuild_the_fits(addbio):
+    """Eq. 8 with the subject's coefficients (per leg length, atan2 phases) returns the fitted series; the right
+    leg's phases are referred to its own heel strike."""
+    rs = addbio.signals
+    s, T, ic = rs.cycle_fraction, rs.duration_s, rs.right_initial_contact
+    for leg, origin in (("left", 0.0), ("right", ic)):
+        c = addbio.table(leg)["shank"]
+        assert c.scale == "leg_length"
+        fs = addbio.fits[f"shank_{leg}"]
+        rebuilt = rs.leg_length_m * c.unit_series()((s - origin) % 1.0)
+        np.testing.assert_allclose(rebuilt, fs(s * T) - fs.a0, atol=1e-12)
+    vg = addbio.table("left")["vgrf"]
+    assert vg.scale == "body_weight"
+    fs = addbio.fits["vgrf_left"]
+    np.testing.assert_allclose(ADDBIO_MASS_KG * 9.81 * vg.unit_series()(s), fs(s * T) - fs.a0, atol=1e-9)
+
+
+def test_subject_table_drives_the_universal_equations(addbio):
+    """A one-subject table as ``table=``: the universal left thigh/shank equal the subject's fitted signals."""
+    rs = addbio.signals
+    f = 1.0 / rs.duration_s
+    uni = universal_stiffness_profile(rs.mass_kg, rs.leg_length_m, f, n_points=rs.cycle_fraction.size,
+                                      table=addbio.table("left"))  # fmt: skip
+    t = rs.cycle_fraction * rs.duration_s
+    for seg in ("thigh", "shank"):
+        fs = addbio.fits[f"{seg}_left"]
+        np.testing.assert_allclose(getattr(uni, f"{seg}_left_z_m"), fs(t) - fs.a0, atol=1e-12)
+
+
+# --- bmc_walk walk1: GTR substitute, lateral + medial knee/ankle, MT2 for the toe, 2 strides on the plates ----------
+
+
+def test_bmc_walk_substitutes_fits_and_validation(bmc):
+    used = bmc.signals.markers_used
+    assert used["hip_left"] == "L.GTR" and used["knee_medial_left"] == "L.Knee.Medial"
+    assert used["ankle_medial_right"] == "R.Ankle.Medial" and used["toe_right"] == "R.MT2"
+    assert any("greater trochanter L.GTR stands for the hip joint centre" in n for n in bmc.notes)
+    assert any("2nd metatarsal head" in n for n in bmc.notes)
+    assert min(bmc.fit_r2.values()) >= 0.95
+    v = bmc.validation
+    assert v["universal"].n_samples == 328  # two strides at 150 Hz
+    assert v["universal"].e_pp == pytest.approx(0.405, abs=5e-3)
+    assert v["subject"].e_pp == pytest.approx(0.440, abs=5e-3)
+    assert v["measured_average"].e_pp < 0.05  # two strides: their average differs from each by stride variability
+    assert bmc.signals.leg_length_m == pytest.approx(0.955, abs=5e-3)  # GTR height at mid single support
+
+
+def test_cohort_table_is_the_mean_of_the_subjects(addbio, bmc, bmc_mass):
+    walk2 = recording_stiffness(load_trial(shared_data("bmc_walk", "walk2.trc"), mass=bmc_mass))
+    results = [addbio, bmc, walk2]
+    table = recording_cohort_table(results)
+    assert set(table) == {"pelvis", "thigh", "knee", "shank", "ankle", "vgrf"}
+    for sig, c in table.items():
+        amps = np.array([r.table("left")[sig].amplitudes for r in results])
+        phases = np.array([r.table("left")[sig].phases for r in results])
+        np.testing.assert_allclose(c.amplitudes, amps.mean(axis=0), rtol=1e-12)
+        np.testing.assert_allclose(c.phases, np.angle(np.exp(1j * phases).mean(axis=0)), atol=1e-12)
+    prof = universal_stiffness_profile(65.0, 0.9, 0.9, table=table)
+    assert np.isfinite(prof.pelvis_z_m).all() and prof.pole_locations_cycle_fraction["knee_left"].size > 0
+
+
+# --- bad input ---------------------------------------------------------------------------------------------------
+
+
+def test_opensim_cluster_markers_are_not_joint_markers():
+    trial = load_trial(shared_data("opensim_gait2354", "subject01_walk1.trc"), mass=72.6)
+    with pytest.raises(MissingDataError, match=r"RHJC \(or RGTR\), RKNE, RANK") as exc:
+        recording_stiffness(trial)
+    assert "R.Thigh.Upper" in str(exc.value)  # lists what is present
+    assert "shank_com" not in str(exc.value)  # the foot markers are there: no hint about them
+
+
+def test_missing_marker_or_force_is_named(addbio_trial):
+    m = addbio_trial.markers
+    no_knee = replace(addbio_trial, markers=Markers(m.time, {k: v for k, v in m.positions.items() if k != "r_knee"},
+                                                    m.rate_hz))  # fmt: skip
+    with pytest.raises(MissingDataError, match="missing: RKNE"):
+        recording_stiffness(no_knee)
+    no_toe = replace(addbio_trial, markers=Markers(m.time, {k: v for k, v in m.positions.items() if k != "L_toe"},
+                                                   m.rate_hz))  # fmt: skip
+    with pytest.raises(MissingDataError, match="LTOE.*shank_com='shank'"):
+        recording_stiffness(no_toe)
+    shank_only = recording_stiffness(addbio_trial, shank_com="shank")  # shank CoM without the foot
+    assert "toe_left" not in shank_only.signals.markers_used and min(shank_only.fit_r2.values()) >= 0.95
+    with pytest.raises(MissingDataError, match="per-foot vertical GRF"):
+        recording_stiffness(replace(addbio_trial, plates=()))
+
+
+# --- CLI ---------------------------------------------------------------------------------------------------------
+
+
+def test_cli_recording_json_and_out(tmp_path, capsys):
+    path = shared_data("addbio_subject4", "walking4.trc")
+    code = main(["stiffness", str(path), "--mass", str(ADDBIO_MASS_KG), "--json", "--out", str(tmp_path)])
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out)
+    for joint in ("knee", "hip"):
+        assert set(doc[f"{joint}_stiffness_n_per_m"]) == {"left", "right"}
+        assert set(doc[f"{joint}_stiffness_n_per_m"]["right"]) == {
+            "median", "loading_response", "mid_stance", "terminal_stance", "swing"}  # fmt: skip
+    assert set(doc["pole_locations_cycle_fraction"]) == {"knee_left", "knee_right", "hip_left", "hip_right"}
+    assert doc["pelvis_error_pp"]["universal"] == pytest.approx(0.454, abs=5e-3)
+    assert doc["pelvis_error_pp"]["subject"] == pytest.approx(0.223, abs=5e-3)
+    assert set(doc["pelvis_error_paper"]) == {"universal", "subject", "measured_average"}
+    assert set(doc["fit_r2"]) == set(SIGNALS) and min(doc["fit_r2"].values()) >= 0.95
+    assert len(doc["harmonics"]["left"]["vgrf"]["amplitudes"]) == 6
+    assert any("filled from the other foot" in n for n in doc["notes"])
+    names = {p.name for p in tmp_path.iterdir()}
+    assert {"walking4_stiffness_profile.csv", "walking4_harmonics.csv", "knee_stiffness.png", "hip_stiffness.png",
+            "harmonic_fits.png", "pelvis_strides.png"} <= names  # fmt: skip
+    import pandas as pd
+
+    h = pd.read_csv(tmp_path / "walking4_harmonics.csv")
+    assert len(h) == 2 * 6 * 6  # legs × signals × harmonics
+
+
+def test_cli_recording_errors(capsys):
+    path = shared_data("addbio_subject4", "walking4.trc")
+    assert main(["stiffness", str(path), "--mass", "62.6", "--cadence", "108"]) == 2
+    assert "--cadence is for the universal equations" in capsys.readouterr().err
+    assert main(["stiffness", str(path)]) == 2
+    assert "--mass" in capsys.readouterr().err
+    assert main(["stiffness", str(path), "--mass", "62.6", "--sex", "other"]) == 2
+    assert "sex must be" in capsys.readouterr().err
+    assert main(["stiffness", "--mass", "70", "--leg-length", "0.9", "--cadence", "108", "--window", "1"]) == 2
+    assert "need a recording PATH" in capsys.readouterr().err

@@ -1,0 +1,188 @@
+"""Template-model fits (Kelly & Wensing 2024): recovery, metrics, physical checks, bad input, real cycles, CLI."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import shared_data
+
+from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
+from gaitmodels.gait.fourier import FourierSeries
+from gaitmodels.metrics import com_error, grf_error, timing_error
+from gaitmodels.models.templates import TemplateParams, find_periodic_gait, synthesize_recording
+from gaitmodels.models.templates.fit import FitOptions, FitTarget, fit_template, fit_variants
+
+PARAMS = TemplateParams(mass_kg=80.0, rest_length_m=1.0)
+K_TRUE, THETA = 20.0, np.deg2rad(21.0)
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    gait = find_periodic_gait(PARAMS, K_TRUE, THETA, speed_m_per_s=1.1)
+    rec = synthesize_recording(gait, n_cycles=10, com_noise_m=0.001, seed=1)
+    target = FitTarget.from_recording(rec)
+    constant = fit_template(target, "bslip", "constant")
+    varying = fit_template(target, "bslip", "varying", initial=constant)
+    return gait, target, constant, varying
+
+
+# --- recovery and the result object ---------------------------------------------------------------------------
+def test_constant_bslip_recovers_stiffness_and_rest_length(synthetic):
+    gait, target, constant, _ = synthetic
+    assert constant.success, constant.reasons
+    k_min, k_max = constant.stiffness_range_kn_per_m()
+    assert k_min == pytest.approx(K_TRUE, rel=0.05) and k_max == pytest.approx(K_TRUE, rel=0.05)
+    assert constant.rest_length_m == pytest.approx(1.0, rel=0.01)
+    assert np.rad2deg(constant.touchdown_angles_rad) == pytest.approx([21.0, 21.0], abs=0.5)
+    assert constant.phase_durations_s == pytest.approx(gait.durations.as_array(), abs=0.005)
+    assert constant.eps_com < 0.001  # 1 mm noise is averaged away by the Fourier fit
+
+
+def test_varying_never_worse_than_constant(synthetic):
+    _, _, constant, varying = synthetic
+    assert varying.success, varying.reasons
+    assert varying.objective <= constant.objective * (1 + 1e-6)
+    assert varying.eps_com <= constant.eps_com * (1 + 1e-6)
+
+
+def test_fit_is_physical_and_resimulates(synthetic):
+    _, target, constant, varying = synthetic
+    for fit in (constant, varying):
+        assert all(fit.checks.values()), fit.checks
+        stance = np.isfinite(fit.leg_length)
+        assert np.all(fit.leg_length[stance] <= fit.rest_length_m + 1e-6)  # no tension
+        assert np.all(fit.grf_z[~stance] == 0)
+        k = fit.stiffness_kn_per_m[np.isfinite(fit.stiffness_kn_per_m)]
+        assert k.min() >= 5 - 1e-6 and k.max() <= 50 + 1e-6
+        assert fit.phase_durations_s.sum() == pytest.approx(target.cycle_time_s, abs=1e-8)
+        assert fit.resim_status == "completed" and fit.resim_max_deviation_m < 1e-5
+        # Newton: total vertical GRF = m (z̈ + g); z̈ from the collocated vertical velocity
+        t, zdot = fit.time_s, fit.state[:, 3]
+        inner = slice(5, -5)
+        zdd = np.gradient(zdot, t)[inner]
+        assert np.median(np.abs(fit.grf_z.sum(axis=1)[inner] - 80.0 * (zdd + 9.81))) < 5.0
+    frame = varying.to_dataframe()
+    assert len(frame) == 401 and {"com_x_m", "grf_A_z_n", "stiffness_B_kn_per_m"} <= set(frame.columns)
+    d = varying.to_dict()
+    assert d["success"] and d["stiffness_kn_per_m"]["min"] <= d["stiffness_kn_per_m"]["max"]
+    json.dumps(d)
+
+
+def test_failed_check_is_not_success(synthetic):
+    _, target, _, _ = synthetic
+    strict = fit_template(target, "bslip", "constant", FitOptions(resim_tolerance_m=0.0, max_retries=0))
+    assert not strict.success and not strict.checks["resimulation"]
+    assert any("re-simulation" in r for r in strict.reasons)
+
+
+def test_iteration_cap_reports_failure(synthetic):
+    _, target, _, _ = synthetic
+    capped = fit_template(target, "bslip", "constant", FitOptions(max_iter=3, max_retries=1))
+    assert not capped.success and capped.attempts == 2
+    assert any("did not converge" in r for r in capped.reasons)
+
+
+# --- metrics -----------------------------------------------------------------------------------------------------
+def test_metrics_on_known_inputs():
+    human = np.zeros((10, 2))
+    model = human + [0.003, 0.004]  # 5 mm per point, Euclidean
+    assert com_error(model, human, 0.5) == pytest.approx(0.01)
+    t_h = np.linspace(0.0, 1.0, 101)
+    f_h = np.column_stack([100 * t_h, 50 * np.ones_like(t_h)])
+    t_m = np.array([0.25, 1.25])  # 1.25 wraps to 0.25
+    f_m = np.array([[25.0 + 9.81 * 2, 50.0], [25.0, 50.0]])
+    assert grf_error(t_m, f_m, t_h, f_h, 1.0, period_s=1.0) == pytest.approx(np.sqrt((2 * 9.81) ** 2 / 4) / 9.81)
+    assert grf_error(np.array([1.0]), np.array([[100.0, 50.0]]), t_h, f_h, 1.0) == 0.0  # t = T is not wrapped
+    assert timing_error([0.1, 0.4, 0.1, 0.4], [0.12, 0.4, 0.08, 0.4]) == pytest.approx(np.sqrt(2 * 0.02**2 / 4))
+    with pytest.raises(InvalidParameterError):
+        com_error(model, human[:5], 1.0)
+
+
+# --- bad input ---------------------------------------------------------------------------------------------------
+def _target(**changes):
+    period = 1.0
+    base = dict(
+        com_fourier_x=FourierSeries(period, 0.0, np.zeros(8), np.r_[0.01, np.zeros(7)], slope=1.2),
+        com_fourier_z=FourierSeries(period, 0.95, np.r_[0.0, -0.02, np.zeros(6)], np.zeros(8)),
+        cycle_time_s=period, phase_durations_s=np.array([0.1, 0.4, 0.1, 0.4]), mass_kg=70.0, leg_length_m=0.95,
+        speed_m_s=1.2)
+    return FitTarget(**(base | changes))
+
+
+def test_bad_input_gives_clear_errors():
+    _target()  # valid
+    with pytest.raises(InsufficientDataError, match="0.4–3 s"):
+        _target(cycle_time_s=0.2, phase_durations_s=np.array([0.02, 0.08, 0.02, 0.08]))
+    with pytest.raises(MissingDataError, match="--mass"):
+        _target(mass_kg=None)
+    with pytest.raises(MissingDataError, match="--leg-length"):
+        _target(leg_length_m=None)
+    flat = FourierSeries(1.0, 0.95, np.zeros(8), np.zeros(8))
+    with pytest.raises(InsufficientDataError, match="vertical CoM excursion"):
+        _target(com_fourier_z=flat)
+    with pytest.raises(InsufficientDataError, match="double support"):
+        _target(phase_durations_s=np.array([0.0, 0.5, 0.0, 0.5]))
+
+
+def test_unfollowable_data_is_not_a_silent_success():
+    # a pure 2nd-harmonic bounce at 15 cm amplitude with almost no double support: honest failure or clear error
+    wild = FourierSeries(1.0, 0.95, np.r_[0.0, 0.15, np.zeros(6)], np.zeros(8))
+    target = _target(com_fourier_z=wild, phase_durations_s=np.array([0.011, 0.489, 0.011, 0.489]))
+    fit = fit_template(target, "bslip", "constant", FitOptions(max_retries=0, max_iter=200))
+    assert not fit.success or fit.eps_com > 0.02
+    assert fit.success == (not fit.reasons)
+
+
+# --- real cycles -------------------------------------------------------------------------------------------------
+def _real_target(path, mass, leg=None, static=None):
+    from gaitmodels.gait.averaging import average_cycle
+    from gaitmodels.io import read_trial
+
+    trial = read_trial(path)
+    if static is not None:  # leg length = ASIS height in the standing trial
+        st = read_trial(static)
+        leg = float(np.mean([np.nanmean(st.markers.positions[n][:, 2]) for n in ("R.ASIS", "L.ASIS")]))
+    trial = trial.with_subject(replace(trial.subject, mass_kg=mass, leg_length_m=leg))
+    return FitTarget.from_average_cycle(average_cycle(trial))
+
+
+@pytest.fixture(scope="module")
+def real_fits():
+    camargo = _real_target(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"), 74.8, leg=0.95)
+    opensim = _real_target(shared_data("opensim_gait2354", "subject01_walk1.trc"), 72.6,
+                           static=shared_data("opensim_gait2354", "subject01_static.trc"))
+    return {name: (t, {(f.model, f.stiffness): f for f in fit_variants(t)})
+            for name, t in (("camargo", camargo), ("opensim", opensim))}
+
+
+@pytest.mark.parametrize("name", ["camargo", "opensim"])
+@pytest.mark.parametrize("model", ["bslip", "vpp"])
+def test_real_cycle_fits(real_fits, name, model):
+    target, fits = real_fits[name]
+    constant, varying = fits[(model, "constant")], fits[(model, "varying")]
+    for fit in (constant, varying):
+        assert fit.success, (fit.label, fit.reasons)
+        assert 0.0 < fit.eps_grf < 0.5 and 0.0 < fit.eps_timing_s <= 0.02 + 1e-6
+        assert fit.resim_max_deviation_m < 1e-4
+        assert target.leg_length_m - 0.4 <= fit.rest_length_m <= target.leg_length_m + 0.4
+    assert varying.eps_com <= 0.004
+    assert varying.eps_com <= 0.3 * constant.eps_com
+    assert varying.eps_grf < constant.eps_grf
+
+
+def test_cli_fit_json_and_missing_leg_length(capsys):
+    from gaitmodels.cli import main
+
+    path = str(shared_data("opensim_gait2354", "subject01_walk1.trc"))
+    assert main(["fit", path, "--mass", "72.6", "--leg-length", "1.067", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("model", "stiffness", "status", "success", "iterations", "solve_time_s", "build_time_s", "eps_com",
+                "eps_grf", "eps_timing_s", "stiffness_kn_per_m", "rest_length_m"):
+        assert key in out
+    assert out["model"] == "bslip" and out["stiffness"] == "varying" and out["success"]
+    assert out["eps_com"] < 0.004
+    assert main(["fit", path, "--mass", "72.6", "--json"]) == 2
+    assert "leg_length_m is unknown" in capsys.readouterr().err
