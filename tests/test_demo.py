@@ -48,8 +48,12 @@ def test_demo_writes_a_labelled_report_and_recovers_the_truth(tmp_path, capsys):
     assert c["phase_durations_s"] == pytest.approx([truth.ds1_s, truth.ss1_s, truth.ds2_s, truth.ss2_s], abs=3e-3)
     assert c["belt_speed_source"] == "foot markers"
     assert c["speed_m_s"] == pytest.approx(1.1, rel=1e-3)
-    assert summary["roll_factor"]["style"] == "inverted_pendulum"
-    assert 1.3 < summary["roll_factor"]["roll_factor"] < 1.9
+    roll = summary["roll_factor"]
+    assert roll["style_shares"]["inverted_pendulum"] == 1.0
+    # ρ = S/(S − f) with S = half the stride and f the heel–toe marker distance of the synthetic feet (0.22 m)
+    half_stride = c["speed_m_s"] * c["cycle_duration_s"] / 2
+    assert roll["roll_factor"]["median"] == pytest.approx(half_stride / (half_stride - 0.22), rel=2e-3)
+    assert roll["measured"]["cadence_steps_per_min"] == pytest.approx(120 / c["cycle_duration_s"], rel=2e-3)
     assert summary["stiffness_universal"]["inputs"]["stride_frequency_hz"] == pytest.approx(1 / c["cycle_duration_s"])
     # the constant-stiffness B-SLIP fit recovers the generating parameters through files, events and averaging
     fits = {(f["model"], f["stiffness"]): f for f in summary["template_fits"]}

@@ -43,7 +43,8 @@ def bmc(bmc_mass):
     return recording_stiffness(load_trial(shared_data("bmc_walk", "walk1.trc"), mass=bmc_mass))
 
 
-SIGNALS = ["pelvis"] + [f"{s}_{leg}" for s in ("thigh", "knee", "shank", "ankle", "vgrf") for leg in ("left", "right")]
+SIGNALS = ["pelvis"] + [f"{s}_{leg}" for s in ("thigh", "knee", "shank", "ankle", "vgrf") for leg in ("left", "right")
+                       ]
 
 
 # --- addbio_subject4 walking4: HJC, lateral knee/ankle, heel/toe; one cycle, left force partly off the plates ------
@@ -73,7 +74,8 @@ def test_addbio_pelvis_errors_universal_and_subject(addbio):
 def test_addbio_segment_centres_of_mass_and_inputs(addbio, addbio_trial):
     rs = addbio.signals
     used = rs.markers_used
-    assert (used["hip_right"], used["knee_lateral_right"], used["ankle_lateral_right"]) == ("R_HJC", "r_knee", "r_ankle")
+    assert (used["hip_right"], used["knee_lateral_right"], used["ankle_lateral_right"]) == (
+        "R_HJC", "r_knee", "r_ankle")  # fmt: skip
     assert (used["heel_left"], used["toe_left"]) == ("L_calc", "L_toe")
     assert "knee_medial_right" not in used  # no medial markers in this set: lateral only, noted
     assert any("RKNM absent" in n for n in addbio.notes)

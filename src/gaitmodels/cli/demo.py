@@ -19,7 +19,6 @@ def run_demo(out: Path) -> dict:
     """Write the synthetic recording, read it back like a user's file, and run the analyses; returns the summary."""
     import json
 
-    from gaitmodels.cli.rollfactor import model_report
     from gaitmodels.cli.stiffness import stiffness_report, write_figures
     from gaitmodels.gait.averaging import average_cycle
     from gaitmodels.io import read_trial
@@ -50,9 +49,15 @@ def run_demo(out: Path) -> dict:
     profile.to_dataframe().to_csv(stiff_dir / "stiffness_universal.csv", index=False)
     write_figures(profile, stiff_dir)
 
-    # 3. Xiang et al. 2023 roll factor for the measured step length (half the stride in the belt frame)
-    step_length = avg.speed_m_s * avg.duration_s / 2
-    roll = model_report(step_length, FOOT_LENGTH_M, walk.rest_length_m)
+    # 3. Xiang et al. 2023 roll factor step by step from the heel markers (foot length from heel/toe markers)
+    from gaitmodels.cli.rollfactor import write_recording_outputs
+    from gaitmodels.models.rocker_recording import analyse_recording
+
+    rolling = analyse_recording(trial)
+    roll_dir = out / "rollfactor"
+    roll_dir.mkdir(parents=True, exist_ok=True)
+    write_recording_outputs(rolling, roll_dir, SYNTHETIC_LABEL)
+    roll = rolling.to_dict()
 
     # 4. Kelly & Wensing 2024 template fits: the four variants on the averaged cycle
     from gaitmodels.cli.fit import SUMMARY_KEYS, plot_fit
@@ -76,7 +81,7 @@ def run_demo(out: Path) -> dict:
                   "speed_m_s": walk.speed_m_s},
         "cycles": avg.summary(),
         "stiffness_universal": stiffness_report(profile),
-        "roll_factor": roll | {"measured_step_length_m": step_length},
+        "roll_factor": roll,
         "template_fits": fit_rows,
     }
     (out / "summary.json").write_text(json.dumps(to_jsonable(summary), indent=2), encoding="utf-8")
@@ -97,9 +102,10 @@ def run_demo(out: Path) -> dict:
         + "; ".join(f"{k} " + ", ".join(f"{p:.3f}" for p in v)
                     for k, v in summary["stiffness_universal"]["pole_locations_cycle_fraction"].items()),
         "",
-        "## Roll factor, Xiang et al. 2023",
-        f"- step length {step_length:.3f} m, foot length {FOOT_LENGTH_M} m → ρ = {roll['roll_factor']:.3f} "
-        f"({roll['style']})",
+        "## Roll factor, Xiang et al. 2023 (`rollfactor/`)",
+        f"- {len(rolling.steps.roll_factor)} steps, median ρ = {rolling.median_roll_factor:.3f}; styles "
+        + ", ".join(f"{k} {v:.0%}" for k, v in rolling.steps.style_shares().items() if v)
+        + f"; foot length {rolling.foot.value_m:.3f} m ({rolling.foot.source}), truth {FOOT_LENGTH_M} m",
         "",
         "## Template-model fits, Kelly & Wensing 2024 (`fits/`)",
         f"Truth: B-SLIP with k = {walk.stiffness_kn_per_m} kN/m, ℓ0 = {walk.rest_length_m} m.",

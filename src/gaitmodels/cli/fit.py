@@ -127,12 +127,14 @@ def register(app: typer.Typer) -> None:
         if json:
             print_json(rows if model == ModelChoice.all else rows[0])
             return
-        table = Table(title=f"{path.name}: template fits (Kelly & Wensing 2024)")
-        for col in ("variant", "status", "ok", "iter", "solve [s]", "ε_C", "ε_G", "ε_tp [s]", "k [kN/m]", "ℓ0 [m]"):
-            table.add_column(col)
+        from rich import box
+
+        table = Table(title=f"{path.name}: template fits (Kelly & Wensing 2024)", box=box.SIMPLE_HEAD)
+        for col in ("variant", "ok", "iter", "solve s", "ε_C", "ε_G", "ε_tp s", "k kN/m", "ℓ0 m"):
+            table.add_column(col, no_wrap=True)
         for fit in fits:
             k_min, k_max = fit.stiffness_range_kn_per_m()
-            table.add_row(fit.label, fit.status, "yes" if fit.success else "[red]no[/red]", str(fit.iterations),
+            table.add_row(fit.label, "yes" if fit.success else "[red]no[/red]", str(fit.iterations),
                           f"{fit.solve_time_s:.2f}", f"{fit.eps_com:.4f}", f"{fit.eps_grf:.3f}",
                           f"{fit.eps_timing_s:.4f}", f"{k_min:.1f}–{k_max:.1f}", f"{fit.rest_length_m:.3f}")
         console.print(table)

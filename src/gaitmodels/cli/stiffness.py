@@ -155,7 +155,8 @@ def write_recording_figures(res: RecordingStiffness, out_dir: Path) -> list[Path
         fig, ax = plt.subplots(figsize=(9, 3.8))
         ax.plot(st.time_s, st.measured_z_m, "k.", ms=3, label="measured (pelvis markers)")
         for name in ("universal", "subject"):
-            ax.plot(st.time_s, st.model_z_m[name], lw=1.2, label=f"model, {name} (E_pp {res.validation[name].e_pp:.3f})")
+            label = f"model, {name} (E_pp {res.validation[name].e_pp:.3f})"
+            ax.plot(st.time_s, st.model_z_m[name], lw=1.2, label=label)
         ax.set_xlabel("time [s]")
         ax.set_ylabel("pelvis vertical displacement [m]")
         ax.legend(fontsize=8)
@@ -254,7 +255,8 @@ def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_lengt
     for name in ("universal", "subject"):
         console.print(
             f"pelvis model ({name}) vs measured over the strides: E_pp {report['pelvis_error_pp'][name]:.3f}, "
-            f"RMSE/p-p {report['pelvis_error_rmse_pp'][name]:.3f}, eq. 13 literal {report['pelvis_error_paper'][name]:.3f}"
+            f"RMSE/p-p {report['pelvis_error_rmse_pp'][name]:.3f}, "
+            f"eq. 13 literal {report['pelvis_error_paper'][name]:.3f}"
         )
     for n in res.notes:
         console.print(f"note: {n}", highlight=False)
@@ -266,19 +268,21 @@ def register(app: typer.Typer) -> None:
     @app.command("stiffness")
     def stiffness(
         path: Annotated[
-            Optional[Path], typer.Argument(help="Recording with joint + pelvis markers and per-foot force (optional).")
+            Optional[Path], typer.Argument(help="Recording with joint + pelvis markers and per-foot force.")
         ] = None,
         forces: ForcesOpt = None,
         mass: MassOpt = None,
         leg_length: LegOpt = None,
         subjects: SubjectsOpt = None,
         cadence: Annotated[
-            Optional[float], typer.Option("--cadence", help="Cadence [steps/min] (40–200), universal mode; ÷120 = f.")
+            Optional[float], typer.Option("--cadence", help="Cadence in steps/min (40–200), universal mode; ÷120 = f.")
         ] = None,
         sex: Annotated[
             Optional[str], typer.Option("--sex", help="male or female (de Leva; default the subject's, else male).")
         ] = None,
-        window: Annotated[Optional[int], typer.Option("--window", help="Steady window index (default: longest).")] = None,
+        window: Annotated[
+            Optional[int], typer.Option("--window", help="Steady window index (default: longest).")
+        ] = None,
         paper_literal: Annotated[
             bool, typer.Option("--paper-literal", help="Printed eqs. 4 and 12 (no VGRF offset, y used as x).")
         ] = False,
@@ -293,12 +297,14 @@ def register(app: typer.Typer) -> None:
         if path is not None:
             if cadence is not None:
                 raise InvalidParameterError(
-                    "--cadence is for the universal equations; with a recording the stride frequency comes from its cycles"
+                    "--cadence is for the universal equations; with a recording the stride frequency comes from "
+                    "its cycles"
                 )
             _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, sex=sex,
                        window=window, paper_literal=paper_literal, out=out, as_json=as_json)  # fmt: skip
             return
-        extra = [n for n, v in (("--forces", forces), ("--subjects", subjects), ("--window", window)) if v is not None]
+        given = (("--forces", forces), ("--subjects", subjects), ("--window", window))
+        extra = [n for n, v in given if v is not None]
         if extra:
             raise InvalidParameterError(f"{', '.join(extra)} need a recording PATH (universal mode takes none)")
         missing = [name for name, v in (("--mass", mass), ("--leg-length", leg_length), ("--cadence", cadence))

@@ -6,7 +6,8 @@ SPEC_NOTES §1.1), the subject's own knee/hip stiffness (eqs. 3–5 as corrected
 :mod:`gaitmodels.models.mass_spring`) and the validation of the model pelvis against the measured pelvis over the
 trial's strides (eq. 13 literal with its guard, and E_pp / RMSE-p-p, SPEC_NOTES §1.4 item 4).
 
-Segment centres of mass (vertical position only; de Leva 1996 Table 4, :data:`~gaitmodels.models.mass_spring.DE_LEVA_1996`):
+Segment centres of mass (vertical position only; de Leva 1996 Table 4,
+:data:`~gaitmodels.models.mass_spring.DE_LEVA_1996`):
 
 * **hip** = hip joint centre ``RHJC``/``LHJC``; documented substitute: greater trochanter ``RGTR``/``LGTR``;
 * **knee** = mean of the lateral and medial epicondyle markers ``RKNE``+``RKNM`` where both exist, else ``RKNE``;
@@ -282,8 +283,8 @@ def recording_signals(
         if leg_length_m is None:
             leg_length_m = leg_length_from_markers(avg, {s: legs[s].hip for s in SIDES})
             kind = "greater trochanter" if legs["left"].hip_is_trochanter else "hip joint centre"
-            notes.append(f"leg length {leg_length_m:.3f} m derived from the {kind} height above the floor (lab z = 0) "
-                         "at mid single support, mean of both legs")  # fmt: skip
+            notes.append(f"leg length {leg_length_m:.3f} m derived from the {kind} height above the floor "
+                         "(lab z = 0) at mid single support, mean of both legs")  # fmt: skip
 
     n = avg.time.size - 1  # drop the endpoint: periodic grid k/n
     used_names = {getattr(lm, r) for lm in legs.values() for r in _ROLES} - {None}
@@ -544,7 +545,8 @@ def recording_cohort_table(
     """Cohort mean coefficient table over recordings (the paper's step that produced Table 1), usable as ``table=``.
 
     One subject table per recording (:meth:`RecordingStiffness.table`); see
-    :func:`~gaitmodels.models.mass_spring.cohort_coefficients` for the averaging (mean amplitude, circular-mean phase).
+    :func:`~gaitmodels.models.mass_spring.cohort_coefficients` for the averaging (mean amplitude, circular-mean
+    phase).
     """
     if not results:
         raise InvalidParameterError("recording_cohort_table needs at least one recording result")

@@ -3,8 +3,8 @@
 One task = one (trial, analysis). Its key is the sha256 of everything that determines its result (decision, DESIGN
 "Studies at scale"): the bytes of the trial file and of its partner file (forces of a markers + forces pair), the
 subject values used (mass, leg length, foot length, belt speed), the analysis name and version, and the resolved
-options as JSON with sorted keys. Editing a file, a subject value or an option gives a new key, so the task runs
-again; nothing else does.
+options as JSON with sorted keys, plus the trial id (so one file listed twice stays two tasks). Editing a file, a
+subject value or an option gives a new key, so the task runs again; moving the data folder does not.
 
 Data sources:
 
@@ -156,7 +156,7 @@ class StudyDefinition:
                              if k in get_analysis(name).defaults} | dict(self.options.get(name, {}))
                 opts = resolve_options(name, overrides)
                 payload = canonical_json({
-                    "trial": digests[t.path], "partner": digests[t.forces], "subject": t.subject_values(),
+                    "trial_id": t.trial_id, "trial": digests[t.path], "partner": digests[t.forces], "subject": t.subject_values(),
                     "analysis": name, "version": get_analysis(name).version, "options": opts,
                 })
                 key = hashlib.sha256(payload.encode()).hexdigest()

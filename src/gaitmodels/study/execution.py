@@ -16,7 +16,8 @@ start the workers with dask-jobqueue and pass the cluster::
     run_study(load_definition("WBDS/"), "study.sqlite", client=cluster)
 
 or from the shell ``gaitmodels study run WBDS/ --db study.sqlite --scheduler tcp://HOST:8786`` against a running
-scheduler. Use one thread per worker process (``threads_per_worker=1``): the solver cache is per process, and chunks
+scheduler. Start Dask workers with ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`` (the local pool sets these
+for its workers unless already set) and one thread per worker process (``threads_per_worker=1``): the solver cache is per process, and chunks
 running in threads of one process are serialised by a lock. The workers must have gaitmodels installed and see the
 data files at the same paths (a shared file system).
 """
@@ -48,6 +49,7 @@ __all__ = ["run_study", "run_chunk", "RunSummary", "load_trial_spec"]
 
 _DATA_ERRORS = (DataFormatError, MissingDataError, InsufficientDataError, OSError)
 _RUN_LOCK = threading.Lock()
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 @dataclass(frozen=True)
@@ -160,10 +162,27 @@ def _serial(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None]) -
 
 def _pool(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None], workers: int) -> Iterator[list[TaskResult]]:
     import multiprocessing
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     ctx = multiprocessing.get_context("spawn")  # no fork of a parent holding threads/SQLite handles
     todo = list(reversed(chunks))
+    # one BLAS/OpenMP thread per worker (unless the user set them): N busy-waiting thread pools per core are ~3x slower
+    saved = {v: os.environ.get(v) for v in _THREAD_VARS}
+    for v in _THREAD_VARS:
+        os.environ.setdefault(v, "1")
+    try:
+        yield from _pool_loop(todo, on_submit, workers, ctx)
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+
+
+def _pool_loop(todo: list[list[Task]], on_submit: Callable[[list[Task]], None], workers: int,
+               ctx: Any) -> Iterator[list[TaskResult]]:
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
         running = set()
         while todo or running:
