@@ -55,6 +55,8 @@ def test_demo_writes_a_labelled_report_and_recovers_the_truth(tmp_path, capsys):
     assert roll["roll_factor"]["median"] == pytest.approx(half_stride / (half_stride - 0.22), rel=2e-3)
     assert roll["measured"]["cadence_steps_per_min"] == pytest.approx(120 / c["cycle_duration_s"], rel=2e-3)
     assert summary["stiffness_universal"]["inputs"]["stride_frequency_hz"] == pytest.approx(1 / c["cycle_duration_s"])
+    # the subject's own harmonic fits reproduce its averaged signals
+    assert min(summary["stiffness_subject"]["fit_r2"].values()) > 0.95
     # the constant-stiffness B-SLIP fit recovers the generating parameters through files, events and averaging
     fits = {(f["model"], f["stiffness"]): f for f in summary["template_fits"]}
     assert len(fits) == 4 and all(f["success"] for f in fits.values())

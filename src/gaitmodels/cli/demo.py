@@ -49,6 +49,16 @@ def run_demo(out: Path) -> dict:
     profile.to_dataframe().to_csv(stiff_dir / "stiffness_universal.csv", index=False)
     write_figures(profile, stiff_dir)
 
+    # 2b. ... and the subject's own stiffness profiles from the synthetic leg markers and per-foot force
+    from gaitmodels.cli.stiffness import harmonics_dataframe, recording_report, write_recording_figures
+    from gaitmodels.models.mass_spring_recording import recording_stiffness
+
+    own = recording_stiffness(trial)
+    own.profile.to_dataframe().to_csv(stiff_dir / "stiffness_subject.csv", index=False)
+    harmonics_dataframe(own).to_csv(stiff_dir / "harmonics_subject.csv", index=False)
+    write_recording_figures(own, stiff_dir)
+    own_report = recording_report(own)
+
     # 3. Xiang et al. 2023 roll factor step by step from the heel markers (foot length from heel/toe markers)
     from gaitmodels.cli.rollfactor import write_recording_outputs
     from gaitmodels.models.rocker_recording import analyse_recording
@@ -81,6 +91,7 @@ def run_demo(out: Path) -> dict:
                   "speed_m_s": walk.speed_m_s},
         "cycles": avg.summary(),
         "stiffness_universal": stiffness_report(profile),
+        "stiffness_subject": own_report,
         "roll_factor": roll,
         "template_fits": fit_rows,
     }
@@ -101,6 +112,10 @@ def run_demo(out: Path) -> dict:
         f"- stride frequency {1 / avg.duration_s:.3f} Hz; stiffness poles (spring length zero) at t/T: "
         + "; ".join(f"{k} " + ", ".join(f"{p:.3f}" for p in v)
                     for k, v in summary["stiffness_universal"]["pole_locations_cycle_fraction"].items()),
+        "- the subject's own profiles from its leg markers and per-foot force: harmonic fits R² "
+        f"{min(own.fit_r2.values()):.3f}–{max(own.fit_r2.values()):.3f}; pelvis error E_pp universal "
+        f"{own_report['pelvis_error_pp']['universal']:.3f}, subject {own_report['pelvis_error_pp']['subject']:.3f} "
+        "(the synthetic legs are decoration on a point-mass template, so these stiffnesses are not physiology)",
         "",
         "## Roll factor, Xiang et al. 2023 (`rollfactor/`)",
         f"- {len(rolling.steps.roll_factor)} steps, median ρ = {rolling.median_roll_factor:.3f}; styles "

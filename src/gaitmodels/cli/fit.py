@@ -92,7 +92,7 @@ def register(app: typer.Typer) -> None:
         window: Annotated[Optional[int], typer.Option("--window", help="Steady window index (default: longest).")]
         = None,
         com: Annotated[ComChoice, typer.Option("--com", help="CoM method.")] = ComChoice.auto,
-        belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed [m/s].")]
+        belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s.")]
         = None,
         out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet and PNG here.")] = None,
         json: JsonOpt = False,

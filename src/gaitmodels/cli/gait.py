@@ -24,8 +24,8 @@ class ComChoice(str, Enum):
 
 # Options shared by every command that reads a recording.
 ForcesOpt = Annotated[Optional[Path], typer.Option("--forces", help="Forces file of a pair (default: found by name).")]
-MassOpt = Annotated[Optional[float], typer.Option("--mass", help="Body mass [kg] (overrides the file/table).")]
-LegOpt = Annotated[Optional[float], typer.Option("--leg-length", help="Leg length [m] (overrides the file/table).")]
+MassOpt = Annotated[Optional[float], typer.Option("--mass", help="Body mass in kg (overrides the file/table).")]
+LegOpt = Annotated[Optional[float], typer.Option("--leg-length", help="Leg length in m (overrides the file/table).")]
 SubjectsOpt = Annotated[
     Optional[Path], typer.Option("--subjects", help="Subjects table CSV (WBDS layout: subject, mass_kg, leg_m, T01..).")
 ]
@@ -153,7 +153,7 @@ def register(app: typer.Typer) -> None:
         subjects: SubjectsOpt = None,
         window: Annotated[Optional[int], typer.Option("--window", help="Steady window index (default: longest).")] = None,
         com: Annotated[ComChoice, typer.Option("--com", help="CoM method.")] = ComChoice.auto,
-        belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed [m/s].")] = None,
+        belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s.")] = None,
         min_cycles: Annotated[int, typer.Option("--min-cycles", help="Fewest cycles of a steady window.")] = 12,
         require: Annotated[int, typer.Option("--require", help="Fewest cycles the average must hold.")] = 1,
         out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet and PNG here.")] = None,

@@ -268,7 +268,7 @@ def rollfactor_command(
         Optional[Path], typer.Option("--static", help="Standing trial of the subject (foot and leg length).")
     ] = None,
     belt_speed: Annotated[
-        Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed [m/s] (else recorded/estimated).")
+        Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s (else recorded/estimated).")
     ] = None,
     out: Annotated[Optional[Path], typer.Option("--out", help="Write the steps CSV and PNG figures here.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document.")] = False,

@@ -109,11 +109,9 @@ def _require(df: pd.DataFrame, cols: Sequence[str]) -> None:
 def paired(df: pd.DataFrame, base: str, variant: str, metric: str) -> pd.DataFrame:
     """Rows ``trial_id, speed_label, base, variant`` of trials included in both variants (``inclusion`` column)."""
     inc = df[df["inclusion"] == "included"]
-    a = inc[inc["variant"] == base].set_index("trial_id")[["speed_label", metric]]
-    b = inc[inc["variant"] == variant].set_index("trial_id")[[metric]]
-    j = a.join(b, how="inner", lsuffix="_base", rsuffix="_variant").dropna()
-    j = j.rename(columns={f"{metric}_base": "base", f"{metric}_variant": "variant"})
-    return j.reset_index()[["trial_id", "speed_label", "base", "variant"]]
+    a = inc.loc[inc["variant"] == base, ["trial_id", "speed_label", metric]].rename(columns={metric: "base"})
+    b = inc.loc[inc["variant"] == variant, ["trial_id", metric]].rename(columns={metric: "variant"})
+    return a.merge(b, on="trial_id", how="inner").dropna()[["trial_id", "speed_label", "base", "variant"]]
 
 
 def wilcoxon_p(x: np.ndarray, y: np.ndarray) -> float:

@@ -1,0 +1,205 @@
+"""Study definition, store and execution on a SYNTHETIC WBDS data set: keys, WBDS writer round trip, resumability
+after SIGKILL, Dask LocalCluster = process pool, unprocessable trials, a template fit stored with solver stats."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import shared_data
+from gaitmodels.errors import InvalidParameterError
+from gaitmodels.io.wbds import (
+    read_subjects_speeds,
+    read_subjects_table,
+    read_wbds_forces,
+    read_wbds_markers,
+    write_wbds_forces,
+    write_wbds_markers,
+)
+from gaitmodels.study import StudyStore, load_definition, run_study
+from gaitmodels.study.synthetic_data import SYNTHETIC_SUBJECTS, write_synthetic_wbds
+from gaitmodels.trial import ForcePlate, Markers
+
+FAST = ("cycles", "rollfactor", "stiffness")
+
+
+@pytest.fixture(scope="module")
+def wbds(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("wbds")
+    write_synthetic_wbds(d, subjects=SYNTHETIC_SUBJECTS[:2], speeds={"T03": 1.0, "T05": 1.1},
+                         corrupt=("WBDS02walkT03",))
+    return d
+
+
+def _metrics(db: Path) -> pd.DataFrame:
+    with StudyStore(db) as s:
+        return s.metrics_frame(wide=False).sort_values(["key", "name"]).reset_index(drop=True)
+
+
+def test_wbds_writer_matches_the_real_layout_and_round_trips(tmp_path):
+    real = shared_data("wbds_format", "WBDS01walkT05grf_head.txt").read_text().splitlines()[0]
+    t = np.arange(30) / 300.0
+    force = np.column_stack([np.sin(t), np.zeros(30), 700 + 10 * np.cos(t)])
+    cop = np.column_stack([0.1 + t, np.full(30, 0.05), np.zeros(30)])
+    cop[:3] = np.nan
+    plates = [ForcePlate(f"plate {k}", t, force * k, cop, 300.0, np.full(30, 0.5)) for k in (1, 2)]
+    grf = write_wbds_forces(tmp_path / "WBDS07walkT02grf.txt", plates)
+    assert grf.read_text().splitlines()[0] == real
+    back = read_wbds_forces(grf)
+    np.testing.assert_allclose(back.plates[1].time, t, atol=1e-12)
+    # lab (x fwd, y left, z up) → file X fwd, Y up, Z right
+    np.testing.assert_allclose(back.plates[1].force[:, 1], force[:, 2] * 2, rtol=1e-5)
+    np.testing.assert_allclose(back.plates[0].cop[5:, 2], -0.05, rtol=1e-5)
+    assert np.isnan(back.plates[0].cop[:3]).all()
+    np.testing.assert_allclose(back.plates[0].moment[:, 1], 0.5, rtol=1e-6)
+    mk = Markers(np.arange(5) / 150.0, {"R.ASIS": np.tile([1.0, 0.2, 0.9], (5, 1))}, 150.0)
+    path = write_wbds_markers(tmp_path / "WBDS07walkT02mkr.txt", mk)
+    assert path.read_text().splitlines()[0] == "Time\tR.ASISX\tR.ASISY\tR.ASISZ"
+    np.testing.assert_allclose(read_wbds_markers(path).markers.positions["R.ASIS"][0], [1.0, 0.9, -0.2], rtol=1e-6)
+    with pytest.raises(InvalidParameterError, match="150 Hz"):
+        write_wbds_markers(tmp_path / "x.txt", Markers(np.arange(5) / 100.0, {}, 100.0))
+
+
+def test_definition_discovers_trials_and_keys_depend_on_content(wbds, tmp_path):
+    subjects = read_subjects_table(wbds / "WBDS_SYNTHETIC_subjects.csv")
+    assert subjects["WBDS02"].mass_kg == 80.0 and subjects["WBDS01"].foot_length_m == 0.22
+    assert read_subjects_speeds(wbds / "WBDS_SYNTHETIC_subjects.csv")["WBDS02"]["T05"] == pytest.approx(1.1)
+    d = load_definition(wbds, analyses=FAST)
+    assert d.synthetic and d.kind == "wbds" and len(d.trials) == 4
+    t = {x.trial_id: x for x in d.trials}["WBDS01walkT05"]
+    assert t.speed_label == "T05" and t.mass_kg == 65.0 and t.forces.name == "WBDS01walkT05grf.txt"
+    keys = [k.key for k in d.tasks()]
+    assert len(set(keys)) == 12 and keys == [k.key for k in load_definition(wbds, analyses=FAST).tasks()]
+    other = load_definition(wbds, analyses=FAST, options={"cycles": {"min_cycles": 11}}).tasks()
+    assert sum(a.key != b.key for a, b in zip(d.tasks(), other)) == 4  # only the cycles tasks change
+    with pytest.raises(InvalidParameterError, match="no option"):
+        load_definition(wbds, analyses=FAST, options={"cycles": {"min_cylces": 11}}).tasks()
+    # one changed byte in a trial file → new keys for that trial only
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    for f in wbds.iterdir():
+        (copy / f.name).write_bytes(f.read_bytes())
+    p = copy / "WBDS01walkT05grf.txt"
+    p.write_bytes(p.read_bytes().replace(b"\n1\t", b"\n1\t ", 1))
+    changed = {(a.trial.trial_id) for a, b in zip(d.tasks(), load_definition(copy, analyses=FAST).tasks())
+               if a.key != b.key}
+    assert changed == {"WBDS01walkT05"}
+
+
+def test_serial_run_values_and_unprocessable_trials(wbds, tmp_path):
+    manifest = tmp_path / "manifest.csv"
+    manifest.write_text(
+        "trial,subject,mass_kg,leg_m,foot_length_m,speed_label,speed_m_s,condition\n"
+        f"{wbds / 'WBDS01walkT05mkr.txt'},S1,65,0.9,0.22,T05,1.04355,treadmill\n"
+        "missing_walk.trc,S9,70,0.9,0.22,T05,1.1,treadmill\n")
+    db = tmp_path / "m.sqlite"
+    summary = run_study(load_definition(manifest, analyses=(*FAST, "fit-bslip-c")), db, workers=0, progress=False)
+    assert summary.counts["done"] == 4 and summary.counts["unprocessable"] == 4
+    with StudyStore(db) as s:
+        w = s.metrics_frame().set_index(["trial_id", "analysis"])
+        solver = s.solver_frame()
+        fit_key = w.loc[("WBDS01walkT05mkr", "fit-bslip-c"), "key"]
+        traj = s.trajectories(fit_key)
+    assert "not found" in w.loc[("missing_walk", "cycles"), "reason"]
+    cyc = w.loc[("WBDS01walkT05mkr", "cycles")]
+    assert cyc.speed_m_s == pytest.approx(1.04355)  # the belt speed of the definition
+    assert 0.9 < cyc.cycle_duration_s < 1.05 and cyc.n_cycles >= 12
+    roll = w.loc[("WBDS01walkT05mkr", "rollfactor")]
+    step = cyc.speed_m_s * cyc.cycle_duration_s / 2
+    assert roll.step_length_m == pytest.approx(step) and roll.roll_factor == pytest.approx(step / (step - 0.22))
+    fit = w.loc[("WBDS01walkT05mkr", "fit-bslip-c")]
+    assert fit.status == "done" and fit.eps_com < 0.01  # a B-SLIP fitted to B-SLIP-generated data
+    assert solver.set_index("key").loc[fit_key, "status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert traj["com_m"].shape == traj["human_com_m"].shape and traj["com_m"].shape[1] == 2
+
+    # the corrupt force file of the WBDS folder → unprocessable with the reader's message; the others finish
+    db2 = tmp_path / "w.sqlite"
+    s2 = run_study(load_definition(wbds, analyses=("cycles",)), db2, workers=0, progress=False)
+    assert s2.counts == {"pending": 0, "running": 0, "done": 3, "failed": 0, "unprocessable": 1}
+    with StudyStore(db2) as s:
+        bad = s.tasks_frame().set_index("trial_id").loc["WBDS02walkT03"]
+    assert bad.status == "unprocessable" and "WBDS02walkT03grf.txt" in bad.reason
+
+
+_RUNNER = """
+import sys
+from gaitmodels.study import load_definition, run_study
+run_study(load_definition(sys.argv[1], analyses=("cycles", "rollfactor", "stiffness")), sys.argv[2], workers=1,
+          progress=False)
+"""
+
+
+def test_sigkill_mid_study_then_resume_runs_every_task_exactly_once(wbds, tmp_path):
+    # 16 trial entries (4 files listed 4 times) × 3 analyses = 48 tasks
+    rows = [f"{f},S{i},{70 + i},0.95,0.22,T{i % 3},1.0,{'x' * i}" for i in range(16)
+            for f in [sorted(wbds.glob("*mkr.txt"))[i % 4]]]
+    manifest = tmp_path / "many.csv"
+    manifest.write_text("trial,subject,mass_kg,leg_m,foot_length_m,speed_label,speed_m_s,condition\n"
+                        + "\n".join(r.replace(",S", ",S", 1) for r in rows) + "\n")
+    text = manifest.read_text().splitlines()
+    manifest.write_text("\n".join([text[0].replace("trial,", "trial,trial_id,", 1)]
+                                  + [r.replace(",", f",t{i:02d},", 1) for i, r in enumerate(text[1:])]) + "\n")
+    db = tmp_path / "kill.sqlite"
+    proc = subprocess.Popen([sys.executable, "-c", _RUNNER, str(manifest), str(db)], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    done_before = 0
+    deadline = time.time() + 60
+    try:
+        while time.time() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+            if db.exists():
+                try:
+                    with sqlite3.connect(db, timeout=1) as c:
+                        done_before = c.execute("SELECT COUNT(*) FROM tasks WHERE status = 'done'").fetchone()[0]
+                except sqlite3.OperationalError:
+                    continue
+                if done_before >= 9:
+                    break
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the runner and its pool worker
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL, proc.stderr.read().decode()[-2000:]
+    with StudyStore(db) as s:
+        before = s.tasks_frame().set_index("key")
+    finished = before[before.status == "done"]
+    assert 9 <= len(finished) < 48, "the study must be killed in the middle"
+
+    summary = run_study(load_definition(manifest, analyses=FAST), db, workers=0, progress=False)
+    assert summary.skipped == len(finished) and summary.counts["done"] == 48
+    with StudyStore(db) as s:
+        after = s.tasks_frame().set_index("key")
+        long = s.metrics_frame(wide=False)
+    # tasks finished before the kill were not run again
+    assert (after.loc[finished.index, "finished_at"] == finished["finished_at"]).all()
+    assert (after.loc[finished.index, "attempt"] == 1).all()
+    # every task has exactly its metrics, once
+    per_task = long.groupby("key").size()
+    n_metrics = after["analysis"].map(per_task.groupby(after["analysis"]).max())
+    assert len(per_task) == 48 and (per_task.reindex(after.index) == n_metrics).all()
+    assert not long.duplicated(["key", "name"]).any()
+    # the same file under four trial ids gives the same numbers
+    w = long.merge(after[["trial_id", "analysis"]], left_on="key", right_index=True)
+    spread = w[w.name == "cycle_duration_s"].groupby(w.trial_id.str[1:].astype(int) % 4)["value"].agg(np.ptp)
+    assert (spread == 0).all()
+
+
+def test_dask_local_cluster_gives_the_process_pool_numbers(wbds, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    d = load_definition(wbds, analyses=FAST)
+    run_study(d, tmp_path / "pool.sqlite", workers=2, progress=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
+                                  host="127.0.0.1") as cluster, distributed.Client(cluster) as client:
+        s = run_study(d, tmp_path / "dask.sqlite", client=client, progress=False)
+    assert s.counts["done"] == 9 and s.counts["unprocessable"] == 3
+    a, b = _metrics(tmp_path / "pool.sqlite"), _metrics(tmp_path / "dask.sqlite")
+    assert len(a) > 50
+    pd.testing.assert_frame_equal(a, b)

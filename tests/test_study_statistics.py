@@ -1,0 +1,135 @@
+"""Study statistics: headline-percentage formula (SPEC_NOTES §3.2), outlier rule (§3.3 item 12), tests vs scipy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from gaitmodels.study import statistics as st
+
+# Paper All-Trials rows (SPEC_NOTES §3.2): (mean, SD) per variant and metric.
+PAPER = {
+    "eps_com": {"B-SLIP (C)": (0.0621, 0.0745), "B-SLIP (V)": (0.0087, 0.0031), "VPP (C)": (0.0462, 0.0617),
+                "VPP (V)": (0.0083, 0.0027)},
+    "eps_grf": {"B-SLIP (C)": (0.1918, 0.0826), "B-SLIP (V)": (0.1226, 0.0353), "VPP (C)": (0.1790, 0.0841),
+                "VPP (V)": (0.1177, 0.0253)},
+    "eps_timing_s": {"B-SLIP (C)": (0.0194, 0.0110), "B-SLIP (V)": (0.0182, 0.0114), "VPP (C)": (0.0194, 0.0105),
+                     "VPP (V)": (0.0174, 0.0065)},
+}
+# SPEC_NOTES §3.2 "computed" column: (metric, base, variant, mean reduction %, SD reduction %)
+COMPUTED = [
+    ("eps_grf", "B-SLIP (C)", "B-SLIP (V)", 36.08, 57.26),
+    ("eps_grf", "VPP (C)", "VPP (V)", 34.25, 69.92),
+    ("eps_grf", "B-SLIP (C)", "VPP (C)", 6.67, -1.82),
+    ("eps_grf", "B-SLIP (V)", "VPP (V)", 4.00, 28.33),
+    ("eps_timing_s", "B-SLIP (C)", "B-SLIP (V)", 6.19, -3.64),
+    ("eps_timing_s", "VPP (C)", "VPP (V)", 10.31, 38.10),
+    ("eps_com", "VPP (C)", "VPP (V)", 82.03, 95.62),
+    ("eps_com", "B-SLIP (C)", "B-SLIP (V)", 85.99, 95.84),
+    ("eps_com", "B-SLIP (C)", "VPP (C)", 25.60, 17.18),
+]
+
+
+@pytest.mark.parametrize(("metric", "base", "variant", "mean_pct", "sd_pct"), COMPUTED)
+def test_headline_percentages_reproduce_spec_notes(metric, base, variant, mean_pct, sd_pct):
+    (mb, sb), (mv, sv) = PAPER[metric][base], PAPER[metric][variant]
+    assert st.percent_reduction(mb, mv) == pytest.approx(mean_pct, abs=0.006)
+    assert st.percent_reduction(sb, sv) == pytest.approx(sd_pct, abs=0.006)
+
+
+def test_stars_follow_the_text_thresholds():
+    assert [st.stars(p) for p in (0.0004, 0.0005, 0.004, 0.005, 0.049, 0.05, np.nan)] == \
+        ["***", "**", "**", "*", "*", "", ""]
+
+
+def _brute_force(x: np.ndarray, k: float = 2.0) -> np.ndarray:
+    step1 = x > x.mean() + k * x.std(ddof=1)
+    keep = np.flatnonzero(~step1)
+    flags = step1.copy()
+    for j in keep:
+        others = x[[i for i in keep if i != j]]
+        flags[j] = x[j] > others.mean() + k * others.std(ddof=1)
+    return flags
+
+
+def test_outlier_rule_two_steps_simultaneous_and_one_sided():
+    # step 1 catches the gross outlier 0.30; step 2 (leave-one-out on the rest) catches 0.020 among ~0.010 values;
+    # a very LOW value (0.001) is never an outlier (one-sided)
+    x = np.array([0.010, 0.011, 0.0105, 0.0095, 0.0102, 0.0098, 0.020, 0.30, 0.001, 0.0101])
+    flags = st.flag_outliers(x)
+    assert flags.tolist() == _brute_force(x).tolist()
+    assert flags[7] and flags[6] and not flags[8]
+    assert int(flags.sum()) == 2
+    # the literal reading (ε > 2σ) would flag almost everything; the μ + 2σ rule flags nothing in a tight group
+    tight = np.array([0.0050, 0.0052, 0.0054, 0.0056, 0.0058, 0.0060])
+    assert (tight > 2 * tight.std(ddof=1)).all()
+    assert not st.flag_outliers(tight).any()
+    # NaN ignored; groups too small for a σ flag nothing
+    assert st.flag_outliers(np.array([0.01, np.nan, 0.5])).tolist() == [False, False, False]
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        y = np.exp(rng.normal(-4, 0.6, 15))
+        assert st.flag_outliers(y).tolist() == _brute_force(y).tolist()
+
+
+def _table() -> pd.DataFrame:
+    """Fixed table: 6 subjects × 2 speeds × 4 variants with one failed, one unprocessable trial and one outlier."""
+    rng = np.random.default_rng(7)
+    rows = []
+    scale = {"B-SLIP (C)": 0.03, "B-SLIP (V)": 0.009, "VPP (C)": 0.02, "VPP (V)": 0.008}
+    for s in range(1, 13):
+        for speed in ("T03", "T05"):
+            for v in st.VARIANTS:
+                status = "done"
+                if (s, speed) == (2, "T03"):
+                    status = "unprocessable"
+                elif (s, speed, v) == (3, "T05", "B-SLIP (C)"):
+                    status = "failed"
+                com = scale[v] * (1 + 0.1 * rng.standard_normal()) * (1.2 if speed == "T05" else 1.0)
+                if (s, speed, v) == (5, "T03", "VPP (V)"):
+                    com = 0.5
+                rows.append({"trial_id": f"S{s:02d}{speed}", "subject_id": f"S{s:02d}", "speed_label": speed,
+                             "variant": v, "status": status, "eps_com": com if status != "unprocessable" else np.nan,
+                             "eps_grf": 5 * com + 0.01 * rng.random(), "eps_timing_s": 0.02 * rng.random()})
+    return pd.DataFrame(rows)
+
+
+def test_inclusion_map_and_paired_tests_match_scipy():
+    inc = st.inclusion_map(_table())
+    cat = inc.set_index(["trial_id", "variant"])["inclusion"]
+    assert (cat.xs("S02T03", level=0) == "unprocessable").all()
+    assert cat[("S03T05", "B-SLIP (C)")] == "failed"
+    assert cat[("S05T03", "VPP (V)")] == "outlier"
+    cmp = st.compare(inc)
+    row = cmp[(cmp.comparison == "VPP (C) vs. VPP (V)") & (cmp.metric == "eps_com") & (cmp.speed_label == "T03")].iloc[0]
+    # pairs kept in both variants: 12 trials at T03, minus the unprocessable one and the VPP (V) outlier
+    assert row.n_pairs == 10
+    pairs = st.paired(inc, "VPP (C)", "VPP (V)", "eps_com")
+    p = pairs[pairs.speed_label == "T03"]
+    assert "S05T03" not in set(p.trial_id) and "S02T03" not in set(p.trial_id)
+    x, y = p["base"].to_numpy(), p["variant"].to_numpy()
+    assert row.wilcoxon_p == pytest.approx(stats.wilcoxon(x, y).pvalue, rel=1e-12)
+    f = x.var(ddof=1) / y.var(ddof=1)
+    assert row.f == pytest.approx(f)
+    assert row.f_p == pytest.approx(2 * min(stats.f.cdf(f, 9, 9), stats.f.sf(f, 9, 9)))
+    assert row.mean_reduction_pct == pytest.approx(100 * (1 - y.mean() / x.mean()))
+    # the F-test is symmetric in its p-value
+    assert st.f_test(x, y)[1] == pytest.approx(st.f_test(y, x)[1])
+    # All Trials = both speeds pooled; the failed B-SLIP (C) pair drops out of both B-SLIP (C) comparisons
+    t2 = st.paired_counts_table(cmp)
+    assert t2.loc["VPP (C) vs. VPP (V)", st.ALL_TRIALS] == 22
+    kept = inc[(inc.inclusion == "included") & (inc.speed_label == "T05")].groupby("trial_id")["variant"].agg(set)
+    both = sum({"B-SLIP (C)", "B-SLIP (V)"} <= v for v in kept)
+    assert "S03T05" not in {t for t, v in kept.items() if "B-SLIP (C)" in v}
+    assert t2.loc["B-SLIP (C) vs. B-SLIP (V)", "T05"] == both <= 11
+    assert (t2[st.ALL_TRIALS] == t2["T03"] + t2["T05"]).all()
+
+
+def test_summary_table_cells_are_mean_and_sd_of_included_rows():
+    inc = st.inclusion_map(_table())
+    t = st.summary_table(inc, "eps_com")
+    assert list(t.columns) == ["T03", "T05", st.ALL_TRIALS]
+    vals = inc[(inc.inclusion == "included") & (inc.variant == "B-SLIP (V)") & (inc.speed_label == "T05")]["eps_com"]
+    assert t.loc["B-SLIP (V)", "T05"] == f"{vals.mean():.4g} ± {vals.std(ddof=1):.4g}"
