@@ -187,7 +187,7 @@ class StudyStore:
     def tasks_frame(self, *, current_only: bool = True) -> pd.DataFrame:
         """Tasks joined with their trials (one row per task)."""
         q = ("SELECT t.*, r.path, r.forces, r.subject_id, r.mass_kg, r.leg_length_m, r.foot_length_m, r.speed_label, "
-             "r.speed_m_s, r.condition FROM tasks t LEFT JOIN trials r USING (trial_id)"
+             "r.speed_m_s AS belt_speed_m_s, r.condition FROM tasks t LEFT JOIN trials r USING (trial_id)"
              + (" WHERE t.current = 1" if current_only else "") + " ORDER BY t.trial_id, t.analysis")
         return pd.read_sql_query(q, self.conn)
 
@@ -203,7 +203,7 @@ class StudyStore:
             return tasks
         table = long.pivot(index="key", columns="name", values="value").reset_index()
         table.columns.name = None
-        return tasks.merge(table, on="key", how="left")
+        return tasks.merge(table, on="key", how="left", suffixes=("", "_metric"))
 
     def solver_frame(self) -> pd.DataFrame:
         rows = self.conn.execute("SELECT task_key, stats FROM solver").fetchall()
