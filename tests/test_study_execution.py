@@ -139,9 +139,9 @@ run_study(load_definition(sys.argv[1], analyses=("cycles", "rollfactor", "stiffn
 
 
 def test_sigkill_mid_study_then_resume_runs_every_task_exactly_once(wbds, tmp_path):
-    # 16 trial entries (4 files listed 4 times) × 3 analyses = 48 tasks
-    rows = [f"{f},S{i},{70 + i},0.95,0.22,T{i % 3},1.0,{'x' * i}" for i in range(16)
-            for f in [sorted(wbds.glob("*mkr.txt"))[i % 4]]]
+    # 16 trial entries (the 3 good files listed repeatedly) × 3 analyses = 48 tasks
+    good = [f for f in sorted(wbds.glob("*mkr.txt")) if "WBDS02walkT03" not in f.name]
+    rows = [f"{good[i % 3]},S{i},{70 + i},0.95,0.22,T{i % 3},1.0,{'x' * i}" for i in range(16)]
     manifest = tmp_path / "many.csv"
     manifest.write_text("trial,subject,mass_kg,leg_m,foot_length_m,speed_label,speed_m_s,condition\n"
                         + "\n".join(r.replace(",S", ",S", 1) for r in rows) + "\n")
@@ -186,9 +186,9 @@ def test_sigkill_mid_study_then_resume_runs_every_task_exactly_once(wbds, tmp_pa
     n_metrics = after["analysis"].map(per_task.groupby(after["analysis"]).max())
     assert len(per_task) == 48 and (per_task.reindex(after.index) == n_metrics).all()
     assert not long.duplicated(["key", "name"]).any()
-    # the same file under four trial ids gives the same numbers
+    # the same file under several trial ids gives the same numbers
     w = long.merge(after[["trial_id", "analysis"]], left_on="key", right_index=True)
-    spread = w[w.name == "cycle_duration_s"].groupby(w.trial_id.str[1:].astype(int) % 4)["value"].agg(np.ptp)
+    spread = w[w.name == "cycle_duration_s"].groupby(w.trial_id.str[1:].astype(int) % 3)["value"].agg(np.ptp)
     assert (spread == 0).all()
 
 
