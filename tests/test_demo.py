@@ -64,3 +64,12 @@ def test_demo_writes_a_labelled_report_and_recovers_the_truth(tmp_path, capsys):
     assert bc["rest_length_m"] == pytest.approx(1.0, rel=0.01)
     assert bc["stiffness_kn_per_m"]["min"] == pytest.approx(20.0, rel=0.05)
     assert (tmp_path / "rep" / "fits" / "SYNTHETIC_fits.png").stat().st_size > 0
+    # the whole-study part: every task done, a self-contained labelled report
+    study = summary["study"]
+    assert study["synthetic"] is True
+    from gaitmodels.study.store import StudyStore
+
+    counts = StudyStore(study["db"]).status_counts()
+    assert counts["done"] == 9 * 7 and counts["failed"] == counts["unprocessable"] == counts["pending"] == 0
+    html = (tmp_path / "rep" / "study" / "study-report" / "index.html").read_text()
+    assert "SYNTHETIC DATA" in html and "<script src" not in html

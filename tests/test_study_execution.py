@@ -141,7 +141,7 @@ run_study(load_definition(sys.argv[1], analyses=("cycles", "rollfactor", "stiffn
 def test_sigkill_mid_study_then_resume_runs_every_task_exactly_once(wbds, tmp_path):
     # 16 trial entries (the 3 good files listed repeatedly) × 3 analyses = 48 tasks
     good = [f for f in sorted(wbds.glob("*mkr.txt")) if "WBDS02walkT03" not in f.name]
-    rows = [f"{good[i % 3]},S{i},{70 + i},0.95,0.22,T{i % 3},1.0,{'x' * i}" for i in range(16)]
+    rows = [f"{good[i % 3]},S{i},70,0.95,0.22,T{i % 3},1.0,{'x' * i}" for i in range(16)]
     manifest = tmp_path / "many.csv"
     manifest.write_text("trial,subject,mass_kg,leg_m,foot_length_m,speed_label,speed_m_s,condition\n"
                         + "\n".join(r.replace(",S", ",S", 1) for r in rows) + "\n")
@@ -196,9 +196,10 @@ def test_dask_local_cluster_gives_the_process_pool_numbers(wbds, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     d = load_definition(wbds, analyses=FAST)
     run_study(d, tmp_path / "pool.sqlite", workers=2, progress=False)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
-                                  host="127.0.0.1") as cluster, distributed.Client(cluster) as client:
-        s = run_study(d, tmp_path / "dask.sqlite", client=client, progress=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        s = run_study(d, tmp_path / "dask.sqlite", scheduler=cluster.scheduler_address, progress=False)
     assert s.counts["done"] == 9 and s.counts["unprocessable"] == 3
     a, b = _metrics(tmp_path / "pool.sqlite"), _metrics(tmp_path / "dask.sqlite")
     assert len(a) > 50

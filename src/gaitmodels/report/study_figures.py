@@ -61,7 +61,7 @@ def plot_inclusion_map(df: pd.DataFrame, path: Path, *, synthetic: bool = False)
         ax.set_xticks(range(len(speeds)), speeds, fontsize=7, rotation=90)
         ax.set_yticks(range(len(subjects)), subjects, fontsize=7)
     handles = [plt.Rectangle((0, 0), 1, 1, color=INCLUSION_COLOURS[c]) for c in INCLUSION]
-    fig.legend(handles, INCLUSION, loc="lower center", ncol=4, fontsize=8, bbox_to_anchor=(0.5, -0.02))
+    fig.legend(handles, INCLUSION, loc="outside lower center", ncol=4, fontsize=8)
     return _save(fig, path, "Subject-trial inclusion map", synthetic)
 
 

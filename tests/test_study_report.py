@@ -1,0 +1,125 @@
+"""Study report: paper-layout tables, figures, a self-contained index.html that escapes input strings and renders in
+headless Chromium; the `gaitmodels study` CLI."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gaitmodels.cli import main
+from gaitmodels.study import StudyStore, load_definition
+from gaitmodels.study.analyses import FIT_VARIANTS
+from gaitmodels.study.store import TaskResult
+from gaitmodels.report.study_report import build_study_report
+
+EVIL = '<script>alert("x")</script>'
+
+
+@pytest.fixture(scope="module")
+def study_db(tmp_path_factory) -> Path:
+    """A study of 6 subjects × 2 speeds × 4 fit variants with fabricated metrics (no solver needed), one
+    unprocessable trial whose subject and condition hold markup, one failed fit."""
+    d = tmp_path_factory.mktemp("rep")
+    rows = ["trial,trial_id,subject,mass_kg,leg_m,speed_label,speed_m_s,condition"]
+    for s in range(6):
+        for sp in ("T03", "T05"):
+            subj = EVIL if s == 0 else f"S{s}"
+            rows.append(f"t{s}{sp}.trc,t{s}{sp}{'<b>' if s == 0 else ''},{subj},70,0.9,{sp},1.1,<img src=x onerror=1>")
+    (d / "m.csv").write_text("\n".join(rows) + "\n")
+    defn = load_definition(d / "m.csv", analyses=tuple(FIT_VARIANTS))
+    rng = np.random.default_rng(1)
+    scale = {"fit-bslip-c": 0.06, "fit-bslip-v": 0.009, "fit-vpp-c": 0.045, "fit-vpp-v": 0.008}
+    with StudyStore(d / "s.sqlite") as store:
+        tasks = defn.tasks()
+        store.register(defn, tasks)
+        for t in tasks:
+            if t.trial.subject_id == EVIL:
+                store.write_result(TaskResult(t.key, "unprocessable", f"{t.trial.path}: {EVIL} trial file not found"))
+                continue
+            m = {"eps_com": scale[t.analysis] * (1 + 0.2 * rng.standard_normal()), "eps_grf": 0.1 + 0.05 * rng.random(),
+                 "eps_timing_s": 0.02 * rng.random()}
+            failed = t.trial.trial_id == "t3T05" and t.analysis == "fit-bslip-c"
+            store.write_result(TaskResult(t.key, "failed" if failed else "done",
+                                          "Maximum_Iterations_Exceeded: not converged" if failed else None, m,
+                                          {"status": "Solve_Succeeded", "iterations": 12}))
+    return d / "s.sqlite"
+
+
+def test_report_tables_match_the_statistics_and_escape_markup(study_db, tmp_path):
+    rep = build_study_report(study_db, tmp_path / "out")
+    out = tmp_path / "out"
+    t2 = pd.read_csv(out / "tables" / "table2_paired_counts.csv", index_col=0)
+    assert list(t2.columns) == ["T03", "T05", "All Trials"]
+    assert t2.loc["B-SLIP (C) vs. B-SLIP (V)", "T05"] <= 4  # 5 processable, minus the failed fit
+    assert (t2["All Trials"] == t2["T03"] + t2["T05"]).all()
+    t3 = pd.read_csv(out / "tables" / "table3_eps_com.csv", index_col=0)
+    assert list(t3.index) == ["B-SLIP (C)", "B-SLIP (V)", "VPP (C)", "VPP (V)"] and "±" in t3.loc["VPP (V)", "T03"]
+    assert (out / "tables" / "table3_eps_com.md").read_text().startswith("| variant | T03 | T05 | All Trials |")
+    inc = pd.read_csv(out / "tables" / "inclusion.csv")
+    assert set(inc.inclusion) <= {"unprocessable", "failed", "outlier", "included"}
+    assert (inc.inclusion == "unprocessable").sum() == 8 and (inc.inclusion == "failed").sum() == 1
+    for f in ("fig3_inclusion", "fig4_eps_com", "fig6_eps_grf", "fig8_eps_timing"):
+        assert (out / "figures" / f"{f}.png").read_bytes()[:4] == b"\x89PNG"
+    page = Path(rep["index"]).read_text(encoding="utf-8")
+    low = page.lower()
+    assert "<script" not in low and "<img src=x" not in low and "<b>" not in page
+    assert "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt;" in page and "&lt;img src=x onerror=1&gt;" in page
+    assert "http://" not in page and "https://" not in page and "<link" not in low
+    assert page.count("data:image/png;base64,") >= 4
+
+
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return "/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None
+
+
+def test_index_html_renders_in_headless_chromium(study_db, tmp_path):
+    browser = _chromium()
+    if browser is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is not installed (CI needs: apt-get install -y chromium)")
+        pytest.skip("chromium not installed (apt-get update && apt-get install -y chromium); CI is not set")
+    rep = build_study_report(study_db, tmp_path / "out")
+    shot = tmp_path / "shot.png"
+    profile = tempfile.mkdtemp()
+    try:
+        subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                        f"--user-data-dir={profile}", "--window-size=1200,1600", f"--screenshot={shot}",
+                        Path(rep["index"]).resolve().as_uri()],
+                       check=True, capture_output=True, timeout=60)
+    finally:
+        shutil.rmtree(profile, ignore_errors=True)
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(shot)[..., :3]
+    assert img.shape[0] >= 1000 and img.shape[1] >= 1000
+    # non-blank: dark text pixels and many distinct colours (figures, badges)
+    assert (img.mean(axis=2) < 0.3).mean() > 0.002
+    assert len(np.unique((img * 255).astype(np.uint8).reshape(-1, 3), axis=0)) > 50
+
+
+def test_cli_status_report_export(study_db, tmp_path, capsys):
+    assert main(["study", "status", "--db", str(study_db), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["counts"]["done"] == 39 and rep["counts"]["failed"] == 1 and rep["counts"]["unprocessable"] == 8
+    assert any(p["status"] == "failed" and "Maximum_Iterations" in p["reason"] for p in rep["problems"])
+    assert main(["study", "report", "--db", str(study_db), "--out", str(tmp_path / "r"), "--json"]) == 0
+    assert Path(json.loads(capsys.readouterr().out)["index"]).is_file()
+    assert main(["study", "export", "--db", str(study_db), "--out", str(tmp_path / "x"), "--json"]) == 0
+    capsys.readouterr()
+    m = pd.read_parquet(tmp_path / "x" / "metrics.parquet")
+    assert len(m) == 48 and {"eps_com", "eps_grf", "eps_timing_s", "status"} <= set(m.columns)
+    assert main(["study", "status", "--db", str(tmp_path / "nope.sqlite")]) == 2
+    assert main(["study", "run", str(tmp_path / "nope"), "--db", str(tmp_path / "a.sqlite")]) == 2
