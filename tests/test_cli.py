@@ -120,3 +120,18 @@ def test_units_that_cannot_be_right(capsys, tmp_path):
     write_trc(tmp_path / "huge.trc", big, units="m")  # a pelvis 900+ m above the floor
     code, _, err = run(capsys, "inspect", tmp_path / "huge.trc")
     assert code == 2 and "huge.trc" in err and "units" in err.lower()
+
+
+def test_units_and_axes_overrides_fix_a_misread_file(capsys, tmp_path):
+    """The same huge.trc read with --units mm loads; a wrong --vertical-axis is refused with the axis named."""
+    trial = read_trial(shared_data("opensim_gait2354", "subject01_walk1.trc"))
+    big = Markers(trial.markers.time, {k: v * 1000 for k, v in trial.markers.positions.items()}, 60.0)
+    write_trc(tmp_path / "huge.trc", big, units="m")
+    code, out, _ = run(capsys, "inspect", tmp_path / "huge.trc", "--units", "mm", "--json")
+    assert code == 0 and json.loads(out)["notes"]["marker_units"].startswith("mm")
+    code, _, err = run(capsys, "inspect", shared_data("opensim_gait2354", "subject01_walk1.trc"),
+                       "--vertical-axis", "x")
+    assert code == 2 and "vertical" in err.lower()
+    code, out, _ = run(capsys, "inspect", shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"),
+                       "--forward", "+z", "--json")
+    assert code == 0 and "forward= argument" in json.loads(out)["notes"]["forward"]

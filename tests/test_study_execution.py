@@ -3,6 +3,7 @@ after SIGKILL, Dask LocalCluster = process pool, unprocessable trials, a templat
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import sqlite3
@@ -204,3 +205,93 @@ def test_dask_local_cluster_gives_the_process_pool_numbers(wbds, tmp_path):
     a, b = _metrics(tmp_path / "pool.sqlite"), _metrics(tmp_path / "dask.sqlite")
     assert len(a) > 50
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_failed_fit_is_recorded_with_its_solver_status_and_the_study_carries_on(wbds, tmp_path, capsys):
+    from gaitmodels.cli import main
+    from gaitmodels.study.analyses import fit_options
+    from gaitmodels.study.statistics import fit_table, inclusion_map
+
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("trial,subject,mass_kg,leg_m,foot_length_m,speed_label,speed_m_s\n"
+                        f"{wbds / 'WBDS01walkT05mkr.txt'},S1,65,0.9,0.22,T05,1.04355\n"
+                        "missing_walk.trc,S9,70,0.9,0.22,T05,1.1\n")
+    db = tmp_path / "f.sqlite"
+    # the fit runs first, so the trial's cycles task and the other trial come after the failure
+    args = ["study", "run", str(manifest), "--db", str(db), "--analyses", "fit-bslip-v,cycles", "--workers", "0",
+            "--option", "fit-bslip-v.max_iter=3", "--json"]
+    assert main(args) == 0
+    counts = json.loads(capsys.readouterr().out)["counts"]
+    assert counts == {"pending": 0, "running": 0, "done": 1, "failed": 1, "unprocessable": 2}
+    with StudyStore(db) as s:
+        w = s.metrics_frame().set_index(["trial_id", "analysis"])
+        solver = s.solver_frame().set_index("key")
+        inc = inclusion_map(fit_table(s))
+    fit = w.loc[("WBDS01walkT05mkr", "fit-bslip-v")]
+    assert fit.status == "failed" and fit.reason.startswith("Maximum_Iterations_Exceeded")
+    assert json.loads(fit.options)["max_iter"] == 3
+    stats = solver.loc[fit.key]
+    assert stats.status == "Maximum_Iterations_Exceeded" and not stats.success
+    assert 1 <= stats.attempts and 1 <= stats.iterations <= 3 * stats.attempts
+    assert "Maximum_Iterations_Exceeded" in stats.reasons
+    assert np.isfinite(fit.eps_com) and fit.objective > 0  # the metrics of the failed fit are kept
+    assert w.loc[("WBDS01walkT05mkr", "cycles"), "status"] == "done"
+    assert inc.set_index("trial_id").loc["WBDS01walkT05mkr", "inclusion"] == "failed"
+    # a rerun does not repeat the failed fit; --retry-failed does
+    assert main(args) == 0 and json.loads(capsys.readouterr().out)["ran"] == 0
+    # option values are converted and checked when the study is defined
+    opts = fit_options({"max_iter": 3.0, "tol": "1e-6", "ipopt_options": [["max_cpu_time", 5]]})
+    assert opts.max_iter == 3 and opts.tol == 1e-6 and opts.ipopt_options == (("max_cpu_time", 5),)
+    assert main([*args[:-3], "--option", "fit-bslip-v.max_iter=2.5"]) == 2
+    assert "max_iter=2.5" in capsys.readouterr().err
+
+
+def test_subject_stiffness_and_roll_factor_with_lengths_from_the_markers(wbds, tmp_path):
+    from gaitmodels.models.mass_spring_recording import recording_stiffness
+    from gaitmodels.models.rocker_recording import leg_length
+    from gaitmodels.study.execution import load_trial_spec
+
+    src, grf = wbds / "WBDS01walkT05mkr.txt", wbds / "WBDS01walkT05grf.txt"
+    noknee = tmp_path / "noknee"
+    noknee.mkdir()
+    mk = pd.read_csv(src, sep="\t")
+    mk.drop(columns=[c for c in mk.columns if "Knee" in c]).to_csv(noknee / src.name, sep="\t", index=False)
+    # no foot length anywhere; the second trial has no leg length and no knee markers
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("trial,trial_id,forces,subject,mass_kg,leg_m,speed_label,speed_m_s\n"
+                        f"{src},full,{grf},S1,65,0.9,T05,1.04355\n"
+                        f"{noknee / src.name},noknee,{grf},S1,65,,T05,1.04355\n")
+    db = tmp_path / "s.sqlite"
+    d = load_definition(manifest, analyses=("cycles", "stiffness-subject", "rollfactor"))
+    summary = run_study(d, db, workers=0, progress=False)
+    assert summary.counts["done"] == 5 and summary.counts["unprocessable"] == 1
+    with StudyStore(db) as s:
+        w = s.metrics_frame().set_index(["trial_id", "analysis"])
+        notes = s.task_notes()
+        info = s.trial_info()
+    # subject-level stiffness: the stored numbers are recording_stiffness's, and the physics holds
+    ref = recording_stiffness(load_trial_spec(d.trials[0]))
+    st = w.loc[("full", "stiffness-subject")]
+    for joint, sides in ref.summary().items():
+        for side, summ in sides.items():
+            assert st[f"{joint}_{side}_median_n_per_m"] == pytest.approx(float(summ.median), rel=1e-12)
+    # the subject's own model follows its pelvis better than the universal equations; the averaged measured
+    # pelvis (stride-to-stride floor) better still; harmonic fits of simulated signals are nearly exact
+    assert st.e_pp_measured_average < st.e_pp_subject < st.e_pp_universal
+    assert st.e_pp_subject == pytest.approx(ref.validation["subject"].e_pp, rel=1e-12)
+    assert st.min_fit_r2 > 0.99 and st.leg_length_m == 0.9 and st.n_cycles >= 12
+    assert any("pelvis validation" in n for n in notes[st.key])
+    bad = w.loc[("noknee", "stiffness-subject")]
+    assert bad.status == "unprocessable" and "LKNE, RKNE" in bad.reason and "Markers present" in bad.reason
+    # roll factor: the foot length is the heel-to-MT2 marker distance of the synthetic feet (0.22 m)
+    cyc, roll = w.loc[("full", "cycles")], w.loc[("full", "rollfactor")]
+    assert roll.foot_length_from_markers == 1 and roll.foot_length_m == pytest.approx(0.22, abs=1e-3)
+    step = cyc.speed_m_s * cyc.cycle_duration_s / 2
+    assert roll.roll_factor == pytest.approx(step / (step - roll.foot_length_m), rel=1e-12)
+    assert any("heel-to-toe" in n for n in notes[roll.key])
+    r2 = w.loc[("noknee", "rollfactor")]
+    assert r2.status == "done" and r2.leg_length_from_markers == 1 and roll.leg_length_from_markers == 0
+    assert r2.leg_length_m == pytest.approx(leg_length(load_trial_spec(d.trials[1])).value_m)
+    # what the reader found is stored per trial
+    assert "R.Knee" not in info["noknee"]["markers"] and info["full"]["notes"]["format"] == "wbds_mkr"
+    assert info["full"]["subject"]["mass_kg"] == 65.0 and info["full"]["belt_speed_m_s"] == 1.04355

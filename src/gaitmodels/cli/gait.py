@@ -30,6 +30,15 @@ SubjectsOpt = Annotated[
     Optional[Path], typer.Option("--subjects", help="Subjects table CSV (WBDS layout: subject, mass_kg, leg_m, T01..).")
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout instead of tables.")]
+VerticalOpt = Annotated[
+    Optional[str], typer.Option("--vertical-axis", help="Source axis pointing up, e.g. y or -z (default per format).")
+]
+UnitsOpt = Annotated[
+    Optional[str], typer.Option("--units", help="Marker length unit mm/cm/m when the header lacks or misstates it.")
+]
+ForwardOpt = Annotated[
+    Optional[str], typer.Option("--forward", help="Source axis of the walking direction, e.g. -z (default: detected).")
+]
 
 
 def load_trial(
@@ -39,11 +48,15 @@ def load_trial(
     mass: float | None = None,
     leg_length: float | None = None,
     subjects: Path | None = None,
+    vertical_axis: str | None = None,
+    units: str | None = None,
+    forward: str | None = None,
 ) -> Trial:
     """Read a recording and apply subject values given on the command line (recorded as their source)."""
     from gaitmodels.io import read_trial
 
-    trial = read_trial(path, forces=forces, subjects_table=subjects)
+    trial = read_trial(path, forces=forces, subjects_table=subjects, vertical_axis=vertical_axis, units=units,
+                       forward=forward)
     given = {}
     if mass is not None:
         if not (np.isfinite(mass) and mass > 0):
@@ -113,10 +126,14 @@ def register(app: typer.Typer) -> None:
         mass: MassOpt = None,
         leg_length: LegOpt = None,
         subjects: SubjectsOpt = None,
+        vertical_axis: VerticalOpt = None,
+        units: UnitsOpt = None,
+        forward: ForwardOpt = None,
         json: JsonOpt = False,
     ) -> None:
         """Print what was found in a recording: markers, plates, rates, duration, detected cycles, subject."""
-        info = inspect_trial(load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects))
+        info = inspect_trial(load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects,
+                                        vertical_axis=vertical_axis, units=units, forward=forward))
         if json:
             print_json(info)
             return
@@ -157,13 +174,17 @@ def register(app: typer.Typer) -> None:
         min_cycles: Annotated[int, typer.Option("--min-cycles", help="Fewest cycles of a steady window.")] = 12,
         require: Annotated[int, typer.Option("--require", help="Fewest cycles the average must hold.")] = 1,
         out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet and PNG here.")] = None,
+        vertical_axis: VerticalOpt = None,
+        units: UnitsOpt = None,
+        forward: ForwardOpt = None,
         json: JsonOpt = False,
     ) -> None:
         """Average the gait cycles of one steady-state window; write CSV + Parquet + PNG; print a summary."""
         from gaitmodels.gait.averaging import average_cycle
         from gaitmodels.gait.cycles import CycleOptions, detect_gait_events
 
-        trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects)
+        trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects,
+                           vertical_axis=vertical_axis, units=units, forward=forward)
         opt = CycleOptions(min_cycles=min_cycles)
         ev = detect_gait_events(trial, opt)
         avg = average_cycle(trial, options=opt, events=ev, window=window, com=com.value, belt_speed_m_s=belt_speed,

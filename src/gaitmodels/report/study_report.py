@@ -9,8 +9,12 @@ Written to ``OUT/``:
 * ``figures/`` — ``fig3_inclusion.png``, ``fig4_eps_com.png``, ``fig6_eps_grf.png``, ``fig8_eps_timing.png``,
   ``trial_metrics.png``;
 * ``index.html`` — everything above in one file: images as base64 ``data:`` URIs, inline CSS, no script and no
-  external resource. Every string that comes from input files or the database (trial names, paths, subject fields,
-  reasons, labels) is escaped with :func:`html.escape`, so markup in a file name or metadata is shown, never run.
+  external resource, plus a "Trial details" section with one collapsed ``<details>`` per trial: the definition's
+  values, what the reader found in the file (reader notes such as axes, units and renamed C3D labels; subject
+  fields and their sources; marker labels; plates; rates; or the load error) and each task's status, reason and
+  notes. Every string that comes from input files or the database (trial names, paths, subject fields, reasons,
+  marker labels, notes) is escaped with :func:`html.escape`, so markup in a file name or metadata is shown, never
+  run.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from gaitmodels.report.study_figures import (
 from gaitmodels.study import statistics as st
 from gaitmodels.study.store import StudyStore
 
-__all__ = ["build_study_report", "markdown_table", "html_table"]
+__all__ = ["build_study_report", "markdown_table", "html_table", "trial_details_html"]
 
 _TABLES = (("table3_eps_com", "eps_com", "Table 3: CoM tracking error ε_C (÷ leg length), mean ± SD"),
            ("table5_eps_grf", "eps_grf", "Table 5: vertical GRF error ε_G (÷ body weight), mean ± SD"),
@@ -46,7 +50,7 @@ table{border-collapse:collapse;font-size:.85em;margin:.6em 0}td,th{border:1px so
 text-align:right}th{background:#f0f0f0}td.t{text-align:left;max-width:40em;overflow-wrap:anywhere}
 img{max-width:100%;border:1px solid #ddd}.banner{background:#fff3cd;border:2px solid #d39e00;padding:.6em 1em;
 font-weight:bold}.counts span{display:inline-block;margin-right:1.2em;padding:.2em .6em;border-radius:.3em;color:#fff}
-.note{color:#555;font-size:.9em}
+.note{color:#555;font-size:.9em}details{margin:.2em 0}summary{cursor:pointer;font-size:.9em}
 """
 
 
@@ -96,6 +100,47 @@ def _img(path: Path, alt: str) -> str:
     return f'<p><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}"></p>'
 
 
+def _json_text(v: Any) -> str:
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_text(x) for x in v)
+    if isinstance(v, dict):
+        return "; ".join(f"{k}: {_text(x)}" for k, x in v.items())
+    return _text(v)
+
+
+def trial_details_html(trials: pd.DataFrame, tasks: pd.DataFrame, info: dict[str, dict[str, Any]],
+                       notes: dict[str, list[str]]) -> str:
+    """One collapsed ``<details>`` per trial (see the module docstring); every value escaped."""
+    parts = []
+    for t in trials.itertuples(index=False):
+        mine = tasks[tasks["trial_id"] == t.trial_id]
+        got = info.get(t.trial_id, {})
+        rows: list[tuple[str, Any]] = [(f"definition: {c}", getattr(t, c)) for c in trials.columns
+                                       if c != "trial_id" and _text(getattr(t, c)) != ""]
+        if "load_error" in got:
+            rows.append(("file: load error", got["load_error"]))
+        rows += [(f"reader note: {k}", v) for k, v in got.get("notes", {}).items()]
+        sources = got.get("subject_sources", {})
+        rows += [(f"file subject: {k}", f"{_text(v)}" + (f" ({sources[k]})" if k in sources else ""))
+                 for k, v in got.get("subject", {}).items()]
+        for key, label in (("markers", "marker labels"), ("marker_rate_hz", "marker rate [Hz]"),
+                           ("plates", "force plates"), ("force_rate_hz", "force rate [Hz]"),
+                           ("duration_s", "duration [s]"), ("treadmill", "treadmill"), ("files", "files")):
+            if got.get(key) not in (None, [], ""):
+                rows.append((f"file: {label}", _json_text(got[key])))
+        for r in mine.itertuples(index=False):
+            rows.append((f"task {r.analysis}", r.status + (f" — {r.reason}" if _text(r.reason) else "")))
+            if notes.get(r.key):
+                rows.append((f"task {r.analysis} notes", "; ".join(notes[r.key])))
+        states = mine["status"].value_counts()
+        summary = " · ".join([t.trial_id, *(f"{k} {_text(getattr(t, k))}" for k in ("subject_id", "speed_label")
+                                            if _text(getattr(t, k))),
+                              ", ".join(f"{s} {n}" for s, n in states.items())])
+        table = html_table(pd.DataFrame(rows, columns=["field", "value"]), index=False, text_columns=("value",))
+        parts.append(f"<details><summary>{html.escape(summary)}</summary>{table}</details>")
+    return "".join(parts)
+
+
 def build_study_report(db: str | Path, out: str | Path, *, title: str | None = None) -> dict[str, Any]:
     """Write the report of the study in ``db`` to ``out`` (see the module docstring); returns a summary dict with
     the status counts and the written paths."""
@@ -107,6 +152,8 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         counts = store.status_counts()
         wide = store.metrics_frame()
         fits = st.fit_table(store)
+        tasks_all, trial_rows = store.tasks_frame(), store.trials_frame()
+        info, task_notes = store.trial_info(), store.task_notes()
     synthetic = bool(definition.get("synthetic"))
     sections: list[str] = []
 
@@ -157,6 +204,10 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
     sections.append("<h2>Tasks that did not succeed</h2>" + (html_table(bad, index=False, text_columns=("reason", "path"))
                                                             if len(bad) else "<p>None.</p>"))
     sections.append("<h2>All tasks</h2>" + html_table(trials, index=False, text_columns=("reason", "path")))
+    trial_rows = trial_rows[trial_rows["trial_id"].isin(set(tasks_all["trial_id"]))]
+    sections.append("<h2>Trial details</h2>"
+                    '<p class="note">What the definition gave and the reader found for each trial (click to open).'
+                    "</p>" + trial_details_html(trial_rows, tasks_all, info, task_notes))
 
     title = title or ("Study report" + (f": {definition.get('source')}" if definition.get("source") else ""))
     badge = "".join(f'<span style="background:{INCLUSION_COLOURS.get(k, "#666") if k != "done" else "#2e7d32"}">'

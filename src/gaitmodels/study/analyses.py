@@ -1,11 +1,14 @@
 """Per-trial analyses a study can run: a registry of ``analysis(trial, options) -> dict``.
 
 An analysis is a function of a loaded :class:`~gaitmodels.trial.Trial` and its resolved options (the registered
-defaults updated by the study's overrides). It returns a dict whose plain entries are **scalar metrics** (floats,
-stored in the ``metrics`` table) plus optional reserved entries:
+defaults updated by the study's overrides, then checked and converted by the analysis's ``normalise`` function when
+it has one, so a bad value fails when the study is defined, not in a worker). It returns a dict whose plain entries
+are **scalar metrics** (floats, stored in the ``metrics`` table) plus optional reserved entries:
 
 * ``"arrays"``: ``{name: ndarray}`` trajectories (stored as one compressed ``.npz`` blob per task);
 * ``"solver"``: ``{name: value}`` solver statistics (status, iterations, times; stored as JSON);
+* ``"notes"``: strings saying what the analysis assumed or derived (e.g. where a foot length came from), stored
+  with the task and shown in the report;
 * ``"failure"``: a reason string when the analysis ran but did not succeed (a fit that did not converge or failed a
   check); the task is then recorded as *failed* with its metrics and solver status kept.
 
@@ -14,17 +17,22 @@ the task as *unprocessable* with the message; FitFailedError or any other except
 
 Built-in analyses (defaults documented in each function):
 
-=================  ===========================================================================================
-``cycles``         averaged gait cycle (durations, phases, duty factor, speed, CoM range) + CoM/GRF arrays
-``stiffness``      Zhao et al. 2023 universal knee/hip stiffness for the subject's mass, leg length and the
-                   measured stride frequency (median and Perry-window medians per joint and leg)
-``rollfactor``     Xiang et al. 2023 roll factor ρ from the measured step length and the foot length
-``fit-bslip-c``    Kelly & Wensing 2024 template fits of the averaged cycle: B-SLIP / VPP with constant (C) or
-``fit-bslip-v``    varying (V) leg stiffness; metrics ε_C, ε_G, ε_tp (SPEC_NOTES §3.3 item 11), stiffness range,
-``fit-vpp-c``      objective; solver status/iterations/attempts/times; trajectories (CoM, k(t), GRF). Each
-``fit-vpp-v``      variant is fitted independently (no warm start), so a result never depends on which other
-                   tasks ran in the same worker.
-=================  ===========================================================================================
+====================  ========================================================================================
+``cycles``            averaged gait cycle (durations, phases, duty factor, speed, CoM range) + CoM/GRF arrays
+``stiffness``         Zhao et al. 2023 universal knee/hip stiffness for the subject's mass, leg length and the
+                      measured stride frequency (median and Perry-window medians per joint and leg)
+``stiffness-subject`` Zhao et al. 2023 subject-level path (:func:`~gaitmodels.models.mass_spring_recording.
+                      recording_stiffness`): the subject's own knee/hip stiffness from its joint markers and
+                      per-foot force, pelvis validation E_pp of the universal and subject models, fit R²
+``rollfactor``        Xiang et al. 2023 roll factor ρ from the measured step length and the foot length (from
+                      the subjects table / manifest, else from the heel and toe markers)
+``fit-bslip-c``       Kelly & Wensing 2024 template fits of the averaged cycle: B-SLIP / VPP with constant (C) or
+``fit-bslip-v``       varying (V) leg stiffness; metrics ε_C, ε_G, ε_tp (SPEC_NOTES §3.3 item 11), stiffness
+``fit-vpp-c``         range, objective; solver status/iterations/attempts/times; trajectories (CoM, k(t), GRF).
+``fit-vpp-v``         Each variant is fitted independently (no warm start), so a result never depends on which
+                      other tasks ran in the same worker. Options: the cycle options + every
+                      :class:`~gaitmodels.models.templates.fit.FitOptions` field (e.g. ``max_iter``).
+====================  ========================================================================================
 
 Per-worker caches: the averaged cycle of a trial is computed once per worker process and shared by that trial's
 analyses (:func:`average_cycle_cached`); the template solvers are built once per process and configuration by
@@ -45,7 +53,7 @@ from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.trial import Trial
 
 __all__ = ["Analysis", "REGISTRY", "DEFAULT_ANALYSES", "FIT_VARIANTS", "register_analysis", "get_analysis",
-           "resolve_options", "average_cycle_cached"]  # fmt: skip
+           "resolve_options", "average_cycle_cached", "fit_options"]  # fmt: skip
 
 AnalysisFunc = Callable[[Trial, Mapping[str, Any]], Mapping[str, Any]]
 
@@ -61,6 +69,7 @@ class Analysis:
     description: str
     version: str = "1"
     variant: str | None = None
+    normalise: Callable[[dict[str, Any]], dict[str, Any]] | None = None
 
 
 REGISTRY: dict[str, Analysis] = {}
@@ -68,16 +77,18 @@ REGISTRY: dict[str, Analysis] = {}
 
 def register_analysis(
     name: str, *, defaults: Mapping[str, Any] | None = None, description: str = "", version: str = "1",
-    variant: str | None = None,
+    variant: str | None = None, normalise: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
 ) -> Callable[[AnalysisFunc], AnalysisFunc]:
     """Decorator registering ``func(trial, options) -> dict`` as analysis ``name`` (see the module docstring).
 
-    The analysis must be importable in the worker processes (define it in a module, not in ``__main__``).
+    ``normalise(options) -> options`` checks and converts resolved options (raise InvalidParameterError on a bad
+    value); its result is what the task key hashes and the analysis receives. The analysis must be importable in
+    the worker processes (define it in a module, not in ``__main__``).
     """
 
     def deco(func: AnalysisFunc) -> AnalysisFunc:
         REGISTRY[name] = Analysis(name, func, dict(defaults or {}), description or (func.__doc__ or "").strip(),
-                                  version, variant)
+                                  version, variant, normalise)
         return func
 
     return deco
@@ -98,7 +109,8 @@ def resolve_options(name: str, overrides: Mapping[str, Any] | None = None) -> di
     if unknown:
         raise InvalidParameterError(
             f"analysis {name!r} has no option(s) {sorted(unknown)}; its options: {', '.join(sorted(a.defaults))}")
-    return dict(a.defaults) | overrides
+    opts = dict(a.defaults) | overrides
+    return a.normalise(opts) if a.normalise is not None else opts
 
 
 # --- shared preparation: the averaged cycle, cached per worker ----------------------------------------------------
@@ -187,25 +199,86 @@ def stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, An
     return out
 
 
-@register_analysis("rollfactor", defaults=CYCLE_DEFAULTS | {"dynamics": "printed"},
+SUBJECT_STIFFNESS_DEFAULTS: dict[str, Any] = {"min_cycles": 12, "window_rel_tol": 0.05, "window": None, "sex": None,
+                                              "n_harmonics": 6, "shank_com": "shank_foot", "paper_literal": False}
+
+
+@register_analysis("stiffness-subject", defaults=SUBJECT_STIFFNESS_DEFAULTS,
+                   description="Zhao 2023 subject's own knee/hip stiffness from joint markers + per-foot force, "
+                               "pelvis validation")
+def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
+    """The subject-level path of Zhao et al. 2023 (:func:`~gaitmodels.models.mass_spring_recording.
+    recording_stiffness`, eqs. 3–7 and 13 with the SPEC_NOTES §1 corrections applied there): harmonic fits of the
+    averaged joint-marker segment heights (pelvis-marker CoM), the subject's own knee/hip stiffness and the pelvis
+    of the universal (Table 1) and subject models against the measured pelvis over the strides.
+
+    Metrics: ``{knee,hip}_{left,right}_median_n_per_m`` (the subject's profile, median over the cycle), pelvis
+    ``e_pp_{universal,subject,measured_average}`` (E_pp, SPEC_NOTES §1.4 item 4; ``measured_average`` is the floor
+    set by stride-to-stride variability), ``min_fit_r2`` (lowest R² of the harmonic fits), leg length, stride
+    frequency, cycles. Options: ``min_cycles``/``window_rel_tol``/``window`` (steady window), ``sex`` (None = the
+    subject's, else de Leva male, noted), ``n_harmonics`` 6, ``shank_com`` "shank_foot", ``paper_literal`` False.
+    A trial without the joint/pelvis markers or per-foot force is unprocessable with the message listing them.
+    """
+    from gaitmodels.gait.cycles import CycleOptions
+    from gaitmodels.models.mass_spring_recording import recording_stiffness
+
+    res = recording_stiffness(
+        trial, window=options["window"], sex=options["sex"], n_harmonics=int(options["n_harmonics"]),
+        shank_com=options["shank_com"], paper_literal=bool(options["paper_literal"]),
+        options=CycleOptions(min_cycles=int(options["min_cycles"]), window_rel_tol=float(options["window_rel_tol"])),
+    )  # fmt: skip
+    out: dict[str, Any] = {f"{joint}_{side}_median_n_per_m": float(summ.median)
+                           for joint, sides in res.summary().items() for side, summ in sides.items()}
+    out |= {f"e_pp_{name}": float(err.e_pp) for name, err in res.validation.items()}
+    out |= {"min_fit_r2": float(min(res.fit_r2.values())), "leg_length_m": res.signals.leg_length_m,
+            "stride_frequency_hz": 1.0 / res.signals.duration_s, "n_cycles": res.n_cycles}
+    prof = res.profile
+    out["arrays"] = {"cycle_fraction": prof.cycle_fraction, "pelvis_z_m": prof.pelvis_z_m,
+                     **{f"{j}_{sd}_n_per_m": np.ma.filled(prof.stiffness(j, sd).astype(float), np.nan)
+                        for j in ("knee", "hip") for sd in ("left", "right")}}  # fmt: skip
+    out["notes"] = list(res.notes)
+    return out
+
+
+@register_analysis("rollfactor", defaults=CYCLE_DEFAULTS | {"dynamics": "printed"}, version="2",
                    description="Xiang 2023 roll factor from the measured step length and the foot length")
 def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
     """ρ = S_l/(S_l − f) (Xiang et al. 2023 eq. 2) with S_l = speed × cycle time / 2 (the mean step length in the
-    belt frame) and the subject's foot length; model cadence and speed for that ρ (eqs. 9–10, ``dynamics``
-    "printed" (2 − ρ) or "exact" (1/ρ))."""
+    belt frame) and the foot length f; model cadence and speed for that ρ (eqs. 9–10, ``dynamics`` "printed"
+    (2 − ρ) or "exact" (1/ρ)).
+
+    f and the leg length come from the subject (subjects table / manifest). Where one is unknown it is derived from
+    the markers by :func:`~gaitmodels.models.rocker_recording.analyse_recording` (f: heel-to-toe marker distance;
+    leg: hip-marker height, see that module), the source kept in the task notes and the metrics
+    ``foot_length_from_markers`` / ``leg_length_from_markers`` = 1; with no markers to derive it from the task is
+    unprocessable with that module's message.
+    """
     from gaitmodels.models import rocker
 
     s = trial.subject
-    if s.foot_length_m is None or s.leg_length_m is None:
-        raise MissingDataError(f"{trial.source}: the roll-factor model needs the foot length and leg length "
-                               "(subjects table columns foot_length_m, leg_m)")
+    foot, leg, notes = s.foot_length_m, s.leg_length_m, []
+    if foot is None or leg is None:
+        from gaitmodels.models.rocker_recording import analyse_recording
+
+        rec = analyse_recording(trial, belt_speed_m_s=trial.belt_speed_m_s)
+        if foot is None:
+            foot = rec.foot.value_m
+            notes.append(f"foot length {foot:.4f} m from {rec.foot.source}")
+        if leg is None:
+            if rec.leg is None:
+                raise MissingDataError(f"{trial.source}: the roll-factor model needs the leg length (subjects table "
+                                       "column leg_m) and no HJC, GTR or ASIS + malleolus markers to derive it")
+            leg = rec.leg.value_m
+            notes.append(f"leg length {leg:.4f} m from {rec.leg.source}")
     avg = average_cycle_cached(trial, options)
     step = avg.speed_m_s * avg.duration_s / 2
-    rho = float(rocker.roll_factor(step, s.foot_length_m, invalid="nan"))
-    pred = rocker.predict(rho, s.foot_length_m, s.leg_length_m, dynamics=options["dynamics"], invalid="nan")
+    rho = float(rocker.roll_factor(step, foot, invalid="nan"))
+    pred = rocker.predict(rho, foot, leg, dynamics=options["dynamics"], invalid="nan")
     return {"step_length_m": step, "roll_factor": rho, "measured_cadence_steps_per_min": 120.0 / avg.duration_s,
             "model_cadence_steps_per_min": float(pred.cadence_steps_per_min), "model_speed_m_s": float(pred.speed_m_s),
-            "com_excursion_m": float(pred.com_excursion_m)}
+            "com_excursion_m": float(pred.com_excursion_m), "foot_length_m": foot, "leg_length_m": leg,
+            "foot_length_from_markers": float(s.foot_length_m is None),
+            "leg_length_from_markers": float(s.leg_length_m is None), "notes": notes}
 
 
 #: analysis name → (model, stiffness, variant label of the paper)
@@ -223,7 +296,7 @@ def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:
 
         avg = average_cycle_cached(trial, options)
         target = FitTarget.from_average_cycle(avg)
-        fit_opts = FitOptions(**{k: v for k, v in options.items() if k not in CYCLE_DEFAULTS})
+        fit_opts = fit_options(options)
         fit = fit_template(target, model, stiffness, fit_opts)
         k_min, k_max = fit.stiffness_range_kn_per_m()
         arrays = {"time_s": fit.time_s, "phase_index": fit.phase_index, "com_m": fit.com, "human_com_m": fit.human_com,
@@ -244,8 +317,52 @@ def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:
             out["failure"] = f"{fit.status}: " + ("; ".join(fit.reasons) or "not successful")
         return out
 
-    run.__doc__ = f"Template fit {model} / {stiffness} stiffness (Kelly & Wensing 2024); options = cycle options + FitOptions."
+    run.__doc__ = (f"Template fit {model} / {stiffness} stiffness (Kelly & Wensing 2024); options = cycle options "
+                   "+ FitOptions.")
     return run
+
+
+def fit_options(options: Mapping[str, Any]) -> Any:
+    """The :class:`~gaitmodels.models.templates.fit.FitOptions` of a fit task's options (the non-cycle entries).
+
+    Values from a CLI ``--option`` or a JSON document are converted to the field's type: integers for the
+    ``int`` fields (``max_iter=3``; a non-integral number is an error), floats, strings, and ``ipopt_options`` from
+    a list of ``[name, value]`` pairs or a ``{name: value}`` mapping to the hashable tuple of pairs the solver
+    cache needs. Raises InvalidParameterError naming the option on a value that does not convert.
+    """
+    from dataclasses import fields
+
+    from gaitmodels.models.templates.fit import FitOptions
+
+    kinds = {f.name: type(getattr(FitOptions(), f.name)) for f in fields(FitOptions)}
+    vals: dict[str, Any] = {}
+    for k, v in options.items():
+        if k in CYCLE_DEFAULTS:
+            continue
+        kind = kinds.get(k)
+        try:
+            if k == "ipopt_options":
+                pairs = v.items() if isinstance(v, Mapping) else v
+                vals[k] = tuple((str(name), val) for name, val in pairs)
+            elif kind is int:
+                if isinstance(v, bool) or float(v) != int(float(v)):
+                    raise ValueError(f"{v!r} is not an integer")
+                vals[k] = int(float(v))
+            elif kind is float:
+                vals[k] = float(v)
+            elif kind is str:
+                vals[k] = str(v)
+            else:
+                vals[k] = v
+        except (TypeError, ValueError) as exc:
+            raise InvalidParameterError(f"template-fit option {k}={v!r}: expected {getattr(kind, '__name__', kind)}"
+                                        f" ({exc})") from None
+    return FitOptions(**vals)
+
+
+def _normalise_fit(options: dict[str, Any]) -> dict[str, Any]:
+    """Check the fit options at definition time and store them converted (``3.0`` and ``3`` give one key)."""
+    return {k: v for k, v in options.items() if k in CYCLE_DEFAULTS} | asdict(fit_options(options))
 
 
 def _register_fits() -> None:
@@ -256,7 +373,7 @@ def _register_fits() -> None:
     defaults = CYCLE_DEFAULTS | asdict(FitOptions())
     for name, (model, stiffness, label) in FIT_VARIANTS.items():
         register_analysis(name, defaults=defaults, description=f"{label} template fit (Kelly & Wensing 2024)",
-                          variant=label)(_fit_analysis(model, stiffness))
+                          variant=label, normalise=_normalise_fit)(_fit_analysis(model, stiffness))
 
 
 _register_fits()

@@ -45,7 +45,7 @@ from gaitmodels.errors import (
 from gaitmodels.study.definition import StudyDefinition, Task, TrialSpec
 from gaitmodels.study.store import FINAL_STATUSES, StudyStore, TaskResult, pack_arrays
 
-__all__ = ["run_study", "run_chunk", "RunSummary", "load_trial_spec"]
+__all__ = ["run_study", "run_chunk", "RunSummary", "load_trial_spec", "trial_info"]
 
 _DATA_ERRORS = (DataFormatError, MissingDataError, InsufficientDataError, OSError)
 _RUN_LOCK = threading.Lock()
@@ -87,6 +87,22 @@ def load_trial_spec(spec: TrialSpec) -> Any:
     return trial
 
 
+def trial_info(trial: Any) -> dict[str, Any]:
+    """What the reader found in a loaded trial, JSON-ready (stored per trial, shown in the report's details): the
+    reader notes (:attr:`Trial.notes`: format, axes, units, renamed C3D labels, belt speed, ...), the subject
+    fields and their sources, marker labels, force plates, rates, duration and files."""
+    s, m = trial.subject, trial.markers
+    fields = ("subject_id", "mass_kg", "leg_length_m", "height_m", "sex", "foot_length_m")
+    return {
+        "source": str(trial.source), "files": [str(f) for f in trial.files], "notes": dict(trial.notes),
+        "subject": {f: getattr(s, f) for f in fields if getattr(s, f) is not None},
+        "subject_sources": dict(s.sources), "treadmill": trial.treadmill, "belt_speed_m_s": trial.belt_speed_m_s,
+        "duration_s": trial.duration_s, "markers": list(m.names) if m is not None else [],
+        "marker_rate_hz": m.rate_hz if m is not None else None, "plates": [p.name for p in trial.plates],
+        "force_rate_hz": trial.plates[0].rate_hz if trial.plates else None,
+    }  # fmt: skip
+
+
 def _reason(exc: BaseException) -> str:
     if isinstance(exc, GaitModelsError):
         return str(exc)
@@ -95,11 +111,12 @@ def _reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{where}"
 
 
-def _split(out: Any) -> tuple[dict[str, float], dict[str, Any] | None, bytes | None, str | None]:
+def _split(out: Any) -> tuple[dict[str, float], dict[str, Any] | None, bytes | None, str | None, tuple[str, ...]]:
     import numpy as np
 
     out = dict(out)
     arrays, solver, failure = out.pop("arrays", None), out.pop("solver", None), out.pop("failure", None)
+    notes = tuple(str(n) for n in out.pop("notes", None) or ())
     metrics = {}
     for k, v in out.items():
         try:
@@ -108,7 +125,7 @@ def _split(out: Any) -> tuple[dict[str, float], dict[str, Any] | None, bytes | N
             raise InvalidParameterError(f"analysis metric {k!r} is {v!r}, not a number; put non-scalars in "
                                         "'arrays' or 'solver'") from exc
     blob = pack_arrays({k: np.asarray(v) for k, v in arrays.items()}) if arrays else None
-    return metrics, solver, blob, failure
+    return metrics, solver, blob, failure, notes
 
 
 def run_chunk(tasks: Sequence[Task]) -> list[TaskResult]:
@@ -121,17 +138,20 @@ def run_chunk(tasks: Sequence[Task]) -> list[TaskResult]:
         t0 = time.time()
         try:
             trial, load_error = load_trial_spec(tasks[0].trial), None
+            info = trial_info(trial)
         except Exception as exc:  # noqa: BLE001 - any read failure makes the trial unprocessable
             trial, load_error = None, exc
+            info = {"source": str(tasks[0].trial.path), "load_error": _reason(exc)}
         load_s = time.time() - t0
-        for task in tasks:
+        for i, task in enumerate(tasks):
             start = time.time()
-            status, reason, metrics, solver, blob = "done", None, {}, None, None
+            status, reason, metrics, solver, blob, notes = "done", None, {}, None, None, ()
             if load_error is not None:
                 status, reason = "unprocessable", _reason(load_error)
             else:
                 try:
-                    metrics, solver, blob, failure = _split(get_analysis(task.analysis).func(trial, task.options))
+                    out = get_analysis(task.analysis).func(trial, task.options)
+                    metrics, solver, blob, failure, notes = _split(out)
                     if failure:
                         status, reason = "failed", str(failure)
                 except _DATA_ERRORS as exc:
@@ -142,7 +162,7 @@ def run_chunk(tasks: Sequence[Task]) -> list[TaskResult]:
                     status, reason = "failed", _reason(exc)
             end = time.time()
             results.append(TaskResult(task.key, status, reason, metrics, solver, blob, worker, start, end,
-                                      load_s, end - start))
+                                      load_s, end - start, notes, info if i == 0 else None))
     return results
 
 

@@ -10,10 +10,13 @@ Tables:
   ``current`` = 1 for the tasks of the last registered definition (the report uses those);
 * ``metrics(task_key, name, value)`` — long format, one row per scalar metric;
 * ``solver(task_key, stats)`` — JSON (status, iterations, attempts, times, reasons);
-* ``trajectories(task_key, npz)`` — compressed ``numpy.savez_compressed`` blob of the task's arrays.
+* ``trajectories(task_key, npz)`` — compressed ``numpy.savez_compressed`` blob of the task's arrays;
+* ``task_notes(task_key, notes)`` — JSON list of the analysis's notes (what it assumed or derived);
+* ``trial_info(trial_id, info)`` — JSON of what the reader found in the trial file (reader notes, subject fields
+  and sources, marker labels, plates, rates; or the load error), written with the trial's first result.
 
-Each task result is written in ONE transaction (old metrics, solver stats and trajectories of the key replaced, the
-task row set to its final status), so a crash or kill loses at most the tasks in flight, and a rerun skips every
+Each task result is written in ONE transaction (old metrics, solver stats, trajectories and notes of the key
+replaced, the task row set to its final status), so a crash or kill loses at most the tasks in flight, and a rerun skips every
 task whose status is final. Only the parent process writes (single writer); readers may open the file at any time.
 """
 
@@ -53,6 +56,8 @@ CREATE TABLE IF NOT EXISTS metrics (task_key TEXT NOT NULL, name TEXT NOT NULL, 
     PRIMARY KEY (task_key, name));
 CREATE TABLE IF NOT EXISTS solver (task_key TEXT PRIMARY KEY, stats TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS trajectories (task_key TEXT PRIMARY KEY, npz BLOB NOT NULL);
+CREATE TABLE IF NOT EXISTS task_notes (task_key TEXT PRIMARY KEY, notes TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS trial_info (trial_id TEXT PRIMARY KEY, info TEXT NOT NULL);
 """
 
 
@@ -70,7 +75,8 @@ def unpack_arrays(blob: bytes) -> dict[str, np.ndarray]:
 
 @dataclass(frozen=True)
 class TaskResult:
-    """What a worker sends back for one task (arrays already packed, so the pickle stays small)."""
+    """What a worker sends back for one task (arrays already packed, so the pickle stays small); ``trial_info``
+    is set on the first result of a trial's chunk only."""
 
     key: str
     status: str
@@ -83,6 +89,8 @@ class TaskResult:
     finished_at: float | None = None
     load_s: float | None = None
     run_s: float | None = None
+    notes: tuple[str, ...] = ()
+    trial_info: Mapping[str, Any] | None = None
 
 
 class StudyStore:
@@ -162,7 +170,7 @@ class StudyStore:
     def write_result(self, r: TaskResult) -> None:
         """Store one task's result atomically (one transaction)."""
         with self._tx() as c:
-            for table in ("metrics", "solver", "trajectories"):
+            for table in ("metrics", "solver", "trajectories", "task_notes"):
                 c.execute(f"DELETE FROM {table} WHERE task_key = ?", (r.key,))  # noqa: S608 - fixed table names
             c.executemany("INSERT INTO metrics VALUES (?, ?, ?)",
                           [(r.key, n, None if v is None or not np.isfinite(v) else float(v))
@@ -171,6 +179,11 @@ class StudyStore:
                 c.execute("INSERT INTO solver VALUES (?, ?)", (r.key, json.dumps(r.solver, default=str)))
             if r.arrays_npz is not None:
                 c.execute("INSERT INTO trajectories VALUES (?, ?)", (r.key, sqlite3.Binary(r.arrays_npz)))
+            if r.notes:
+                c.execute("INSERT INTO task_notes VALUES (?, ?)", (r.key, json.dumps(list(r.notes))))
+            if r.trial_info is not None:
+                c.execute("INSERT OR REPLACE INTO trial_info SELECT trial_id, ? FROM tasks WHERE key = ?",
+                          (json.dumps(r.trial_info, default=str), r.key))
             cur = c.execute(
                 "UPDATE tasks SET status = ?, reason = ?, worker = ?, started_at = ?, finished_at = ?, load_s = ?, "
                 "run_s = ? WHERE key = ?",
@@ -185,11 +198,16 @@ class StudyStore:
         return {s: 0 for s in STATUSES} | dict(rows)
 
     def tasks_frame(self, *, current_only: bool = True) -> pd.DataFrame:
-        """Tasks joined with their trials (one row per task)."""
+        """Tasks joined with their trials (one row per task); ``notes`` = the analysis's notes as a JSON list."""
         q = ("SELECT t.*, r.path, r.forces, r.subject_id, r.mass_kg, r.leg_length_m, r.foot_length_m, r.speed_label, "
-             "r.speed_m_s AS belt_speed_m_s, r.condition FROM tasks t LEFT JOIN trials r USING (trial_id)"
+             "r.speed_m_s AS belt_speed_m_s, r.condition, n.notes FROM tasks t LEFT JOIN trials r USING (trial_id) "
+             "LEFT JOIN task_notes n ON n.task_key = t.key"
              + (" WHERE t.current = 1" if current_only else "") + " ORDER BY t.trial_id, t.analysis")
         return pd.read_sql_query(q, self.conn)
+
+    def trials_frame(self) -> pd.DataFrame:
+        """The trials as defined (path, partner file, subject values, speed, condition, definition problem)."""
+        return pd.read_sql_query("SELECT * FROM trials ORDER BY trial_id", self.conn)
 
     def metrics_frame(self, *, wide: bool = True, current_only: bool = True) -> pd.DataFrame:
         """Metrics of the tasks; ``wide``: one row per task with a column per metric, plus the task columns."""
@@ -212,6 +230,15 @@ class StudyStore:
             d = json.loads(stats)
             recs.append({"key": key} | {k: (json.dumps(v) if isinstance(v, (list, dict)) else v) for k, v in d.items()})
         return pd.DataFrame(recs)
+
+    def task_notes(self) -> dict[str, list[str]]:
+        """Task key → the analysis's notes (tasks without notes are absent)."""
+        return {k: json.loads(v) for k, v in self.conn.execute("SELECT task_key, notes FROM task_notes")}
+
+    def trial_info(self) -> dict[str, dict[str, Any]]:
+        """Trial id → what the reader found in the file (see the module docstring); trials not loaded yet are
+        absent."""
+        return {k: json.loads(v) for k, v in self.conn.execute("SELECT trial_id, info FROM trial_info")}
 
     def trajectories(self, key: str) -> dict[str, np.ndarray]:
         row = self.conn.execute("SELECT npz FROM trajectories WHERE task_key = ?", (key,)).fetchone()
