@@ -135,3 +135,23 @@ def test_units_and_axes_overrides_fix_a_misread_file(capsys, tmp_path):
     code, out, _ = run(capsys, "inspect", shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"),
                        "--forward", "+z", "--json")
     assert code == 0 and "forward= argument" in json.loads(out)["notes"]["forward"]
+
+
+def test_wbds_pair_with_subjects_table(capsys, tmp_path):
+    """A WBDS-layout trial (written in the real file format) takes mass, leg length and belt speed from the table."""
+    from gaitmodels.study.synthetic_data import SYNTHETIC_SPEEDS, SYNTHETIC_SUBJECTS, write_synthetic_wbds
+
+    files = write_synthetic_wbds(tmp_path, subjects=SYNTHETIC_SUBJECTS[:1], speeds={"T05": SYNTHETIC_SPEEDS["T05"]})
+    table = next(tmp_path.glob("*.csv"))
+    grf = tmp_path / "WBDS01walkT05grf.txt"
+    assert grf.exists() and files[0].name == "WBDS01walkT05mkr.txt"
+    code, out, _ = run(capsys, "cycles", grf, "--subjects", table, "--json")  # the grf file finds its partner
+    assert code == 0
+    d = json.loads(out)
+    s = SYNTHETIC_SUBJECTS[0]
+    assert d["subject"]["mass_kg"] == pytest.approx(s.mass_kg) and d["subject"]["leg_length_m"] == pytest.approx(
+        s.leg_length_m)
+    assert d["treadmill"] is True and d["belt_speed_source"] == "given"
+    from gaitmodels.io.wbds import read_subjects_speeds
+
+    assert d["belt_speed_m_s"] == pytest.approx(read_subjects_speeds(table)["WBDS01"]["T05"])  # the T05 column

@@ -279,19 +279,19 @@ def test_subject_stiffness_and_roll_factor_with_lengths_from_the_markers(wbds, t
     # pelvis (stride-to-stride floor) better still; harmonic fits of simulated signals are nearly exact
     assert st.e_pp_measured_average < st.e_pp_subject < st.e_pp_universal
     assert st.e_pp_subject == pytest.approx(ref.validation["subject"].e_pp, rel=1e-12)
-    assert st.min_fit_r2 > 0.99 and st.leg_length_m == 0.9 and st.n_cycles >= 12
+    assert st.min_fit_r2 > 0.99 and st.leg_length_used_m == 0.9 and st.n_cycles >= 12
     assert any("pelvis validation" in n for n in notes[st.key])
     bad = w.loc[("noknee", "stiffness-subject")]
     assert bad.status == "unprocessable" and "LKNE, RKNE" in bad.reason and "Markers present" in bad.reason
     # roll factor: the foot length is the heel-to-MT2 marker distance of the synthetic feet (0.22 m)
     cyc, roll = w.loc[("full", "cycles")], w.loc[("full", "rollfactor")]
-    assert roll.foot_length_from_markers == 1 and roll.foot_length_m == pytest.approx(0.22, abs=1e-3)
+    assert roll.foot_length_from_markers == 1 and roll.foot_length_used_m == pytest.approx(0.22, abs=1e-3)
     step = cyc.speed_m_s * cyc.cycle_duration_s / 2
-    assert roll.roll_factor == pytest.approx(step / (step - roll.foot_length_m), rel=1e-12)
+    assert roll.roll_factor == pytest.approx(step / (step - roll.foot_length_used_m), rel=1e-12)
     assert any("heel-to-toe" in n for n in notes[roll.key])
     r2 = w.loc[("noknee", "rollfactor")]
     assert r2.status == "done" and r2.leg_length_from_markers == 1 and roll.leg_length_from_markers == 0
-    assert r2.leg_length_m == pytest.approx(leg_length(load_trial_spec(d.trials[1])).value_m)
+    assert r2.leg_length_used_m == pytest.approx(leg_length(load_trial_spec(d.trials[1])).value_m)
     # what the reader found is stored per trial
     assert "R.Knee" not in info["noknee"]["markers"] and info["full"]["notes"]["format"] == "wbds_mkr"
     assert info["full"]["subject"]["mass_kg"] == 65.0 and info["full"]["belt_speed_m_s"] == 1.04355

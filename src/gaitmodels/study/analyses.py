@@ -214,8 +214,8 @@ def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict
 
     Metrics: ``{knee,hip}_{left,right}_median_n_per_m`` (the subject's profile, median over the cycle), pelvis
     ``e_pp_{universal,subject,measured_average}`` (E_pp, SPEC_NOTES §1.4 item 4; ``measured_average`` is the floor
-    set by stride-to-stride variability), ``min_fit_r2`` (lowest R² of the harmonic fits), leg length, stride
-    frequency, cycles. Options: ``min_cycles``/``window_rel_tol``/``window`` (steady window), ``sex`` (None = the
+    set by stride-to-stride variability), ``min_fit_r2`` (lowest R² of the harmonic fits), ``leg_length_used_m``,
+    stride frequency, cycles. Options: ``min_cycles``/``window_rel_tol``/``window`` (steady window), ``sex`` (None = the
     subject's, else de Leva male, noted), ``n_harmonics`` 6, ``shank_com`` "shank_foot", ``paper_literal`` False.
     A trial without the joint/pelvis markers or per-foot force is unprocessable with the message listing them.
     """
@@ -230,7 +230,7 @@ def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict
     out: dict[str, Any] = {f"{joint}_{side}_median_n_per_m": float(summ.median)
                            for joint, sides in res.summary().items() for side, summ in sides.items()}
     out |= {f"e_pp_{name}": float(err.e_pp) for name, err in res.validation.items()}
-    out |= {"min_fit_r2": float(min(res.fit_r2.values())), "leg_length_m": res.signals.leg_length_m,
+    out |= {"min_fit_r2": float(min(res.fit_r2.values())), "leg_length_used_m": res.signals.leg_length_m,
             "stride_frequency_hz": 1.0 / res.signals.duration_s, "n_cycles": res.n_cycles}
     prof = res.profile
     out["arrays"] = {"cycle_fraction": prof.cycle_fraction, "pelvis_z_m": prof.pelvis_z_m,
@@ -250,7 +250,8 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
     f and the leg length come from the subject (subjects table / manifest). Where one is unknown it is derived from
     the markers by :func:`~gaitmodels.models.rocker_recording.analyse_recording` (f: heel-to-toe marker distance;
     leg: hip-marker height, see that module), the source kept in the task notes and the metrics
-    ``foot_length_from_markers`` / ``leg_length_from_markers`` = 1; with no markers to derive it from the task is
+    ``foot_length_from_markers`` / ``leg_length_from_markers`` = 1 (the values used: ``foot_length_used_m``,
+    ``leg_length_used_m``); with no markers to derive it from the task is
     unprocessable with that module's message.
     """
     from gaitmodels.models import rocker
@@ -276,7 +277,7 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
     pred = rocker.predict(rho, foot, leg, dynamics=options["dynamics"], invalid="nan")
     return {"step_length_m": step, "roll_factor": rho, "measured_cadence_steps_per_min": 120.0 / avg.duration_s,
             "model_cadence_steps_per_min": float(pred.cadence_steps_per_min), "model_speed_m_s": float(pred.speed_m_s),
-            "com_excursion_m": float(pred.com_excursion_m), "foot_length_m": foot, "leg_length_m": leg,
+            "com_excursion_m": float(pred.com_excursion_m), "foot_length_used_m": foot, "leg_length_used_m": leg,
             "foot_length_from_markers": float(s.foot_length_m is None),
             "leg_length_from_markers": float(s.leg_length_m is None), "notes": notes}
 
