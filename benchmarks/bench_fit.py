@@ -3,8 +3,9 @@
 Per variant: the solver build time (first fit in this process), the median IPOPT solve time per fit over
 ``repeats`` fits after the build (all attempts of a fit; the cached solver reused, data-based initial guess), the
 median wall time per fit (solve + result, metrics and the ``solve_ivp`` re-simulation), and a same-run comparison
-against a deliberately naive configuration of the same NLP: MX without expansion and a limited-memory Hessian,
-capped at ``naive_iter`` iterations. Targets (issue 3): median solve ≤ 0.3 s, build ≤ 2 s per variant.
+against a deliberately naive configuration of the same NLP: MX without expansion, a limited-memory Hessian and
+IPOPT's default monotone barrier update, capped at ``naive_iter`` iterations. Other processes share the 2 cores:
+the load average is printed before and after; run it several times and compare medians. Targets (issue 3): median solve ≤ 0.3 s, build ≤ 2 s per variant.
 
 Run: ``/work/venv/bin/python benchmarks/bench_fit.py [repeats] [naive_iter]``. Uses the ``opensim_gait2354`` cycle
 from ../shared/data (72.6 kg, leg length 1.067 m = ASIS height of the static trial) when present, else a synthetic
@@ -13,6 +14,7 @@ periodic B-SLIP gait.
 
 from __future__ import annotations
 
+import os
 import statistics
 import sys
 import time
@@ -44,9 +46,11 @@ def _target() -> tuple[FitTarget, str]:
 
 def main(repeats: int = 5, naive_iter: int = 300) -> None:
     target, label = _target()
-    print(f"cycle: {label}, T = {target.cycle_time_s:.3f} s; {repeats} fits per variant after the build")
+    print(f"cycle: {label}, T = {target.cycle_time_s:.3f} s; {repeats} fits per variant after the build; "
+          f"load average {os.getloadavg()[0]:.2f}")
     rows = []
-    naive = FitOptions(symbolic="MX", hessian="limited-memory", max_iter=naive_iter, max_retries=0)
+    naive = FitOptions(symbolic="MX", hessian="limited-memory", mu_strategy="monotone", max_iter=naive_iter,
+                       max_retries=0)
     for model, stiffness in VARIANTS:
         first = fit_template(target, model, stiffness)
         solves, walls = [], []
@@ -66,7 +70,8 @@ def main(repeats: int = 5, naive_iter: int = 300) -> None:
     for m, s, b, sv, w, it, ok, ec, nb, ns, nit, nst, nec in rows:
         print(f"{m + ' ' + s:16s} {b:8.2f} {sv:8.3f} {w:7.3f} {it:5d} {'y' if ok else 'n':>3s} {ec:8.5f} | "
               f"{nb:11.2f} {ns:11.2f} {nit:5d} {nec:8.5f} {nst[:22]:22s} {ns / sv:6.1f}")
-    print("targets: median solve ≤ 0.3 s, build ≤ 2 s per variant; ratio = naive solve / median solve")
+    print("targets: median solve ≤ 0.3 s, build ≤ 2 s per variant; ratio = naive solve / median solve; "
+          f"load average {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

@@ -32,7 +32,8 @@ def study_db(tmp_path_factory) -> Path:
     for s in range(6):
         for sp in ("T03", "T05"):
             subj = EVIL if s == 0 else f"S{s}"
-            rows.append(f"t{s}{sp}.trc,t{s}{sp}{'<b>' if s == 0 else ''},{subj},70,0.9,{sp},1.1,<img src=x onerror=1>")
+            tag = "<b>" if s == 0 else ""
+            rows.append(f"t{s}{sp}.trc,t{s}{sp}{tag},{subj},70,0.9,{sp},1.1,<img src=x onerror=1>")
     (d / "m.csv").write_text("\n".join(rows) + "\n")
     defn = load_definition(d / "m.csv", analyses=tuple(FIT_VARIANTS))
     rng = np.random.default_rng(1)
@@ -44,8 +45,8 @@ def study_db(tmp_path_factory) -> Path:
             if t.trial.subject_id == EVIL:
                 store.write_result(TaskResult(t.key, "unprocessable", f"{t.trial.path}: {EVIL} trial file not found"))
                 continue
-            m = {"eps_com": scale[t.analysis] * (1 + 0.2 * rng.standard_normal()), "eps_grf": 0.1 + 0.05 * rng.random(),
-                 "eps_timing_s": 0.02 * rng.random()}
+            m = {"eps_com": scale[t.analysis] * (1 + 0.2 * rng.standard_normal()),
+                 "eps_grf": 0.1 + 0.05 * rng.random(), "eps_timing_s": 0.02 * rng.random()}
             failed = t.trial.trial_id == "t3T05" and t.analysis == "fit-bslip-c"
             store.write_result(TaskResult(t.key, "failed" if failed else "done",
                                           "Maximum_Iterations_Exceeded: not converged" if failed else None, m,
@@ -123,3 +124,45 @@ def test_cli_status_report_export(study_db, tmp_path, capsys):
     assert len(m) == 48 and {"eps_com", "eps_grf", "eps_timing_s", "status"} <= set(m.columns)
     assert main(["study", "status", "--db", str(tmp_path / "nope.sqlite")]) == 2
     assert main(["study", "run", str(tmp_path / "nope"), "--db", str(tmp_path / "a.sqlite")]) == 2
+
+
+def _evil_c3d(path: Path) -> Path:
+    """A real C3D file (ezc3d) whose point labels and descriptions hold markup: the first label is a script tag;
+    the third repeats RASI, so the reader renames it to its description, an img tag with an onerror handler."""
+    ezc3d = pytest.importorskip("ezc3d")
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = [100.0]
+    c["parameters"]["POINT"]["LABELS"]["value"] = ["<script>alert(1)</script>", "RASI", "RASI"]
+    c.add_parameter("POINT", "DESCRIPTIONS", ["", "", "<img src=x onerror=alert(1)>"])
+    t = np.arange(60) / 100.0
+    pts = np.ones((4, 3, t.size))
+    for i in range(3):
+        pts[0, i], pts[1, i], pts[2, i] = 1000 * t + 10 * i, 100.0 * i, 900 + 5 * np.sin(6 * t)
+    c["data"]["points"] = pts
+    c.write(str(path))
+    return path
+
+
+def test_c3d_metadata_with_markup_is_shown_escaped_in_the_trial_details(tmp_path):
+    from gaitmodels.study import run_study
+
+    c3d = _evil_c3d(tmp_path / "evil.c3d")
+    (tmp_path / "m.csv").write_text("trial,subject,mass_kg,leg_m,speed_label\nevil.c3d,<b>S1</b>,70,0.9,T05\n")
+    db = tmp_path / "s.sqlite"
+    s = run_study(load_definition(tmp_path / "m.csv", analyses=("cycles", "stiffness-subject", "rollfactor")), db,
+                  workers=0, progress=False)
+    assert s.counts["unprocessable"] == 3  # 0.6 s of three markers: no gait to analyse
+    with StudyStore(db) as store:
+        info = store.trial_info()["evil"]
+        reasons = store.tasks_frame().set_index("analysis")["reason"]
+    assert info["notes"]["format"] == "c3d" and info["markers"][0] == "<script>alert(1)</script>"
+    assert "RASI → <img src=x onerror=alert(1)>" in info["notes"]["c3d_labels"]
+    assert "<script>alert(1)</script>" in reasons["stiffness-subject"]  # the missing-marker message lists them
+    page = Path(build_study_report(db, tmp_path / "out")["index"]).read_text(encoding="utf-8")
+    low = page.lower()
+    assert "<script" not in low and "<img src=x" not in low and "<b>s1" not in low and "onerror=alert(1)>" not in low
+    details = page[page.index("<h2>Trial details</h2>"):]
+    assert details.count("<details>") == 1 and str(c3d) in details
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in details and "&lt;img src=x onerror=alert(1)&gt;" in details
+    assert "reader note: c3d_labels" in details and "RASI → &lt;img src=x onerror=alert(1)&gt;" in details
+    assert "&lt;b&gt;S1&lt;/b&gt;" in details and "task stiffness-subject" in details

@@ -103,7 +103,8 @@ def test_inclusion_map_and_paired_tests_match_scipy():
     assert cat[("S03T05", "B-SLIP (C)")] == "failed"
     assert cat[("S05T03", "VPP (V)")] == "outlier"
     cmp = st.compare(inc)
-    row = cmp[(cmp.comparison == "VPP (C) vs. VPP (V)") & (cmp.metric == "eps_com") & (cmp.speed_label == "T03")].iloc[0]
+    sel = (cmp.comparison == "VPP (C) vs. VPP (V)") & (cmp.metric == "eps_com") & (cmp.speed_label == "T03")
+    row = cmp[sel].iloc[0]
     # pairs kept in both variants: 12 trials at T03, minus the unprocessable one and the VPP (V) outlier
     assert row.n_pairs == 10
     pairs = st.paired(inc, "VPP (C)", "VPP (V)", "eps_com")

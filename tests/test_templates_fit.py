@@ -186,3 +186,13 @@ def test_cli_fit_json_and_missing_leg_length(capsys):
     assert out["eps_com"] < 0.004
     assert main(["fit", path, "--mass", "72.6", "--json"]) == 2
     assert "leg_length_m is unknown" in capsys.readouterr().err
+
+
+def test_retries_stop_at_a_repeated_optimum(real_fits):
+    # camargo's constant B-SLIP optimum sits above the 1e-4 threshold (the ±0.02 s phase bounds bind): re-seeding
+    # returns the same point, so the retries stop there, and running all of them finds nothing better
+    target, fits = real_fits["camargo"]
+    fit = fits[("bslip", "constant")]
+    assert fit.objective > 1e-4 and 1 < fit.attempts < 5
+    full = fit_template(target, "bslip", "constant", FitOptions(stop_on_repeated_optimum=False))
+    assert full.attempts == 5 and full.objective >= fit.objective * (1 - 1e-6)

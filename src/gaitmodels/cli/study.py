@@ -90,9 +90,11 @@ def register(app: typer.Typer) -> None:
                                                          "(tcp://HOST:8786) instead of the local pool.")] = None,
         subjects: Annotated[Optional[Path], typer.Option("--subjects", help="Subjects table of a WBDS folder "
                                                          "(default: found by name).")] = None,
-        option: Annotated[Optional[list[str]], typer.Option("--option", help="ANALYSIS.KEY=VALUE (repeatable; "
-                                                            "ANALYSIS '*' = every analysis with that option).")] = None,
-        retry_failed: Annotated[bool, typer.Option("--retry-failed", help="Rerun failed/unprocessable tasks.")] = False,
+        option: Annotated[Optional[list[str]], typer.Option(
+            "--option", help="ANALYSIS.KEY=VALUE (repeatable; ANALYSIS '*' = every analysis with that option; "
+                             "e.g. fit-bslip-v.max_iter=300).")] = None,
+        retry_failed: Annotated[bool, typer.Option("--retry-failed",
+                                                   help="Rerun failed/unprocessable tasks.")] = False,
         progress: Annotated[bool, typer.Option("--progress/--no-progress", help="Progress bar on stderr.")] = True,
         json: JsonOpt = False,
     ) -> None:

@@ -55,7 +55,8 @@ def plot_inclusion_map(df: pd.DataFrame, path: Path, *, synthetic: bool = False)
     for ax, v in zip(np.atleast_1d(axes), VARIANTS):
         grid = np.full((len(subjects), len(speeds)), np.nan)
         for _, r in df[df["variant"] == v].iterrows():
-            grid[subjects.index(str(r["subject_id"])), speeds.index(str(r["speed_label"]))] = cats.index(r["inclusion"])
+            i, j = subjects.index(str(r["subject_id"])), speeds.index(str(r["speed_label"]))
+            grid[i, j] = cats.index(r["inclusion"])
         ax.imshow(np.ma.masked_invalid(grid), cmap=cmap, vmin=-0.5, vmax=len(cats) - 0.5, aspect="auto")
         ax.set_title(v, fontsize=9)
         ax.set_xticks(range(len(speeds)), speeds, fontsize=7, rotation=90)

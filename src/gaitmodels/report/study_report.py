@@ -38,9 +38,11 @@ from gaitmodels.study.store import StudyStore
 
 __all__ = ["build_study_report", "markdown_table", "html_table", "trial_details_html"]
 
-_TABLES = (("table3_eps_com", "eps_com", "Table 3: CoM tracking error ε_C (÷ leg length), mean ± SD"),
-           ("table5_eps_grf", "eps_grf", "Table 5: vertical GRF error ε_G (÷ body weight), mean ± SD"),
-           ("table6_eps_timing", "eps_timing_s", "Table 6: gait-event timing error ε_tp [s], mean ± SD"))  # fmt: skip
+_TABLES = (
+    ("table3_eps_com", "eps_com", "Table 3: CoM tracking error ε_C (÷ leg length), mean ± SD"),
+    ("table5_eps_grf", "eps_grf", "Table 5: vertical GRF error ε_G (÷ body weight), mean ± SD"),
+    ("table6_eps_timing", "eps_timing_s", "Table 6: gait-event timing error ε_tp [s], mean ± SD"),
+)
 _FIGS = {"eps_com": "fig4_eps_com", "eps_grf": "fig6_eps_grf", "eps_timing_s": "fig8_eps_timing"}
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;max-width:1200px;color:#222;
@@ -133,9 +135,8 @@ def trial_details_html(trials: pd.DataFrame, tasks: pd.DataFrame, info: dict[str
             if notes.get(r.key):
                 rows.append((f"task {r.analysis} notes", "; ".join(notes[r.key])))
         states = mine["status"].value_counts()
-        summary = " · ".join([t.trial_id, *(f"{k} {_text(getattr(t, k))}" for k in ("subject_id", "speed_label")
-                                            if _text(getattr(t, k))),
-                              ", ".join(f"{s} {n}" for s, n in states.items())])
+        head = [t.trial_id, f"subject {_text(t.subject_id)}" if _text(t.subject_id) else "", _text(t.speed_label)]
+        summary = " · ".join([h for h in head if h] + [", ".join(f"{s} {n}" for s, n in states.items())])
         table = html_table(pd.DataFrame(rows, columns=["field", "value"]), index=False, text_columns=("value",))
         parts.append(f"<details><summary>{html.escape(summary)}</summary>{table}</details>")
     return "".join(parts)
@@ -166,8 +167,9 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
     if len(fits):
         inc = st.inclusion_map(fits)
         cmp = st.compare(inc)
-        written += _write_table(inc[["trial_id", "subject_id", "speed_label", "variant", "status", "inclusion",
-                                     "reason", "eps_com", "eps_grf", "eps_timing_s"]], tables, "inclusion", index=False)
+        inc_cols = ["trial_id", "subject_id", "speed_label", "variant", "status", "inclusion", "reason", "eps_com",
+                    "eps_grf", "eps_timing_s"]
+        written += _write_table(inc[inc_cols], tables, "inclusion", index=False)
         written += _write_table(cmp, tables, "comparisons", index=False)
         t2 = st.paired_counts_table(cmp)
         written += _write_table(t2, tables, "table2_paired_counts")
@@ -181,8 +183,9 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         sections.append("<h2>Inclusion map (Fig. 3)</h2>" + html_table(counts_inc) + _img(fig3, "inclusion map")
                         + "<h2>Table 2: subject-trial pairs in each comparison</h2>" + html_table(t2)
                         + "<h2>Headline results (All Trials, paired subsets)</h2>"
-                        + '<p class="note">Reduction = 100·(1 − variant/base) of the mean (Wilcoxon signed-rank p) '
-                          "and of the SD (F-test p); * p &lt; 0.05, ** p &lt; 0.005, *** p &lt; 0.0005.</p>"
+                        + '<p class="note">Reduction = 100·(1 − variant/base) of the mean '
+                          "(Wilcoxon signed-rank p) and of the SD (F-test p); * p &lt; 0.05, ** p &lt; 0.005, "
+                          "*** p &lt; 0.0005.</p>"
                         + html_table(head, index=False))
         for name, metric, caption in _TABLES:
             t = st.summary_table(inc, metric)
@@ -193,16 +196,16 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
     else:
         sections.append('<h2>Template fits</h2><p class="note">No template-fit tasks in this study.</p>')
 
-    other = [(a, m) for a, m in (("cycles", "cycle_duration_s"), ("cycles", "speed_m_s"), ("rollfactor", "roll_factor"),
-                                 ("stiffness", "knee_left_median_n_per_m")) if len(wide) and (wide["analysis"] == a).any()
-             and m in wide.columns]  # fmt: skip
+    candidates = (("cycles", "cycle_duration_s"), ("cycles", "speed_m_s"), ("rollfactor", "roll_factor"),
+                  ("stiffness", "knee_left_median_n_per_m"), ("stiffness-subject", "knee_left_median_n_per_m"))
+    other = [(a, m) for a, m in candidates if len(wide) and (wide["analysis"] == a).any() and m in wide.columns]
     if other:
         fig = plot_trial_metrics(wide, other, figures / "trial_metrics.png", synthetic=synthetic)
         written.append(fig)
         sections.append("<h2>Per-trial analyses</h2>" + _img(fig, "per-trial metrics"))
     bad = trials[trials["status"].isin(["failed", "unprocessable"])] if len(trials) else trials
-    sections.append("<h2>Tasks that did not succeed</h2>" + (html_table(bad, index=False, text_columns=("reason", "path"))
-                                                            if len(bad) else "<p>None.</p>"))
+    sections.append("<h2>Tasks that did not succeed</h2>"
+                    + (html_table(bad, index=False, text_columns=("reason", "path")) if len(bad) else "<p>None.</p>"))
     sections.append("<h2>All tasks</h2>" + html_table(trials, index=False, text_columns=("reason", "path")))
     trial_rows = trial_rows[trial_rows["trial_id"].isin(set(tasks_all["trial_id"]))]
     sections.append("<h2>Trial details</h2>"
@@ -219,7 +222,8 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>"
         f"<h1>{html.escape(title)}</h1>{banner}"
         f'<p class="counts">{badge}</p>'
-        f'<p class="note">Data: {html.escape(str(definition.get("source", "")))} ({html.escape(str(definition.get("kind", "")))}); '
+        f'<p class="note">Data: {html.escape(str(definition.get("source", "")))} '
+        f'({html.escape(str(definition.get("kind", "")))}); '
         f'analyses: {html.escape(", ".join(definition.get("analyses", [])))}; database: {html.escape(str(db))}.</p>'
         + "".join(sections) + "</body></html>"
     )

@@ -215,8 +215,9 @@ def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict
     Metrics: ``{knee,hip}_{left,right}_median_n_per_m`` (the subject's profile, median over the cycle), pelvis
     ``e_pp_{universal,subject,measured_average}`` (E_pp, SPEC_NOTES §1.4 item 4; ``measured_average`` is the floor
     set by stride-to-stride variability), ``min_fit_r2`` (lowest R² of the harmonic fits), ``leg_length_used_m``,
-    stride frequency, cycles. Options: ``min_cycles``/``window_rel_tol``/``window`` (steady window), ``sex`` (None = the
-    subject's, else de Leva male, noted), ``n_harmonics`` 6, ``shank_com`` "shank_foot", ``paper_literal`` False.
+    stride frequency, cycles. Options: ``min_cycles``/``window_rel_tol``/``window`` (steady window), ``sex``
+    (None = the subject's, else de Leva male, noted), ``n_harmonics`` 6, ``shank_com`` "shank_foot",
+    ``paper_literal`` False.
     A trial without the joint/pelvis markers or per-foot force is unprocessable with the message listing them.
     """
     from gaitmodels.gait.cycles import CycleOptions
@@ -276,7 +277,8 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
     rho = float(rocker.roll_factor(step, foot, invalid="nan"))
     pred = rocker.predict(rho, foot, leg, dynamics=options["dynamics"], invalid="nan")
     return {"step_length_m": step, "roll_factor": rho, "measured_cadence_steps_per_min": 120.0 / avg.duration_s,
-            "model_cadence_steps_per_min": float(pred.cadence_steps_per_min), "model_speed_m_s": float(pred.speed_m_s),
+            "model_cadence_steps_per_min": float(pred.cadence_steps_per_min),
+            "model_speed_m_s": float(pred.speed_m_s),
             "com_excursion_m": float(pred.com_excursion_m), "foot_length_used_m": foot, "leg_length_used_m": leg,
             "foot_length_from_markers": float(s.foot_length_m is None),
             "leg_length_from_markers": float(s.leg_length_m is None), "notes": notes}
@@ -300,12 +302,14 @@ def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:
         fit_opts = fit_options(options)
         fit = fit_template(target, model, stiffness, fit_opts)
         k_min, k_max = fit.stiffness_range_kn_per_m()
-        arrays = {"time_s": fit.time_s, "phase_index": fit.phase_index, "com_m": fit.com, "human_com_m": fit.human_com,
-                  "stiffness_kn_per_m": fit.stiffness_kn_per_m, "grf_z_n": fit.grf_z}  # fmt: skip
+        arrays = {"time_s": fit.time_s, "phase_index": fit.phase_index, "com_m": fit.com,
+                  "human_com_m": fit.human_com, "stiffness_kn_per_m": fit.stiffness_kn_per_m,
+                  "grf_z_n": fit.grf_z}  # fmt: skip
         if fit.trunk_angle_rad is not None:
             arrays["trunk_angle_rad"] = fit.trunk_angle_rad
         out: dict[str, Any] = {
-            "eps_com": fit.eps_com, "eps_grf": fit.eps_grf, "eps_timing_s": fit.eps_timing_s, "objective": fit.objective,
+            "eps_com": fit.eps_com, "eps_grf": fit.eps_grf, "eps_timing_s": fit.eps_timing_s,
+            "objective": fit.objective,
             "stiffness_min_kn_per_m": k_min, "stiffness_max_kn_per_m": k_max, "rest_length_m": fit.rest_length_m,
             "touchdown_angle_a_deg": float(np.rad2deg(fit.touchdown_angles_rad[0])),
             "resim_max_deviation_m": fit.resim_max_deviation_m,

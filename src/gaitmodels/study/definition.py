@@ -156,7 +156,8 @@ class StudyDefinition:
                              if k in get_analysis(name).defaults} | dict(self.options.get(name, {}))
                 opts = resolve_options(name, overrides)
                 payload = canonical_json({
-                    "trial_id": t.trial_id, "trial": digests[t.path], "partner": digests[t.forces], "subject": t.subject_values(),
+                    "trial_id": t.trial_id, "trial": digests[t.path], "partner": digests[t.forces],
+                    "subject": t.subject_values(),
                     "analysis": name, "version": get_analysis(name).version, "options": opts,
                 })
                 key = hashlib.sha256(payload.encode()).hexdigest()
@@ -165,7 +166,8 @@ class StudyDefinition:
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready description (stored in the results database)."""
-        return {"source": self.source, "kind": self.kind, "synthetic": self.synthetic, "analyses": list(self.analyses),
+        return {"source": self.source, "kind": self.kind, "synthetic": self.synthetic,
+                "analyses": list(self.analyses),
                 "options": {k: dict(v) for k, v in self.options.items()}, "n_trials": len(self.trials)}
 
 
@@ -264,7 +266,8 @@ def read_manifest(path: str | Path) -> list[TrialSpec]:
         raise DataFormatError(f"{path}: a manifest needs a 'trial' column (file path); found {list(df.columns)}")
     unknown = set(df.columns) - _MANIFEST_COLUMNS
     if unknown:
-        raise DataFormatError(f"{path}: unknown manifest column(s) {sorted(unknown)}; known: {sorted(_MANIFEST_COLUMNS)}")
+        raise DataFormatError(f"{path}: unknown manifest column(s) {sorted(unknown)}; "
+                              f"known: {sorted(_MANIFEST_COLUMNS)}")
     base = path.parent
     out = []
     for i, row in df.iterrows():
@@ -276,10 +279,12 @@ def read_manifest(path: str | Path) -> list[TrialSpec]:
         forces = _cell(row, "forces")
         fp = None if forces is None else (Path(forces) if Path(forces).is_absolute() else base / forces)
         out.append(TrialSpec(
-            trial_id=_cell(row, "trial_id") or Path(trial).stem, path=p, forces=fp, subject_id=_cell(row, "subject") or "",
-            mass_kg=_positive(row, path, line, "mass_kg"), leg_length_m=_positive(row, path, line, "leg_m", "leg_length_m"),
+            trial_id=_cell(row, "trial_id") or Path(trial).stem, path=p, forces=fp,
+            subject_id=_cell(row, "subject") or "", mass_kg=_positive(row, path, line, "mass_kg"),
+            leg_length_m=_positive(row, path, line, "leg_m", "leg_length_m"),
             foot_length_m=_positive(row, path, line, "foot_length_m"), speed_label=_cell(row, "speed_label") or "",
-            speed_m_s=_positive(row, path, line, "speed_m_s", "belt_speed_m_s"), condition=_cell(row, "condition") or "",
+            speed_m_s=_positive(row, path, line, "speed_m_s", "belt_speed_m_s"),
+            condition=_cell(row, "condition") or "",
         ))  # fmt: skip
     if not out:
         raise MissingDataError(f"{path}: the manifest lists no trials")

@@ -17,9 +17,9 @@ start the workers with dask-jobqueue and pass the cluster::
 
 or from the shell ``gaitmodels study run WBDS/ --db study.sqlite --scheduler tcp://HOST:8786`` against a running
 scheduler. Start Dask workers with ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`` (the local pool sets these
-for its workers unless already set) and one thread per worker process (``threads_per_worker=1``): the solver cache is per process, and chunks
-running in threads of one process are serialised by a lock. The workers must have gaitmodels installed and see the
-data files at the same paths (a shared file system).
+for its workers unless already set) and one thread per worker process (``threads_per_worker=1``): the solver cache
+is per process, and chunks running in threads of one process are serialised by a lock. The workers must have
+gaitmodels installed and see the data files at the same paths (a shared file system).
 """
 
 from __future__ import annotations
@@ -79,7 +79,8 @@ def load_trial_spec(spec: TrialSpec) -> Any:
     src = "study definition"
     given = {k: v for k, v in (("mass_kg", spec.mass_kg), ("leg_length_m", spec.leg_length_m),
                                ("foot_length_m", spec.foot_length_m)) if v is not None}  # fmt: skip
-    subject = Subject(**given, subject_id=spec.subject_id or None, sources={k: src for k in given})
+    named = {"subject_id": src} if spec.subject_id else {}
+    subject = Subject(**given, subject_id=spec.subject_id or None, sources={k: src for k in given} | named)
     trial = read_trial(spec.path, forces=spec.forces, subject=subject)
     if spec.speed_m_s is not None:
         trial = replace(trial, belt_speed_m_s=float(spec.speed_m_s), notes=dict(trial.notes) | {
@@ -180,12 +181,14 @@ def _serial(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None]) -
         yield run_chunk(c)
 
 
-def _pool(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None], workers: int) -> Iterator[list[TaskResult]]:
+def _pool(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None],
+          workers: int) -> Iterator[list[TaskResult]]:
     import multiprocessing
 
     ctx = multiprocessing.get_context("spawn")  # no fork of a parent holding threads/SQLite handles
     todo = list(reversed(chunks))
-    # one BLAS/OpenMP thread per worker (unless the user set them): N busy-waiting thread pools per core are ~3x slower
+    # one BLAS/OpenMP thread per worker (unless the user set them): N busy-waiting thread pools per core are
+    # ~3x slower
     saved = {v: os.environ.get(v) for v in _THREAD_VARS}
     for v in _THREAD_VARS:
         os.environ.setdefault(v, "1")

@@ -6,13 +6,15 @@ Input: a DataFrame with one row per (trial, variant) and columns ``trial_id``, `
 
 - **Outlier rule** (SPEC_NOTES §3.3 item 12, the recommended reading of "ε_C exceeded twice the SD"): step 1,
   within each (variant, speed) drop successful trials with ε_C > μ + 2σ (one-sided, σ with n − 1); step 2,
-  "remove and compare", drop a remaining trial j when ε_C,j > μ₋ⱼ + 2σ₋ⱼ of the other step-1 survivors, with all
+  "remove and compare", drop a remaining trial j when ε_C,j > μ₋ⱼ + 2σ₋ⱼ of the other step-1 survivors,
+  with all
   step-2 flags applied simultaneously (order-independent). A σ needs ≥ 2 values; smaller groups flag nothing.
 - **Inclusion map** (Fig. 3): unprocessable / failed (optimisation) / outlier / included.
 - **Tests** (per speed and over all trials) for the four comparisons B-SLIP C vs V, VPP C vs V, B-SLIP vs VPP for C
   and for V, on pairs (same trial) included in both variants: paired two-sided Wilcoxon signed-rank
   (``scipy.stats.wilcoxon``, its default exact/normal choice) and the two-sample two-sided F-test of variances
-  (F = s²_base / s²_variant, p = 2·min(F_cdf, F_sf) with (n − 1, n − 1) degrees of freedom, as MATLAB ``vartest2``).
+  (F = s²_base / s²_variant, p = 2·min(F_cdf, F_sf) with (n − 1, n − 1) degrees of freedom, as MATLAB
+  ``vartest2``).
 - **Stars**: * p < 0.05, ** p < 0.005, *** p < 0.0005 (the text; the Fig. 4 caption's 0.01/0.001 is not used).
 - **Headline percentages**: ``100·(1 − mean_variant/mean_base)`` and the same with SDs (SPEC_NOTES §3.2).
   Decision: the study's tables compute them on the paired subsets (the rows of the comparison); SPEC_NOTES shows

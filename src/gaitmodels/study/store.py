@@ -16,8 +16,9 @@ Tables:
   and sources, marker labels, plates, rates; or the load error), written with the trial's first result.
 
 Each task result is written in ONE transaction (old metrics, solver stats, trajectories and notes of the key
-replaced, the task row set to its final status), so a crash or kill loses at most the tasks in flight, and a rerun skips every
-task whose status is final. Only the parent process writes (single writer); readers may open the file at any time.
+replaced, the task row set to its final status), so a crash or kill loses at most the tasks in flight, and a rerun
+skips every task whose status is final. Only the parent process writes (single writer); readers may open the file
+at any time.
 """
 
 from __future__ import annotations
@@ -141,7 +142,8 @@ class StudyStore:
             c.execute("UPDATE tasks SET current = 0")
             for task in tasks:
                 c.execute("INSERT OR IGNORE INTO tasks (key, trial_id, analysis, options, status) VALUES "
-                          "(?, ?, ?, ?, 'pending')", (task.key, task.trial.trial_id, task.analysis, task.options_json))
+                          "(?, ?, ?, ?, 'pending')",
+                          (task.key, task.trial.trial_id, task.analysis, task.options_json))
             c.executemany("UPDATE tasks SET current = 1 WHERE key = ?", [(t.key,) for t in tasks])
 
     def meta(self, key: str) -> Any:
@@ -164,7 +166,8 @@ class StudyStore:
     def mark_running(self, keys: Iterable[str]) -> None:
         now = time.time()
         with self._tx() as c:
-            c.executemany("UPDATE tasks SET status = 'running', attempt = attempt + 1, submitted_at = ? WHERE key = ?",
+            c.executemany("UPDATE tasks SET status = 'running', attempt = attempt + 1, submitted_at = ? "
+                          "WHERE key = ?",
                           [(now, k) for k in keys])
 
     def write_result(self, r: TaskResult) -> None:
@@ -194,7 +197,8 @@ class StudyStore:
     # --- reading ---
     def status_counts(self, *, current_only: bool = True) -> dict[str, int]:
         where = "WHERE current = 1" if current_only else ""
-        rows = self.conn.execute(f"SELECT status, COUNT(*) FROM tasks {where} GROUP BY status").fetchall()  # noqa: S608
+        q = f"SELECT status, COUNT(*) FROM tasks {where} GROUP BY status"  # noqa: S608 - fixed clause
+        rows = self.conn.execute(q).fetchall()
         return {s: 0 for s in STATUSES} | dict(rows)
 
     def tasks_frame(self, *, current_only: bool = True) -> pd.DataFrame:
@@ -228,7 +232,8 @@ class StudyStore:
         recs = []
         for key, stats in rows:
             d = json.loads(stats)
-            recs.append({"key": key} | {k: (json.dumps(v) if isinstance(v, (list, dict)) else v) for k, v in d.items()})
+            recs.append({"key": key} | {k: (json.dumps(v) if isinstance(v, (list, dict)) else v)
+                                        for k, v in d.items()})
         return pd.DataFrame(recs)
 
     def task_notes(self) -> dict[str, list[str]]:

@@ -20,7 +20,8 @@ import numpy as np
 from gaitmodels.synthetic import FOOT_LENGTH_M, SYNTHETIC_LABEL, SyntheticWalk
 from gaitmodels.trial import Markers, Subject
 
-__all__ = ["SYNTHETIC_SUBJECTS", "SYNTHETIC_SPEEDS", "SyntheticSubject", "run_synthetic_study", "write_synthetic_wbds"]
+__all__ = ["SYNTHETIC_SUBJECTS", "SYNTHETIC_SPEEDS", "SyntheticSubject", "run_synthetic_study",
+           "write_synthetic_wbds"]
 
 _WBDS_NAMES = {"ASI": "ASIS", "PSI": "PSIS", "HEE": "Heel", "ANK": "Ankle", "KNE": "Knee", "TOE": "MT2",
                "HJC": "HJC"}  # fmt: skip
@@ -82,9 +83,10 @@ def write_synthetic_wbds(
         table[key] = Subject(mass_kg=s.mass_kg, leg_length_m=s.leg_length_m, foot_length_m=FOOT_LENGTH_M)
         belt[key] = {}
         for label, v_hat in speeds.items():
-            walk = SyntheticWalk(mass_kg=s.mass_kg, rest_length_m=s.leg_length_m, stiffness_kn_per_m=s.stiffness_kn_per_m,
-                                 speed_m_s=v_hat * np.sqrt(s.leg_length_m), n_cycles=n_cycles, marker_rate_hz=150.0,
-                                 force_rate_hz=300.0, seed=1000 * i + int(label[1:]))
+            walk = SyntheticWalk(mass_kg=s.mass_kg, rest_length_m=s.leg_length_m,
+                                 stiffness_kn_per_m=s.stiffness_kn_per_m, speed_m_s=v_hat * np.sqrt(s.leg_length_m),
+                                 n_cycles=n_cycles, marker_rate_hz=150.0, force_rate_hz=300.0,
+                                 seed=1000 * i + int(label[1:]))
             trial, _ = synthetic_trial(walk)
             stem = f"{key}walk{label}"
             mkr = write_wbds_markers(directory / f"{stem}mkr.txt", _wbds_markers(trial.markers))

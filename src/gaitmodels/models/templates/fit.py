@@ -18,7 +18,10 @@ Decisions where the paper is silent (documented, SPEC_NOTES §3.3/§5):
 - retries: while the objective exceeds ``retry_threshold`` (1e-4, paper) up to ``max_retries`` (4) further
   attempts; an attempt that did not converge is re-seeded from its own result (the paper), one that converged
   above the threshold from the data guess with another stiffness guess (re-solving from a converged point would
-  return the same point); the best converged attempt is kept;
+  return the same point); the best converged attempt is kept; with ``stop_on_repeated_optimum`` (default, not in
+  the paper) the retries end once a re-seeded attempt converges to the best objective so far (relative 1e-6):
+  the threshold is then out of reach of re-seeding (on the camargo cycle every retry returned the same optimum,
+  the per-phase ±0.02 s timing bound being the binding constraint);
 - initial guess from the data: CoM position and velocity from the Fourier fits; ℓ0 from the no-slip stance
   geometry ``x(t_LO) − x(t_TD) = √(ℓ0² − z_h,TD²) + √(ℓ0² − z_h,LO²)`` of both legs (the pelvis CoM can sit
   above the measured leg length); θ_TD and the feet from the same geometry; k = m g / (vertical CoM range + 3 cm);
@@ -217,6 +220,8 @@ class FitOptions:
     hip_offset_m, vp_ds_m, vp_ss_m, inertia_kg_m2 : VPP presets (Table 1).
     resim_tolerance_m : largest CoM deviation of the forward re-simulation accepted as agreement.
     symbolic, hessian : "SX"/"exact" (fast); "MX"/"limited-memory" reproduce a naive configuration.
+    mu_strategy, mu_oracle : IPOPT barrier update ("adaptive"/"probing"; "monotone" is IPOPT's default).
+    stop_on_repeated_optimum : end the retries when a re-seeded attempt converges to the best objective so far.
     ipopt_options : extra IPOPT options ``(("name", value), ...)``.
     """
 
@@ -236,6 +241,9 @@ class FitOptions:
     resim_tolerance_m: float = 0.005
     symbolic: str = "SX"
     hessian: str = "exact"
+    mu_strategy: str = "adaptive"
+    mu_oracle: str = "probing"
+    stop_on_repeated_optimum: bool = True
     ipopt_options: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
@@ -247,7 +255,7 @@ class FitOptions:
     def nlp_config(self, model: str, stiffness: str) -> NlpConfig:
         return NlpConfig(model=model, stiffness=stiffness, n_elements=self.n_elements, degree=self.degree,
                          symbolic=self.symbolic, hessian=self.hessian, max_iter=self.max_iter, tol=self.tol,
-                         ipopt_options=self.ipopt_options)
+                         mu_strategy=self.mu_strategy, mu_oracle=self.mu_oracle, ipopt_options=self.ipopt_options)
 
 
 @dataclass(frozen=True)
@@ -544,7 +552,8 @@ def fit_template(
         w, status, _, _, cost = result
         if status in CONVERGED and cost <= opts.retry_threshold:
             break
-        if attempt == opts.max_retries:
+        if attempt == opts.max_retries or (opts.stop_on_repeated_optimum and status in CONVERGED and any(
+                a[1] in CONVERGED and abs(a[4] - cost) <= 1e-6 * abs(a[4]) and a[4] <= cost for a in attempts[:-1])):
             break
         w0 = w if status not in CONVERGED else _initial_guess(nlp, target, opts, k_scales[(attempt + 1) % 5])
     converged = [a for a in attempts if a[1] in CONVERGED]

@@ -70,6 +70,8 @@ class NlpConfig:
     hessian : "exact" (default) or "limited-memory" (naive benchmark configuration).
     max_iter : IPOPT iteration cap per attempt (500 as the paper).
     tol : IPOPT convergence tolerance.
+    mu_strategy, mu_oracle : IPOPT barrier-parameter update ("adaptive" with the "probing" oracle by default: 30–40%
+        fewer iterations than IPOPT's "monotone" default on the real cycles, same optima and tolerances).
     ipopt_options : further IPOPT options as ``(("name", value), ...)`` (hashable), e.g. for experiments.
     """
 
@@ -83,6 +85,8 @@ class NlpConfig:
     hessian: str = "exact"
     max_iter: int = 500
     tol: float = 1e-8
+    mu_strategy: str = "adaptive"
+    mu_oracle: str = "probing"
     ipopt_options: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
@@ -156,15 +160,19 @@ class CollocationNlp:
     outputs: ca.Function  # (x, p) -> absolute times and human reference at the collocation points
 
 
-def _fourier(coef: Any, t: Any, n: int, omega: Any) -> Any:
-    """a0 + c1·t + Σ a_i cos(iωt) + b_i sin(iωt) elementwise in t, harmonics by the angle-addition recurrence."""
-    c1, s1 = ca.cos(omega * t), ca.sin(omega * t)
-    c, s = c1, s1
-    value = coef[0] + coef[1] * t
+def _fourier_pair(coef_x: Any, coef_z: Any, t: Any, n: int, omega: Any) -> tuple[Any, Any]:
+    """Two series ``c0 + c1·t + Σ a_i cos(iωt) + b_i sin(iωt)`` at the same times t, sharing each cos/sin.
+
+    Direct trigonometric terms rather than the angle-addition recurrence: t depends on the duration variables, and
+    the symbolic Hessian through a recurrence is ~3× larger (objective Hessian 0.93 M → 0.34 M SX instructions).
+    """
+    x = coef_x[0] + coef_x[1] * t
+    z = coef_z[0] + coef_z[1] * t
     for i in range(1, n + 1):
-        value = value + coef[1 + i] * c + coef[1 + n + i] * s
-        c, s = c * c1 - s * s1, s * c1 + c * s1
-    return value
+        c, s = ca.cos(i * omega * t), ca.sin(i * omega * t)
+        x = x + coef_x[1 + i] * c + coef_x[1 + n + i] * s
+        z = z + coef_z[1 + i] * c + coef_z[1 + n + i] * s
+    return x, z
 
 
 @lru_cache(maxsize=None)
@@ -240,8 +248,7 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
         points = X[:, 1:]
         eq.append(ca.vec(ca.mtimes(X, d_phase) - h * f_dyn(points, kdot, phase_feet[ph], par)))
         t = t0 + h * tau_phase
-        y_ref = ca.vertcat(_fourier(P["fourier_x"], t, config.n_harmonics, omega),
-                           _fourier(P["fourier_z"], t, config.n_harmonics, omega))
+        y_ref = ca.vertcat(*_fourier_pair(P["fourier_x"], P["fourier_z"], t, config.n_harmonics, omega))
         weight = b_phase * (alpha * h + (1 - alpha) / n_el)
         cost = cost + ca.sum2(weight * ca.sum1((points[:2, :] - y_ref) ** 2))
         times.append(t)
@@ -290,6 +297,8 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
         "ipopt.tol": config.tol,
         "ipopt.linear_solver": "mumps",
         "ipopt.hessian_approximation": config.hessian,
+        "ipopt.mu_strategy": config.mu_strategy,
+        "ipopt.mu_oracle": config.mu_oracle,
     }
     opts.update({f"ipopt.{name}": value for name, value in config.ipopt_options})
     solver = ca.nlpsol(f"fit_{model}_{config.stiffness}", "ipopt", {"x": w, "p": p, "f": objective, "g": g}, opts)
