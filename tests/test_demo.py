@@ -70,6 +70,8 @@ def test_demo_writes_a_labelled_report_and_recovers_the_truth(tmp_path, capsys):
     from gaitmodels.study.store import StudyStore
 
     counts = StudyStore(study["db"]).status_counts()
-    assert counts["done"] == 9 * 7 and counts["failed"] == counts["unprocessable"] == counts["pending"] == 0
+    total = sum(counts.values())
+    assert total >= 9 * 7 and total % 9 == 0  # 9 trials × every registered analysis
+    assert counts["done"] == total
     html = (tmp_path / "rep" / "study" / "study-report" / "index.html").read_text()
     assert "SYNTHETIC DATA" in html and "<script src" not in html
