@@ -190,6 +190,7 @@ def write_figures(
             for pole in profile.pole_locations_cycle_fraction.get(f"{joint}_{side}", []):
                 ax.axvline(pole, color="tab:red", ls="--", lw=0.8)
             ax.set_yscale("symlog", linthresh=1e3)
+            ax.set_yticks([-1e5, -1e4, -1e3, 0, 1e3, 1e4, 1e5])  # one label per decade: no overlap near zero
             ax.set_ylabel(f"{side} {joint} k [N/m]")
         axes[2].plot(s, profile.vgrf_left_n, label="left")
         axes[2].plot(s, profile.vgrf_right_n, label="right")

@@ -295,7 +295,7 @@ FIT_VARIANTS = {
 
 def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:
     def run(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
-        from gaitmodels.models.templates.fit import FitOptions, FitTarget, fit_template
+        from gaitmodels.models.templates.fit import FitTarget, fit_template
 
         avg = average_cycle_cached(trial, options)
         target = FitTarget.from_average_cycle(avg)
