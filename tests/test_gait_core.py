@@ -118,7 +118,8 @@ def test_grf_double_integration_recovers_a_known_com():
     xdd = -0.01 * (2 * w) ** 2 * np.sin(2 * w * t)
     force = np.column_stack([MASS * xdd, np.zeros_like(t), MASS * (zdd + G)])
     # a 2% mass error is absorbed by the periodic constraint and reported
-    out = com_from_grf(t, force * 1.02, MASS, mean_forward_speed_m_s=v, mean_height_m=float(np.trapezoid(z, t) / period))
+    mean_z = float(np.trapezoid(z, t) / period)
+    out = com_from_grf(t, force * 1.02, MASS, mean_forward_speed_m_s=v, mean_height_m=mean_z)
     assert out.mean_acceleration_removed[2] == pytest.approx(0.02 * G, rel=1e-3)
     assert np.abs(out.position[:, 2] - z).max() < 1e-3
     assert np.abs(out.position[:, 0] - (x - x[0])).max() < 1e-3

@@ -102,7 +102,7 @@ class ForcePlate:
     name : str
         Label in the source (``"plate 1"``, ``"ground_force_2"``, ...).
     time : (n,) array, s
-    force : (n, 3) array, N, lab frame, force exerted by the ground on the body (vertical component positive in stance).
+    force : (n, 3) array, N, lab frame: force of the ground on the body (vertical component positive in stance).
     cop : (n, 3) array, m, NaN where unloaded or not given.
     free_moment : (n,) array, N·m about the vertical axis, or None when the source gives none.
     rate_hz : float

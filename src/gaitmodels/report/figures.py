@@ -38,7 +38,8 @@ def plot_average_cycle(avg: AverageCycle, path: Path, *, title: str | None = Non
     for i, (foot, ms) in enumerate(avg.force_z.items()):
         w = avg.subject.weight_n or 1.0
         axes[2].fill_between(t, (ms.mean - ms.sd) / w, (ms.mean + ms.sd) / w, color=f"C{i + 1}", alpha=0.25, lw=0)
-        axes[2].plot(t, ms.mean / w, color=f"C{i + 1}", label=f"{foot} foot" + (" (lead)" if foot == avg.lead_foot else ""))
+        label = f"{foot} foot" + (" (lead)" if foot == avg.lead_foot else "")
+        axes[2].plot(t, ms.mean / w, color=f"C{i + 1}", label=label)
     axes[2].set_ylabel("vertical GRF [BW]" if avg.subject.weight_n else "vertical GRF [N]")
     axes[2].set_xlabel("time from heel strike [s]")
     if avg.force_z:
