@@ -5,11 +5,18 @@ Per variant: the solver build time (first fit in this process), the median IPOPT
 median wall time per fit (solve + result, metrics and the ``solve_ivp`` re-simulation), and a same-run comparison
 against a deliberately naive configuration of the same NLP: MX without expansion, a limited-memory Hessian and
 IPOPT's default monotone barrier update, capped at ``naive_iter`` iterations. Other processes share the 2 cores:
-the load average is printed before and after; run it several times and compare medians. Targets (issue 3): median solve ≤ 0.3 s, build ≤ 2 s per variant.
+the load average is printed before and after; run it several times and compare medians. Targets (issue 3): median
+solve ≤ 0.3 s, build ≤ 2 s per variant.
 
-Run: ``/work/venv/bin/python benchmarks/bench_fit.py [repeats] [naive_iter]``. Uses the ``opensim_gait2354`` cycle
-from ../shared/data (72.6 kg, leg length 1.067 m = ASIS height of the static trial) when present, else a synthetic
-periodic B-SLIP gait.
+Run: ``/work/venv/bin/python benchmarks/bench_fit.py [repeats] [naive_iter] [cycle]``. ``cycle`` is
+``opensim`` (default: the ``opensim_gait2354`` cycle from ../shared/data, 72.6 kg, leg length 1.067 m = ASIS height
+of the static trial, pelvis-marker CoM) or ``camargo`` (``camargo_treadmill``, 74.8 kg, leg length 0.95 m, CoM from
+GRF integration); a synthetic periodic B-SLIP gait when the data are absent. On camargo the constant-stiffness optima
+sit above the paper's 1e-4 retry threshold, so those fits take two attempts (the second confirms the optimum).
+
+Last run (this machine, load ≈ 0.3–1, median of 5; solve s / iterations; builds 0.6–1.3 s):
+opensim B-SLIP C 0.069/12, B-SLIP V 0.140/23, VPP C 0.141/17, VPP V 0.252/28;
+camargo B-SLIP C 0.171/29 (2 attempts), B-SLIP V 0.135/22, VPP C 0.374/43 (2 attempts), VPP V 0.232/25.
 """
 
 from __future__ import annotations
@@ -25,18 +32,25 @@ import numpy as np
 
 from gaitmodels.models.templates.fit import FitOptions, FitTarget, fit_template
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "opensim_gait2354" / "subject01_walk1.trc"
+SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+CYCLES = {  # name -> (recording, mass kg, leg length m, label)
+    "opensim": (SHARED / "opensim_gait2354" / "subject01_walk1.trc", 72.6, 1.067,
+                "opensim_gait2354 (real, pelvis CoM)"),
+    "camargo": (SHARED / "camargo_treadmill" / "treadmill_01_01_grf.mot", 74.8, 0.95,
+                "camargo_treadmill (real, CoM from GRF)"),
+}
 VARIANTS = (("bslip", "constant"), ("bslip", "varying"), ("vpp", "constant"), ("vpp", "varying"))
 
 
-def _target() -> tuple[FitTarget, str]:
-    if DATA.exists():
+def _target(cycle: str = "opensim") -> tuple[FitTarget, str]:
+    path, mass, leg, label = CYCLES[cycle]
+    if path.exists():
         from gaitmodels.gait.averaging import average_cycle
         from gaitmodels.io import read_trial
 
-        trial = read_trial(DATA)
-        trial = trial.with_subject(replace(trial.subject, mass_kg=72.6, leg_length_m=1.067))
-        return FitTarget.from_average_cycle(average_cycle(trial)), "opensim_gait2354 (real, pelvis CoM)"
+        trial = read_trial(path)
+        trial = trial.with_subject(replace(trial.subject, mass_kg=mass, leg_length_m=leg))
+        return FitTarget.from_average_cycle(average_cycle(trial)), label
     from gaitmodels.models.templates import TemplateParams, find_periodic_gait, synthesize_recording
 
     gait = find_periodic_gait(TemplateParams(mass_kg=80.0, rest_length_m=1.0), 20.0, np.deg2rad(21.0),
@@ -44,8 +58,8 @@ def _target() -> tuple[FitTarget, str]:
     return FitTarget.from_recording(synthesize_recording(gait, com_noise_m=0.001, seed=1)), "synthetic B-SLIP"
 
 
-def main(repeats: int = 5, naive_iter: int = 300) -> None:
-    target, label = _target()
+def main(repeats: int = 5, naive_iter: int = 300, cycle: str = "opensim") -> None:
+    target, label = _target(cycle)
     print(f"cycle: {label}, T = {target.cycle_time_s:.3f} s; {repeats} fits per variant after the build; "
           f"load average {os.getloadavg()[0]:.2f}")
     rows = []
@@ -75,4 +89,5 @@ def main(repeats: int = 5, naive_iter: int = 300) -> None:
 
 
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:3]))
+    args = sys.argv[1:]
+    main(*(int(a) for a in args[:2]), *args[2:3])

@@ -198,3 +198,23 @@ def test_radau_nodes_weights_and_differentiation():
     slopes = np.polynomial.polynomial.polyval(scheme.nodes, np.polynomial.polynomial.polyder(poly))
     assert values @ scheme.derivative == pytest.approx(slopes, abs=1e-11)
     assert values @ scheme.continuity == pytest.approx(poly.sum(), abs=1e-12)
+
+
+@pytest.mark.parametrize("psi", ["theta-phi", "theta+phi"])
+def test_atan2_free_forces_equal_the_angle_form_of_eqs_5_6(psi):
+    # eqs. 3, 5, 6 written with θ = atan2(dx, z_h) and ψ = θ ∓ φ, against the angle-addition form the code uses
+    params = TemplateParams(mass_kg=70.0, rest_length_m=1.0)
+    par = params.vector("A")
+    radius = params.hip_offset_m + params.vp_ss_m
+    for s in _random_states(20, seed=11):
+        legs = _legs("vpp", "A", s, params, psi)
+        x_h, z_h = s[0] - 0.1 * np.sin(s[2]), s[1] - 0.1 * np.cos(s[2])
+        dx = x_h - FEET[0]
+        ell, theta = np.hypot(dx, z_h), np.arctan2(dx, z_h)
+        f_s = 1000 * s[6] * (par[1] - ell)
+        psi_angle = theta - s[2] if psi == "theta-phi" else theta + s[2]
+        tau = f_s * ell * radius * np.sin(psi_angle) / (ell + radius * np.cos(psi_angle))
+        fx = f_s * np.sin(theta) - tau / ell * np.cos(theta)
+        fz = f_s * np.cos(theta) + tau / ell * np.sin(theta)
+        assert legs["theta"][0] == pytest.approx(theta, rel=1e-12)
+        assert [legs["tau"][0], legs["fx"][0], legs["fz"][0]] == pytest.approx([tau, fx, fz], rel=1e-10, abs=1e-9)

@@ -71,6 +71,39 @@ def test_fit_is_physical_and_resimulates(synthetic):
     json.dumps(d)
 
 
+def test_stiffness_is_exactly_linear_in_each_element(synthetic):
+    # k is written in closed form from its element-start value and the element's rate: Δk = k̇ Δt inside an element
+    _, _, _, varying = synthetic
+    k, kdot, t, phase = (varying.stiffness_kn_per_m, varying.stiffness_rate_kn_per_m_s, varying.time_s,
+                         varying.phase_index)
+    same = (phase[1:] == phase[:-1]) & (np.diff(t) > 0)
+    for leg in (0, 1):
+        ok = same & np.isfinite(k[1:, leg]) & np.isfinite(k[:-1, leg]) & (kdot[1:, leg] == kdot[:-1, leg])
+        assert ok.sum() > 200
+        assert np.diff(k[:, leg])[ok] == pytest.approx((kdot[1:, leg] * np.diff(t))[ok], abs=1e-9)
+
+
+@pytest.mark.parametrize(("model", "stiffness", "weighting"),
+                         [("vpp", "varying", "absolute"), ("bslip", "constant", "normalised")])
+def test_hand_written_objective_derivatives_equal_automatic(synthetic, model, stiffness, weighting):
+    from gaitmodels.models.templates import fit as fit_module
+    from gaitmodels.models.templates.nlp import build_solver
+
+    _, target, _, _ = synthetic
+    opts = FitOptions(n_elements=4, degree=3, weighting=weighting, kdot_penalty=0.3)
+    cfg = opts.nlp_config(model, stiffness)
+    nlps = [build_solver(replace(cfg, objective_derivatives=kind)) for kind in ("explicit", "automatic")]
+    rng = np.random.default_rng(5)
+    w = fit_module._initial_guess(nlps[0], target, opts) * (1 + 0.02 * rng.standard_normal(nlps[0].x.size))
+    p = fit_module._parameters(nlps[0], target, opts)
+    lam_g = rng.standard_normal(len(nlps[0].g_bounds[0]))
+    hess = [nlp.solver.get_function("nlp_hess_l")(w, p, 0.7, lam_g).full() for nlp in nlps]
+    grad = [nlp.solver.get_function("nlp_grad_f")(w, p)[1].full() for nlp in nlps]
+    assert np.abs(hess[0]).max() > 1.0
+    assert hess[0] == pytest.approx(hess[1], rel=1e-9, abs=1e-9 * np.abs(hess[1]).max())
+    assert grad[0] == pytest.approx(grad[1], rel=1e-9, abs=1e-12)
+
+
 def test_failed_check_is_not_success(synthetic):
     _, target, _, _ = synthetic
     strict = fit_template(target, "bslip", "constant", FitOptions(resim_tolerance_m=0.0, max_retries=0))

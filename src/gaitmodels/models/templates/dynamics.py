@@ -14,6 +14,10 @@ Implements eqs. 1–7 of Kelly & Wensing (2024), PLOS ONE 19:e0313156, with the 
 - eq. 7: VPP state ``[x, z, φ, ẋ, ż, φ̇, k_A, k_B]`` (the printed state omits ẋ, ż) and
   ``φ̈ = Σ_i (τ_i − F_x,i r_h cos φ + F_z,i r_h sin φ)/J``.
 
+No atan2 enters the forces: sin/cos ψ follow from sin/cos θ = (dx, z_h)/ℓ and φ by angle addition, and eq. 6 is
+evaluated as ``F = F_s/ℓ · (dx − z_h tan β, z_h + dx tan β)`` — the same values with fewer operations, so the fit's
+Hessian is ~25% smaller (θ itself is still reported by :func:`leg_function`). The per-node functions get a CSE pass.
+
 Legs are labelled physically, A and B (not rear/front), so every state is continuous over the four phases
 DS1 → SS1 → DS2 → SS2. A *support* names the legs in stance: ``"AB"`` (double support), ``"A"`` or ``"B"``.
 
@@ -161,23 +165,33 @@ def single_leg(
     ``grf_x`` F_x and ``grf_z`` F_z (force of the ground on the leg, N).
     """
     dx = x_h - foot_x
-    ell = ca.sqrt(dx**2 + z_h**2)
-    theta = ca.atan2(dx, z_h)
+    ell_sq = dx**2 + z_h**2
+    ell = ca.sqrt(ell_sq)
     f_s = KN * k_kn_per_m * (par[1] - ell)
-    sin_t, cos_t = dx / ell, z_h / ell
+    f_per_ell = f_s / ell  # F_s/ℓ: (F_s sin θ, F_s cos θ) = F_s/ℓ · (dx, z_h), sin θ = dx/ℓ, cos θ = z_h/ℓ (eq. 3)
     if vpp:
-        angle = theta - phi if _check_psi(psi) == "theta-phi" else theta + phi
+        # eq. 5 without atan2: ℓ sin ψ, ℓ cos ψ by angle addition from sin θ, cos θ, so
+        # tan β = R sin ψ/(ℓ + R cos ψ) = R (ℓ sin ψ)/(ℓ² + R ℓ cos ψ), τ = F_s ℓ tan β, and eq. 6 becomes
+        # F = F_s/ℓ · (dx − z_h tan β, z_h + dx tan β): the same values with fewer operations (smaller derivatives)
+        sin_p, cos_p = ca.sin(phi), ca.cos(phi)
+        if _check_psi(psi) == "theta-phi":
+            ell_sin, ell_cos = dx * cos_p - z_h * sin_p, z_h * cos_p + dx * sin_p
+        else:
+            ell_sin, ell_cos = dx * cos_p + z_h * sin_p, z_h * cos_p - dx * sin_p
         radius = par[2] + par[3]
-        tau = f_s * ell * radius * ca.sin(angle) / (ell + radius * ca.cos(angle))
-    else:
+        tan_b = radius * ell_sin / (ell_sq + radius * ell_cos)
+        tau = f_s * ell * tan_b
+        grf_x, grf_z = f_per_ell * (dx - z_h * tan_b), f_per_ell * (z_h + dx * tan_b)
+    else:  # B-SLIP: the original F_s sin θ, F_s cos θ (bit-identical to the periodic-gait solutions built on it)
         tau = 0 * f_s
+        grf_x, grf_z = f_s * (dx / ell), f_s * (z_h / ell)
     return {
         "leg_length": ell,
-        "leg_angle": theta,
+        "leg_angle": ca.atan2(dx, z_h),  # reported only; the forces above do not use it
         "spring_force": f_s,
         "hip_torque": tau,
-        "grf_x": f_s * sin_t - tau / ell * cos_t,
-        "grf_z": f_s * cos_t + tau / ell * sin_t,
+        "grf_x": grf_x,
+        "grf_z": grf_z,
     }
 
 
@@ -248,7 +262,7 @@ def dynamics_function(model: ModelName, support: Support, psi: PsiConvention = "
     ``(n, N)`` inputs.
     """
     s, kdot, feet, par = _symbols(_check_model(model))
-    rhs = dynamics_expression(model, _check_support(support), s, kdot, feet, par, _check_psi(psi))
+    rhs = ca.cse(dynamics_expression(model, _check_support(support), s, kdot, feet, par, _check_psi(psi)))
     return ca.Function(f"{model}_{support}_dynamics", [s, kdot, feet, par], [rhs],
                        ["s", "kdot", "feet", "par"], ["sdot"])
 

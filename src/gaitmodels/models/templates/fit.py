@@ -24,8 +24,9 @@ Decisions where the paper is silent (documented, SPEC_NOTES §3.3/§5):
   the per-phase ±0.02 s timing bound being the binding constraint);
 - initial guess from the data: CoM position and velocity from the Fourier fits; ℓ0 from the no-slip stance
   geometry ``x(t_LO) − x(t_TD) = √(ℓ0² − z_h,TD²) + √(ℓ0² − z_h,LO²)`` of both legs (the pelvis CoM can sit
-  above the measured leg length); θ_TD and the feet from the same geometry; k = m g / (vertical CoM range + 3 cm);
-  k̇ = 0; VPP trunk 0.05 rad;
+  above the measured leg length); θ_TD and the feet from the same geometry; k = m g / (vertical CoM range + 1 cm)
+  (≈ 15 kN/m on the real cycles; with + 3 cm, ≈ 10.5 kN/m, the camargo constant B-SLIP sat on the edge of a slow
+  basin: 90–190 instead of 14–17 iterations for any guess below ~11 kN/m); k̇ = 0; VPP trunk 0.05 rad;
 - the objective is scaled internally by ``1e4/(T L²)`` (order one); the reported objective is unscaled.
 """
 
@@ -52,6 +53,7 @@ KDOT_BOUND_KN_PER_M_S = 100.0
 THETA_BOUNDS_RAD = (np.deg2rad(5.0), np.deg2rad(45.0))
 TRUNK_BOUNDS_RAD = (np.deg2rad(-5.0), np.deg2rad(10.0))
 TRUNK_RATE_BOUND_RAD_S = np.deg2rad(100.0)
+TRUNK_GUESS_RAD = 0.05
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -272,7 +274,7 @@ class TemplateFit:
     build_time_s : solver construction time (0 when a cached solver was reused); solve_time_s : all attempts.
     objective : Σ w_j ‖y_j − y_hum‖² of the kept attempt (m²·s with absolute weighting).
     time_s, phase_index : (n,) absolute time since heel strike and phase (0..3 = DS1, SS1, DS2, SS2).
-    state : (n, n_state) model state (:data:`~.dynamics.STATE_NAMES`); com : (n, 2) CoM (x, z);
+    state : (n, n_state) model state (:data:`~.dynamics.STATE_NAMES`; k NaN for a leg in swing); com : (n, 2) CoM;
     human_com : (n, 2) human Fourier CoM at the same times.
     stiffness_kn_per_m, stiffness_rate_kn_per_m_s : (n, 2), NaN for a leg in swing.
     grf_x, grf_z, leg_length : (n, 2) model forces [N] (0 in swing) and leg lengths (NaN in swing).
@@ -428,10 +430,10 @@ def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, 
     names = STATE_NAMES[model]
     w = np.zeros(nlp.x.size)
     d = target.phase_durations_s
-    phi = 0.05
+    phi = TRUNK_GUESS_RAD
     ell0 = _rest_length_guess(target, model, options, phi if model == "vpp" else 0.0)
     z_range = float(np.ptp(target.com_fourier_z(np.linspace(0, target.cycle_time_s, 201))))
-    k0 = float(np.clip(k_scale * target.mass_kg * G / (z_range + 0.03) / KN, *K_BOUNDS_KN_PER_M))
+    k0 = float(np.clip(k_scale * target.mass_kg * G / (z_range + 0.01) / KN, *K_BOUNDS_KN_PER_M))
     fx, fz = target.com_fourier_x, target.com_fourier_z
     scheme_nodes = np.concatenate([[0.0], _radau_nodes(cfg.degree)])
     times = _node_times(d, cfg.n_elements, scheme_nodes)
@@ -441,10 +443,10 @@ def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, 
         X[names.index("xdot")], X[names.index("zdot")] = fx(t, 1), fz(t, 1)
         if model == "vpp":
             X[names.index("phi")] = phi
-        X[-2:] = k0
         if ph in (0, 2):
             X[names.index("zdot"), 0] = min(X[names.index("zdot"), 0], -0.01)
-        nlp.x.put(w, f"X{ph}", X)
+        nlp.x.put(w, f"X{ph}", X[:-2])
+        nlp.x.put(w, f"K{ph}", k0)
     p_phi = phi if model == "vpp" else 0.0
     tt = np.array([0.0, d[:2].sum(), d[0]])  # TD of A, TD of B, LO of B
     xh, zh = _hip(model, fx(tt), fz(tt), p_phi, options)
@@ -486,7 +488,10 @@ def _bounds(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> tupl
     high = {"x": x_ref.max() + 0.5, "z": 3.0, "xdot": v + 0.5, "zdot": 1.0, "phi": TRUNK_BOUNDS_RAD[1],
             "phidot": TRUNK_RATE_BOUND_RAD_S, "k_A": K_BOUNDS_KN_PER_M[1], "k_B": K_BOUNDS_KN_PER_M[1]}
     n_col = cfg.n_points + 1
+    names = names[:-2]  # the stiffness is bounded through K (element boundaries; linear in between)
     for ph in range(4):
+        nlp.x.put(lb, f"K{ph}", K_BOUNDS_KN_PER_M[0])
+        nlp.x.put(ub, f"K{ph}", K_BOUNDS_KN_PER_M[1])
         lo = np.tile(np.array([low[n] for n in names])[:, None], (1, n_col))
         hi = np.tile(np.array([high[n] for n in names])[:, None], (1, n_col))
         if ph in (0, 2):  # CoM falling at the start of double support (paper §2.4)
@@ -552,8 +557,9 @@ def fit_template(
         w, status, _, _, cost = result
         if status in CONVERGED and cost <= opts.retry_threshold:
             break
-        if attempt == opts.max_retries or (opts.stop_on_repeated_optimum and status in CONVERGED and any(
-                a[1] in CONVERGED and abs(a[4] - cost) <= 1e-6 * abs(a[4]) and a[4] <= cost for a in attempts[:-1])):
+        earlier = [a[4] for a in attempts[:-1] if a[1] in CONVERGED]
+        if attempt == opts.max_retries or (opts.stop_on_repeated_optimum and status in CONVERGED and earlier
+                                           and abs(min(earlier) - cost) <= 1e-6 * abs(min(earlier))):
             break
         w0 = w if status not in CONVERGED else _initial_guess(nlp, target, opts, k_scales[(attempt + 1) % 5])
     converged = [a for a in attempts if a[1] in CONVERGED]
@@ -587,9 +593,14 @@ def _convert_solution(fit: TemplateFit, nlp: CollocationNlp) -> np.ndarray:
     nlp.x.put(w, "rest_length", fit.rest_length_m)
     nlp.x.put(w, "theta_td", fit.touchdown_angles_rad)
     nlp.x.put(w, "feet", fit.feet_m)
+    cfg = nlp.config
     for ph in range(4):
         cols = np.concatenate([[_phase_start(fit, ph)], np.flatnonzero(fit.phase_index == ph)[-(n_col - 1):]])
-        nlp.x.put(w, f"X{ph}", fit.state[cols].T)
+        nlp.x.put(w, f"X{ph}", fit.state[cols, :-2].T)
+        k = fit.state[cols][:, [-2 + leg for leg in STANCE[ph]]].T
+        k[:, 0] = np.where(np.isfinite(k[:, 0]), k[:, 0], k[:, 1])  # a touching-down leg: NaN at the phase start
+        k = k[:, ::cfg.degree]  # at the element boundaries
+        nlp.x.put(w, f"K{ph}", k if cfg.stiffness == "varying" else np.nanmean(k, axis=1, keepdims=True))
     return w
 
 
@@ -603,7 +614,7 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
     model, names = cfg.model, STATE_NAMES[cfg.model]
     nx, n_col = len(names), cfg.n_points + 1
     w, status, _, _, cost = best
-    X = [nlp.x.get(w, f"X{ph}") for ph in range(4)]
+    X = [np.asarray(v) for v in nlp.states(w)]
     U = [nlp.x.get(w, f"U{ph}") if cfg.stiffness == "varying" else np.zeros((len(STANCE[ph]), cfg.n_elements))
          for ph in range(4)]
     durations = nlp.x.get(w, "durations").ravel()
@@ -653,7 +664,8 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
                                                            times, com)
     tol_len = 1e-6
     stance_over = np.nanmax(lengths - ell0)
-    k_all = state[:, nx - 2:]
+    k_all = k[np.isfinite(k)]  # stance legs (a swing leg carries no stiffness)
+    state[:, nx - 2:] = k
     checks = {
         "converged": status in CONVERGED,
         "no_tension": bool(stance_over <= tol_len),

@@ -12,6 +12,12 @@ Constraints (paper §2.4, SPEC_NOTES §3.3 items 7, 8, 10 and §5 where the pape
 
 - collocation of the dynamics and continuity of every state across elements and phases, except the stiffness of
   leg B at its touchdown (start of DS2), a fresh decision variable in the varying variant (§3.3 item 8);
+- the stiffness states are not collocated: with k̇ constant per element, k is linear in time inside an element, which
+  the Radau polynomial reproduces exactly, so k is written in closed form, ``k(τ_m) = k_e + h τ_m k̇_e`` from its
+  value ``k_e`` at the element start (a decision variable, continuity ``k_{e+1} = k_e + h k̇_e``), and k is bounded
+  at the element boundaries (equivalent, k being linear in between). A swing leg carries no stiffness variable; the
+  constant variant keeps k_e with ``k_{e+1} = k_e`` (one stiffness per leg). Same NLP and optimum, ~18–23% fewer
+  variables and equations, ~25% fewer IPOPT iterations on the real cycles (VPP varying 36 → 28);
 - touchdown at rest length: ``z_h = ℓ0 cos θ_TD``, ``p = x_h + ℓ0 sin θ_TD`` (θ_TD > 0 is the angle of the
   leading leg behind the vertical, in [5°, 45°] as the authors' code), for A at t = 0 and B at the start of DS2;
 - liftoff at rest length (Geyer 2006 / the authors' code: the trailing leg is back at ℓ0 at the start of SS);
@@ -27,6 +33,11 @@ code additionally ties the two legs, available through bounds in the caller).
 The human data (Fourier coefficients, cycle time, mass, the VPP presets, weighting) are NLP *parameters* and every
 data-dependent bound is a solve-time bound, so one solver serves every trial; :func:`build_solver` caches it per
 :class:`NlpConfig`.
+
+Speed (exact Hessian, SX): the gradient and Hessian of the CoM objective are written out by hand
+(:func:`_objective_derivatives`; AD of the Fourier reference at duration-dependent times re-derives every cos/sin per
+point: VPP varying Lagrangian Hessian 0.93 M → 0.73 M SX instructions, B-SLIP constant 0.47 M → 0.27 M); the
+constraints' second derivatives stay automatic.
 """
 
 from __future__ import annotations
@@ -73,6 +84,8 @@ class NlpConfig:
     mu_strategy, mu_oracle : IPOPT barrier-parameter update ("adaptive" with the "probing" oracle by default: 30–40%
         fewer iterations than IPOPT's "monotone" default on the real cycles, same optima and tolerances).
     ipopt_options : further IPOPT options as ``(("name", value), ...)`` (hashable), e.g. for experiments.
+    objective_derivatives : "explicit" (default with SX + exact Hessian: the hand-written gradient and Hessian of
+        the CoM objective, :func:`_objective_derivatives`) or "automatic" (CasADi's AD of the same objective).
     """
 
     model: str = "bslip"
@@ -88,6 +101,7 @@ class NlpConfig:
     mu_strategy: str = "adaptive"
     mu_oracle: str = "probing"
     ipopt_options: tuple[tuple[str, Any], ...] = ()
+    objective_derivatives: str = "explicit"
 
     def __post_init__(self) -> None:
         if self.model not in STATE_NAMES:
@@ -99,6 +113,9 @@ class NlpConfig:
                 f"collocation grid needs 1–200 elements and 1–9 points, got {self.n_elements} × {self.degree}")
         if self.symbolic not in ("SX", "MX") or self.hessian not in ("exact", "limited-memory"):
             raise InvalidParameterError("symbolic must be 'SX' or 'MX', hessian 'exact' or 'limited-memory'")
+        if self.objective_derivatives not in ("explicit", "automatic"):
+            raise InvalidParameterError(
+                f"objective_derivatives must be 'explicit' or 'automatic', got {self.objective_derivatives!r}")
 
     @property
     def n_points(self) -> int:
@@ -145,9 +162,11 @@ class CollocationNlp:
     """A built solver and the maps to fill and read its vectors.
 
     ``x`` blocks: ``durations`` (4,), ``rest_length`` (1,), ``theta_td`` (2,) (A at t = 0, B at DS2),
-    ``feet`` (3,) = (p_B trailing in DS1, p_A, p_B from DS2), ``X0..X3`` (n_state, N·d + 1) states per phase
-    (column 0 = phase start, then the collocation points), and for the varying variant ``U0..U3``
-    (n_stance, N) stiffness rates per element. ``g`` blocks are documented in :func:`build_solver`.
+    ``feet`` (3,) = (p_B trailing in DS1, p_A, p_B from DS2), ``X0..X3`` (n_state − 2, N·d + 1) mechanical states
+    (all but k_A, k_B) per phase (column 0 = phase start, then the collocation points); ``K0..K3`` (n_stance, N + 1)
+    the stance legs' stiffness at the element boundaries and, for the varying variant, ``U0..U3`` (n_stance, N)
+    stiffness rates per element. ``states`` maps ``w`` to the full (n_state, N·d + 1) state per phase (stiffness in
+    closed form, 0 for a swing leg). ``g`` blocks are documented in :func:`build_solver`.
     """
 
     config: NlpConfig
@@ -158,21 +177,80 @@ class CollocationNlp:
     g_sum_index: int
     build_time_s: float
     outputs: ca.Function  # (x, p) -> absolute times and human reference at the collocation points
+    states: ca.Function  # x -> full state (n_state, N·d + 1) of each phase, stiffness in closed form
 
 
-def _fourier_pair(coef_x: Any, coef_z: Any, t: Any, n: int, omega: Any) -> tuple[Any, Any]:
-    """Two series ``c0 + c1·t + Σ a_i cos(iωt) + b_i sin(iωt)`` at the same times t, sharing each cos/sin.
+def _fourier_pair(coef_x: Any, coef_z: Any, t: Any, n: int, omega: Any) -> tuple[Any, Any, Any]:
+    """Two series ``c0 + c1·t + Σ a_i cos(iωt) + b_i sin(iωt)`` (rows x, z) and their first and second time
+    derivatives at the same times t (1, m), as three (2, m) matrices sharing each cos/sin.
 
     Direct trigonometric terms rather than the angle-addition recurrence: t depends on the duration variables, and
     the symbolic Hessian through a recurrence is ~3× larger (objective Hessian 0.93 M → 0.34 M SX instructions).
     """
-    x = coef_x[0] + coef_x[1] * t
-    z = coef_z[0] + coef_z[1] * t
+    coef = (coef_x, coef_z)
+    y = [c[0] + c[1] * t for c in coef]
+    dy = [c[1] + 0 * t for c in coef]
+    d2y = [0 * t for _ in coef]
     for i in range(1, n + 1):
-        c, s = ca.cos(i * omega * t), ca.sin(i * omega * t)
-        x = x + coef_x[1 + i] * c + coef_x[1 + n + i] * s
-        z = z + coef_z[1 + i] * c + coef_z[1 + n + i] * s
-    return x, z
+        w_i = i * omega
+        c, s = ca.cos(w_i * t), ca.sin(w_i * t)
+        for r, cf in enumerate(coef):
+            a, b = cf[1 + i], cf[1 + n + i]
+            y[r] = y[r] + a * c + b * s
+            dy[r] = dy[r] + w_i * (b * c - a * s)
+            d2y[r] = d2y[r] - w_i**2 * (a * c + b * s)
+    return ca.vertcat(*y), ca.vertcat(*dy), ca.vertcat(*d2y)
+
+
+def _objective_derivatives(blocks: list[dict[str, Any]], n_w: int, dur_index: int) -> tuple[Any, Any]:
+    """Gradient and upper-triangular Hessian of ``cost = Σ_j W_j ‖p_j − Y(t_j)‖²`` (eq. 8), written out by hand.
+
+    Per phase ``ph``: ``t_j = Σ_{q<ph} T_q + T_ph s_j`` (s_j = τ_j/N), ``W_j = b_j(α T_ph/N + (1 − α)/N)``, so
+    ``∂t/∂T_q = g_q`` (1 before the phase, s_j in it) and ``∂W/∂T_ph = W1 = b_j α/N``; with ``e = p − Y``:
+    ``∇_p = 2We``, ``∂_q = W1 δ_q e·e − 2W g_q e·Y'``, ``∇²_pp = 2W I``, ``∂_q ∇_p = 2W1 δ_q e − 2W g_q Y'``,
+    ``∂_q ∂_r = −2W1(δ_q g_r + δ_r g_q) e·Y' + 2W g_q g_r (Y'·Y' − e·Y'')``. The same values as automatic
+    differentiation of the cost (tested), with ~2.5× fewer operations, since AD re-derives every cos/sin per point.
+    """
+    grad_rows: list[int] = []
+    grad_vals: list[Any] = []
+    h_rows: list[int] = []
+    h_cols: list[int] = []
+    h_vals: list[Any] = []
+    dd: dict[tuple[int, int], Any] = {}
+    for ph, blk in enumerate(blocks):
+        e, dy, d2y, weight, w1, s_rel, idx = (blk[k] for k in ("e", "dy", "d2y", "w", "w1", "s", "idx"))
+        e_dy, e_e = ca.sum1(e * dy), ca.sum1(e * e)
+        curv = ca.sum1(dy * dy) - ca.sum1(e * d2y)
+        g = [1.0] * ph + [s_rel]
+        for r in range(2):
+            grad_rows += idx[r]
+            grad_vals.append(ca.vec(2 * weight * e[r, :]))
+            h_rows += idx[r]
+            h_cols += idx[r]
+            h_vals.append(ca.vec(2 * weight + 0 * e[r, :]))
+            for q in range(ph + 1):
+                val = -2 * weight * g[q] * dy[r, :] + (2 * w1 * e[r, :] if q == ph else 0)
+                h_rows += [dur_index + q] * len(idx[r])
+                h_cols += idx[r]
+                h_vals.append(ca.vec(val))
+        for q in range(ph + 1):
+            grad_q = -2 * weight * g[q] * e_dy + (w1 * e_e if q == ph else 0)
+            grad_rows.append(dur_index + q)
+            grad_vals.append(ca.sum2(grad_q))
+            for r in range(q, ph + 1):
+                mixed = (g[r] if q == ph else 0) + (g[q] if r == ph else 0)
+                val = ca.sum2(-2 * w1 * mixed * e_dy + 2 * weight * g[q] * g[r] * curv)
+                dd[(q, r)] = dd.get((q, r), 0) + val
+    grad = ca.SX.zeros(n_w, 1)
+    values = ca.vertcat(*grad_vals)
+    for k, row in enumerate(grad_rows):  # duration entries repeat over phases: accumulate
+        grad[row] = grad[row] + values[k]
+    for (q, r), val in dd.items():
+        h_rows.append(dur_index + q)
+        h_cols.append(dur_index + r)
+        h_vals.append(val)
+    hess = ca.SX.triplet(h_rows, h_cols, ca.vertcat(*h_vals), n_w, n_w)
+    return grad, hess
 
 
 @lru_cache(maxsize=None)
@@ -188,7 +266,7 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
     sym = ca.SX if config.symbolic == "SX" else ca.MX
     model, n_el, d = config.model, config.n_elements, config.degree
     nx = state_size(model)
-    k_idx = nx - 2
+    n_mech = nx - 2  # every state but the two stiffnesses
     scheme = radau_scheme(d)
     D, b = scheme.derivative, scheme.weights
     varying = config.stiffness == "varying"
@@ -199,7 +277,9 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
     xl.add("theta_td", 2)
     xl.add("feet", 3)
     for ph in range(4):
-        xl.add(f"X{ph}", nx, n_el * d + 1)
+        xl.add(f"X{ph}", n_mech, n_el * d + 1)
+    for ph in range(4):
+        xl.add(f"K{ph}", len(STANCE[ph]), n_el + 1)
     if varying:
         for ph in range(4):
             xl.add(f"U{ph}", len(STANCE[ph]), n_el)
@@ -222,35 +302,57 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
     d_phase = ca.DM(ca.sparsify(ca.DM(d_phase)))
     tau_phase = ca.DM((np.arange(n_el)[:, None] + scheme.nodes[None, 1:]).ravel()[None, :])
     b_phase = ca.DM(np.tile(b, n_el)[None, :])
+    # closed-form stiffness at the N·d + 1 columns: k = K @ k_start + h · U @ k_ramp (column 0 = element 0 start)
+    col_elem = np.concatenate([[0], np.repeat(np.arange(n_el), d)])
+    col_tau = np.concatenate([[0.0], np.tile(scheme.nodes[1:], n_el)])
+    k_start = np.zeros((n_el + 1, n_el * d + 1))
+    k_start[col_elem, np.arange(n_el * d + 1)] = 1.0
+    k_ramp = np.zeros((n_el, n_el * d + 1))
+    k_ramp[col_elem, np.arange(n_el * d + 1)] = col_tau
+    k_start, k_ramp = ca.DM(ca.sparsify(ca.DM(k_start))), ca.DM(ca.sparsify(ca.DM(k_ramp)))
     alpha = P["absolute_weighting"]
 
     eq: list[Any] = []
     ineq: list[Any] = []
     cost = 0
     penalty = 0
-    times, ref = [], []
+    times, ref, full = [], [], []
+    obj_blocks: list[dict[str, Any]] = []
     t0 = 0
     for ph in range(4):
-        X = xl.take(w, f"X{ph}")
+        X_mech = xl.take(w, f"X{ph}")
         support = SUPPORT[ph]
         vp = P["vp_ds_m"] if support == "AB" else P["vp_ss_m"]
         par = ca.vertcat(P["mass_kg"], ell0, P["hip_offset_m"], vp, P["inertia_kg_m2"], P["g"])
         f_dyn = dynamics_function(model, support, config.psi)
         f_leg = leg_function(model, support, config.psi)
         h = durations[ph] / n_el
-        if varying:  # k̇ per element, repeated over its d points; 0 for a swing leg
+        # k in closed form from its element-start values K and the rates U (none: constant); 0 for a swing leg
+        K = xl.take(w, f"K{ph}")
+        k_stance = ca.mtimes(K, k_start)
+        if varying:
             U = xl.take(w, f"U{ph}")
-            rows = [U[STANCE[ph].index(leg), :] if leg in STANCE[ph] else ca.DM.zeros(1, n_el) for leg in (0, 1)]
-            kdot = ca.vertcat(*rows)[:, np.repeat(np.arange(n_el), d).tolist()]
+            k_stance = k_stance + h * ca.mtimes(U, k_ramp)
+            eq.append(ca.vec(K[:, 1:] - K[:, :-1] - h * U))  # k continuity over the elements
             penalty = penalty + h * ca.sumsqr(U)
         else:
-            kdot = ca.DM.zeros(2, n_el * d)
+            eq.append(ca.vec(K[:, 1:] - K[:, :-1]))
+        rows = [k_stance[STANCE[ph].index(leg), :] if leg in STANCE[ph] else ca.DM.zeros(1, n_el * d + 1)
+                for leg in (0, 1)]
+        X = ca.vertcat(X_mech, *rows)
+        full.append(X)
         points = X[:, 1:]
-        eq.append(ca.vec(ca.mtimes(X, d_phase) - h * f_dyn(points, kdot, phase_feet[ph], par)))
+        # collocation of the mechanical states only (the stiffness is exact in closed form; its rate is unused)
+        sdot = f_dyn(points, ca.DM.zeros(2, n_el * d), phase_feet[ph], par)[:n_mech, :]
+        eq.append(ca.vec(ca.mtimes(X_mech, d_phase) - h * sdot))
         t = t0 + h * tau_phase
-        y_ref = ca.vertcat(*_fourier_pair(P["fourier_x"], P["fourier_z"], t, config.n_harmonics, omega))
+        y_ref, dy_ref, d2y_ref = _fourier_pair(P["fourier_x"], P["fourier_z"], t, config.n_harmonics, omega)
         weight = b_phase * (alpha * h + (1 - alpha) / n_el)
         cost = cost + ca.sum2(weight * ca.sum1((points[:2, :] - y_ref) ** 2))
+        x_start = xl.blocks[f"X{ph}"][0]
+        obj_blocks.append({"e": points[:2, :] - y_ref, "dy": dy_ref, "d2y": d2y_ref, "w": weight,
+                           "w1": b_phase * alpha / n_el, "s": tau_phase / n_el,
+                           "idx": [[x_start + c * n_mech + r for c in range(1, n_el * d + 1)] for r in range(2)]})
         times.append(t)
         ref.append(y_ref)
         # no tension at every point of the phase, except where an equality already puts the leg at ℓ0 (the
@@ -270,14 +372,17 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
             eq.append(ca.vertcat(z_h - ell0 * ca.cos(theta[lead]), foot - x_h - ell0 * ca.sin(theta[lead])))
         else:  # trailing leg lifted off at rest length: its length at the end of the previous DS
             trail = 1 if ph == 1 else 0
-            prev = xl.take(w, f"X{ph - 1}")[:, -1]
+            prev = full[ph - 1][:, -1]
             par_ds = ca.vertcat(P["mass_kg"], ell0, P["hip_offset_m"], P["vp_ds_m"], P["inertia_kg_m2"], P["g"])
             length = leg_function(model, "AB", config.psi)(prev, phase_feet[ph - 1], par_ds)[1]
             eq.append(length[trail] - ell0)
-        if ph > 0:  # continuity from the previous phase's end
-            prev = xl.take(w, f"X{ph - 1}")[:, -1]
-            keep = [i for i in range(nx) if not (varying and ph == 2 and i == k_idx + 1)]
-            eq.append(start[keep] - prev[keep])
+        if ph > 0:  # continuity from the previous phase's end; k from the leg's previous stance phase
+            eq.append(start[:n_mech] - full[ph - 1][:n_mech, -1])
+            for leg in STANCE[ph]:
+                before = [q for q in range(ph) if leg in STANCE[q]]
+                if before and not (varying and ph == 2 and leg == 1):  # varying: k_B is fresh at its touchdown
+                    k_end = xl.take(w, f"K{before[-1]}")[STANCE[before[-1]].index(leg), -1]
+                    eq.append(K[STANCE[ph].index(leg), 0] - k_end)
         t0 = t0 + durations[ph]
 
     g_eq = ca.vertcat(*eq)
@@ -299,11 +404,24 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
         "ipopt.hessian_approximation": config.hessian,
         "ipopt.mu_strategy": config.mu_strategy,
         "ipopt.mu_oracle": config.mu_oracle,
+        # no forced iterative-refinement step: MUMPS' first solve already meets IPOPT's residual test
+        # (residual_ratio_max, unchanged), so this only skips a redundant back-solve (~4% faster, identical iterates)
+        "ipopt.min_refinement_steps": 0,
     }
     opts.update({f"ipopt.{name}": value for name, value in config.ipopt_options})
+    explicit = config.symbolic == "SX" and config.hessian == "exact" and config.objective_derivatives == "explicit"
+    if explicit:  # hand-written objective derivatives (module docstring), automatic ones for the constraints
+        grad_cost, hess_cost = _objective_derivatives(obj_blocks, xl.size, xl.blocks["durations"][0])
+        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
+        rest = P["kdot_penalty"] * penalty if varying else ca.SX(0)
+        grad_f = P["objective_scale"] * grad_cost + ca.gradient(rest, w)
+        hess = ca.triu(ca.hessian(lam_f * rest + ca.dot(lam_g, g), w)[0]) + lam_f * P["objective_scale"] * hess_cost
+        opts["grad_f"] = ca.Function("grad_f", [w, p], [objective, grad_f])
+        opts["hess_lag"] = ca.Function("hess_lag", [w, p, lam_f, lam_g], [hess])
     solver = ca.nlpsol(f"fit_{model}_{config.stiffness}", "ipopt", {"x": w, "p": p, "f": objective, "g": g}, opts)
     outputs = ca.Function("fit_outputs", [w, p], [ca.horzcat(*times), ca.horzcat(*ref), cost])
+    states = ca.Function("fit_states", [w], full)
     return CollocationNlp(
         config=config, solver=solver, x=xl, p=pl, g_bounds=(lbg, ubg), g_sum_index=n_eq,
-        build_time_s=time.perf_counter() - t_start, outputs=outputs,
+        build_time_s=time.perf_counter() - t_start, outputs=outputs, states=states,
     )

@@ -171,7 +171,8 @@ def find_periodic_gait(
         unknowns = list(solution.x)
     z, zdot, energy = unknowns
     final = residual(z, zdot, energy)
-    if not solution.success or np.max(np.abs(final[: 2 if speed_m_per_s is None else 3])) > 1e-8:
+    # judge the fixed point by its residual: hybr may report "not making good progress" at a 1e-15 residual
+    if np.max(np.abs(final[: 2 if speed_m_per_s is None else 3])) > 1e-8:
         raise FitFailedError(
             f"no periodic B-SLIP walking gait found for k = {k_kn} kN/m, θ_TD = {np.rad2deg(theta):.2f}° from "
             f"vertical, {'E = %.1f J' % energy0 if speed_m_per_s is None else 'v = %.3f m/s' % speed_m_per_s} "
