@@ -157,19 +157,32 @@ def _assign_foot(plate: ForcePlate, td: float, lo: float, kinematic: list[Footfa
     return best
 
 
+def _kinematic_or_none(markers: Markers | None) -> list[Footfall]:
+    """Marker-based footfalls where the markers allow them, else an empty list."""
+    if markers is None:
+        return []
+    try:
+        return kinematic_footfalls(markers)
+    except (MissingDataError, InsufficientDataError):
+        return []
+
+
 def detect_footfalls(
-    trial: Trial, body_weight_n: float, options: EventOptions | None = None
+    trial: Trial,
+    body_weight_n: float,
+    options: EventOptions | None = None,
+    *,
+    kinematic: list[Footfall] | None = None,
 ) -> tuple[list[Footfall], FootForces, dict[str, Stances], list[str]]:
-    """Stances on every plate, assigned to feet, and the per-foot force assembled across plates."""
+    """Stances on every plate, assigned to feet, and the per-foot force assembled across plates.
+
+    ``kinematic``: marker-based footfalls used to tell the feet apart (computed from ``trial.markers`` if None).
+    """
     notes: list[str] = []
     found: list[tuple[int, float, float, str | None, np.ndarray]] = []
     stances: dict[str, Stances] = {}
-    kinematic: list[Footfall] = []
-    if trial.markers is not None and any(p.foot is None for p in trial.plates):
-        try:
-            kinematic = kinematic_footfalls(trial.markers)
-        except (MissingDataError, InsufficientDataError):
-            kinematic = []
+    if kinematic is None:
+        kinematic = _kinematic_or_none(trial.markers)
     for i, plate in enumerate(trial.plates):
         label = f"{trial.source.name}: {plate.name}"
         try:
@@ -210,7 +223,7 @@ def detect_footfalls(
     force = {f: np.zeros((len(time), 3)) for f in FEET}
     cop = {f: np.full((len(time), 3), np.nan) for f in FEET}
     footfalls = []
-    for i, td, lo, foot, _ in sorted(found, key=lambda f: f[1] if np.isfinite(f[1]) else f[2] - 10.0):
+    for i, td, lo, foot, _ in sorted(found, key=lambda f: _event_key(f[1], f[2])):
         plate = trial.plates[i]
         if len(plate.time) != len(time) or not np.allclose(plate.time, time):
             raise InsufficientDataError(f"{trial.source}: force plates on different time bases are not supported")
@@ -273,18 +286,19 @@ def kinematic_footfalls(markers: Markers) -> list[Footfall]:
     return sorted(out, key=_footfall_key)
 
 
+def _event_key(touchdown_s: float, liftoff_s: float) -> float:
+    """Sort key of a stance: its touchdown, or (under way at the record start) well before its liftoff."""
+    return touchdown_s if np.isfinite(touchdown_s) else liftoff_s - 10.0
+
+
 def _footfall_key(f: Footfall) -> float:
-    return f.touchdown_s if np.isfinite(f.touchdown_s) else f.liftoff_s - 10.0
+    return _event_key(f.touchdown_s, f.liftoff_s)
 
 
 def _add_off_plate_footfalls(
-    markers: Markers, footfalls: list[Footfall], forces: FootForces, notes: list[str]
+    kin: list[Footfall], footfalls: list[Footfall], forces: FootForces, notes: list[str]
 ) -> list[Footfall]:
     """Add kinematic footfalls for stances that no plate saw (overground trials); mark their force incomplete."""
-    try:
-        kin = kinematic_footfalls(markers)
-    except (MissingDataError, InsufficientDataError):
-        return footfalls
     added = []
     for k in kin:
         a = k.touchdown_s if np.isfinite(k.touchdown_s) else -np.inf
@@ -421,10 +435,10 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None) -> Gai
                 f"{trial.source}: body mass is needed (1% body-weight contact threshold) but is unknown; pass "
                 f"--mass KG or a subjects table (--subjects CSV).{hint}"
             )
-        footfalls, foot_forces, stances, more = detect_footfalls(trial, bw, opt.events)
+        kin = _kinematic_or_none(trial.markers)
+        footfalls, foot_forces, stances, more = detect_footfalls(trial, bw, opt.events, kinematic=kin)
         notes += more
-        if trial.markers is not None:
-            footfalls = _add_off_plate_footfalls(trial.markers, footfalls, foot_forces, notes)
+        footfalls = _add_off_plate_footfalls(kin, footfalls, foot_forces, notes)
     elif trial.markers is not None:
         footfalls = kinematic_footfalls(trial.markers)
         notes.append("no force plates: events from heel (touchdown) and toe (liftoff) markers")
