@@ -16,7 +16,9 @@ def _pelvis(trial):
     m = trial.markers
     names = [n for c in ("RASI", "LASI", "RPSI", "LPSI", "SACR") if (n := find_marker(m, c))]
     assert names, m.names
-    return np.nanmean(np.stack([m.positions[n] for n in names]), axis=0)
+    xyz = np.stack([m.positions[n] for n in names])
+    n = np.isfinite(xyz).sum(axis=0)  # frames where every pelvis marker is missing stay NaN (c3d_gait)
+    return np.where(n > 0, np.nansum(xyz, axis=0) / np.maximum(n, 1), np.nan)
 
 
 def _x_progress(p):

@@ -108,7 +108,8 @@ def test_vgrf_offset_and_options():
     masked = universal_vgrf(M, s, negative="stance_mask") / bw
     assert masked.mean() == pytest.approx(0.4800, abs=1e-4)
     on = s[masked > 0]
-    assert on[on > 0.5].min() == pytest.approx(0.5675, abs=2e-4) and on[on < 0.5].max() == pytest.approx(0.1693, abs=2e-4)
+    assert (on[on > 0.5].min() == pytest.approx(0.5675, abs=2e-4)
+            and on[on < 0.5].max() == pytest.approx(0.1693, abs=2e-4))
     # vgrf_phase_offset advances the VGRF: F_used(t/T) = F_table(t/T + offset)
     np.testing.assert_allclose(universal_vgrf(M, s, phase_offset=0.25), np.roll(universal_vgrf(M, s), -5000))
 

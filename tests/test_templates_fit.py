@@ -104,6 +104,20 @@ def test_hand_written_objective_derivatives_equal_automatic(synthetic, model, st
     assert grad[0] == pytest.approx(grad[1], rel=1e-9, abs=1e-12)
 
 
+def test_same_input_same_numbers_whatever_ran_before(synthetic):
+    # the cached solver keeps no state between fits: refitting after other fits gives bit-identical results
+    _, target, constant, varying = synthetic
+    shifted = replace(target, leg_length_m=target.leg_length_m * 1.02)
+    fit_template(shifted, "bslip", "constant")
+    again = fit_template(target, "bslip", "constant")
+    assert again.build_time_s == 0.0  # the solver was reused
+    assert again.objective == constant.objective and again.iterations == constant.iterations
+    np.testing.assert_array_equal(again.com, constant.com)
+    np.testing.assert_array_equal(again.stiffness_kn_per_m, constant.stiffness_kn_per_m)
+    # the warm-started varying fit depends only on its (deterministic) seed
+    np.testing.assert_array_equal(fit_template(target, "bslip", "varying", initial=constant).com, varying.com)
+
+
 def test_failed_check_is_not_success(synthetic):
     _, target, _, _ = synthetic
     strict = fit_template(target, "bslip", "constant", FitOptions(resim_tolerance_m=0.0, max_retries=0))

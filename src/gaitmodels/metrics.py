@@ -21,7 +21,9 @@ def com_error(model_xz: npt.ArrayLike, human_xz: npt.ArrayLike, leg_length_m: fl
     """ε_C: CoM RMSE (Euclidean per point) divided by the leg length; inputs (n, 2) arrays of (x, z) [m]."""
     model, human = np.asarray(model_xz, float), np.asarray(human_xz, float)
     if model.shape != human.shape or model.ndim != 2 or model.shape[1] != 2 or len(model) == 0:
-        raise InvalidParameterError(f"ε_C needs two (n, 2) CoM arrays of equal shape, got {model.shape}, {human.shape}")
+        raise InvalidParameterError(
+            f"ε_C needs two (n, 2) CoM arrays of equal shape, got {model.shape}, {human.shape}"
+        )
     if not leg_length_m > 0:
         raise InvalidParameterError(f"ε_C needs a positive leg length, got {leg_length_m!r}")
     return float(np.sqrt(np.mean(np.sum((model - human) ** 2, axis=1))) / leg_length_m)

@@ -13,7 +13,10 @@ from gaitmodels.errors import GaitModelsError
 
 app = typer.Typer(
     name="gaitmodels",
-    help="Template-model insight from real walking recordings (readers, gait cycles, B-SLIP/VPP, stiffness, roll factor).",
+    help=(
+        "Template-model insight from real walking recordings (readers, gait cycles, B-SLIP/VPP, stiffness, "
+        "roll factor)."
+    ),
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,

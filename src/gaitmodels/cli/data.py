@@ -24,7 +24,10 @@ def _print_summary(s: FetchSummary) -> None:
     for f in s.files:
         line = f"  {f.name}: {f.size:,} bytes, {f.status}, {'MD5 ok' if f.md5_verified else 'size ok (no MD5 given)'}"
         if f.extracted is not None:
-            line += f"; {f.extracted.n_members} member(s) in {f.extracted.directory} ({f.extracted.n_written} written)"
+            line += (
+                f"; {f.extracted.n_members} member(s) in {f.extracted.directory} "
+                f"({f.extracted.n_written} written)"
+            )
         console.print(line, highlight=False, soft_wrap=True)
     info = ", ".join(str(p) for p in s.subject_info) or "not found (fetch it, e.g. --only 'WBDSinfo*')"
     console.print(f"Subject information: {info}", highlight=False, soft_wrap=True)
@@ -47,7 +50,9 @@ def fetch_command(
     api: Annotated[
         str | None, typer.Option("--api", help=f"figshare API base URL (default ${API_ENV_VAR} or the public API).")
     ] = None,
-    timeout: Annotated[float, typer.Option("--timeout", help="Network timeout per connect/read, s.")] = DEFAULT_TIMEOUT_S,
+    timeout: Annotated[
+        float, typer.Option("--timeout", help="Network timeout per connect/read, s.")
+    ] = DEFAULT_TIMEOUT_S,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON document.")] = False,
 ) -> None:
     """Download a data set from figshare with progress, resume, size/MD5 checks and safe extraction."""

@@ -161,4 +161,6 @@ def register(app: typer.Typer) -> None:
         from rich.markdown import Markdown
 
         console.print(Markdown((out / "REPORT.md").read_text(encoding="utf-8")))
-        console.print(f"[bold]wrote[/bold] {out}/ (summary.json, REPORT.md, data/, cycles/, stiffness/, fits/, study/)")
+        console.print(
+            f"[bold]wrote[/bold] {out}/ (summary.json, REPORT.md, data/, cycles/, stiffness/, fits/, study/)"
+        )

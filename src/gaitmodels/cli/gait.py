@@ -23,11 +23,14 @@ class ComChoice(str, Enum):
 
 
 # Options shared by every command that reads a recording.
-ForcesOpt = Annotated[Optional[Path], typer.Option("--forces", help="Forces file of a pair (default: found by name).")]
+ForcesOpt = Annotated[
+    Optional[Path], typer.Option("--forces", help="Forces file of a pair (default: found by name).")
+]
 MassOpt = Annotated[Optional[float], typer.Option("--mass", help="Body mass in kg (overrides the file/table).")]
 LegOpt = Annotated[Optional[float], typer.Option("--leg-length", help="Leg length in m (overrides the file/table).")]
 SubjectsOpt = Annotated[
-    Optional[Path], typer.Option("--subjects", help="Subjects table CSV (WBDS layout: subject, mass_kg, leg_m, T01..).")
+    Optional[Path],
+    typer.Option("--subjects", help="Subjects table CSV (WBDS layout: subject, mass_kg, leg_m, T01..)."),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout instead of tables.")]
 VerticalOpt = Annotated[
@@ -37,7 +40,8 @@ UnitsOpt = Annotated[
     Optional[str], typer.Option("--units", help="Marker length unit mm/cm/m when the header lacks or misstates it.")
 ]
 ForwardOpt = Annotated[
-    Optional[str], typer.Option("--forward", help="Source axis of the walking direction, e.g. -z (default: detected).")
+    Optional[str],
+    typer.Option("--forward", help="Source axis of the walking direction, e.g. -z (default: detected)."),
 ]
 
 
@@ -168,9 +172,13 @@ def register(app: typer.Typer) -> None:
         mass: MassOpt = None,
         leg_length: LegOpt = None,
         subjects: SubjectsOpt = None,
-        window: Annotated[Optional[int], typer.Option("--window", help="Steady window index (default: longest).")] = None,
+        window: Annotated[
+            Optional[int], typer.Option("--window", help="Steady window index (default: longest).")
+        ] = None,
         com: Annotated[ComChoice, typer.Option("--com", help="CoM method.")] = ComChoice.auto,
-        belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s.")] = None,
+        belt_speed: Annotated[
+            Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s.")
+        ] = None,
         min_cycles: Annotated[int, typer.Option("--min-cycles", help="Fewest cycles of a steady window.")] = 12,
         require: Annotated[int, typer.Option("--require", help="Fewest cycles the average must hold.")] = 1,
         out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet and PNG here.")] = None,
@@ -208,7 +216,8 @@ def register(app: typer.Typer) -> None:
         t.add_row("cycle duration", f"{avg.duration_s:.3f} ± {avg.duration_sd_s:.3f} s")
         t.add_row("phases DS1/SS1/DS2/SS2", " / ".join(f"{d:.3f}" for d in avg.phase_durations_s) + " s")
         t.add_row("duty factor", f"{avg.duty_factor:.3f}")
-        t.add_row("speed", f"{avg.speed_m_s:.3f} m/s" + (f" (belt, {avg.belt_speed.source})" if avg.belt_speed else ""))
+        t.add_row("speed",
+                  f"{avg.speed_m_s:.3f} m/s" + (f" (belt, {avg.belt_speed.source})" if avg.belt_speed else ""))
         t.add_row("CoM vertical range", f"{summary['com_vertical_range_m'] * 100:.2f} cm ({avg.com_method})")
         for n in avg.notes:
             t.add_row("note", n)

@@ -91,10 +91,6 @@ def model_report(
 
 def _print_report(rep: dict[str, Any]) -> None:
     p, par = rep["predicted"], rep["parameters"]
-
-    def fmt(v: float, spec: str) -> str:
-        return "—" if v != v else format(v, spec)  # NaN → dash
-
     console.print(
         f"[bold]Roll factor[/bold] ρ = {rep['roll_factor']:.4f}  (S_l/f = {rep['step_to_foot_ratio']:.3f}, "
         f"style: {rep['style'].replace('_', ' ')}; "
@@ -102,10 +98,10 @@ def _print_report(rep: dict[str, Any]) -> None:
         f"Model (Xiang et al. 2023, {par['dynamics']} dynamics, ξ = {par['double_support_fraction']:g} per "
         f"double support, f = {par['foot_length_m']:g} m, L = {par['leg_length_m']:g} m):\n"
         f"  step length      {p['step_length_m']:.4f} m\n"
-        f"  cadence          {fmt(p['cadence_steps_per_min'], '.2f')} steps/min\n"
-        f"  speed            {fmt(p['speed_m_s'], '.4f')} m/s ({fmt(p['speed_km_h'], '.3f')} km/h)\n"
+        f"  cadence          {_fmt(p['cadence_steps_per_min'], '.2f')} steps/min\n"
+        f"  speed            {_fmt(p['speed_m_s'], '.4f')} m/s ({_fmt(p['speed_km_h'], '.3f')} km/h)\n"
         f"  CoM excursion    {100 * p['com_excursion_m']:.3f} cm (eq. 12), "
-        f"{fmt(100 * p['com_excursion_exact_arc_m'], '.3f')} cm (exact arc)",
+        f"{_fmt(100 * p['com_excursion_exact_arc_m'], '.3f')} cm (exact arc)",
         highlight=False,
     )
     for note in rep["notes"]:
@@ -113,7 +109,7 @@ def _print_report(rep: dict[str, Any]) -> None:
 
 
 def _fmt(v: float | None, spec: str) -> str:
-    return "—" if v is None or v != v else format(v, spec)  # None/NaN → dash
+    return "—" if v is None or np.isnan(v) else format(v, spec)  # None/NaN → dash
 
 
 def _print_recording(a: RecordingAnalysis, outputs: list[Path]) -> None:

@@ -276,7 +276,8 @@ def register(app: typer.Typer) -> None:
         leg_length: LegOpt = None,
         subjects: SubjectsOpt = None,
         cadence: Annotated[
-            Optional[float], typer.Option("--cadence", help="Cadence in steps/min (40–200), universal mode; ÷120 = f.")
+            Optional[float],
+            typer.Option("--cadence", help="Cadence in steps/min (40–200), universal mode; ÷120 = f."),
         ] = None,
         sex: Annotated[
             Optional[str], typer.Option("--sex", help="male or female (de Leva; default the subject's, else male).")

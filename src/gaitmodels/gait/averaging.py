@@ -37,7 +37,8 @@ class MeanSd:
 
 @dataclass(frozen=True)
 class BeltSpeed:
-    """Treadmill belt speed [m/s] and where it came from: ``"given"``, ``"foot markers"`` or ``"centre of pressure"``."""
+    """Treadmill belt speed [m/s] and where it came from: ``"given"``, ``"foot markers"`` or
+    ``"centre of pressure"``."""
 
     value_m_s: float
     source: str
@@ -190,8 +191,8 @@ def estimate_belt_speed(trial: Trial, events: GaitEvents, cycles: list[GaitCycle
         v = [com_mod.belt_speed_from_cop(ff.time, ff.cop[f][:, 0], ss[f]) for f in ss]
         return BeltSpeed(float(np.mean(v)), "centre of pressure")
     raise MissingDataError(
-        f"{trial.source}: treadmill belt speed is not recorded and cannot be estimated (no heel markers, no centre of "
-        "pressure); pass --belt-speed M_PER_S"
+        f"{trial.source}: treadmill belt speed is not recorded and cannot be estimated (no heel markers, no centre "
+        "of pressure); pass --belt-speed M_PER_S"
     )
 
 
@@ -262,7 +263,8 @@ def average_cycle(
         treadmill = pelvis is None or np.ptp(pelvis.position[np.isfinite(pelvis.position[:, 0]), 0]) < 0.3 * (
             win.end_s - win.start_s
         )
-        notes.append(f"treadmill/overground not stated by the source: taken as {'treadmill' if treadmill else 'overground'}")
+        notes.append("treadmill/overground not stated by the source: taken as "
+                     f"{'treadmill' if treadmill else 'overground'}")
     belt = None
     if treadmill:
         given = belt_speed_m_s if belt_speed_m_s is not None else trial.belt_speed_m_s

@@ -54,7 +54,9 @@ class PelvisCentroid:
     method: str
 
 
-def fill_gaps(time: np.ndarray, xyz: np.ndarray, max_gap_s: float, *, label: str = "marker") -> tuple[np.ndarray, int]:
+def fill_gaps(
+    time: np.ndarray, xyz: np.ndarray, max_gap_s: float, *, label: str = "marker"
+) -> tuple[np.ndarray, int]:
     """Bridge interior NaN gaps of at most ``max_gap_s`` with a cubic spline; refuse longer ones.
 
     Leading and trailing gaps stay NaN (nothing to interpolate between).

@@ -2,8 +2,8 @@
 
 * **Footfalls.** Every plate or belt is searched for stances (:func:`gaitmodels.gait.events.detect_stances`). A
   stance is given to a foot by, in this order: the foot the source states for the plate (per-foot files); the
-  foot of the marker-based footfall (heel strike, toe-off) that matches it in time; the lateral position of the centre of
-  pressure (left of the walking line = left foot). Feet are called ``"right"``/``"left"``.
+  foot of the marker-based footfall (heel strike, toe-off) that matches it in time; the lateral position of the
+  centre of pressure (left of the walking line = left foot). Feet are called ``"right"``/``"left"``.
 * **Per-foot force.** The sum, over the plates, of each plate's force (minus its unloaded baseline) inside that
   foot's stances; zero outside them. So a foot's force is assembled across several overground plates.
 * **Kinematic fallback.** With no plates, touchdowns come from heel markers (lowest point after swing) and liftoffs
@@ -203,8 +203,8 @@ def detect_footfalls(
         )
     if not any(np.isfinite(td) and np.isfinite(lo) for _, td, lo, _, _ in found):
         raise InsufficientDataError(
-            f"{trial.source}: no complete gait cycle — the vertical force never goes from unloaded to loaded and back "
-            f"on any plate (standing, or no walking in this signal?)"
+            f"{trial.source}: no complete gait cycle — the vertical force never goes from unloaded to loaded and "
+            f"back on any plate (standing, or no walking in this signal?)"
         )
     # Unassigned stances: left of the walking line (larger y) is the left foot.
     lateral = np.array([f[4][1] for f in found])
@@ -347,8 +347,8 @@ def steady_windows(cycles: list[GaitCycle], *, rel_tol: float = 0.05, min_cycles
 
     A cycle joins the current window when its duration is within ``rel_tol`` of the window's median stride time
     and it starts where the previous one ended (no missing cycle between); a single cycle outside the tolerance
-    between two inside it stays in the window (stride-time scatter of slow walking). Edge cycles more than three robust SDs
-    from the window median are then trimmed as part of the speed transition.
+    between two inside it stays in the window (stride-time scatter of slow walking). Edge cycles more than three
+    robust SDs from the window median are then trimmed as part of the speed transition.
     """
     windows: list[SteadyWindow] = []
     run: list[int] = []

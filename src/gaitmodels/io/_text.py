@@ -117,7 +117,9 @@ def time_and_rate(time: np.ndarray, *, path: Path, column: str) -> tuple[np.ndar
     """Validate a time vector (finite, strictly increasing) and return it with its mean sample rate [Hz]."""
     time = np.asarray(time, dtype=float)
     if time.size < 2:
-        raise DataFormatError(f"{path}: only {time.size} sample(s) in {column}; the recording is too short or cut off")
+        raise DataFormatError(
+            f"{path}: only {time.size} sample(s) in {column}; the recording is too short or cut off"
+        )
     if not np.all(np.isfinite(time)) or not np.all(np.diff(time) > 0):
         raise DataFormatError(
             f"{path}: column {column} is not a finite, strictly increasing time; check that it is the time column "

@@ -2,7 +2,8 @@
 
 Markers are in the file's ``POINT:UNITS`` (converted to m) and lab axes (Z is usually vertical); samples with a
 negative residual (ezc3d gives NaN) or exactly (0, 0, 0) are missing → NaN, never zero. Duplicate labels (e.g.
-``RKNE`` twice in c3d.org's ``Gait.c3d``, the second being the medial knee) are renamed to their ``POINT:DESCRIPTIONS``
+``RKNE`` twice in c3d.org's ``Gait.c3d``, the second being the medial knee)
+are renamed to their ``POINT:DESCRIPTIONS``
 entry when that is unique, else ``<label>_2``; the rename is noted. Force platforms: force [N], centre of pressure
 and the moment ``Tz`` (free moment vector) as ezc3d computes them in the lab frame, in the file's units.
 
@@ -203,7 +204,8 @@ def _unique(labels: list[str], desc: list[str]) -> tuple[list[str], list[str]]:
         name = lab or f"point_{i + 1}"
         if name in out:
             d = desc[i]
-            new = d if d and d not in out and desc.count(d) == 1 and d not in labels else f"{name}_{out.count(name) + 1}"
+            new = (d if d and d not in out and desc.count(d) == 1 and d not in labels
+                   else f"{name}_{out.count(name) + 1}")
             while new in out:
                 new += "_"
             renamed.append(f"{name} → {new}")

@@ -95,7 +95,8 @@ class RemoteFile:
     size: int
     url: str
     md5: str | None
-    """``computed_md5``, else ``supplied_md5``; ``None`` when figshare gives neither (then only the size is checked)."""
+    """``computed_md5``, else ``supplied_md5``; ``None`` when figshare gives neither
+    (then only the size is checked)."""
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,8 @@ class ExtractResult:
 
 @dataclass(frozen=True)
 class FileResult:
-    """Outcome for one downloaded file: ``status`` is ``downloaded``, ``resumed`` or ``skipped`` (already verified)."""
+    """Outcome for one downloaded file: ``status`` is ``downloaded``, ``resumed`` or ``skipped``
+    (already verified)."""
 
     name: str
     path: Path
@@ -199,8 +201,8 @@ def list_files(article_id: int, api: str | None = None, timeout_s: float = DEFAU
         for entry in entries:
             if entry.get("is_link_only"):
                 raise DownloadError(
-                    f"{url}: file {entry.get('name')!r} is only a link to another site ({entry.get('download_url')}); "
-                    "download it by hand or leave it out with --only."
+                    f"{url}: file {entry.get('name')!r} is only a link to another site "
+                    f"({entry.get('download_url')}); download it by hand or leave it out with --only."
                 )
             md5 = entry.get("computed_md5") or entry.get("supplied_md5") or None
             files.append(

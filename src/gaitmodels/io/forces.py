@@ -80,7 +80,8 @@ def read_forces(path: str | Path, *, units: str | None = None) -> RawRecording:
         if not all(q in c for q in ("FX", "FY", "FZ")):
             raise DataFormatError(f"{path}: plate {k} lacks one of FX{k} FY{k} FZ{k}")
         force = data[:, [c["FX"], c["FY"], c["FZ"]]]
-        cop = (data[:, [c["X"], c["Y"], c["Z"]]] * scale) if all(q in c for q in "XYZ") else np.full_like(force, np.nan)
+        cop = ((data[:, [c["X"], c["Y"], c["Z"]]] * scale) if all(q in c for q in "XYZ")
+               else np.full_like(force, np.nan))
         moment = None
         if "MZ" in c:  # free moment about the vertical (Y in the BMC lab) [N·mm → N·m]
             moment = np.zeros_like(force)

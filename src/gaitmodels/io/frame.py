@@ -268,7 +268,9 @@ def _grf_direction(
 def _describe(R: np.ndarray) -> str:
     """``x = +X, y = -Z, z = +Y`` for a signed permutation ``R`` (lab = R @ source)."""
     idx = np.argmax(np.abs(R), axis=1)
-    return ", ".join(f"{lab} = {'+' if R[i, idx[i]] > 0 else '-'}{_NAMES[idx[i]].upper()}" for i, lab in enumerate("xyz"))
+    return ", ".join(
+        f"{lab} = {'+' if R[i, idx[i]] > 0 else '-'}{_NAMES[idx[i]].upper()}" for i, lab in enumerate("xyz")
+    )
 
 
 def _right_markers_on_left(pos: Mapping[str, np.ndarray], aliases: Mapping[str, Iterable[str]] | None) -> bool:
@@ -276,9 +278,9 @@ def _right_markers_on_left(pos: Mapping[str, np.ndarray], aliases: Mapping[str, 
     left-side partners in most frames: a left-handed source frame (or a mirrored export)."""
     votes = []
     for pair in ("ASI", "PSI", "HEE", "KNE", "ANK", "GTR"):
-        r, l = find_marker(pos, "R" + pair, aliases), find_marker(pos, "L" + pair, aliases)
-        if r and l:
-            d = _nanmedian(pos[r][:, 1] - pos[l][:, 1])
+        right, left = find_marker(pos, "R" + pair, aliases), find_marker(pos, "L" + pair, aliases)
+        if right and left:
+            d = _nanmedian(pos[right][:, 1] - pos[left][:, 1])
             if np.isfinite(d) and abs(d) > 0.02:
                 votes.append(d > 0)
     return bool(votes) and sum(votes) > len(votes) / 2

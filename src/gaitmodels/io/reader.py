@@ -33,7 +33,13 @@ from gaitmodels.io.frame import to_lab
 from gaitmodels.io.mot import read_mot
 from gaitmodels.io.trc import read_trc
 from gaitmodels.io.vgrf_csv import read_vgrf_csv
-from gaitmodels.io.wbds import WBDS_NAME, read_subjects_speeds, read_subjects_table, read_wbds_forces, read_wbds_markers
+from gaitmodels.io.wbds import (
+    WBDS_NAME,
+    read_subjects_speeds,
+    read_subjects_table,
+    read_wbds_forces,
+    read_wbds_markers,
+)
 from gaitmodels.trial import Subject, Trial
 
 __all__ = ["read_trial", "detect_format", "partner_file", "FORMATS"]
@@ -145,7 +151,8 @@ def _subject_from_table(
     if key is None:
         raise MissingDataError(
             f"subjects table {table_path or '(mapping)'} has no row for trial {name!r} (keys: "
-            f"{', '.join(list(subjects)[:10])}{' ...' if len(subjects) > 10 else ''}); add the subject or pass subject="
+            f"{', '.join(list(subjects)[:10])}{' ...' if len(subjects) > 10 else ''}); "
+            "add the subject or pass subject="
         )
     return subjects[key], speeds.get(key, {}), table_path
 
@@ -202,7 +209,7 @@ def read_trial(
     else:
         marker_units, cop_units = units, None
     fmt = detect_format(path)
-    reader, kind, default_vertical = FORMATS[fmt]
+    _, kind, default_vertical = FORMATS[fmt]
     notes: dict[str, str] = {"format": fmt}
     marker_path = force_path = None
     if kind == "both":

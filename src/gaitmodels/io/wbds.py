@@ -62,7 +62,9 @@ def _mode_note(path: Path) -> tuple[bool | None, dict[str, str]]:
     if not m:
         return None, {}
     treadmill = m["mode"].upper() == "T"
-    return treadmill, {"treadmill": f"{'treadmill (walkT)' if treadmill else 'overground (walkO)'} from the file name"}
+    return treadmill, {
+        "treadmill": f"{'treadmill (walkT)' if treadmill else 'overground (walkO)'} from the file name"
+    }
 
 
 def _table(path: Path, first: str, what: str) -> pd.DataFrame:
@@ -95,7 +97,9 @@ def read_wbds_markers(path: str | Path, *, units: str | None = None) -> RawRecor
         raise DataFormatError(f"{path}: the Time column is not a strictly increasing time in s (need ≥ 2 rows)")
     positions = {n: df[[a["X"], a["Y"], a["Z"]]].to_numpy() * scale for n, a in names.items()}
     treadmill, notes = _mode_note(path)
-    notes["marker_units"] = f"{units or 'mm'} ({'units= argument' if units else 'WBDS convention'}); {MARKER_RATE_HZ:g} Hz"
+    notes["marker_units"] = (
+        f"{units or 'mm'} ({'units= argument' if units else 'WBDS convention'}); {MARKER_RATE_HZ:g} Hz"
+    )
     raw = RawMarkers(time, positions, MARKER_RATE_HZ, units or "mm")
     return RawRecording(markers=raw, notes=notes, treadmill=treadmill)
 
@@ -113,7 +117,9 @@ def read_wbds_forces(path: str | Path, *, units: str | None = None) -> RawRecord
     for col in df.columns[1:]:
         m = _GRF.match(col)
         if not m:
-            raise DataFormatError(f"{path}: unexpected column {col!r}; WBDS grf columns are Fx1 Fy1 Fz1 COPx1 ... Ty1")
+            raise DataFormatError(
+                f"{path}: unexpected column {col!r}; WBDS grf columns are Fx1 Fy1 Fz1 COPx1 ... Ty1"
+            )
         cols.setdefault(int(m[2]), {})[m[1].lower()] = col
     plates = []
     for k in sorted(cols):
@@ -131,7 +137,9 @@ def read_wbds_forces(path: str | Path, *, units: str | None = None) -> RawRecord
             moment[:, 1] = df[c["ty"]].to_numpy() * scale
         plates.append(RawPlate(f"plate {k}", time, force, cop, FORCE_RATE_HZ, moment))
     treadmill, notes = _mode_note(path)
-    notes["force_units"] = f"N; COP {units or 'mm'}; Ty N·{units or 'mm'}; Time = sample index at {FORCE_RATE_HZ:g} Hz"
+    notes["force_units"] = (
+        f"N; COP {units or 'mm'}; Ty N·{units or 'mm'}; Time = sample index at {FORCE_RATE_HZ:g} Hz"
+    )
     return RawRecording(plates=tuple(plates), notes=notes, treadmill=treadmill)
 
 

@@ -168,7 +168,8 @@ def cycle_grid(n_points: int) -> np.ndarray:
 
 
 def contralateral(series: FourierSeries) -> FourierSeries:
-    """The contralateral limb, y(t − T/2): harmonic n multiplied by (−1)ⁿ (eqs. 9 and 11 corrected, SPEC_NOTES §1.1)."""
+    """The contralateral limb, y(t − T/2): harmonic n multiplied by (−1)ⁿ
+    (eqs. 9 and 11 corrected, SPEC_NOTES §1.1)."""
     sign = (-1.0) ** np.arange(1, series.n_harmonics + 1)
     return replace(series, a=series.a * sign, b=series.b * sign)
 
@@ -348,7 +349,8 @@ def paper_eq4_literal(
     """The printed quadratic of eq. 4, A x² + B x + C = 0, for reproduction only (SPEC_NOTES §1.1, §1.4.2).
 
     Coefficients transcribed as printed (left, right tuples); with ``printed_typo=True`` the 6th term of C keeps
-    the printed ``k_lk x_lt x_rt²`` (should be ``k_rk``). With the typo fixed, A x² + B x + C ≡ A (x − x_lt)(x − x_rt):
+    the printed ``k_lk x_lt x_rt²`` (should be ``k_rk``).
+    With the typo fixed, A x² + B x + C ≡ A (x − x_lt)(x − x_rt):
     the roots are exactly the two thigh displacements, which is why this is not the default. The trunk mass m
     does not appear (the paper used m_t g − m_t ẍ_lt where m g − m ẍ belongs).
 
@@ -458,7 +460,9 @@ def summarize_stiffness(
     of the universal equations, where the paper takes t = 0 as left heel strike).
     """
     phase = (np.asarray(cycle_fraction) - initial_contact) % 1.0
-    vals = {name: _masked_median(stiffness, (phase >= lo) & (phase < hi)) for name, (lo, hi) in SUMMARY_WINDOWS.items()}
+    vals = {
+        name: _masked_median(stiffness, (phase >= lo) & (phase < hi)) for name, (lo, hi) in SUMMARY_WINDOWS.items()
+    }
     return StiffnessSummary(median=_masked_median(stiffness), **vals)
 
 
@@ -637,7 +641,8 @@ def _assemble(
         dens[f"hip_{sd}"] = x[f"thigh_{sd}"] - pelvis_x
     masked = {
         key: np.ma.MaskedArray(val, mask=pole_mask(dens[key], opts.pole_tolerance_m) | ~np.isfinite(val))
-        for key, val in {**{f"knee_{k}": v for k, v in knee.items()}, **{f"hip_{k}": v for k, v in hip.items()}}.items()
+        for key, val in {**{f"knee_{k}": v for k, v in knee.items()},
+                         **{f"hip_{k}": v for k, v in hip.items()}}.items()
     }
     poles = {k: pole_locations(d, s) for k, d in dens.items()} if np.ndim(dens["knee_left"]) == 1 else {}
     squeeze = (lambda a: float(a)) if np.ndim(net) == 0 else (lambda a: a)
@@ -738,7 +743,8 @@ def universal_stiffness_profile(
     ref = universal_displacement("pelvis", leg_length_m, stride_frequency_hz, s, table=table)
     return _assemble(
         s=s, f=stride_frequency_hz, masses=masses, z=z, zdd=zdd, vgrf=vg, opts=opts, leg_length_m=leg_length_m,
-        reference_pelvis=np.broadcast_to(ref, batch + s.shape), source="universal equations (Zhao et al. 2023 Table 1)",
+        reference_pelvis=np.broadcast_to(ref, batch + s.shape),
+        source="universal equations (Zhao et al. 2023 Table 1)",
     )  # fmt: skip
 
 
@@ -752,7 +758,9 @@ def r_squared(y: np.ndarray, fit: np.ndarray) -> float:
     return float(1.0 - np.sum((y[ok] - fit[ok]) ** 2) / ss) if ss > 0 else float("nan")
 
 
-def _as_series(name: str, sig: Signal, t: np.ndarray, period_s: float, n_harmonics: int) -> tuple[FourierSeries, float]:
+def _as_series(
+    name: str, sig: Signal, t: np.ndarray, period_s: float, n_harmonics: int
+) -> tuple[FourierSeries, float]:
     if isinstance(sig, FourierSeries):
         if not np.isclose(sig.period_s, period_s, rtol=1e-6):
             raise InvalidParameterError(
@@ -855,7 +863,9 @@ def _subject_vgrf(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-foot VGRF on the grid, NaN gaps or a missing foot filled by the half-cycle symmetry (eq. 11)."""
     if left is None and right is None:
-        raise MissingDataError("per-foot vertical GRF is missing for both feet; the stiffness model needs at least one")
+        raise MissingDataError(
+            "per-foot vertical GRF is missing for both feet; the stiffness model needs at least one"
+        )
     raw = {}
     for name, sig in (("vgrf_left", left), ("vgrf_right", right)):
         if sig is None:

@@ -1,7 +1,8 @@
 """Roll factor and walking style: the 2-DOF inverted pendulum with an arced foot (Xiang et al. 2023).
 
 Paper: Xiang, Guo, Wang, Hashimoto, Liu, Liu 2023, "Modeling and Analysis of Foot Function in Human Gait Using a
-Two-Degrees-of-Freedom Inverted Pendulum Model with an Arced Foot" (roll factor ρ), building on Gard's rocker foot. Implemented equations and SPEC_NOTES §2 corrections:
+Two-Degrees-of-Freedom Inverted Pendulum Model with an Arced Foot" (roll factor ρ), building on Gard's rocker foot.
+Implemented equations and SPEC_NOTES §2 corrections:
 
 * eq. 1  Gard's roll factor ``ρ_G = 1/(1 − r/L)`` and its inverse, the equivalent rocker radius ``r = L(1 − 1/ρ)``
   (for Xiang's ρ this is ``r = L f/S_l``).
@@ -25,8 +26,8 @@ Two-Degrees-of-Freedom Inverted Pendulum Model with an Arced Foot" (roll factor 
 
 Domains and guards. The model needs ``S_l > f`` (``ρ > 1``); the printed dynamics also need ``ρ < 2``; the exact arc
 needs ``S_l/2 ≤ ρL``. Quantities diverge as ρ → 1⁺ (S_l, V → ∞), which is the model's behaviour, not a guard. Outside
-a domain every function raises :class:`~gaitmodels.errors.InvalidParameterError` (``invalid="raise"``, default) or puts
-NaN in those elements (``invalid="nan"``, for per-step arrays). Configuration values (foot and leg length, ξ) are
+a domain every function raises :class:`~gaitmodels.errors.InvalidParameterError` (``invalid="raise"``, default) or
+puts NaN in those elements (``invalid="nan"``, for per-step arrays). Configuration values (foot and leg length, ξ) are
 always checked and raise.
 """
 

@@ -69,4 +69,5 @@ TABLE1: Mapping[str, HarmonicCoefficients] = MappingProxyType(
         "vgrf": _entry([0.58, 0.08, 0.22, 0.03, 0.07, 0.03], [2.47, 3.18, 0.98, 3.13, -0.42, 1.15], "body_weight"),
     }
 )
-"""Zhao et al. 2023 Table 1 (14 healthy adults): displacement signals per leg length, VGRF (one foot) per body weight."""
+"""Zhao et al. 2023 Table 1 (14 healthy adults): displacement signals per leg length,
+VGRF (one foot) per body weight."""

@@ -110,7 +110,6 @@ def plot_trial_metrics(df: pd.DataFrame, metrics: Sequence[tuple[str, str]], pat
         ax.set_xticks(range(len(speeds)), speeds)
         ax.set_title(f"{analysis}: {metric}", fontsize=9)
         ax.set_xlabel("trial speed")
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    if handles:
+    if axes[0][0].get_legend_handles_labels()[0]:
         axes[0][0].legend(fontsize=7)
     return _save(fig, path, "Per-trial results", synthetic)

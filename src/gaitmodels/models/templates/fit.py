@@ -124,7 +124,8 @@ class FitTarget:
             raise InsufficientDataError(f"{lab}: single support shorter than 50 ms ({durations}); not walking")
         if abs(durations.sum() - self.cycle_time_s) > 0.05 * self.cycle_time_s:
             raise InvalidParameterError(
-                f"{lab}: phase durations sum to {durations.sum():.3f} s but the cycle lasts {self.cycle_time_s:.3f} s")
+                f"{lab}: phase durations sum to {durations.sum():.3f} s "
+                f"but the cycle lasts {self.cycle_time_s:.3f} s")
         t = np.linspace(0.0, self.cycle_time_s, 501)
         z_range = float(np.ptp(self.com_fourier_z(t)))
         if z_range < 0.005 or z_range > 0.3:
@@ -346,7 +347,8 @@ class TemplateFit:
             "human_phase_durations_s": self.human_phase_durations_s.tolist(),
             "feet_m": self.feet_m.tolist(),
             "trunk_angle_deg": None if self.trunk_angle_rad is None else
-            {"min": float(np.rad2deg(self.trunk_angle_rad.min())), "max": float(np.rad2deg(self.trunk_angle_rad.max()))},
+            {"min": float(np.rad2deg(self.trunk_angle_rad.min())),
+             "max": float(np.rad2deg(self.trunk_angle_rad.max()))},
             "resim_status": self.resim_status, "resim_max_deviation_m": self.resim_max_deviation_m,
             "checks": dict(self.checks),
         }
@@ -373,7 +375,8 @@ def _parameters(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> 
     for name, series in (("fourier_x", target.com_fourier_x), ("fourier_z", target.com_fourier_z)):
         n = nlp.config.n_harmonics
         if series.n_harmonics != n:
-            raise InvalidParameterError(f"{target.label}: CoM Fourier fits need {n} harmonics, got {series.n_harmonics}")
+            raise InvalidParameterError(
+                f"{target.label}: CoM Fourier fits need {n} harmonics, got {series.n_harmonics}")
         if abs(series.period_s - target.cycle_time_s) > 1e-9 * max(1.0, target.cycle_time_s):
             raise InvalidParameterError(f"{target.label}: Fourier period {series.period_s} s ≠ cycle time")
         nlp.p.put(p, name, np.concatenate([[series.a0, series.slope], series.a, series.b]))
