@@ -30,7 +30,7 @@ from gaitmodels.io import fetch as F
 ARTICLE = F.DATASETS["fukuchi"].article_id
 MKR = "Time\tR.ASISX\tR.ASISY\tR.ASISZ\n0\t2400.98\t956.231\t1350.77\n0.007\tNaN\tNaN\tNaN\n"
 GRF = "Time\tFx1\tFy1\tFz1\n1\t-0\t-0\t-0\n2\t-34.1\t557.56\t-25.79\n"
-INFO = "Subject,FileName,Mass\n1,WBDS01walkT05mkr.txt,74.3\n"
+INFO = "FileName,Subject,Mass,Height,LegLength,GaitSpeed(m/s)\nWBDS01walkT05mkr.txt,1,74.3,181,0.89,1.21\n"
 
 
 def _zip(members: dict[str, bytes]) -> bytes:
@@ -168,8 +168,16 @@ def test_full_fetch_downloads_verifies_and_extracts(server: Server, tmp_path: Pa
     assert s.subject_info == (tmp_path / "WBDSinfo.csv",)
     assert (s.n_marker_files, s.n_force_files) == (2, 2)
     assert s.example_trial == tmp_path / "WBDSascii" / "WBDS01walkT05mkr.txt"
-    assert s.cycles_command is not None and str(s.example_trial) in s.cycles_command
+    assert s.cycles_command == f"gaitmodels cycles {s.example_trial} --subjects {tmp_path / 'WBDSinfo.csv'}"
+    assert s.study_command == (f"gaitmodels study run {tmp_path / 'WBDSascii'} --subjects "
+                               f"{tmp_path / 'WBDSinfo.csv'} --db wbds.sqlite")
     assert "WBDSascii.zip" in buf.getvalue()  # the progress bar names the file
+    # the study finds the fetched subject information on its own too (one folder up)
+    from gaitmodels.study import load_definition
+
+    trials = {t.trial_id: t for t in load_definition(tmp_path / "WBDSascii", analyses=("cycles",)).trials}
+    assert (trials["WBDS01walkT05"].mass_kg, trials["WBDS01walkT05"].speed_m_s) == (74.3, 1.21)
+    assert trials["WBDS02walkT01"].problem is not None  # no row for subject 2 in this small table
 
 
 def test_interrupted_transfer_resumes_in_the_same_run(server: Server, tmp_path: Path) -> None:

@@ -169,3 +169,77 @@ def test_wbds_trial_with_subjects_table():
     assert np.isnan(trial.plates[0].cop[0]).all()  # unloaded plate: parked COP → NaN
     subjects = read_subjects_table(table)
     assert len(subjects) == 24 and subjects["WBDS24"].mass_kg == 69.55
+
+
+# ---- the data set's own subject information (WBDSinfo: one row per file) ----
+
+
+def _wbds_info_from_young_subjects(path):
+    """A WBDSinfo-layout table (FileName, Subject, ..., Mass, Height [cm], LegLength [m], GaitSpeed(m/s), '--')
+    holding the values of the shared 24-subject table, one row per file as in the data set."""
+    import pandas as pd
+
+    young = pd.read_csv(shared_data("wbds_format", "wbds_young_subjects.csv"), comment="#")
+    rows = []
+    for _, r in young.iterrows():
+        n, base = int(r["subject"]), {"AgeGroup": "Young", "Mass": r["mass_kg"], "Gender": "M"}
+        common = {**base, "Subject": n, "Height": 170 + n if n % 2 else "--", "LegLength": r["leg_m"]}
+        rows.append({"FileName": f"WBDS{n:02d}static.c3d", **common, "GaitSpeed(m/s)": "--"})
+        rows.append({"FileName": f"WBDS{n:02d}walkO01Cmkr.txt", **common, "GaitSpeed(m/s)": 1.37})
+        for t in range(1, 9):
+            speed = {"GaitSpeed(m/s)": r[f"T{t:02d}"]}
+            for kind in ("mkr.txt", "grf.txt"):
+                rows.append({"FileName": f"WBDS{n:02d}walkT{t:02d}{kind}", **common, **speed})
+    pd.DataFrame(rows).to_csv(path, index=False)
+    return path
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".xlsx"])
+def test_wbds_info_layout_gives_the_subjects_table_values(tmp_path, suffix):
+    import pandas as pd
+
+    from gaitmodels.io.wbds import read_subjects_speeds
+
+    young = shared_data("wbds_format", "wbds_young_subjects.csv")
+    info = _wbds_info_from_young_subjects(tmp_path / "WBDSinfo.csv")
+    if suffix == ".xlsx":
+        pd.read_csv(info, keep_default_na=False).to_excel(info := tmp_path / "WBDSinfo.xlsx", index=False)
+    a, b = read_subjects_table(young), read_subjects_table(info)
+    assert sorted(a) == sorted(b) and len(b) == 24
+    for key in a:
+        assert (b[key].mass_kg, b[key].leg_length_m) == (a[key].mass_kg, a[key].leg_length_m)
+    assert b["WBDS01"].height_m == pytest.approx(1.71) and b["WBDS02"].height_m is None  # cm → m; '--' unknown
+    assert b["WBDS01"].sex == "male"
+    assert read_subjects_speeds(info) == read_subjects_speeds(young)  # belt speeds of the walkT rows only
+    trial = read_trial(shared_data("wbds_format", "WBDS01walkT05grf_head.txt"), subjects_table=info)
+    assert trial.belt_speed_m_s == 1.21 and trial.subject.mass_kg == 74.3
+
+
+def test_wbds_info_layout_refuses_wrong_units_and_disagreeing_rows(tmp_path):
+    from gaitmodels.errors import DataFormatError, UnitsError
+
+    head = "FileName,Subject,Mass,Height,LegLength,GaitSpeed(m/s)\n"
+    p = tmp_path / "WBDSinfo.csv"
+    p.write_text(head + "WBDS03walkT01mkr.txt,3,70,1.75,0.9,0.5\n")  # height in m, not cm
+    with pytest.raises(UnitsError, match=r"WBDSinfo\.csv: Height of subject WBDS03 is 1\.75.*cm"):
+        read_subjects_table(p)
+    p.write_text(head + "WBDS03walkT01mkr.txt,3,70,175,0.9,0.5\nWBDS03walkT02mkr.txt,3,72,175,0.9,0.7\n")
+    with pytest.raises(DataFormatError, match=r"subject WBDS03 has two values of mass_kg \(70 and 72.*T02mkr"):
+        read_subjects_table(p)
+    p.write_text(head + "WBDS03walkT01mkr.txt,3,70,175,0.9,0.5\nWBDS03walkT01grf.txt,3,70,175,0.9,0.6\n")
+    with pytest.raises(DataFormatError, match="two values of T01"):
+        read_subjects_table(p)
+    bad = tmp_path / "WBDSinfo.xlsx"
+    for data in (b"PK\x03\x04 not a workbook", p.read_bytes()):
+        bad.write_bytes(data)
+        with pytest.raises(DataFormatError, match=r"WBDSinfo\.xlsx: cannot read the spreadsheet"):
+            read_subjects_table(bad)
+
+
+def test_overground_pass_names_carry_the_speed_condition(tmp_path):
+    for kind in ("mkr", "grf"):
+        (tmp_path / f"WBDS01walkO02C{kind}.txt").write_bytes(
+            shared_data("wbds_format", f"WBDS01walkT05{kind}_head.txt").read_bytes())
+    trial = read_trial(tmp_path / "WBDS01walkO02Cgrf.txt")  # the partner is found with the condition letter
+    assert [f.name for f in trial.files] == ["WBDS01walkO02Cmkr.txt", "WBDS01walkO02Cgrf.txt"]
+    assert trial.treadmill is False and trial.notes["treadmill"] == "overground (walkO) from the file name"

@@ -96,6 +96,33 @@ def test_definition_discovers_trials_and_keys_depend_on_content(wbds, tmp_path):
     assert changed == {"WBDS01walkT05"}
 
 
+def test_fetched_layout_wbds_info_one_folder_up_and_overground_conditions(tmp_path):
+    # as `gaitmodels data fetch fukuchi DIR` leaves it: DIR/WBDSinfo.csv (one row per file) and DIR/WBDSascii/
+    (tmp_path / "WBDSinfo.csv").write_text(
+        "FileName,Subject,AgeGroup,Mass,Height,LegLength,Gender,GaitSpeed(m/s)\n"
+        "WBDS01walkT05mkr.txt,1,Young,74.3,181,0.89,M,1.21\n"
+        "WBDS01walkT05grf.txt,1,Young,74.3,181,0.89,M,1.21\n"
+        "WBDS01walkO01Cmkr.txt,1,Young,74.3,181,0.89,M,1.35\n"
+        "WBDS01walkO02Cmkr.txt,1,Young,74.3,181,0.89,M,1.31\n"
+        "WBDS01walkO01Fmkr.txt,1,Young,74.3,181,0.89,M,1.72\n"
+        "WBDS01static.c3d,1,Young,74.3,181,0.89,M,--\n")
+    ascii_dir = tmp_path / "WBDSascii"
+    ascii_dir.mkdir()
+    for name in ("WBDS01walkT05mkr", "WBDS01walkT05grf", "WBDS01walkO01Cmkr", "WBDS01walkO02Cmkr",
+                 "WBDS01walkO01Fmkr", "WBDS02walkT05mkr"):
+        (ascii_dir / f"{name}.txt").write_text("Time\n0\n")
+    d = load_definition(ascii_dir, analyses=FAST)
+    t = {x.trial_id: x for x in d.trials}
+    assert sorted(t) == ["WBDS01walkO01C", "WBDS01walkO01F", "WBDS01walkO02C", "WBDS01walkT05", "WBDS02walkT05"]
+    assert (t["WBDS01walkT05"].speed_label, t["WBDS01walkT05"].speed_m_s) == ("T05", 1.21)
+    assert t["WBDS01walkT05"].forces == ascii_dir / "WBDS01walkT05grf.txt"
+    assert (t["WBDS01walkO01C"].speed_label, t["WBDS01walkO02C"].speed_label, t["WBDS01walkO01F"].speed_label) == (
+        "OC", "OC", "OF")  # passes of one speed condition form one group
+    assert t["WBDS01walkO01C"].condition == "overground" and t["WBDS01walkO01C"].speed_m_s is None
+    assert t["WBDS01walkO01C"].mass_kg == 74.3 and t["WBDS01walkO01C"].leg_length_m == 0.89
+    assert t["WBDS02walkT05"].problem == "subject WBDS02 has no row in the subjects table WBDSinfo.csv"
+
+
 def test_serial_run_values_and_unprocessable_trials(wbds, tmp_path):
     manifest = tmp_path / "manifest.csv"
     manifest.write_text(

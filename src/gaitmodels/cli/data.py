@@ -34,8 +34,10 @@ def _print_summary(s: FetchSummary) -> None:
     console.print(f"Trial files: {s.n_marker_files} marker (*mkr.txt), {s.n_force_files} force (*grf.txt)",
                   highlight=False, soft_wrap=True)
     if s.cycles_command:
-        console.print(f"Averaged gait cycle of one trial (body mass KG from the subject information):\n"
-                      f"  {s.cycles_command}", highlight=False, soft_wrap=True)
+        console.print(f"Averaged gait cycle of one trial:\n  {s.cycles_command}", highlight=False, soft_wrap=True)
+    if s.study_command:
+        console.print(f"Every trial, every analysis (resumable):\n  {s.study_command}", highlight=False,
+                      soft_wrap=True)
 
 
 @data_app.command("fetch")

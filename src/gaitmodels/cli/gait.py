@@ -30,7 +30,7 @@ MassOpt = Annotated[Optional[float], typer.Option("--mass", help="Body mass in k
 LegOpt = Annotated[Optional[float], typer.Option("--leg-length", help="Leg length in m (overrides the file/table).")]
 SubjectsOpt = Annotated[
     Optional[Path],
-    typer.Option("--subjects", help="Subjects table CSV (WBDS layout: subject, mass_kg, leg_m, T01..)."),
+    typer.Option("--subjects", help="Subjects table: CSV (subject, mass_kg, leg_m, T01..) or WBDSinfo.csv/.xlsx."),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout instead of tables.")]
 VerticalOpt = Annotated[

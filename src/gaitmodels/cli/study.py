@@ -89,7 +89,7 @@ def register(app: typer.Typer) -> None:
         scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address "
                                                          "(tcp://HOST:8786) instead of the local pool.")] = None,
         subjects: Annotated[Optional[Path], typer.Option("--subjects", help="Subjects table of a WBDS folder "
-                                                         "(default: found by name).")] = None,
+                                                         "(default: found by name, or WBDSinfo one up).")] = None,
         option: Annotated[Optional[list[str]], typer.Option(
             "--option", help="ANALYSIS.KEY=VALUE (repeatable; ANALYSIS '*' = every analysis with that option; "
                              "e.g. fit-bslip-v.max_iter=300).")] = None,

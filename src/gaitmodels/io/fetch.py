@@ -139,6 +139,7 @@ class FetchSummary:
     n_force_files: int
     example_trial: Path | None
     cycles_command: str | None
+    study_command: str | None
 
 
 # --- metadata ------------------------------------------------------------------------------------------------
@@ -588,10 +589,15 @@ def fetch(
             results.append(result)
     info, markers, forces = _locate(spec, directory)
     example = next((p for p in markers if "walkT" in p.name), markers[0] if markers else None)
-    command = f"gaitmodels cycles {shlex.quote(str(example))} --mass KG" if example else None
+    # next steps: the subject information gives mass, leg length and belt speeds (WBDSinfo layout)
+    table = next((p for p in info if p.suffix.lower() == ".csv"), info[0] if info else None)
+    subjects = f"--subjects {shlex.quote(str(table))}" if table else "--mass KG"
+    command = f"gaitmodels cycles {shlex.quote(str(example))} {subjects}" if example else None
+    study = (f"gaitmodels study run {shlex.quote(str(example.parent))} {subjects} --db wbds.sqlite"
+             if example and table else None)  # fmt: skip
     return FetchSummary(
         dataset=spec.key, doi=spec.doi, license=spec.license, directory=directory, api=base,
         files=tuple(results), bytes_transferred=sum(r.bytes_transferred for r in results),
         subject_info=info, n_marker_files=len(markers), n_force_files=len(forces),
-        example_trial=example, cycles_command=command,
+        example_trial=example, cycles_command=command, study_command=study,
     )

@@ -115,10 +115,11 @@ def partner_file(path: str | Path) -> Path | None:
     path = Path(path)
     m = WBDS_NAME.search(path.name)
     if m:
-        other = "grf" if m["kind"].lower() == "mkr" else "mkr"
         kind = m["kind"]
-        swapped = m["subject"] + "walk" + m["mode"] + m["trial"] + (other.upper() if kind.isupper() else other)
-        cand = path.with_name(path.name[: m.start()] + swapped + path.name[m.end() :])
+        other = "grf" if kind.lower() == "mkr" else "mkr"
+        cand = path.with_name(
+            path.name[: m.start("kind")] + (other.upper() if kind.isupper() else other) + path.name[m.end("kind") :]
+        )
         return cand if cand.is_file() else None
     suffix = path.suffix.lower()
     if suffix == ".trc":

@@ -8,8 +8,19 @@ Trial files are tab separated with one header row:
 
 ``-0`` tokens and ``NaN`` gaps occur and are kept (NaN). Y is vertical. ``walkT`` = treadmill, ``walkO`` =
 overground; ``xx`` is the subject number, ``yy`` the trial (treadmill T01..T08 = 40 % ... 145 % of the preferred
-speed). The subject table (:func:`read_subjects_table`) has columns ``subject, mass_kg, leg_m, T01..T08``
-(treadmill speeds, m/s); subject ``i`` ↔ trial prefix ``WBDS{i:02d}``.
+speed); overground passes are ``WBDSxxwalkOnnCmkr.txt`` with the pass ``nn`` and the speed condition ``S``/``C``/``F``
+(slow, comfortable, fast).
+
+Subject tables (:func:`read_subjects_table`, :func:`read_subjects_speeds`) come in two layouts:
+
+* the subjects CSV (``../shared/data/wbds_format/wbds_young_subjects.csv``): one row per subject, columns
+  ``subject, mass_kg, leg_m, T01..T08`` (treadmill speeds, m/s); subject ``i`` ↔ trial prefix ``WBDS{i:02d}``;
+* the data set's own ``WBDSinfo.csv`` / ``WBDSinfo.xlsx``: one row per file, columns ``FileName, Subject, Mass``
+  [kg], ``Height`` [cm], ``LegLength`` [m], ``Gender`` and ``GaitSpeed(m/s)`` (the belt speed on the rows of
+  ``walkT`` files), ``--`` where a value is not given. These column names and units are those used by published
+  scripts that read the file; the file itself is not available offline, so they are checked, not assumed: a
+  subject whose rows disagree, or a height or leg length outside the human range, is an error naming the file, the
+  subject and the column.
 
 Writers (:func:`write_wbds_markers`, :func:`write_wbds_forces`, :func:`write_subjects_table`) produce the same layout
 from lab-frame data (axes ``LAB_TO_OPENSIM``: X forward, Y up, Z right; mm; 150 Hz markers and 300 Hz plates, the
@@ -25,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from gaitmodels.errors import DataFormatError, InvalidParameterError
+from gaitmodels.errors import DataFormatError, InvalidParameterError, UnitsError
 from gaitmodels.io._text import (
     RawMarkers,
     RawPlate,
@@ -53,7 +64,10 @@ __all__ = [
 MARKER_RATE_HZ = 150.0
 FORCE_RATE_HZ = 300.0
 #: ``WBDS01walkT05mkr`` → subject 01, mode T (treadmill) / O (overground), trial 05, kind mkr/grf.
-WBDS_NAME = re.compile(r"(?P<subject>WBDS\d+)walk(?P<mode>[TO])(?P<trial>\d+)(?P<kind>mkr|grf)", re.IGNORECASE)
+#: Overground passes carry the speed condition: ``WBDS01walkO03Cmkr`` (S slow, C comfortable, F fast).
+WBDS_NAME = re.compile(
+    r"(?P<subject>WBDS\d+)walk(?P<mode>[TO])(?P<trial>\d+)(?P<condition>[SCF]?)(?P<kind>mkr|grf)", re.IGNORECASE
+)
 _GRF = re.compile(r"^(Fx|Fy|Fz|COPx|COPy|COPz|Ty)(\d+)$", re.IGNORECASE)
 
 
@@ -144,20 +158,72 @@ def read_wbds_forces(path: str | Path, *, units: str | None = None) -> RawRecord
 
 
 def _subjects_frame(path: Path) -> pd.DataFrame:
-    text = read_text(path)
-    body = "\n".join(ln for ln in text.split("\n") if not ln.lstrip().startswith("#"))
-    check_delimiter([body.lstrip("\n").split("\n", 1)[0]], path=path, sep=",", fmt="subjects CSV")
-    try:
-        df = pd.read_csv(io.StringIO(body), engine="c")
-    except (ValueError, pd.errors.ParserError) as exc:
-        raise DataFormatError(f"{path}: cannot parse the subjects table ({str(exc).splitlines()[0][:160]})") from exc
+    """The subjects table as one row per subject (``subject`` column), from either layout (module docstring)."""
+    if path.suffix.lower() in (".xlsx", ".xls"):
+        try:
+            df = pd.read_excel(path, na_values=["--"])
+        except Exception as exc:  # noqa: BLE001 - openpyxl raises many types on a bad file
+            msg = (str(exc).splitlines() or [type(exc).__name__])[0][:160]
+            raise DataFormatError(
+                f"{path}: cannot read the spreadsheet ({msg}); save it as CSV and pass that"
+            ) from exc
+    else:
+        text = read_text(path)
+        body = "\n".join(ln for ln in text.split("\n") if not ln.lstrip().startswith("#"))
+        check_delimiter([body.lstrip("\n").split("\n", 1)[0]], path=path, sep=",", fmt="subjects CSV")
+        try:
+            df = pd.read_csv(io.StringIO(body), engine="c", na_values=["--"])
+        except (ValueError, pd.errors.ParserError) as exc:
+            msg = str(exc).splitlines()[0][:160]
+            raise DataFormatError(f"{path}: cannot parse the subjects table ({msg})") from exc
     df.columns = [str(c).strip() for c in df.columns]
+    if {"FileName", "Subject"} <= set(df.columns):
+        return _from_wbds_info(df, path)
     if "subject" not in df.columns:
         raise DataFormatError(
-            f"{path}: the subjects table needs a 'subject' column (then mass_kg, leg_m, T01..T08); found "
-            f"{list(df.columns)}"
+            f"{path}: the subjects table needs a 'subject' column (then mass_kg, leg_m, T01..T08), or the WBDSinfo "
+            f"columns FileName, Subject, Mass, Height, LegLength, GaitSpeed(m/s); found {list(df.columns)}"
         )
     return df
+
+
+#: WBDSinfo column → (subjects-table column, factor to SI, plausible SI range).
+_INFO_FIELDS = {"Mass": ("mass_kg", 1.0, (20.0, 250.0)), "Height": ("height_m", 0.01, (1.0, 2.3)),
+                "LegLength": ("leg_m", 1.0, (0.5, 1.3))}  # fmt: skip
+_INFO_SPEED = "GaitSpeed(m/s)"
+_INFO_TREADMILL = re.compile(r"^WBDS\d+walkT(?P<trial>\d+)", re.IGNORECASE)
+
+
+def _from_wbds_info(df: pd.DataFrame, path: Path) -> pd.DataFrame:
+    """WBDSinfo rows (one per file) → one row per subject with ``subject, mass_kg, height_m, leg_m, sex, Tnn``."""
+    df = df.rename(columns={"Subject": "subject"})
+    rows: dict[str, dict[str, object]] = {}
+    for i in range(len(df)):
+        key = _key(df["subject"].iloc[i])
+        row = rows.setdefault(key, {"subject": key})
+        values: dict[str, float | None] = {}
+        for col, (name, scale, (lo, hi)) in _INFO_FIELDS.items():
+            v = _number(df, i, col, path)
+            if v is not None and not lo <= v * scale <= hi:
+                unit = {"Mass": "kg", "Height": "cm", "LegLength": "m"}[col]
+                raise UnitsError(f"{path}: {col} of subject {key} is {v:g}, outside {lo / scale:g}–{hi / scale:g} "
+                                 f"{unit}, the unit of this column in WBDSinfo; correct the table")
+            values[name] = None if v is None else v * scale
+        trial = _INFO_TREADMILL.match(str(df["FileName"].iloc[i]))
+        if trial:
+            values[f"T{int(trial['trial']):02d}"] = _number(df, i, _INFO_SPEED, path)
+        if "Gender" in df.columns and isinstance(df["Gender"].iloc[i], str):
+            row.setdefault("sex", df["Gender"].iloc[i])
+        for name, v in values.items():
+            if v is None:
+                continue
+            if name in row and not np.isclose(row[name], v, rtol=1e-9):  # type: ignore[arg-type]
+                raise DataFormatError(
+                    f"{path}: subject {key} has two values of {name} ({row[name]:g} and {v:g}, the second on the "
+                    f"row of {df['FileName'].iloc[i]}); make the rows agree or pass a subjects CSV"
+                )
+            row[name] = v
+    return pd.DataFrame(list(rows.values()))
 
 
 def _key(value: object) -> str:
@@ -185,10 +251,11 @@ def _number(df: pd.DataFrame, row: int, col: str, path: Path, *, positive: bool 
 
 
 def read_subjects_table(path: str | Path) -> dict[str, Subject]:
-    """Subjects CSV (columns of ``wbds_young_subjects.csv``; ``#`` lines are comments) → {``"WBDS01"``: Subject}.
+    """Subjects table → {``"WBDS01"``: Subject}: a subjects CSV (columns of ``wbds_young_subjects.csv``; ``#`` lines
+    are comments) or the data set's ``WBDSinfo.csv``/``.xlsx`` (module docstring).
 
-    Known columns: ``subject`` (number i → key ``WBDS{i:02d}``, any other text is the key as is), ``mass_kg``,
-    ``leg_m`` (or ``leg_length_m``), optional ``height_m``, ``foot_length_m``, ``sex``.
+    Known columns of the subjects CSV: ``subject`` (number i → key ``WBDS{i:02d}``, any other text is the key as
+    is), ``mass_kg``, ``leg_m`` (or ``leg_length_m``), optional ``height_m``, ``foot_length_m``, ``sex``.
     """
     path = Path(path)
     df = _subjects_frame(path)

@@ -9,8 +9,10 @@ subject value or an option gives a new key, so the task runs again; moving the d
 Data sources:
 
 * **WBDS folder** (:func:`discover_wbds`): trial files ``WBDSxxwalkTyymkr.txt`` (+ ``..grf.txt``), or ``..grf.txt``
-  alone; the subjects table found by name (``*subjects*.csv`` or ``WBDSinfo*.csv``, or given). The speed label is
-  the trial label ``Tyy`` and the belt speed its column of the table.
+  alone, and overground passes ``WBDSxxwalkOnnCmkr.txt``; the subjects table given, or found by name in the folder
+  (``*subjects*.csv``, ``WBDSinfo.csv``/``.xlsx``) or else ``WBDSinfo`` one folder up (where
+  ``gaitmodels data fetch`` puts it). The speed label is the treadmill trial ``Tyy`` (belt speed from its column
+  of the table) or the overground condition ``OS``/``OC``/``OF`` (all passes of one condition form one group).
 * **Manifest CSV** (:func:`read_manifest`): one row per trial; ``#`` lines are comments; columns ``trial`` (path,
   relative to the manifest's folder; required), ``forces`` (partner file), ``subject``, ``mass_kg``, ``leg_m`` (or
   ``leg_length_m``), ``foot_length_m``, ``speed_label``, ``speed_m_s`` (belt speed; or ``belt_speed_m_s``) and
@@ -172,18 +174,26 @@ class StudyDefinition:
 
 
 # --- WBDS folder -----------------------------------------------------------------------------------------------
-_WBDS_FILE = re.compile(r"^(?P<stem>(?P<subject>WBDS\d+)walk(?P<mode>[TO])(?P<trial>\d+))(?P<kind>mkr|grf)\.txt$",
-                        re.IGNORECASE)
+_WBDS_FILE = re.compile(
+    r"^(?P<stem>(?P<subject>WBDS\d+)walk(?P<mode>[TO])(?P<trial>\d+)(?P<condition>[SCF]?))(?P<kind>mkr|grf)\.txt$",
+    re.IGNORECASE,
+)
 
 
 def _find_subjects_table(directory: Path) -> Path:
-    cands = sorted({*directory.glob("*subjects*.csv"), *directory.glob("WBDSinfo*.csv")})
+    def tables(folder: Path, patterns: tuple[str, ...]) -> list[Path]:
+        found = sorted({p for pat in patterns for p in folder.glob(pat) if p.is_file()})
+        csv_stems = {p.stem for p in found if p.suffix.lower() == ".csv"}
+        return [p for p in found if p.suffix.lower() == ".csv" or p.stem not in csv_stems]  # CSV over its .xlsx
+
+    cands = tables(directory, ("*subjects*.csv", "WBDSinfo*.csv", "WBDSinfo*.xlsx")) or tables(
+        directory.parent, ("WBDSinfo*.csv", "WBDSinfo*.xlsx"))
     if len(cands) == 1:
         return cands[0]
     if not cands:
         raise MissingDataError(
-            f"{directory}: no subjects table found (looked for *subjects*.csv and WBDSinfo*.csv); pass --subjects "
-            "FILE (columns subject, mass_kg, leg_m, T01..T08)")
+            f"{directory}: no subjects table found (looked for *subjects*.csv and WBDSinfo.csv/.xlsx here and "
+            "WBDSinfo one folder up); pass --subjects FILE (columns subject, mass_kg, leg_m, T01..T08)")
     raise InvalidParameterError(f"{directory}: several subjects tables ({', '.join(c.name for c in cands)}); "
                                 "pass --subjects FILE to choose one")
 
@@ -207,7 +217,10 @@ def discover_wbds(directory: str | Path, *, subjects_table: str | Path | None = 
     out = []
     for stem, kinds in files.items():
         m = _WBDS_FILE.match(next(iter(kinds.values())).name)
-        key, label = m["subject"].upper(), f"{m['mode'].upper()}{int(m['trial']):02d}"
+        treadmill = m["mode"].upper() == "T"
+        key = m["subject"].upper()
+        label = (f"T{int(m['trial']):02d}" if treadmill
+                 else f"O{m['condition'].upper()}" if m["condition"] else f"O{int(m['trial']):02d}")
         path = kinds.get("mkr") or kinds["grf"]
         forces = kinds.get("grf") if "mkr" in kinds else None
         s = subjects.get(key)
@@ -216,8 +229,8 @@ def discover_wbds(directory: str | Path, *, subjects_table: str | Path | None = 
             trial_id=stem, path=path, forces=forces, subject_id=key,
             mass_kg=s.mass_kg if s else None, leg_length_m=s.leg_length_m if s else None,
             foot_length_m=s.foot_length_m if s else None, speed_label=label,
-            speed_m_s=speeds.get(key, {}).get(label) if m["mode"].upper() == "T" else None,
-            condition="treadmill" if m["mode"].upper() == "T" else "overground", problem=problem,
+            speed_m_s=speeds.get(key, {}).get(label) if treadmill else None,
+            condition="treadmill" if treadmill else "overground", problem=problem,
         ))  # fmt: skip
     return out
 
