@@ -7,6 +7,7 @@ import pytest
 
 from gaitmodels.errors import MissingDataError
 from gaitmodels.io import DEFAULT_ALIASES, find_marker, get_marker, normalise, read_trial, write_mot, write_trc
+from gaitmodels.io.aliases import toe_markers
 from gaitmodels.trial import ForcePlate, Markers
 
 
@@ -27,6 +28,10 @@ def test_table_entries_and_substitutes():
     for c in ("RGTR", "LHJC", "RMT1", "LMT5", "RKNM", "LANK", "RPSI"):
         assert c in DEFAULT_ALIASES
     assert find_marker(["Hip_R_Front"], "RASI") is None
+    # the distal end of a foot: the toe marker (or MT2), else both metatarsal heads, else nothing
+    assert toe_markers(["R.MT1", "R.MT5", "R.MT2"], "R") == ("R.MT2",)
+    assert toe_markers(["R.MT1", "R.MT5", "L.MT1"], "R") == ("R.MT1", "R.MT5")
+    assert toe_markers(["R.MT1", "R.MT5", "L.MT1"], "L") == ()
     assert find_marker(["Hip_R_Front"], "RASI", aliases={"RASI": ["Hip_R_Front"]}) == "Hip_R_Front"
 
 

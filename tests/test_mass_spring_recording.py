@@ -189,6 +189,26 @@ def test_missing_marker_or_force_is_named(addbio_trial):
         recording_stiffness(replace(addbio_trial, plates=()))
 
 
+def test_metatarsal_heads_stand_for_a_missing_toe_marker(addbio_trial, addbio):
+    # the WBDS marker set has R.MT1/R.MT5 and no toe marker: their midpoint is the foot's distal point. Heads placed
+    # 3 cm either side of the real toe marker give exactly the toe's height, so exactly the same stiffness.
+    m = addbio_trial.markers
+    pos = {k: v for k, v in m.positions.items() if k not in ("r_toe", "L_toe", "r_5meta", "L_5meta")}
+    for side, toe in (("R", "r_toe"), ("L", "L_toe")):
+        pos[f"{side}.MT1"], pos[f"{side}.MT5"] = m.positions[toe] + [0, 0.03, 0], m.positions[toe] - [0, 0.03, 0]
+    heads = recording_stiffness(replace(addbio_trial, markers=Markers(m.time, pos, m.rate_hz)))
+    used = heads.signals.markers_used
+    assert (used["toe_right"], used["toe_mt5_right"]) == ("R.MT1", "R.MT5")
+    assert any("midpoint of the metatarsal heads L.MT1 and L.MT5" in n for n in heads.notes)
+    np.testing.assert_allclose(heads.signals.signals["shank_left"], addbio.signals.signals["shank_left"], atol=1e-12)
+    for side in ("left", "right"):
+        np.testing.assert_allclose(heads.profile.stiffness("knee", side).filled(np.nan),
+                                   addbio.profile.stiffness("knee", side).filled(np.nan), rtol=1e-9, atol=1e-6)
+    one_head = {k: v for k, v in pos.items() if k != "L.MT5"}
+    with pytest.raises(MissingDataError, match=r"LTOE \(or LMT1\+LMT5\)"):
+        recording_stiffness(replace(addbio_trial, markers=Markers(m.time, one_head, m.rate_hz)))
+
+
 # --- CLI ---------------------------------------------------------------------------------------------------------
 
 

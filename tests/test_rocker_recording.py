@@ -169,6 +169,25 @@ def test_missing_heel_markers_and_no_force():
         analyse_recording(_without(trial, "heel"))
 
 
+def test_wbds_marker_set_without_toe_marker():
+    # bmc_walk uses the Duarte-lab (WBDS) marker set; the WBDS files themselves have no MT2: MT1/MT5 only
+    full = _read(("bmc_walk", "walk1.trc"))
+    m = full.markers
+    trial = replace(full, markers=Markers(m.time, {k: v for k, v in m.positions.items() if "MT2" not in k},
+                                          m.rate_hz))  # fmt: skip
+    with pytest.raises(MissingDataError, match=r"metatarsal-head markers lie about a quarter .* foot_length_m"):
+        analyse_recording(trial)  # the heads do not give the foot length
+    a, b = analyse_recording(trial, foot_length_m=0.25), analyse_recording(full, foot_length_m=0.25)
+    np.testing.assert_array_equal(a.steps.roll_factor, b.steps.roll_factor)  # heel strikes from the heels
+    cp, cp_mt2 = a.characteristic_points_deg(), b.characteristic_points_deg()
+    assert cp["markers"]["right"]["toe"] == "midpoint of R.MT1 and R.MT5 (metatarsal heads for the toe)"
+    assert len(cp["per_cycle"]) == len(cp_mt2["per_cycle"]) == 2
+    for point in ("Hmax", "Kmax2"):  # hip and knee angles do not use the foot
+        assert cp["median"][point] == pytest.approx(cp_mt2["median"][point], abs=1e-9)
+    for point in ("Amax1", "Amin1", "Amax2", "Amin2"):  # the foot axis turns by the MT2-vs-midpoint offset (≤ 1.1°)
+        assert cp["median"][point] == pytest.approx(cp_mt2["median"][point], abs=2.0)
+
+
 def test_foot_length_not_derivable(static):
     trial = _without(_read(GAIT2354), "toe")
     with pytest.raises(MissingDataError, match=r"foot length unknown.*--foot-length M.*--static PATH"):

@@ -18,7 +18,7 @@ import numpy as np
 import typer
 
 from gaitmodels.cli._common import console, err_console, print_json
-from gaitmodels.cli.gait import ForcesOpt, MassOpt
+from gaitmodels.cli.gait import ForcesOpt, MassOpt, SubjectsOpt
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.models import rocker
 
@@ -214,6 +214,7 @@ def recording_command(
     *,
     forces: Path | None = None,
     mass: float | None = None,
+    subjects: Path | None = None,
     foot_length: float | None = None,
     leg_length: float | None = None,
     static: Path | None = None,
@@ -231,7 +232,7 @@ def recording_command(
         if not lo < foot_length < hi:
             raise InvalidParameterError(f"--foot-length {foot_length} m is outside the plausible range ({lo}, {hi}) "
                                         "m; give it in metres (e.g. 0.25, not 25)")
-    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length)
+    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects)
     static_trial = load_trial(static) if static is not None else None
     a = analyse_recording(trial, static=static_trial, foot_length_m=foot_length, belt_speed_m_s=belt_speed,
                           double_support_fraction=double_support_fraction)
@@ -260,6 +261,7 @@ def rollfactor_command(
     ] = "printed",
     forces: ForcesOpt = None,
     mass: MassOpt = None,
+    subjects: SubjectsOpt = None,
     static: Annotated[
         Optional[Path], typer.Option("--static", help="Standing trial of the subject (foot and leg length).")
     ] = None,
@@ -281,14 +283,16 @@ def rollfactor_command(
             raise InvalidParameterError("--dynamics is for the model-only mode; a recording reports both the "
                                         "printed (predicted) and the exact (predicted_exact) dynamics")
         a, doc, outputs = recording_command(
-            path, forces=forces, mass=mass, foot_length=foot_length, leg_length=leg_length, static=static,
+            path, forces=forces, mass=mass, subjects=subjects, foot_length=foot_length, leg_length=leg_length,
+            static=static,
             belt_speed=belt_speed, double_support_fraction=double_support_fraction, out=out)
         if as_json:
             print_json(doc)
         else:
             _print_recording(a, outputs)
         return
-    given = {"--forces": forces, "--mass": mass, "--static": static, "--belt-speed": belt_speed, "--out": out}
+    given = {"--forces": forces, "--mass": mass, "--subjects": subjects, "--static": static,
+             "--belt-speed": belt_speed, "--out": out}
     extra = [k for k, v in given.items() if v is not None]
     if extra:
         raise InvalidParameterError(f"{', '.join(extra)} need(s) a recording PATH; the model-only mode takes "

@@ -244,12 +244,14 @@ def kinematic_footfalls(markers: Markers) -> list[Footfall]:
     Touchdown: the heel marker reaches its lowest point after swing (:func:`~gaitmodels.gait.events.floor_contacts`;
     Xiang et al. 2023). Liftoff: the toe marker is farthest behind the pelvis (minimum of x_toe − x_pelvis; Zeni,
     Richards & Higginson 2008), which holds overground and on a treadmill; without pelvis markers, the last frame
-    of the toe marker on the floor before it rises (later than the force-based toe-off by up to ~0.1 s).
+    of the toe marker on the floor before it rises (later than the force-based toe-off by up to ~0.1 s). Without a
+    toe marker the midpoint of the 1st and 5th metatarsal heads stands in
+    (:func:`~gaitmodels.io.aliases.toe_markers`).
     """
     from scipy.signal import find_peaks
 
     from gaitmodels.gait.com import pelvis_centroid
-    from gaitmodels.io.aliases import find_marker
+    from gaitmodels.io.aliases import find_marker, mean_position, toe_markers
 
     try:
         pelvis_x = pelvis_centroid(markers).position[:, 0]
@@ -257,8 +259,8 @@ def kinematic_footfalls(markers: Markers) -> list[Footfall]:
         pelvis_x = None
     t = markers.time
     out = []
-    for foot, heel, toe in (("right", "RHEE", "RTOE"), ("left", "LHEE", "LTOE")):
-        hname, tname = find_marker(markers, heel), find_marker(markers, toe)
+    for foot, side in (("right", "R"), ("left", "L")):
+        hname, toe = find_marker(markers, side + "HEE"), toe_markers(markers, side)
         if hname is None:
             raise MissingDataError(
                 f"kinematic gait events need heel markers (RHEE and LHEE or an alias); markers present: "
@@ -266,8 +268,8 @@ def kinematic_footfalls(markers: Markers) -> list[Footfall]:
             )
         tds, _ = floor_contacts(t, markers.positions[hname][:, 2])
         los = np.array([])
-        if tname is not None:
-            toe_pos = markers.positions[tname]
+        if toe:
+            toe_pos = mean_position(markers, toe)
             if pelvis_x is not None:
                 rel = toe_pos[:, 0] - pelvis_x
                 ok = np.isfinite(rel)

@@ -11,7 +11,10 @@ Documented substitutes (the last candidates of an entry, used only when nothing 
   set has no toe marker), after toe-tip and toe markers;
 * ``RHJC``/``LHJC`` ← ``R_HJC_reg`` (regression-estimated hip centre) after ``R_HJC``.
 
-:func:`find_marker` returns the name actually found, so callers can report a substitution.
+:func:`find_marker` returns the name actually found, so callers can report a substitution. :func:`toe_markers`
+gives the marker(s) standing for the toe as a foot segment's distal end: the toe marker, else the midpoint of the
+1st and 5th metatarsal heads (the WBDS marker set has ``R.MT1``/``R.MT5`` and no toe marker). Not for the foot
+length: the metatarsal heads lie about a quarter of the foot length behind the toe tip.
 """
 
 from __future__ import annotations
@@ -26,7 +29,8 @@ import numpy as np
 from gaitmodels.errors import MissingDataError
 from gaitmodels.trial import Markers
 
-__all__ = ["DEFAULT_ALIASES", "find_marker", "get_marker", "merge_aliases", "normalise"]
+__all__ = ["DEFAULT_ALIASES", "find_marker", "get_marker", "merge_aliases", "normalise", "toe_markers",
+           "mean_position"]
 
 
 def _left(right: Sequence[str]) -> tuple[str, ...]:
@@ -121,6 +125,26 @@ def find_marker(
         if hit is not None:
             return hit
     return None
+
+
+def toe_markers(
+    markers: Markers | Mapping[str, object] | Iterable[str],
+    side: str,
+    aliases: Mapping[str, Iterable[str]] | None = None,
+) -> tuple[str, ...]:
+    """Source names standing for the toe of foot ``side`` (``"R"`` or ``"L"``) as a segment's distal end: the toe
+    marker (``TOE``, including its MT2 substitute), else the 1st and 5th metatarsal heads (their midpoint stands
+    in); ``()`` when neither is present. Use :func:`mean_position` for the point."""
+    toe = find_marker(markers, side + "TOE", aliases)
+    if toe:
+        return (toe,)
+    heads = tuple(n for c in ("MT1", "MT5") if (n := find_marker(markers, side + c, aliases)))
+    return heads if len(heads) == 2 else ()
+
+
+def mean_position(markers: Markers, names: Sequence[str]) -> np.ndarray:
+    """Mean ``(n, 3)`` position [m] of the named markers (NaN in a frame where any of them is missing)."""
+    return np.mean([markers.positions[n] for n in names], axis=0)
 
 
 def get_marker(

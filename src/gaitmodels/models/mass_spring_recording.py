@@ -16,7 +16,8 @@ Segment centres of mass (vertical position only; de Leva 1996 Table 4,
 * **thigh CoM** = hip + c_thigh·(knee − hip); **shank CoM** = knee + c_shank·(lateral malleolus − knee);
 * **shank mass = shank + foot** (the paper's m_s, SPEC_NOTES §1.2), so by default (``shank_com="shank_foot"``) the
   shank signal is the mass-weighted CoM of shank and foot, foot CoM = heel + c_foot·(toe − heel) from ``RHEE`` and
-  ``RTOE`` (the alias table may substitute the second metatarsal head for the toe tip; noted).
+  ``RTOE`` (the alias table may substitute the second metatarsal head for the toe tip, and without a toe marker
+  the midpoint of ``RMT1`` and ``RMT5`` stands in, as in the WBDS marker set; both noted).
   ``shank_com="shank"`` uses the shank CoM alone (no foot markers needed).
 
 Pelvis: the pelvis-marker centroid (:func:`gaitmodels.gait.com.pelvis_centroid`, the paper's Vicon pelvis), averaged
@@ -48,7 +49,7 @@ from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import AverageCycle, average_cycle
 from gaitmodels.gait.cycles import CycleOptions, GaitEvents, detect_gait_events
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
-from gaitmodels.io.aliases import find_marker, normalise
+from gaitmodels.io.aliases import find_marker, normalise, toe_markers
 from gaitmodels.models.mass_spring import (
     DE_LEVA_1996,
     PelvisErrors,
@@ -68,7 +69,7 @@ ShankCom = Literal["shank_foot", "shank"]
 SIDES = ("left", "right")
 LEG_SIGNALS = ("thigh", "knee", "shank", "ankle", "vgrf")
 _PREFIX = {"left": "L", "right": "R"}
-_ROLES = ("hip", "knee_lateral", "knee_medial", "ankle_lateral", "ankle_medial", "heel", "toe")
+_ROLES = ("hip", "knee_lateral", "knee_medial", "ankle_lateral", "ankle_medial", "heel", "toe", "toe_mt5")
 _MT2 = {normalise(n) for n in ("RMT2", "R.MT2", "R_2meta", "LMT2", "L.MT2", "L_2meta")}
 
 
@@ -87,6 +88,8 @@ class LegMarkers:
     heel: str | None
     toe: str | None
     hip_is_trochanter: bool
+    toe_mt5: str | None = None
+    """Set when the metatarsal heads stand for the toe: ``toe`` is then MT1 and the toe point their midpoint."""
 
 
 def leg_markers(
@@ -101,20 +104,24 @@ def leg_markers(
     Returns ``(None, missing)`` when a required marker is absent (see the module docstring for the choice).
     """
     p = _PREFIX[side]
-    got = {c: find_marker(names, p + c, aliases) for c in ("HJC", "GTR", "KNE", "KNM", "ANK", "MED", "HEE", "TOE")}
+    got = {c: find_marker(names, p + c, aliases) for c in ("HJC", "GTR", "KNE", "KNM", "ANK", "MED", "HEE")}
+    toe = toe_markers(names, p, aliases)
+    got["TOE"] = toe[0] if toe else None
     missing = []
     if got["HJC"] is None and got["GTR"] is None:
         missing.append(f"{p}HJC (or {p}GTR)")
     missing += [p + c for c in ("KNE", "ANK") if got[c] is None]
-    if shank_com == "shank_foot":
-        missing += [p + c for c in ("HEE", "TOE") if got[c] is None]
+    if shank_com == "shank_foot" and got["HEE"] is None:
+        missing.append(p + "HEE")
+    if shank_com == "shank_foot" and not toe:
+        missing.append(f"{p}TOE (or {p}MT1+{p}MT5)")
     if missing:
         return None, missing
     foot = shank_com == "shank_foot"
     return LegMarkers(
         hip=got["HJC"] or got["GTR"], knee_lateral=got["KNE"], knee_medial=got["KNM"], ankle_lateral=got["ANK"],
         ankle_medial=got["MED"], heel=got["HEE"] if foot else None, toe=got["TOE"] if foot else None,
-        hip_is_trochanter=got["HJC"] is None,
+        hip_is_trochanter=got["HJC"] is None, toe_mt5=toe[1] if foot and len(toe) == 2 else None,
     ), []  # fmt: skip
 
 
@@ -134,7 +141,7 @@ def _require_leg_markers(
         missing.append("pelvis markers RASI, LASI and RPSI+LPSI (or SACR)")
     if missing:
         present = list(names.names if isinstance(names, Markers) else names)
-        foot = any(m[1:] in ("HEE", "TOE") for m in missing)
+        foot = any(m[1:4] in ("HEE", "TOE") for m in missing)
         hint = " (or use shank_com='shank' to do without the foot markers)" if foot else ""
         raise MissingDataError(
             f"{where}: the segment centres of mass of the stiffness model need markers that are missing: "
@@ -154,7 +161,8 @@ def _segment_z(h: Mapping[str, np.ndarray], lm: LegMarkers, sex: Sex, shank_com:
     thigh = hip + dl["thigh"][1] * (knee - hip)
     shank = knee + dl["shank"][1] * (lmal - knee)
     if shank_com == "shank_foot":
-        foot = h[lm.heel] + dl["foot"][1] * (h[lm.toe] - h[lm.heel])
+        toe = h[lm.toe] if lm.toe_mt5 is None else 0.5 * (h[lm.toe] + h[lm.toe_mt5])
+        foot = h[lm.heel] + dl["foot"][1] * (toe - h[lm.heel])
         ms, mf = dl["shank"][0], dl["foot"][0]
         shank = (ms * shank + mf * foot) / (ms + mf)
     return {"hip": hip, "thigh": thigh, "knee": knee, "shank": shank, "ankle": ankle}
@@ -276,7 +284,10 @@ def recording_signals(
             notes.append(f"{p}HJC absent: greater trochanter {lm.hip} stands for the hip joint centre")
         if lm.knee_medial is None:
             notes.append(f"{p}KNM absent: knee joint centre height = lateral knee marker {lm.knee_lateral}")
-        if lm.toe is not None and normalise(lm.toe) in _MT2:
+        if lm.toe_mt5 is not None:
+            notes.append(f"{p}TOE absent: foot CoM from heel to the midpoint of the metatarsal heads {lm.toe} and "
+                         f"{lm.toe_mt5} (not the toe tip)")
+        elif lm.toe is not None and normalise(lm.toe) in _MT2:
             notes.append(f"{p}TOE absent: foot CoM from heel to the 2nd metatarsal head {lm.toe} (not the toe tip)")
     if leg_length_m is None:
         leg_length_m = subj.leg_length_m

@@ -49,7 +49,7 @@ import numpy as np
 from gaitmodels.errors import GaitModelsError, InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import BeltSpeed
 from gaitmodels.gait.cycles import GaitEvents
-from gaitmodels.io.aliases import find_marker, normalise
+from gaitmodels.io.aliases import find_marker, mean_position, normalise, toe_markers
 from gaitmodels.models import rocker
 from gaitmodels.trial import Markers, Trial
 
@@ -213,10 +213,14 @@ def foot_length(trial: Trial, *, static: Trial | None = None, given_m: float | N
             src += ("; toe marker is the 2nd-metatarsal-head substitute (MT2), which underestimates the foot length "
                     "by ~3–5 cm and so overestimates ρ — give --foot-length if it was measured")
         return Length(float(np.mean(list(per_side.values()))), src, per_side)
+    with_markers = [tr.markers for tr in (static, trial) if tr is not None and tr.markers is not None]
+    heads = any(len(toe_markers(m, p)) == 2 for m in with_markers for _, p in SIDES)
+    why = (" (the 1st/5th metatarsal-head markers lie about a quarter of the foot length behind the toe tip, so "
+           "they do not give it)" if heads else "")  # fmt: skip
     raise MissingDataError(
         f"{trial.source}: foot length unknown and not derivable — no heel and toe markers on a foot in "
-        f"{'; '.join(looked) or 'the trial'}. Pass --foot-length M (measured heel-to-toe length) or --static PATH "
-        "(a standing trial with heel and toe markers)"
+        f"{'; '.join(looked) or 'the trial'}{why}. Pass --foot-length M (measured heel-to-toe length), a subjects "
+        "table with foot_length_m, or --static PATH (a standing trial with heel and toe markers)"
     )
 
 
@@ -372,12 +376,15 @@ def _leg_segments(m: Markers, p: str) -> tuple[dict[str, np.ndarray], dict[str, 
             missing.append(f"{p}{lat}")
         else:
             pts[joint], desc[joint] = arr, d
-    for seg, canon in (("heel", "HEE"), ("toe", "TOE")):
-        n = find_marker(m, p + canon)
-        if n:
-            pts[seg], desc[seg] = m.positions[n], n
-        else:
-            missing.append(p + canon)
+    if heel := find_marker(m, p + "HEE"):
+        pts["heel"], desc["heel"] = m.positions[heel], heel
+    else:
+        missing.append(p + "HEE")
+    if toe := toe_markers(m, p):
+        pts["toe"] = mean_position(m, toe)
+        desc["toe"] = toe[0] if len(toe) == 1 else f"midpoint of {' and '.join(toe)} (metatarsal heads for the toe)"
+    else:
+        missing.append(f"{p}TOE (or {p}MT1+{p}MT5)")
     return pts, desc, missing
 
 
