@@ -84,10 +84,16 @@ def test_floor_contacts_of_a_foot_marker():
     phase = np.mod(t - 0.2, period)
     z = np.where(phase < stance, 0.05, 0.05 + 0.1 * np.sin(np.pi * (phase - stance) / (period - stance)))
     arrivals, departures = floor_contacts(t, z)
-    # swings end at 1.2, 2.2, 3.2 s, start at 0.8, 1.8, 2.8 (and 3.8, too close to the end to be bracketed)
-    # the 5 mm floor tolerance is crossed 6.4 ms from contact for this swing shape
-    assert arrivals == pytest.approx(np.array([1.2, 2.2, 3.2]) - 0.0064, abs=1e-3)
+    # swings end at 1.2, 2.2, 3.2 s, start at 0.8, 1.8, 2.8 (and 3.8, too close to the end to be bracketed);
+    # the arrival is where the descent ends (the contact itself), the departure where the 5 mm floor tolerance is
+    # left (6.4 ms after lift for this swing shape)
+    assert arrivals == pytest.approx([1.2, 2.2, 3.2], abs=1e-9)
     assert departures == pytest.approx(np.array([0.8, 1.8, 2.8]) + 0.0064, abs=1e-3)
+    # a heel that sinks while loaded and rises again: the lowest point, between samples (parabola vertex)
+    sink = z - 0.004 * np.exp(-(((phase - 0.03) / 0.03) ** 2)) * (phase < stance)
+    assert floor_contacts(t, sink)[0] == pytest.approx([1.23, 2.23, 3.23], abs=2e-3)
+    # a record that ends during the descent (3.22 s, still sinking): the entry into the 5 mm band instead
+    assert 3.19 < floor_contacts(t[:323], sink[:323])[0][-1] < 3.2
 
 
 def test_fourier_fit_recovers_coefficients_and_derivatives():

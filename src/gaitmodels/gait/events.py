@@ -190,6 +190,20 @@ def detect_stances(
     return Stances(td, lo, threshold_n=level, baseline_n=baseline, flagged=tuple(flagged))
 
 
+def _end_of_descent(t: np.ndarray, z: np.ndarray, start: int, end: int, level: float) -> float:
+    """Time of the first sample in ``start … end − 1`` after which ``z`` no longer falls, refined to the vertex of
+    the parabola through it and its neighbours when it rises again; when the record ends before the descent does,
+    the time ``z`` crossed ``level`` into the band (``start`` is the first sample inside it)."""
+    stops = np.flatnonzero(np.diff(z[start:end]) >= 0)
+    if not len(stops):
+        return _crossing(t, z, start - 1, level)
+    j = start + int(stops[0])
+    a, b, c = z[j - 1], z[j], z[j + 1]
+    if c > b and a - 2 * b + c > 0:  # a rise follows: the vertex between the samples
+        return float(t[j] + np.clip(0.5 * (a - c) / (a - 2 * b + c), -0.5, 0.5) * (t[j + 1] - t[j]))
+    return float(t[j])
+
+
 def floor_contacts(
     time: np.ndarray,
     height_m: np.ndarray,
@@ -201,11 +215,15 @@ def floor_contacts(
     """Arrivals on and departures from the floor of a foot marker (kinematic fallback; Xiang et al. 2023 §2.4).
 
     Each swing is a peak of the marker height at least ``min_clearance_m`` above the lowest height around it. The
-    *arrival* after a swing is the first frame of the descent within ``floor_tolerance_m`` of the lowest height
-    before the next swing — where the heel "reaches its lowest point" and stays (heel strike, for a heel marker);
-    the *departure* before a swing is the last frame within the tolerance before the rise (toe-off, for a toe
-    marker). Times are refined by linear interpolation. Arrivals and departures too close to the record's ends to be
-    bracketed by a floor phase and a swing are not reported.
+    *arrival* after a swing is where the descent ends — the heel "reaches its lowest point" (heel strike, for a heel
+    marker): the first frame, once within ``floor_tolerance_m`` of the lowest height before the next swing, after
+    which the height no longer falls, refined by a parabola through it and its neighbours. (The marker sinks a few
+    millimetres more as the heel pad is loaded, and on some recordings rises again at once, so the first frame
+    inside the tolerance band came 5–67 ms before the force-plate touchdown on the shared recordings; the end of the
+    descent comes 2–20 ms after it. A record that ends during the descent gives the entry into the band.) The
+    *departure* before a swing is the last frame within the tolerance before
+    the rise (toe-off, for a toe marker), refined by linear interpolation. Arrivals and departures too close to the
+    record's ends to be bracketed by a floor phase and a swing are not reported.
 
     Parameters
     ----------
@@ -233,7 +251,7 @@ def floor_contacts(
         floor = after.min()
         low = np.flatnonzero(after <= floor + floor_tolerance_m)
         if z[p] - floor >= min_clearance_m and len(low) and p + low[0] < len(z) - 1 and low[-1] > low[0]:
-            arrivals.append(_crossing(t, z, p + int(low[0]) - 1, floor + floor_tolerance_m))
+            arrivals.append(_end_of_descent(t, z, p + int(low[0]), bounds[k + 2], floor + floor_tolerance_m))
         before = z[bounds[k] : p + 1]
         floor = before.min()
         low = np.flatnonzero(before <= floor + floor_tolerance_m)
