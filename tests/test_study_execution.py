@@ -316,8 +316,13 @@ def test_subject_stiffness_and_roll_factor_with_lengths_from_the_markers(wbds, t
     step = cyc.speed_m_s * cyc.cycle_duration_s / 2
     assert roll.roll_factor == pytest.approx(step / (step - roll.foot_length_used_m), rel=1e-12)
     assert any("heel-to-toe" in n for n in notes[roll.key])
+    # joint-angle characteristic points for the report's regressions on ρ (Xiang Figs. 7–9), where the markers allow
+    cps = [c for c in w.columns if c.startswith("cp_")]
+    assert len(cps) == 9 and np.isfinite(roll[cps].astype(float)).all()
+    assert roll.cp_Hmax_deg > roll.cp_Hmin_deg and roll.cp_Kmax2_deg > roll.cp_Kmax1_deg  # medians over cycles
     r2 = w.loc[("noknee", "rollfactor")]
     assert r2.status == "done" and r2.leg_length_from_markers == 1 and roll.leg_length_from_markers == 0
+    assert np.isnan(r2.cp_Kmax2_deg) and any("characteristic points" in n for n in notes[r2.key])  # no knee
     assert r2.leg_length_used_m == pytest.approx(leg_length(load_trial_spec(d.trials[1])).value_m)
     # what the reader found is stored per trial
     assert "R.Knee" not in info["noknee"]["markers"] and info["full"]["notes"]["format"] == "wbds_mkr"

@@ -77,6 +77,25 @@ def test_report_tables_match_the_statistics_and_escape_markup(study_db, tmp_path
     assert page.count("data:image/png;base64,") >= 4
 
 
+def test_report_regresses_characteristic_points_on_the_roll_factor(tmp_path):
+    rows = ["trial,trial_id,subject,mass_kg,leg_m,speed_label,speed_m_s"]
+    rows += [f"t{i}.trc,t{i},S{i},70,0.9,T0{i % 3 + 1},1.1" for i in range(5)]
+    (tmp_path / "m.csv").write_text("\n".join(rows) + "\n")
+    defn = load_definition(tmp_path / "m.csv", analyses=("rollfactor",))
+    rho = {f"t{i}": 1.45 + 0.05 * i for i in range(5)}
+    with StudyStore(tmp_path / "s.sqlite") as store:
+        tasks = defn.tasks()
+        store.register(defn, tasks)
+        for t in tasks:
+            r = rho[t.trial.trial_id]
+            store.write_result(TaskResult(t.key, "done", None, {"roll_factor": r, "cp_Kmax2_deg": 100 - 25 * r}))
+    rep = build_study_report(tmp_path / "s.sqlite", tmp_path / "out")
+    reg = pd.read_csv(tmp_path / "out" / "tables" / "rollfactor_regressions.csv")
+    assert list(reg.point) == ["Kmax2"] and reg.slope_deg[0] == pytest.approx(-25.0) and reg.n[0] == 5
+    assert (tmp_path / "out" / "figures" / "rollfactor_regressions.png").read_bytes()[:4] == b"\x89PNG"
+    assert "characteristic points vs roll factor" in Path(rep["index"]).read_text(encoding="utf-8")
+
+
 def _chromium() -> str | None:
     for name in ("chromium", "chromium-browser", "google-chrome"):
         path = shutil.which(name)

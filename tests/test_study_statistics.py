@@ -134,3 +134,21 @@ def test_summary_table_cells_are_mean_and_sd_of_included_rows():
     assert list(t.columns) == ["T03", "T05", st.ALL_TRIALS]
     vals = inc[(inc.inclusion == "included") & (inc.variant == "B-SLIP (V)") & (inc.speed_label == "T05")]["eps_com"]
     assert t.loc["B-SLIP (V)", "T05"] == f"{vals.mean():.4g} ± {vals.std(ddof=1):.4g}"
+
+
+def test_roll_factor_regressions_match_scipy_and_skip_thin_points():
+    rng = np.random.default_rng(3)
+    rho = np.array([1.42, 1.48, 1.55, 1.61, 1.66, 1.73])
+    knee = 120.0 - 40.0 * rho + rng.normal(0, 1.5, rho.size)
+    df = pd.DataFrame({"analysis": "rollfactor", "status": "done", "roll_factor": rho,
+                       "cp_Hmax_deg": 10.0 + 20.0 * rho,  # exactly linear
+                       "cp_Kmax2_deg": knee, "cp_Amin2_deg": [np.nan] * 4 + [5.0, 6.0]})  # only 2 trials
+    df = pd.concat([df, df.iloc[:1].assign(status="failed", roll_factor=9.0, cp_Hmax_deg=0.0)])  # not counted
+    reg = st.roll_factor_regressions(df).set_index("point")
+    assert list(reg.index) == ["Hmax", "Kmax2"]
+    assert reg.loc["Hmax", "slope_deg"] == pytest.approx(20.0) and reg.loc["Hmax", "r_squared"] == pytest.approx(1.0)
+    ref = stats.linregress(rho, knee)
+    assert reg.loc["Kmax2", "slope_deg"] == pytest.approx(ref.slope, rel=1e-12)
+    assert reg.loc["Kmax2", "r_squared"] == pytest.approx(ref.rvalue**2, rel=1e-12)
+    assert reg.loc["Kmax2", "p_value"] == pytest.approx(ref.pvalue, rel=1e-9) and reg.loc["Kmax2", "n"] == 6
+    assert st.roll_factor_regressions(df.iloc[:2]).empty

@@ -6,6 +6,8 @@
   (B-SLIP vs VPP, for C and for V), bottom row stiffness types (C vs V, for B-SLIP and for VPP); stars from the
   paired Wilcoxon test (* < 0.05, ** < 0.005, *** < 0.0005).
 - :func:`plot_trial_metrics`: any per-trial metrics (e.g. of the cycles or roll-factor analyses) against speed.
+- :func:`plot_roll_factor_regressions` (Xiang et al. 2023 Figs. 7–9): each joint-angle characteristic point against
+  ρ over the trials, with its regression line and R².
 """
 
 from __future__ import annotations
@@ -113,3 +115,24 @@ def plot_trial_metrics(df: pd.DataFrame, metrics: Sequence[tuple[str, str]], pat
     if axes[0][0].get_legend_handles_labels()[0]:
         axes[0][0].legend(fontsize=7)
     return _save(fig, path, "Per-trial results", synthetic)
+
+
+def plot_roll_factor_regressions(df: pd.DataFrame, regressions: pd.DataFrame, path: Path, *,
+                                 synthetic: bool = False) -> Path:
+    """One panel per regressed point: the trials' ``cp_<point>_deg`` against ``roll_factor`` and the fitted line."""
+    rows = df[(df["analysis"] == "rollfactor") & (df["status"] == "done")]
+    n = len(regressions)
+    cols = min(n, 3)
+    fig, axes = plt.subplots(-(-n // cols), cols, figsize=(3.6 * cols, 2.9 * -(-n // cols)), constrained_layout=True,
+                             squeeze=False)
+    for ax, (_, r) in zip(axes.flat, regressions.iterrows()):
+        x, y = rows["roll_factor"].to_numpy(float), rows[f"cp_{r['point']}_deg"].to_numpy(float)
+        ax.plot(x, y, "o", ms=4)
+        xs = np.linspace(np.nanmin(x), np.nanmax(x), 2)
+        ax.plot(xs, r["slope_deg"] * xs + r["intercept_deg"], "-", color="tab:red")
+        ax.set_title(f"{r['point']}: R² = {r['r_squared']:.2f} (n = {int(r['n'])})", fontsize=9)
+        ax.set_xlabel("roll factor ρ")
+        ax.set_ylabel("angle [deg]")
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    return _save(fig, path, "Joint-angle characteristic points vs roll factor", synthetic)

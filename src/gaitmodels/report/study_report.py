@@ -5,9 +5,10 @@ Written to ``OUT/``:
 * ``tables/`` — CSV + Markdown: ``table2_paired_counts`` (Kelly & Wensing 2024 Table 2), ``table3_eps_com``,
   ``table5_eps_grf``, ``table6_eps_timing`` (Tables 3, 5, 6: mean ± SD per variant and speed over included trials),
   ``comparisons`` (every Wilcoxon/F test, reductions), ``headline`` (All-Trials reductions with stars),
-  ``inclusion`` (Fig. 3 data), ``trials`` (status and reason of every task) and ``trial_metrics`` (wide metrics);
+  ``inclusion`` (Fig. 3 data), ``trials`` (status and reason of every task), ``trial_metrics`` (wide metrics) and
+  ``rollfactor_regressions`` (Xiang et al. 2023 Figs. 7–9: characteristic points regressed on ρ, when ≥ 3 trials);
 * ``figures/`` — ``fig3_inclusion.png``, ``fig4_eps_com.png``, ``fig6_eps_grf.png``, ``fig8_eps_timing.png``,
-  ``trial_metrics.png``;
+  ``trial_metrics.png``, ``rollfactor_regressions.png``;
 * ``index.html`` — everything above in one file: images as base64 ``data:`` URIs, inline CSS, no script and no
   external resource, plus a "Trial details" section with one collapsed ``<details>`` per trial: the definition's
   values, what the reader found in the file (reader notes such as axes, units and renamed C3D labels; subject
@@ -31,6 +32,7 @@ from gaitmodels.report.study_figures import (
     INCLUSION_COLOURS,
     plot_inclusion_map,
     plot_metric_by_speed,
+    plot_roll_factor_regressions,
     plot_trial_metrics,
 )
 from gaitmodels.study import statistics as st
@@ -203,6 +205,15 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         fig = plot_trial_metrics(wide, other, figures / "trial_metrics.png", synthetic=synthetic)
         written.append(fig)
         sections.append("<h2>Per-trial analyses</h2>" + _img(fig, "per-trial metrics"))
+    reg = st.roll_factor_regressions(wide)
+    if len(reg):
+        written += _write_table(reg, tables, "rollfactor_regressions", index=False)
+        fig = plot_roll_factor_regressions(wide, reg, figures / "rollfactor_regressions.png", synthetic=synthetic)
+        written.append(fig)
+        sections.append("<h2>Joint-angle characteristic points vs roll factor (Xiang et al. 2023 Figs. 7–9)</h2>"
+                        '<p class="note">Median point of each trial\'s cycles regressed on the trial\'s ρ; slope in '
+                        "degrees per unit ρ.</p>" + html_table(reg, index=False)
+                        + _img(fig, "roll-factor regressions"))
     bad = trials[trials["status"].isin(["failed", "unprocessable"])] if len(trials) else trials
     sections.append("<h2>Tasks that did not succeed</h2>"
                     + (html_table(bad, index=False, text_columns=("reason", "path")) if len(bad) else "<p>None.</p>"))

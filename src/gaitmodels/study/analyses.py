@@ -241,28 +241,32 @@ def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict
     return out
 
 
-@register_analysis("rollfactor", defaults=CYCLE_DEFAULTS | {"dynamics": "printed"}, version="2",
-                   description="Xiang 2023 roll factor from the measured step length and the foot length")
+@register_analysis("rollfactor", defaults=CYCLE_DEFAULTS | {"dynamics": "printed"}, version="3",
+                   description="Xiang 2023 roll factor from the measured step length and the foot length, "
+                               "joint-angle characteristic points")
 def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
     """ρ = S_l/(S_l − f) (Xiang et al. 2023 eq. 2) with S_l = speed × cycle time / 2 (the mean step length in the
     belt frame) and the foot length f; model cadence and speed for that ρ (eqs. 9–10, ``dynamics`` "printed"
-    (2 − ρ) or "exact" (1/ρ)).
+    (2 − ρ) or "exact" (1/ρ)); and, where the markers allow, the median joint-angle characteristic points
+    ``cp_{Hmax,…,Amin2}_deg`` of the trial's cycles (Xiang Fig. 3), which the study report regresses on ρ over the
+    trials (Figs. 7–9).
 
     f and the leg length come from the subject (subjects table / manifest). Where one is unknown it is derived from
     the markers by :func:`~gaitmodels.models.rocker_recording.analyse_recording` (f: heel-to-toe marker distance;
     leg: hip-marker height, see that module), the source kept in the task notes and the metrics
     ``foot_length_from_markers`` / ``leg_length_from_markers`` = 1 (the values used: ``foot_length_used_m``,
-    ``leg_length_used_m``); with no markers to derive it from the task is
-    unprocessable with that module's message.
+    ``leg_length_used_m``); with no markers to derive it from the task is unprocessable with that module's message.
+    Characteristic points that cannot be found (no joint markers) are left out with a note.
     """
+    from gaitmodels.errors import GaitModelsError
     from gaitmodels.models import rocker
+    from gaitmodels.models.rocker_recording import analyse_recording
 
     s = trial.subject
     foot, leg, notes = s.foot_length_m, s.leg_length_m, []
-    if foot is None or leg is None:
-        from gaitmodels.models.rocker_recording import analyse_recording
-
-        rec = analyse_recording(trial, belt_speed_m_s=trial.belt_speed_m_s)
+    rec = None
+    if foot is None or leg is None:  # the lengths are needed: a data error makes the task unprocessable
+        rec = analyse_recording(trial, foot_length_m=foot, belt_speed_m_s=trial.belt_speed_m_s)
         if foot is None:
             foot = rec.foot.value_m
             notes.append(f"foot length {foot:.4f} m from {rec.foot.source}")
@@ -272,16 +276,26 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
                                        "column leg_m) and no HJC, GTR or ASIS + malleolus markers to derive it")
             leg = rec.leg.value_m
             notes.append(f"leg length {leg:.4f} m from {rec.leg.source}")
+    elif trial.markers is not None:  # only for the characteristic points: their absence is a note
+        try:
+            rec = analyse_recording(trial, foot_length_m=foot, belt_speed_m_s=trial.belt_speed_m_s)
+        except GaitModelsError as exc:
+            notes.append(f"joint-angle characteristic points omitted: {exc}")
+    cp = rec.characteristic_points_deg() if rec is not None else None
+    if rec is not None and cp is None:
+        notes += [n for n in rec.notes if "characteristic points" in n] or ["no joint-angle characteristic points"]
     avg = average_cycle_cached(trial, options)
     step = avg.speed_m_s * avg.duration_s / 2
     rho = float(rocker.roll_factor(step, foot, invalid="nan"))
     pred = rocker.predict(rho, foot, leg, dynamics=options["dynamics"], invalid="nan")
-    return {"step_length_m": step, "roll_factor": rho, "measured_cadence_steps_per_min": 120.0 / avg.duration_s,
-            "model_cadence_steps_per_min": float(pred.cadence_steps_per_min),
-            "model_speed_m_s": float(pred.speed_m_s),
-            "com_excursion_m": float(pred.com_excursion_m), "foot_length_used_m": foot, "leg_length_used_m": leg,
-            "foot_length_from_markers": float(s.foot_length_m is None),
-            "leg_length_from_markers": float(s.leg_length_m is None), "notes": notes}
+    out = {"step_length_m": step, "roll_factor": rho, "measured_cadence_steps_per_min": 120.0 / avg.duration_s,
+           "model_cadence_steps_per_min": float(pred.cadence_steps_per_min),
+           "model_speed_m_s": float(pred.speed_m_s),
+           "com_excursion_m": float(pred.com_excursion_m), "foot_length_used_m": foot, "leg_length_used_m": leg,
+           "foot_length_from_markers": float(s.foot_length_m is None),
+           "leg_length_from_markers": float(s.leg_length_m is None)}  # fmt: skip
+    out |= {f"cp_{name}_deg": v for name, v in (cp["median"] if cp else {}).items()}
+    return out | {"notes": notes}
 
 
 #: analysis name → (model, stiffness, variant label of the paper)

@@ -16,6 +16,8 @@ Input: a DataFrame with one row per (trial, variant) and columns ``trial_id``, `
   (F = s²_base / s²_variant, p = 2·min(F_cdf, F_sf) with (n − 1, n − 1) degrees of freedom, as MATLAB
   ``vartest2``).
 - **Stars**: * p < 0.05, ** p < 0.005, *** p < 0.0005 (the text; the Fig. 4 caption's 0.01/0.001 is not used).
+- **Roll factor** (Xiang et al. 2023 §3.4, Figs. 7–9): each joint-angle characteristic point of the roll-factor
+  analysis regressed on ρ over the trials (:func:`roll_factor_regressions`).
 - **Headline percentages**: ``100·(1 − mean_variant/mean_base)`` and the same with SDs (SPEC_NOTES §3.2).
   Decision: the study's tables compute them on the paired subsets (the rows of the comparison); SPEC_NOTES shows
   the paper's own text mostly used the per-variant rows (two CoM values match the paired reading better).
@@ -33,7 +35,7 @@ from gaitmodels.errors import InvalidParameterError
 
 __all__ = ["METRICS", "VARIANTS", "COMPARISONS", "ALL_TRIALS", "INCLUSION", "percent_reduction", "stars",
            "flag_outliers", "inclusion_map", "paired", "wilcoxon_p", "f_test", "compare", "summary_table",
-           "paired_counts_table", "fit_table"]  # fmt: skip
+           "paired_counts_table", "fit_table", "roll_factor_regressions"]  # fmt: skip
 
 METRICS = {"eps_com": "ε_C", "eps_grf": "ε_G", "eps_timing_s": "ε_tp [s]"}
 VARIANTS = ("B-SLIP (C)", "B-SLIP (V)", "VPP (C)", "VPP (V)")
@@ -214,3 +216,26 @@ def fit_table(store: object) -> pd.DataFrame:
         if m not in df.columns:
             df[m] = np.nan
     return df.reset_index(drop=True)
+
+
+def roll_factor_regressions(df: pd.DataFrame) -> pd.DataFrame:
+    """Xiang Figs. 7–9 over a study: every ``cp_<point>_deg`` column of the done ``rollfactor`` rows of ``df``
+    regressed on ``roll_factor`` (:func:`~gaitmodels.models.rocker.regress_on_roll_factor`); one row per point with
+    ``slope_deg`` (per unit ρ), ``intercept_deg``, ``r_squared``, ``p_value``, ``n``. Points with fewer than three
+    trials of distinct ρ are left out; empty when none qualifies."""
+    from gaitmodels.errors import InsufficientDataError
+    from gaitmodels.models.rocker import CHARACTERISTIC_POINTS, regress_on_roll_factor
+
+    rows = df[(df["analysis"] == "rollfactor") & (df["status"] == "done")] if len(df) else df
+    out = []
+    for point in CHARACTERISTIC_POINTS:
+        col = f"cp_{point}_deg"
+        if col not in rows.columns or "roll_factor" not in rows.columns:
+            continue
+        try:
+            r = regress_on_roll_factor(rows["roll_factor"].to_numpy(float), rows[col].to_numpy(float))
+        except InsufficientDataError:
+            continue
+        out.append({"point": point, "slope_deg": r.slope, "intercept_deg": r.intercept, "r_squared": r.r_squared,
+                    "p_value": r.p_value, "n": r.n})
+    return pd.DataFrame(out, columns=["point", "slope_deg", "intercept_deg", "r_squared", "p_value", "n"])
