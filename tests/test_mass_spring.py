@@ -401,3 +401,41 @@ def test_cli_out_and_errors(tmp_path, capsys):
     assert "cadence_steps_per_min" in capsys.readouterr().err
     assert main(["stiffness", "--leg-length", "0.9", "--cadence", "108"]) == 2
     assert "--mass" in capsys.readouterr().err
+
+
+def test_coefficient_table_csv_round_trip_and_cli_table(tmp_path, capsys):
+    import pandas as pd
+
+    from gaitmodels.cli import main
+    from gaitmodels.models.zhao_table1 import table_from_frame, table_to_frame
+
+    frame = table_to_frame(TABLE1)
+    assert len(frame) == 2 + 3 + 3 + 4 + 4 + 6 and set(frame.scale) == {"leg_length", "body_weight"}
+    back = table_from_frame(frame)
+    for sig, c in TABLE1.items():
+        np.testing.assert_array_equal(back[sig].amplitudes, c.amplitudes)
+        np.testing.assert_array_equal(back[sig].phases, c.phases)
+        assert back[sig].scale == c.scale
+    with pytest.raises(InvalidParameterError, match="no rows for signal 'vgrf'"):
+        table_from_frame(frame[frame.signal != "vgrf"])
+    with pytest.raises(InvalidParameterError, match="'knee' needs harmonics 1…N"):
+        table_from_frame(frame.drop(index=frame.index[(frame.signal == "knee") & (frame.harmonic == 2)]))
+    with pytest.raises(InvalidParameterError, match="'vgrf' has scale.*body weight"):
+        table_from_frame(frame.assign(scale="leg_length"))
+    # --table with Table 1 itself gives exactly the default numbers; a changed table changes them
+    base = ["stiffness", "--mass", "70", "--leg-length", "0.9", "--cadence", "108", "--json"]
+    assert main(base) == 0
+    default = json.loads(capsys.readouterr().out)
+    csv = tmp_path / "table1.csv"
+    frame.to_csv(csv, index=False)
+    assert main([*base, "--table", str(csv)]) == 0
+    assert json.loads(capsys.readouterr().out) == default
+    scaled = frame.assign(amplitude=np.where(frame.signal == "thigh", 1.1 * frame.amplitude, frame.amplitude))
+    scaled.to_csv(csv, index=False)
+    assert main([*base, "--table", str(csv)]) == 0
+    changed = json.loads(capsys.readouterr().out)
+    assert changed["knee_stiffness_n_per_m"] != default["knee_stiffness_n_per_m"]
+    pd.DataFrame({"signal": ["knee"]}).to_csv(csv, index=False)
+    assert main([*base, "--table", str(csv)]) == 2
+    err = capsys.readouterr().err
+    assert "table1.csv: columns ['harmonic', 'amplitude', 'phase_rad', 'scale'] are missing" in err

@@ -308,6 +308,21 @@ def test_subject_stiffness_and_roll_factor_with_lengths_from_the_markers(wbds, t
     assert st.e_pp_subject == pytest.approx(ref.validation["subject"].e_pp, rel=1e-12)
     assert st.min_fit_r2 > 0.99 and st.leg_length_used_m == 0.9 and st.n_cycles >= 12
     assert any("pelvis validation" in n for n in notes[st.key])
+    # the stored harmonics read back as the subject's own table; one subject → the cohort table is that table
+    from gaitmodels.report.study_report import build_study_report
+    from gaitmodels.study.analyses import subject_harmonics
+
+    with StudyStore(db) as s:
+        stored = subject_harmonics(s.trajectories(st.key))
+    for sig, c in ref.table("left").items():
+        np.testing.assert_allclose(stored[sig].amplitudes, c.amplitudes, rtol=1e-12)
+        np.testing.assert_allclose(stored[sig].phases, c.phases, rtol=1e-12, atol=1e-12)
+    build_study_report(db, tmp_path / "rep")
+    cohort = pd.read_csv(tmp_path / "rep" / "tables" / "stiffness_cohort_table.csv")
+    allt = cohort[cohort.speed_label == "All Trials"].set_index(["signal", "harmonic"])
+    assert set(cohort.speed_label) == {"T05", "All Trials"} and (cohort.n_subjects == 1).all()
+    np.testing.assert_allclose(allt.loc["thigh"].amplitude, ref.table("left")["thigh"].amplitudes, rtol=1e-9)
+    assert allt.loc[("vgrf", 1), "paper_amplitude"] == 0.58 and np.isnan(allt.loc[("pelvis", 3), "paper_amplitude"])
     bad = w.loc[("noknee", "stiffness-subject")]
     assert bad.status == "unprocessable" and "LKNE, RKNE" in bad.reason and "Markers present" in bad.reason
     # roll factor: the foot length is the heel-to-MT2 marker distance of the synthetic feet (0.22 m)

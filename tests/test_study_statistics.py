@@ -152,3 +152,22 @@ def test_roll_factor_regressions_match_scipy_and_skip_thin_points():
     assert reg.loc["Kmax2", "r_squared"] == pytest.approx(ref.rvalue**2, rel=1e-12)
     assert reg.loc["Kmax2", "p_value"] == pytest.approx(ref.pvalue, rel=1e-9) and reg.loc["Kmax2", "n"] == 6
     assert st.roll_factor_regressions(df.iloc[:2]).empty
+
+
+def test_stiffness_cohort_table_averages_each_subject_first():
+    from gaitmodels.models.zhao_table1 import TABLE1, HarmonicCoefficients
+
+    def table(k):  # Table 1 with every amplitude × k and every phase + 0.1·k
+        return {s: HarmonicCoefficients(c.amplitudes * k, c.phases + 0.1 * k, c.scale) for s, c in TABLE1.items()}
+
+    trials = pd.DataFrame({"subject_id": ["A", "A", "B"], "speed_label": ["T05", "T07", "T05"]})
+    out = st.stiffness_cohort_table(trials, [table(1.0), table(3.0), table(4.0)])
+    allt = out[out.speed_label == st.ALL_TRIALS].set_index(["signal", "harmonic"])
+    t05 = out[out.speed_label == "T05"].set_index(["signal", "harmonic"])
+    a = TABLE1["thigh"].amplitudes[0]
+    assert allt.loc[("thigh", 1), "amplitude"] == pytest.approx(a * (2.0 + 4.0) / 2)  # A = mean(1, 3), then B
+    assert t05.loc[("thigh", 1), "amplitude"] == pytest.approx(a * (1.0 + 4.0) / 2)
+    assert allt.loc[("thigh", 1), "phase_rad"] == pytest.approx(TABLE1["thigh"].phases[0] + 0.1 * 3.0)  # circular
+    assert allt.loc[("thigh", 1), "paper_amplitude"] == a and (allt.n_subjects == 2).all()
+    assert list(out.signal.drop_duplicates()) == list(TABLE1)  # Table 1's order
+    assert list(out.speed_label.drop_duplicates()) == ["T05", "T07", st.ALL_TRIALS]

@@ -11,6 +11,7 @@ Two modes in one command:
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Optional
 
@@ -20,7 +21,7 @@ import typer
 
 from gaitmodels.cli._common import console, print_json
 from gaitmodels.cli.gait import ForcesOpt, JsonOpt, LegOpt, MassOpt, SubjectsOpt, load_trial
-from gaitmodels.errors import InvalidParameterError, MissingDataError
+from gaitmodels.errors import DataFormatError, InvalidParameterError, MissingDataError
 from gaitmodels.models.mass_spring import (
     PERRY_PHASES,
     StiffnessProfile,
@@ -28,6 +29,7 @@ from gaitmodels.models.mass_spring import (
     stride_frequency_from_cadence,
     universal_stiffness_profile,
 )
+from gaitmodels.models.zhao_table1 import TABLE1, HarmonicCoefficients, table_from_frame
 
 if TYPE_CHECKING:
     from gaitmodels.models.mass_spring_recording import RecordingStiffness
@@ -230,13 +232,28 @@ def _print_summaries(report: dict[str, Any]) -> None:
         console.print(f"poles {key}: {', '.join(f'{v:.4f}' for v in locs)}")
 
 
+def read_table(path: Path) -> Mapping[str, HarmonicCoefficients]:
+    """A coefficient table CSV (``signal, harmonic, amplitude, phase_rad, scale``, e.g. a study's cohort table)."""
+    from gaitmodels.study.statistics import ALL_TRIALS
+
+    try:
+        df = pd.read_csv(path)
+    except (OSError, ValueError) as exc:
+        msg = str(exc).splitlines()[0][:160]
+        raise DataFormatError(f"{path}: cannot read the coefficient table ({msg}); check the path") from exc
+    if "speed_label" in df.columns:  # a study's stiffness_cohort_table.csv: its all-trials table
+        df = df[df["speed_label"] == ALL_TRIALS]
+    return table_from_frame(df, source=str(path))
+
+
 def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_length: float | None,
                subjects: Path | None, sex: str | None, window: int | None, paper_literal: bool,
-               out: Path | None, as_json: bool) -> None:  # fmt: skip
+               table: Mapping[str, HarmonicCoefficients], out: Path | None, as_json: bool) -> None:  # fmt: skip
     from gaitmodels.models.mass_spring_recording import recording_stiffness
 
     trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects)
-    res = recording_stiffness(trial, window=window, sex=sex, paper_literal=paper_literal)  # type: ignore[arg-type]
+    res = recording_stiffness(trial, window=window, sex=sex, paper_literal=paper_literal,  # type: ignore[arg-type]
+                              table=table)
     report = recording_report(res)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -288,6 +305,11 @@ def register(app: typer.Typer) -> None:
         paper_literal: Annotated[
             bool, typer.Option("--paper-literal", help="Printed eqs. 4 and 12 (no VGRF offset, y used as x).")
         ] = False,
+        table_csv: Annotated[
+            Optional[Path],
+            typer.Option("--table", help="Coefficient table CSV replacing Table 1 (e.g. a study's "
+                                         "stiffness_cohort_table.csv: its All Trials rows)."),
+        ] = None,
         out: Annotated[Optional[Path], typer.Option("--out", help="Write profile CSV and PNG figures here.")] = None,
         as_json: JsonOpt = False,
     ) -> None:
@@ -296,6 +318,7 @@ def register(app: typer.Typer) -> None:
         Without PATH: the universal equations from --mass, --leg-length and --cadence. With PATH: the subject's own
         stiffness from the recording, harmonic fits and the pelvis validation over its strides.
         """
+        table = read_table(table_csv) if table_csv is not None else TABLE1
         if path is not None:
             if cadence is not None:
                 raise InvalidParameterError(
@@ -303,7 +326,7 @@ def register(app: typer.Typer) -> None:
                     "its cycles"
                 )
             _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, sex=sex,
-                       window=window, paper_literal=paper_literal, out=out, as_json=as_json)  # fmt: skip
+                       window=window, paper_literal=paper_literal, table=table, out=out, as_json=as_json)  # fmt: skip
             return
         given = (("--forces", forces), ("--subjects", subjects), ("--window", window))
         extra = [n for n, v in given if v is not None]
@@ -316,7 +339,8 @@ def register(app: typer.Typer) -> None:
                 f"the universal equations need {', '.join(missing)} (kg, m, steps/min), or give a recording PATH"
             )
         profile = universal_stiffness_profile(
-            mass, leg_length, stride_frequency_from_cadence(cadence), sex=sex or "male", paper_literal=paper_literal
+            mass, leg_length, stride_frequency_from_cadence(cadence), sex=sex or "male", paper_literal=paper_literal,
+            table=table,
         )
         report = stiffness_report(profile)
         if out is not None:

@@ -62,7 +62,7 @@ from gaitmodels.models.mass_spring import (
     subject_stiffness_profile,
     universal_stiffness_profile,
 )
-from gaitmodels.models.zhao_table1 import HarmonicCoefficients
+from gaitmodels.models.zhao_table1 import TABLE1, HarmonicCoefficients
 from gaitmodels.trial import Markers, Sex, Trial
 
 ShankCom = Literal["shank_foot", "shank"]
@@ -480,15 +480,16 @@ def recording_stiffness(
     aliases: Mapping[str, Iterable[str]] | None = None,
     options: CycleOptions | None = None,
     eps_m: float = 1e-4,
+    table: Mapping[str, HarmonicCoefficients] = TABLE1,
 ) -> RecordingStiffness:
     """Subject's own stiffness, harmonics and pelvis validation from a recording (issue 4 items 4–5).
 
     Steps: check markers and force → :func:`detect_gait_events` → :func:`average_cycle` (pelvis CoM, the steady
     window ``window``, default the longest) → :func:`recording_signals` → harmonic fits (``n_harmonics`` each, R²
     against the averaged samples) → :func:`subject_stiffness_profile` (fitted displacements, sampled VGRF with the
-    half-cycle fill) and :func:`universal_stiffness_profile` (Table 1 at the subject's M, l, f = 1/T) → the model
-    pelvis of each against the measured pelvis over the window's strides (:func:`pelvis_errors`: E_pp primary,
-    RMSE/p-p, eq. 13 literal guarded at ``eps_m``).
+    half-cycle fill) and :func:`universal_stiffness_profile` (``table``, default Table 1, at the subject's M, l,
+    f = 1/T) → the model pelvis of each against the measured pelvis over the window's strides
+    (:func:`pelvis_errors`: E_pp primary, RMSE/p-p, eq. 13 literal guarded at ``eps_m``).
 
     Raises
     ------
@@ -528,7 +529,7 @@ def recording_stiffness(
         r2[f"vgrf_{side}"] = r_squared(sig[f"vgrf_{side}"], fits[f"vgrf_{side}"](t))
         vgrf_mean[side] = float(np.mean(filled) / weight)
     universal = universal_stiffness_profile(
-        rs.mass_kg, rs.leg_length_m, 1.0 / T, sex=rs.sex, n_points=s.size, paper_literal=paper_literal
+        rs.mass_kg, rs.leg_length_m, 1.0 / T, sex=rs.sex, n_points=s.size, paper_literal=paper_literal, table=table
     )
     models = {
         "universal": (universal.cycle_fraction, universal.pelvis_z_m),

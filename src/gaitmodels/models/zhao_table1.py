@@ -16,6 +16,7 @@ from types import MappingProxyType
 from typing import Literal
 
 import numpy as np
+import pandas as pd
 
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.gait.fourier import FourierSeries
@@ -71,3 +72,40 @@ TABLE1: Mapping[str, HarmonicCoefficients] = MappingProxyType(
 )
 """Zhao et al. 2023 Table 1 (14 healthy adults): displacement signals per leg length,
 VGRF (one foot) per body weight."""
+
+#: Columns of a coefficient table as a flat table (CSV): one row per (signal, harmonic).
+TABLE_COLUMNS = ("signal", "harmonic", "amplitude", "phase_rad", "scale")
+
+
+def table_to_frame(table: Mapping[str, HarmonicCoefficients]) -> pd.DataFrame:
+    """A coefficient table (e.g. :data:`TABLE1` or a cohort table) as rows ``signal, harmonic (1…N), amplitude,
+    phase_rad, scale`` — the CSV layout :func:`table_from_frame` and ``gaitmodels stiffness --table`` read."""
+    rows = [{"signal": sig, "harmonic": n + 1, "amplitude": a, "phase_rad": ph, "scale": c.scale}
+            for sig, c in table.items() for n, (a, ph) in enumerate(zip(c.amplitudes, c.phases))]
+    return pd.DataFrame(rows, columns=list(TABLE_COLUMNS))
+
+
+def table_from_frame(df: pd.DataFrame, *, source: str = "coefficient table") -> Mapping[str, HarmonicCoefficients]:
+    """The inverse of :func:`table_to_frame`. Every signal of :data:`TABLE1` must be present, with harmonics
+    numbered 1…N without gaps, finite values and the scale of its Table 1 entry; InvalidParameterError naming
+    ``source``, the signal and the fix otherwise."""
+    missing = [c for c in TABLE_COLUMNS if c not in df.columns]
+    if missing:
+        raise InvalidParameterError(f"{source}: columns {missing} are missing; expected {list(TABLE_COLUMNS)}")
+    out = {}
+    for sig, ref in TABLE1.items():
+        rows = df[df["signal"] == sig].sort_values("harmonic")
+        if rows.empty:
+            raise InvalidParameterError(f"{source}: no rows for signal {sig!r}; a table needs {sorted(TABLE1)}")
+        n = pd.to_numeric(rows["harmonic"], errors="coerce").to_numpy(float)
+        amp = pd.to_numeric(rows["amplitude"], errors="coerce").to_numpy(float)
+        ph = pd.to_numeric(rows["phase_rad"], errors="coerce").to_numpy(float)
+        if not np.array_equal(n, np.arange(1, len(rows) + 1)) or not np.isfinite(np.r_[amp, ph]).all():
+            raise InvalidParameterError(f"{source}: signal {sig!r} needs harmonics 1…N with numeric amplitude and "
+                                        "phase_rad on every row")
+        scales = set(rows["scale"])
+        if scales != {ref.scale}:
+            raise InvalidParameterError(f"{source}: signal {sig!r} has scale {sorted(scales)}; it must be "
+                                        f"{ref.scale!r} (per leg length for displacements, per body weight for vgrf)")
+        out[sig] = HarmonicCoefficients(amp, ph, ref.scale)
+    return MappingProxyType(out)

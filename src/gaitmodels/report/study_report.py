@@ -6,7 +6,9 @@ Written to ``OUT/``:
   ``table5_eps_grf``, ``table6_eps_timing`` (Tables 3, 5, 6: mean ± SD per variant and speed over included trials),
   ``comparisons`` (every Wilcoxon/F test, reductions), ``headline`` (All-Trials reductions with stars),
   ``inclusion`` (Fig. 3 data), ``trials`` (status and reason of every task), ``trial_metrics`` (wide metrics) and
-  ``rollfactor_regressions`` (Xiang et al. 2023 Figs. 7–9: characteristic points regressed on ρ, when ≥ 3 trials);
+  ``rollfactor_regressions`` (Xiang et al. 2023 Figs. 7–9: characteristic points regressed on ρ, when ≥ 3 trials)
+  and ``stiffness_cohort_table`` (Zhao et al. 2023 Table 1 for the study's subjects, per speed and over all trials,
+  in the CSV layout ``gaitmodels stiffness --table`` reads);
 * ``figures/`` — ``fig3_inclusion.png``, ``fig4_eps_com.png``, ``fig6_eps_grf.png``, ``fig8_eps_timing.png``,
   ``trial_metrics.png``, ``rollfactor_regressions.png``;
 * ``index.html`` — everything above in one file: images as base64 ``data:`` URIs, inline CSS, no script and no
@@ -36,6 +38,7 @@ from gaitmodels.report.study_figures import (
     plot_trial_metrics,
 )
 from gaitmodels.study import statistics as st
+from gaitmodels.study.analyses import subject_harmonics
 from gaitmodels.study.store import StudyStore
 
 __all__ = ["build_study_report", "markdown_table", "html_table", "trial_details_html"]
@@ -157,6 +160,8 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         fits = st.fit_table(store)
         tasks_all, trial_rows = store.tasks_frame(), store.trials_frame()
         info, task_notes = store.trial_info(), store.task_notes()
+        stiff = wide[(wide["analysis"] == "stiffness-subject") & (wide["status"] == "done")] if len(wide) else wide
+        harmonics = [subject_harmonics(store.trajectories(k)) for k in stiff["key"]] if len(stiff) else []
     synthetic = bool(definition.get("synthetic"))
     sections: list[str] = []
 
@@ -205,6 +210,17 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         fig = plot_trial_metrics(wide, other, figures / "trial_metrics.png", synthetic=synthetic)
         written.append(fig)
         sections.append("<h2>Per-trial analyses</h2>" + _img(fig, "per-trial metrics"))
+    kept = [i for i, h in enumerate(harmonics) if h]
+    if kept:
+        cohort = st.stiffness_cohort_table(stiff.iloc[kept], [harmonics[i] for i in kept])
+        written += _write_table(cohort, tables, "stiffness_cohort_table", index=False)
+        show = cohort[cohort["speed_label"] == st.ALL_TRIALS].drop(columns=["speed_label"])
+        sections.append("<h2>Vertical-stiffness model: the cohort's harmonic table (Zhao et al. 2023 Table 1)</h2>"
+                        '<p class="note">Left-leg harmonic coefficients (eq. 7: amplitude per leg length, or '
+                        "per body weight for the VGRF; sine phase in rad) averaged over each subject's trials and "
+                        "then over the subjects (mean amplitude, circular-mean phase), beside the paper's Table 1. "
+                        "Per speed in tables/stiffness_cohort_table.csv; <code>gaitmodels stiffness --table</code> "
+                        "uses such a ""table in place of Table 1.</p>" + html_table(show, index=False))
     reg = st.roll_factor_regressions(wide)
     if len(reg):
         written += _write_table(reg, tables, "rollfactor_regressions", index=False)

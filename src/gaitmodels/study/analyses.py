@@ -53,7 +53,7 @@ from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.trial import Trial
 
 __all__ = ["Analysis", "REGISTRY", "DEFAULT_ANALYSES", "FIT_VARIANTS", "register_analysis", "get_analysis",
-           "resolve_options", "average_cycle_cached", "fit_options"]  # fmt: skip
+           "resolve_options", "average_cycle_cached", "fit_options", "subject_harmonics"]  # fmt: skip
 
 AnalysisFunc = Callable[[Trial, Mapping[str, Any]], Mapping[str, Any]]
 
@@ -203,7 +203,7 @@ SUBJECT_STIFFNESS_DEFAULTS: dict[str, Any] = {"min_cycles": 12, "window_rel_tol"
                                               "n_harmonics": 6, "shank_com": "shank_foot", "paper_literal": False}
 
 
-@register_analysis("stiffness-subject", defaults=SUBJECT_STIFFNESS_DEFAULTS,
+@register_analysis("stiffness-subject", defaults=SUBJECT_STIFFNESS_DEFAULTS, version="2",
                    description="Zhao 2023 subject's own knee/hip stiffness from joint markers + per-foot force, "
                                "pelvis validation")
 def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
@@ -215,7 +215,9 @@ def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict
     Metrics: ``{knee,hip}_{left,right}_median_n_per_m`` (the subject's profile, median over the cycle), pelvis
     ``e_pp_{universal,subject,measured_average}`` (E_pp, SPEC_NOTES §1.4 item 4; ``measured_average`` is the floor
     set by stride-to-stride variability), ``min_fit_r2`` (lowest R² of the harmonic fits), ``leg_length_used_m``,
-    stride frequency, cycles. Options: ``min_cycles``/``window_rel_tol``/``window`` (steady window), ``sex``
+    stride frequency, cycles. Arrays: the profiles and the subject's harmonic coefficients per leg and signal
+    (eq. 7; :func:`subject_harmonics` reads them back), from which the study report builds the cohort's Table 1.
+    Options: ``min_cycles``/``window_rel_tol``/``window`` (steady window), ``sex``
     (None = the subject's, else de Leva male, noted), ``n_harmonics`` 6, ``shank_com`` "shank_foot",
     ``paper_literal`` False.
     A trial without the joint/pelvis markers or per-foot force is unprocessable with the message listing them.
@@ -237,8 +239,20 @@ def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict
     out["arrays"] = {"cycle_fraction": prof.cycle_fraction, "pelvis_z_m": prof.pelvis_z_m,
                      **{f"{j}_{sd}_n_per_m": np.ma.filled(prof.stiffness(j, sd).astype(float), np.nan)
                         for j in ("knee", "hip") for sd in ("left", "right")}}  # fmt: skip
+    out["arrays"] |= {f"harmonics_{leg}_{sig}_{q}": v for leg, table in res.coefficients.items()
+                      for sig, c in table.items() for q, v in (("amplitude", c.amplitudes), ("phase_rad", c.phases))}
     out["notes"] = list(res.notes)
     return out
+
+
+def subject_harmonics(arrays: Mapping[str, np.ndarray], leg: str = "left") -> dict[str, Any]:
+    """A ``stiffness-subject`` task's coefficient table of one leg (signal → HarmonicCoefficients, the scales of
+    Table 1) from its stored arrays; empty when the task stored none (an older version of the analysis)."""
+    from gaitmodels.models.zhao_table1 import TABLE1, HarmonicCoefficients
+
+    return {sig: HarmonicCoefficients(arrays[f"harmonics_{leg}_{sig}_amplitude"],
+                                      arrays[f"harmonics_{leg}_{sig}_phase_rad"], ref.scale)
+            for sig, ref in TABLE1.items() if f"harmonics_{leg}_{sig}_amplitude" in arrays}  # fmt: skip
 
 
 @register_analysis("rollfactor", defaults=CYCLE_DEFAULTS | {"dynamics": "printed"}, version="3",

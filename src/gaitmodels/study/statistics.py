@@ -18,6 +18,8 @@ Input: a DataFrame with one row per (trial, variant) and columns ``trial_id``, `
 - **Stars**: * p < 0.05, ** p < 0.005, *** p < 0.0005 (the text; the Fig. 4 caption's 0.01/0.001 is not used).
 - **Roll factor** (Xiang et al. 2023 §3.4, Figs. 7–9): each joint-angle characteristic point of the roll-factor
   analysis regressed on ρ over the trials (:func:`roll_factor_regressions`).
+- **Vertical stiffness** (Zhao et al. 2023, the step that produced Table 1): the subjects' harmonic coefficients
+  averaged into the cohort's table (:func:`stiffness_cohort_table`).
 - **Headline percentages**: ``100·(1 − mean_variant/mean_base)`` and the same with SDs (SPEC_NOTES §3.2).
   Decision: the study's tables compute them on the paired subsets (the rows of the comparison); SPEC_NOTES shows
   the paper's own text mostly used the per-variant rows (two CoM values match the paired reading better).
@@ -25,7 +27,7 @@ Input: a DataFrame with one row per (trial, variant) and columns ``trial_id``, `
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -35,7 +37,7 @@ from gaitmodels.errors import InvalidParameterError
 
 __all__ = ["METRICS", "VARIANTS", "COMPARISONS", "ALL_TRIALS", "INCLUSION", "percent_reduction", "stars",
            "flag_outliers", "inclusion_map", "paired", "wilcoxon_p", "f_test", "compare", "summary_table",
-           "paired_counts_table", "fit_table", "roll_factor_regressions"]  # fmt: skip
+           "paired_counts_table", "fit_table", "roll_factor_regressions", "stiffness_cohort_table"]  # fmt: skip
 
 METRICS = {"eps_com": "ε_C", "eps_grf": "ε_G", "eps_timing_s": "ε_tp [s]"}
 VARIANTS = ("B-SLIP (C)", "B-SLIP (V)", "VPP (C)", "VPP (V)")
@@ -239,3 +241,35 @@ def roll_factor_regressions(df: pd.DataFrame) -> pd.DataFrame:
         out.append({"point": point, "slope_deg": r.slope, "intercept_deg": r.intercept, "r_squared": r.r_squared,
                     "p_value": r.p_value, "n": r.n})
     return pd.DataFrame(out, columns=["point", "slope_deg", "intercept_deg", "r_squared", "p_value", "n"])
+
+
+def stiffness_cohort_table(trials: pd.DataFrame, tables: Sequence[Mapping[str, object]]) -> pd.DataFrame:
+    """Zhao Table 1 for a study's population: ``tables[i]`` is the coefficient table (one leg) of the trial in row
+    ``i`` of ``trials`` (columns ``subject_id``, ``speed_label``). Per speed label and over all trials, each
+    subject's trials are averaged first (so every subject counts once), then the subjects
+    (:func:`~gaitmodels.models.mass_spring.cohort_table`: mean amplitude, circular-mean phase). Rows: ``speed_label``,
+    ``n_subjects``, then :func:`~gaitmodels.models.zhao_table1.table_to_frame`'s columns and the paper's Table 1
+    values ``paper_amplitude``, ``paper_phase_rad`` (NaN beyond its harmonics)."""
+    from gaitmodels.models.mass_spring import cohort_table
+    from gaitmodels.models.zhao_table1 import TABLE1, table_to_frame
+
+    if len(trials) != len(tables):
+        raise InvalidParameterError(f"{len(trials)} trials but {len(tables)} coefficient tables")
+    paper = table_to_frame(TABLE1).rename(columns={"amplitude": "paper_amplitude", "phase_rad": "paper_phase_rad"})
+    labels = trials["speed_label"].astype(str)
+    groups = [(sp, trials.index[labels == sp]) for sp in _speed_order(trials["speed_label"])]
+    frames = []
+    for label, idx in [*groups, (ALL_TRIALS, trials.index)]:
+        pos = trials.index.get_indexer(idx)
+        by_subject: dict[str, list] = {}
+        for i in pos:
+            by_subject.setdefault(str(trials["subject_id"].iloc[i]), []).append(tables[i])
+        if not by_subject:
+            continue
+        cohort = cohort_table([cohort_table(t) for t in by_subject.values()])
+        in_order = {k: cohort[k] for k in TABLE1 if k in cohort}  # Table 1's order
+        f = table_to_frame(in_order).merge(paper, on=["signal", "harmonic", "scale"], how="left")
+        frames.append(f.assign(speed_label=label, n_subjects=len(by_subject)))
+    cols = ["speed_label", "n_subjects", "signal", "harmonic", "amplitude", "phase_rad", "scale", "paper_amplitude",
+            "paper_phase_rad"]
+    return pd.concat(frames, ignore_index=True)[cols] if frames else pd.DataFrame(columns=cols)
