@@ -187,9 +187,9 @@ def _subjects_frame(path: Path) -> pd.DataFrame:
     return df
 
 
-#: WBDSinfo column → (subjects-table column, factor to SI, plausible SI range).
-_INFO_FIELDS = {"Mass": ("mass_kg", 1.0, (20.0, 250.0)), "Height": ("height_m", 0.01, (1.0, 2.3)),
-                "LegLength": ("leg_m", 1.0, (0.5, 1.3))}  # fmt: skip
+#: WBDSinfo column → (subjects-table column, its unit, factor to SI, plausible SI range).
+_INFO_FIELDS = {"Mass": ("mass_kg", "kg", 1.0, (20.0, 250.0)), "Height": ("height_m", "cm", 0.01, (1.0, 2.3)),
+                "LegLength": ("leg_m", "m", 1.0, (0.5, 1.3))}  # fmt: skip
 _INFO_SPEED = "GaitSpeed(m/s)"
 _INFO_TREADMILL = re.compile(r"^WBDS\d+walkT(?P<trial>\d+)", re.IGNORECASE)
 
@@ -202,10 +202,9 @@ def _from_wbds_info(df: pd.DataFrame, path: Path) -> pd.DataFrame:
         key = _key(df["subject"].iloc[i])
         row = rows.setdefault(key, {"subject": key})
         values: dict[str, float | None] = {}
-        for col, (name, scale, (lo, hi)) in _INFO_FIELDS.items():
+        for col, (name, unit, scale, (lo, hi)) in _INFO_FIELDS.items():
             v = _number(df, i, col, path)
             if v is not None and not lo <= v * scale <= hi:
-                unit = {"Mass": "kg", "Height": "cm", "LegLength": "m"}[col]
                 raise UnitsError(f"{path}: {col} of subject {key} is {v:g}, outside {lo / scale:g}–{hi / scale:g} "
                                  f"{unit}, the unit of this column in WBDSinfo; correct the table")
             values[name] = None if v is None else v * scale

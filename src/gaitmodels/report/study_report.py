@@ -220,7 +220,7 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                         "per body weight for the VGRF; sine phase in rad) averaged over each subject's trials and "
                         "then over the subjects (mean amplitude, circular-mean phase), beside the paper's Table 1. "
                         "Per speed in tables/stiffness_cohort_table.csv; <code>gaitmodels stiffness --table</code> "
-                        "uses such a ""table in place of Table 1.</p>" + html_table(show, index=False))
+                        "uses such a table in place of Table 1.</p>" + html_table(show, index=False))
     reg = st.roll_factor_regressions(wide)
     if len(reg):
         written += _write_table(reg, tables, "rollfactor_regressions", index=False)
