@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 
 from conftest import shared_data
-from gaitmodels.errors import InvalidParameterError
+from gaitmodels.errors import DataFormatError, InvalidParameterError
 from gaitmodels.io.wbds import (
     read_subjects_speeds,
     read_subjects_table,
@@ -342,3 +342,43 @@ def test_subject_stiffness_and_roll_factor_with_lengths_from_the_markers(wbds, t
     # what the reader found is stored per trial
     assert "R.Knee" not in info["noknee"]["markers"] and info["full"]["notes"]["format"] == "wbds_mkr"
     assert info["full"]["subject"]["mass_kg"] == 65.0 and info["full"]["belt_speed_m_s"] == 1.04355
+
+
+def test_labelled_walking_styles_are_scored_as_in_xiang_table1(tmp_path):
+    # real overground recordings, all walked in the inverted-pendulum style; walk2 is mislabelled on purpose
+    from gaitmodels.report.study_report import build_study_report
+
+    data = shared_data("bmc_walk", "walk1.trc").parents[1]
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("trial,subject,mass_kg,style\n"
+                        f"{data / 'bmc_walk' / 'walk1.trc'},B,72.5,inverted_pendulum\n"
+                        f"{data / 'bmc_walk' / 'walk2.trc'},B,72.5,small_broken_steps\n"
+                        f"{data / 'addbio_subject4' / 'walking4.trc'},A,62.6,inverted_pendulum\n")
+    db = tmp_path / "s.sqlite"
+    assert run_study(load_definition(manifest, analyses=("rollfactor",)), db, workers=0,
+                     progress=False).counts["done"] == 3
+    build_study_report(db, tmp_path / "rep")
+    rec = pd.read_csv(tmp_path / "rep" / "tables" / "style_recognition.csv").set_index("style")
+    # walk1: 3 steps, walk2: 2, walking4: 1 — every one classified as inverted-pendulum walking
+    assert rec.loc["inverted_pendulum", "n_steps"] == 4 and rec.loc["inverted_pendulum", "accuracy"] == 1.0
+    assert rec.loc["small_broken_steps", "n_steps"] == 2 and rec.loc["small_broken_steps", "accuracy"] == 0.0
+    assert rec.loc["small_broken_steps", "as_inverted_pendulum"] == 2
+    assert rec.loc["inverted_pendulum", "error_rate"] == 1.0  # both non-IP steps were taken for IP
+    assert rec.loc["inefficient", "n_steps"] == 0 and np.isnan(rec.loc["inefficient", "accuracy"])
+    bad = tmp_path / "bad.csv"
+    bad.write_text(f"trial,style\n{data / 'bmc_walk' / 'walk1.trc'},pendulum\n")
+    with pytest.raises(DataFormatError, match=r"bad\.csv, row 2: style is 'pendulum'; it must be one of"):
+        load_definition(bad)
+
+
+def test_a_database_of_an_earlier_version_gains_the_style_column(tmp_path):
+    db = tmp_path / "old.sqlite"
+    with sqlite3.connect(db) as c:
+        c.execute("CREATE TABLE trials (trial_id TEXT PRIMARY KEY, path TEXT NOT NULL, forces TEXT, subject_id TEXT, "
+                  "mass_kg REAL, leg_length_m REAL, foot_length_m REAL, speed_label TEXT, speed_m_s REAL, "
+                  "condition TEXT, problem TEXT)")
+        c.execute("INSERT INTO trials VALUES ('t1', 'a.trc', NULL, 'S1', 70, 0.9, NULL, 'T05', 1.1, '', NULL)")
+    with StudyStore(db) as s:
+        trials = s.trials_frame()
+    assert list(trials.columns)[-1] == "style" and trials.loc[0, "trial_id"] == "t1"
+    assert trials.loc[0, "style"] is None

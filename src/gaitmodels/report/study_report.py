@@ -5,10 +5,11 @@ Written to ``OUT/``:
 * ``tables/`` — CSV + Markdown: ``table2_paired_counts`` (Kelly & Wensing 2024 Table 2), ``table3_eps_com``,
   ``table5_eps_grf``, ``table6_eps_timing`` (Tables 3, 5, 6: mean ± SD per variant and speed over included trials),
   ``comparisons`` (every Wilcoxon/F test, reductions), ``headline`` (All-Trials reductions with stars),
-  ``inclusion`` (Fig. 3 data), ``trials`` (status and reason of every task), ``trial_metrics`` (wide metrics) and
-  ``rollfactor_regressions`` (Xiang et al. 2023 Figs. 7–9: characteristic points regressed on ρ, when ≥ 3 trials)
-  and ``stiffness_cohort_table`` (Zhao et al. 2023 Table 1 for the study's subjects, per speed and over all trials,
-  in the CSV layout ``gaitmodels stiffness --table`` reads);
+  ``inclusion`` (Fig. 3 data), ``trials`` (status and reason of every task), ``trial_metrics`` (wide metrics);
+  where the study has the analyses: ``stiffness_cohort_table`` (Zhao et al. 2023 Table 1 for the study's subjects,
+  per speed and over all trials, in the CSV layout ``gaitmodels stiffness --table`` reads), ``style_recognition``
+  (Xiang et al. 2023 Table 1, when the manifest labels trials with a walking style) and ``rollfactor_regressions``
+  (Xiang Figs. 7–9: characteristic points regressed on ρ, when ≥ 3 trials);
 * ``figures/`` — ``fig3_inclusion.png``, ``fig4_eps_com.png``, ``fig6_eps_grf.png``, ``fig8_eps_timing.png``,
   ``trial_metrics.png``, ``rollfactor_regressions.png``;
 * ``index.html`` — everything above in one file: images as base64 ``data:`` URIs, inline CSS, no script and no
@@ -221,6 +222,14 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                         "then over the subjects (mean amplitude, circular-mean phase), beside the paper's Table 1. "
                         "Per speed in tables/stiffness_cohort_table.csv; <code>gaitmodels stiffness --table</code> "
                         "uses such a table in place of Table 1.</p>" + html_table(show, index=False))
+    rec = st.style_recognition(wide)
+    if len(rec):
+        written += _write_table(rec, tables, "style_recognition", index=False)
+        sections.append("<h2>Walking-style recognition (Xiang et al. 2023 Table 1)</h2>"
+                        '<p class="note">Each step of a trial labelled with a walking style (manifest column '
+                        "<code>style</code>) classified by its roll factor: accuracy = steps of the style recognised "
+                        "as it; error rate = steps of the other styles taken for it; <code>as_*</code> = the "
+                        "classification of the style's steps.</p>" + html_table(rec, index=False))
     reg = st.roll_factor_regressions(wide)
     if len(reg):
         written += _write_table(reg, tables, "rollfactor_regressions", index=False)

@@ -263,7 +263,8 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
     belt frame) and the foot length f; model cadence and speed for that ρ (eqs. 9–10, ``dynamics`` "printed"
     (2 − ρ) or "exact" (1/ρ)); and, where the markers allow, the median joint-angle characteristic points
     ``cp_{Hmax,…,Amin2}_deg`` of the trial's cycles (Xiang Fig. 3), which the study report regresses on ρ over the
-    trials (Figs. 7–9).
+    trials (Figs. 7–9), and the number of steps classified as each walking style ``steps_<style>`` (per-step ρ),
+    which the report scores against the manifest's ``style`` labels (Table 1).
 
     f and the leg length come from the subject (subjects table / manifest). Where one is unknown it is derived from
     the markers by :func:`~gaitmodels.models.rocker_recording.analyse_recording` (f: heel-to-toe marker distance;
@@ -309,6 +310,8 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
            "foot_length_from_markers": float(s.foot_length_m is None),
            "leg_length_from_markers": float(s.leg_length_m is None)}  # fmt: skip
     out |= {f"cp_{name}_deg": v for name, v in (cp["median"] if cp else {}).items()}
+    if rec is not None:  # the step-by-step classification (the report scores it against labelled styles)
+        out |= {f"steps_{style}": float(np.sum(rec.steps.style == style)) for style in rocker.STYLES}
     return out | {"notes": notes}
 
 

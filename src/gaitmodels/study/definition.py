@@ -15,8 +15,10 @@ Data sources:
   of the table) or the overground condition ``OS``/``OC``/``OF`` (all passes of one condition form one group).
 * **Manifest CSV** (:func:`read_manifest`): one row per trial; ``#`` lines are comments; columns ``trial`` (path,
   relative to the manifest's folder; required), ``forces`` (partner file), ``subject``, ``mass_kg``, ``leg_m`` (or
-  ``leg_length_m``), ``foot_length_m``, ``speed_label``, ``speed_m_s`` (belt speed; or ``belt_speed_m_s``) and
-  ``condition``. Empty cells are unknown.
+  ``leg_length_m``), ``foot_length_m``, ``speed_label``, ``speed_m_s`` (belt speed; or ``belt_speed_m_s``),
+  ``condition`` and ``style`` (the walking style the subject was asked to walk in — ``small_broken_steps``,
+  ``inefficient`` or ``inverted_pendulum`` — against which the report scores the roll-factor classification,
+  Xiang et al. 2023 Table 1). Empty cells are unknown.
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ class TrialSpec:
     subject_id, mass_kg, leg_length_m, foot_length_m : subject values (None = unknown).
     speed_label : the speed group of the statistics (e.g. ``"T05"``); speed_m_s : treadmill belt speed or None.
     condition : free label (e.g. ``"treadmill"``).
+    style : the labelled walking style of the trial (Xiang et al. 2023), ``""`` when not labelled; not part of the
+        task key (it does not change any result, only how the report scores them).
     problem : why the trial cannot be processed, found while defining the study (e.g. no subject row); its tasks
         are recorded as unprocessable with this reason.
     """
@@ -64,6 +68,7 @@ class TrialSpec:
     speed_m_s: float | None = None
     condition: str = ""
     problem: str | None = None
+    style: str = ""
 
     def subject_values(self) -> dict[str, float | None]:
         """The values that enter the task key (they change the result)."""
@@ -237,7 +242,7 @@ def discover_wbds(directory: str | Path, *, subjects_table: str | Path | None = 
 
 # --- manifest --------------------------------------------------------------------------------------------------
 _MANIFEST_COLUMNS = {"trial", "forces", "subject", "mass_kg", "leg_m", "leg_length_m", "foot_length_m", "speed_label",
-                     "speed_m_s", "belt_speed_m_s", "condition", "trial_id"}  # fmt: skip
+                     "speed_m_s", "belt_speed_m_s", "condition", "trial_id", "style"}  # fmt: skip
 
 
 def _cell(row: pd.Series, *names: str) -> str | None:
@@ -260,6 +265,16 @@ def _positive(row: pd.Series, path: Path, line: int, *names: str) -> float | Non
     if not (math.isfinite(v) and v > 0):
         raise DataFormatError(f"{path}, row {line}: {names[0]} is {v:g}; it must be a positive number")
     return v
+
+
+def _style(row: pd.Series, path: Path, line: int) -> str:
+    from gaitmodels.models.rocker import STYLES
+
+    style = _cell(row, "style") or ""
+    if style and style not in STYLES:
+        raise DataFormatError(f"{path}, row {line}: style is {style!r}; it must be one of {', '.join(STYLES)} "
+                              "(or empty)")
+    return style
 
 
 def read_manifest(path: str | Path) -> list[TrialSpec]:
@@ -297,7 +312,7 @@ def read_manifest(path: str | Path) -> list[TrialSpec]:
             leg_length_m=_positive(row, path, line, "leg_m", "leg_length_m"),
             foot_length_m=_positive(row, path, line, "foot_length_m"), speed_label=_cell(row, "speed_label") or "",
             speed_m_s=_positive(row, path, line, "speed_m_s", "belt_speed_m_s"),
-            condition=_cell(row, "condition") or "",
+            condition=_cell(row, "condition") or "", style=_style(row, path, line),
         ))  # fmt: skip
     if not out:
         raise MissingDataError(f"{path}: the manifest lists no trials")

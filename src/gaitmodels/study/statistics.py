@@ -17,7 +17,8 @@ Input: a DataFrame with one row per (trial, variant) and columns ``trial_id``, `
   ``vartest2``).
 - **Stars**: * p < 0.05, ** p < 0.005, *** p < 0.0005 (the text; the Fig. 4 caption's 0.01/0.001 is not used).
 - **Roll factor** (Xiang et al. 2023 §3.4, Figs. 7–9): each joint-angle characteristic point of the roll-factor
-  analysis regressed on ρ over the trials (:func:`roll_factor_regressions`).
+  analysis regressed on ρ over the trials (:func:`roll_factor_regressions`); the step-by-step style classification
+  scored against the trials' labelled styles as in its Table 1 (:func:`style_recognition`).
 - **Vertical stiffness** (Zhao et al. 2023, the step that produced Table 1): the subjects' harmonic coefficients
   averaged into the cohort's table (:func:`stiffness_cohort_table`).
 - **Headline percentages**: ``100·(1 − mean_variant/mean_base)`` and the same with SDs (SPEC_NOTES §3.2).
@@ -37,7 +38,8 @@ from gaitmodels.errors import InvalidParameterError
 
 __all__ = ["METRICS", "VARIANTS", "COMPARISONS", "ALL_TRIALS", "INCLUSION", "percent_reduction", "stars",
            "flag_outliers", "inclusion_map", "paired", "wilcoxon_p", "f_test", "compare", "summary_table",
-           "paired_counts_table", "fit_table", "roll_factor_regressions", "stiffness_cohort_table"]  # fmt: skip
+           "paired_counts_table", "fit_table", "roll_factor_regressions", "stiffness_cohort_table",
+           "style_recognition"]  # fmt: skip
 
 METRICS = {"eps_com": "ε_C", "eps_grf": "ε_G", "eps_timing_s": "ε_tp [s]"}
 VARIANTS = ("B-SLIP (C)", "B-SLIP (V)", "VPP (C)", "VPP (V)")
@@ -241,6 +243,35 @@ def roll_factor_regressions(df: pd.DataFrame) -> pd.DataFrame:
         out.append({"point": point, "slope_deg": r.slope, "intercept_deg": r.intercept, "r_squared": r.r_squared,
                     "p_value": r.p_value, "n": r.n})
     return pd.DataFrame(out, columns=["point", "slope_deg", "intercept_deg", "r_squared", "p_value", "n"])
+
+
+def style_recognition(df: pd.DataFrame) -> pd.DataFrame:
+    """Xiang Table 1 over a study: every step of a done ``rollfactor`` row whose trial has a labelled ``style`` is a
+    step truly of that style, classified by its ``steps_<style>`` counts; per style ``n_steps`` (truly of it),
+    ``accuracy`` and ``error_rate`` (:func:`~gaitmodels.models.rocker.recognition_accuracy`) and the predicted
+    counts ``as_<style>`` (the confusion-matrix row). Empty when no trial is labelled."""
+    from gaitmodels.models.rocker import STYLES, recognition_accuracy
+
+    counts = [f"steps_{s}" for s in STYLES]
+    if not len(df) or "style" not in df.columns or not set(counts) <= set(df.columns):
+        return pd.DataFrame()
+    rows = df[(df["analysis"] == "rollfactor") & (df["status"] == "done") & df["style"].isin(STYLES)]
+    rows = rows[rows[counts].notna().all(axis=1)]
+    if rows.empty:
+        return pd.DataFrame()
+    true, pred = [], []
+    for _, r in rows.iterrows():
+        for s in STYLES:
+            n = int(r[f"steps_{s}"])
+            true += [r["style"]] * n
+            pred += [s] * n
+    res = recognition_accuracy(true, pred)
+    out = pd.DataFrame({"style": list(STYLES), "n_steps": [res.n_true[s] for s in STYLES],
+                        "accuracy": [res.accuracy[s] for s in STYLES],
+                        "error_rate": [res.error_rate[s] for s in STYLES]})
+    for j, s in enumerate(STYLES):
+        out[f"as_{s}"] = res.confusion[:, j]
+    return out
 
 
 def stiffness_cohort_table(trials: pd.DataFrame, tables: Sequence[Mapping[str, object]]) -> pd.DataFrame:

@@ -46,7 +46,7 @@ _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS trials (
     trial_id TEXT PRIMARY KEY, path TEXT NOT NULL, forces TEXT, subject_id TEXT, mass_kg REAL, leg_length_m REAL,
-    foot_length_m REAL, speed_label TEXT, speed_m_s REAL, condition TEXT, problem TEXT);
+    foot_length_m REAL, speed_label TEXT, speed_m_s REAL, condition TEXT, problem TEXT, style TEXT);
 CREATE TABLE IF NOT EXISTS tasks (
     key TEXT PRIMARY KEY, trial_id TEXT NOT NULL, analysis TEXT NOT NULL, options TEXT NOT NULL,
     status TEXT NOT NULL CHECK (status IN ('pending', 'running', 'done', 'failed', 'unprocessable')),
@@ -107,6 +107,8 @@ class StudyStore:
             self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.execute("PRAGMA synchronous=NORMAL")
             self.conn.executescript(_SCHEMA)
+            if "style" not in {r[1] for r in self.conn.execute("PRAGMA table_info(trials)")}:  # older databases
+                self.conn.execute("ALTER TABLE trials ADD COLUMN style TEXT")
         except sqlite3.DatabaseError as exc:
             raise DataFormatError(f"{self.path}: not a gaitmodels study database ({exc})") from exc
 
@@ -136,9 +138,10 @@ class StudyStore:
             c.execute("INSERT OR IGNORE INTO meta VALUES ('created', ?)", (repr(now),))
             for t in definition.trials:
                 r = t.to_row()
-                c.execute("INSERT OR REPLACE INTO trials VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+                c.execute("INSERT OR REPLACE INTO trials VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
                           (r["trial_id"], r["path"], r["forces"], r["subject_id"], r["mass_kg"], r["leg_length_m"],
-                           r["foot_length_m"], r["speed_label"], r["speed_m_s"], r["condition"], r["problem"]))
+                           r["foot_length_m"], r["speed_label"], r["speed_m_s"], r["condition"], r["problem"],
+                           r["style"]))
             c.execute("UPDATE tasks SET current = 0")
             for task in tasks:
                 c.execute("INSERT OR IGNORE INTO tasks (key, trial_id, analysis, options, status) VALUES "
@@ -204,8 +207,8 @@ class StudyStore:
     def tasks_frame(self, *, current_only: bool = True) -> pd.DataFrame:
         """Tasks joined with their trials (one row per task); ``notes`` = the analysis's notes as a JSON list."""
         q = ("SELECT t.*, r.path, r.forces, r.subject_id, r.mass_kg, r.leg_length_m, r.foot_length_m, r.speed_label, "
-             "r.speed_m_s AS belt_speed_m_s, r.condition, n.notes FROM tasks t LEFT JOIN trials r USING (trial_id) "
-             "LEFT JOIN task_notes n ON n.task_key = t.key"
+             "r.speed_m_s AS belt_speed_m_s, r.condition, r.style, n.notes FROM tasks t "
+             "LEFT JOIN trials r USING (trial_id) LEFT JOIN task_notes n ON n.task_key = t.key"
              + (" WHERE t.current = 1" if current_only else "") + " ORDER BY t.trial_id, t.analysis")
         return pd.read_sql_query(q, self.conn)
 
