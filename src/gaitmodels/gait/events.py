@@ -219,11 +219,11 @@ def floor_contacts(
     marker): the first frame, once within ``floor_tolerance_m`` of the lowest height before the next swing, after
     which the height no longer falls, refined by a parabola through it and its neighbours. (The marker sinks a few
     millimetres more as the heel pad is loaded, and on some recordings rises again at once, so the first frame
-    inside the tolerance band came 5–67 ms before the force-plate touchdown on the shared recordings; the end of the
+    inside the tolerance band came 3–67 ms before the force-plate touchdown on the shared recordings; the end of the
     descent comes 2–20 ms after it. A record that ends during the descent gives the entry into the band.) The
-    *departure* before a swing is the last frame within the tolerance before
-    the rise (toe-off, for a toe marker), refined by linear interpolation. Arrivals and departures too close to the
-    record's ends to be bracketed by a floor phase and a swing are not reported.
+    *departure* before a swing is the last frame within the tolerance before the rise (toe-off, for a toe marker),
+    refined by linear interpolation. Arrivals and departures too close to the record's ends to be bracketed by a
+    floor phase and a swing are not reported.
 
     Parameters
     ----------

@@ -179,10 +179,11 @@ class StudyDefinition:
 
 
 # --- WBDS folder -----------------------------------------------------------------------------------------------
-_WBDS_FILE = re.compile(
-    r"^(?P<stem>(?P<subject>WBDS\d+)walk(?P<mode>[TO])(?P<trial>\d+)(?P<condition>[SCF]?))(?P<kind>mkr|grf)\.txt$",
-    re.IGNORECASE,
-)
+def _wbds_file(p: Path) -> re.Match[str] | None:
+    """The WBDS name parts of a trial file ``WBDS..walk..mkr.txt`` / ``..grf.txt`` (None for any other file)."""
+    from gaitmodels.io.wbds import WBDS_NAME
+
+    return WBDS_NAME.fullmatch(p.stem) if p.suffix.lower() == ".txt" and p.is_file() else None
 
 
 def _find_subjects_table(directory: Path) -> Path:
@@ -212,16 +213,15 @@ def discover_wbds(directory: str | Path, *, subjects_table: str | Path | None = 
         raise DataFormatError(f"{directory}: not a folder; give a WBDS-layout folder or a manifest CSV")
     files: dict[str, dict[str, Path]] = {}
     for p in sorted(directory.iterdir()):
-        m = _WBDS_FILE.match(p.name)
-        if m and p.is_file():
-            files.setdefault(m["stem"], {})[m["kind"].lower()] = p
+        if m := _wbds_file(p):
+            files.setdefault(p.stem[: m.start("kind")], {})[m["kind"].lower()] = p
     if not files:
         raise MissingDataError(f"{directory}: no WBDS trial files (WBDSxxwalkTyymkr.txt / ..grf.txt) found")
     table = Path(subjects_table) if subjects_table is not None else _find_subjects_table(directory)
     subjects, speeds = read_subjects_table(table), read_subjects_speeds(table)
     out = []
     for stem, kinds in files.items():
-        m = _WBDS_FILE.match(next(iter(kinds.values())).name)
+        m = _wbds_file(next(iter(kinds.values())))
         treadmill = m["mode"].upper() == "T"
         key = m["subject"].upper()
         label = (f"T{int(m['trial']):02d}" if treadmill
