@@ -75,6 +75,8 @@ def test_report_tables_match_the_statistics_and_escape_markup(study_db, tmp_path
     assert "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt;" in page and "&lt;img src=x onerror=1&gt;" in page
     assert "http://" not in page and "https://" not in page and "<link" not in low
     assert page.count("data:image/png;base64,") >= 4
+    # 5 processable subjects, one failed fit: the smallest (variant, speed) group has 4 successful fits
+    assert "the smallest group here has 4 successful fits" in page
 
 
 def test_report_regresses_characteristic_points_on_the_roll_factor(tmp_path):

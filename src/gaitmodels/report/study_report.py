@@ -188,7 +188,13 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         counts_inc = inc.groupby(["variant", "inclusion"]).size().unstack(fill_value=0)
         fig3 = plot_inclusion_map(inc, figures / "fig3_inclusion.png", synthetic=synthetic)
         written.append(fig3)
-        sections.append("<h2>Inclusion map (Fig. 3)</h2>" + html_table(counts_inc) + _img(fig3, "inclusion map")
+        sizes = inc[inc["inclusion"].isin(["included", "outlier"])].groupby(["variant", "speed_label"]).size()
+        small = (f'<p class="note">Outliers are judged within each (variant, speed) group; the smallest group here '
+                 f"has {int(sizes.min())} successful fits, so the leave-one-out SD of step 2 rests on "
+                 f"{max(int(sizes.min()) - 1, 0)} values and flags readily (the paper had about 24 per group).</p>"
+                 if len(sizes) and sizes.min() < 8 else "")  # fmt: skip
+        sections.append("<h2>Inclusion map (Fig. 3)</h2>" + small + html_table(counts_inc)
+                        + _img(fig3, "inclusion map")
                         + "<h2>Table 2: subject-trial pairs in each comparison</h2>" + html_table(t2)
                         + "<h2>Headline results (All Trials, paired subsets)</h2>"
                         + '<p class="note">Reduction = 100·(1 − variant/base) of the mean '
