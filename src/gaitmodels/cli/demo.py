@@ -139,7 +139,8 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
         "",
         "## A whole study (`study/`)",
         "3 synthetic subjects × 3 speeds in the WBDS layout, every analysis and the four fits per trial, stored in "
-        "`study/study.sqlite` (resumable), with the paper's statistics and an HTML report: "
+        "`study/study.sqlite` (resumable), with Kelly & Wensing's statistics (Tables 2, 3, 5, 6; Figs. 3, 4, 6, 8), "
+        "the cohort's Zhao Table 1, Xiang's characteristic points regressed on ρ (Figs. 7–9) and an HTML report: "
         "`study/study-report/index.html`.",
     ]
     (out / "REPORT.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
