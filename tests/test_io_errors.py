@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import pytest
@@ -16,7 +17,7 @@ from gaitmodels.io.forces import read_forces
 from gaitmodels.io.mot import read_mot
 from gaitmodels.io.trc import read_trc
 from gaitmodels.io.vgrf_csv import read_vgrf_csv
-from gaitmodels.io.wbds import read_subjects_table, read_wbds_forces, read_wbds_markers
+from gaitmodels.io.wbds import read_subjects_speeds, read_subjects_table, read_wbds_forces, read_wbds_markers
 
 TRC = ("opensim_gait2354", "subject01_walk1.trc")
 
@@ -182,3 +183,42 @@ def test_fuzz_reader_raises_only_package_errors(fmt, tmp_path_factory):
                 pass
 
     run()
+
+
+_INFO_SEED = ("FileName,Subject,AgeGroup,Age,Height,Mass,Gender,LegLength,GaitSpeed(m/s)\n"
+              + "".join(f"WBDS{n:02d}walkT0{t}{k}.txt,{n},Young,25,17{n},7{n}.5,{'MF'[n % 2]},0.9{n},1.{t}\n"
+                        for n in range(1, 4) for t in range(1, 4) for k in ("mkr", "grf"))
+              + "WBDS01static.c3d,1,Young,25,171,71.5,F,0.91,--\n")  # fmt: skip
+
+
+@pytest.mark.parametrize("layout", ["subjects_csv", "wbds_info_csv", "wbds_info_xlsx"])
+def test_fuzz_subject_tables_raise_only_package_errors(layout, tmp_path_factory):
+    import pandas as pd
+
+    folder = tmp_path_factory.mktemp(f"fuzz_{layout}")
+    if layout == "subjects_csv":
+        seed = shared_data("wbds_format", "wbds_young_subjects.csv").read_bytes()
+    elif layout == "wbds_info_csv":
+        seed = _INFO_SEED.encode()
+    else:
+        pd.read_csv(io.StringIO(_INFO_SEED), keep_default_na=False).to_excel(folder / "seed.xlsx", index=False)
+        seed = (folder / "seed.xlsx").read_bytes()
+    suffix = ".xlsx" if layout.endswith("xlsx") else ".csv"
+    assert read_subjects_table(_write(folder / f"seed{suffix}", seed))  # the seed itself reads
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+    @given(case=_case)
+    def run(case):
+        path = _write(folder / f"WBDSinfo{suffix}", _fuzzed(seed, case, keep_all=True))
+        try:
+            read_subjects_table(path)
+            read_subjects_speeds(path)
+        except GaitModelsError:
+            pass
+
+    run()
+
+
+def _write(path, data: bytes):
+    path.write_bytes(data)
+    return path
