@@ -137,6 +137,10 @@ def test_cli_status_report_export(study_db, tmp_path, capsys):
     rep = json.loads(capsys.readouterr().out)
     assert rep["counts"]["done"] == 39 and rep["counts"]["failed"] == 1 and rep["counts"]["unprocessable"] == 8
     assert any(p["status"] == "failed" and "Maximum_Iterations" in p["reason"] for p in rep["problems"])
+    assert main(["study", "status", "--db", str(study_db)]) == 0  # the table and the problems as plain text
+    out = capsys.readouterr().out
+    assert "failed t3T05 fit-bslip-c: Maximum_Iterations_Exceeded" in out and "[yellow]" not in out
+    assert "<script>alert" in out  # a reason from the files is printed as it is, never interpreted
     assert main(["study", "report", "--db", str(study_db), "--out", str(tmp_path / "r"), "--json"]) == 0
     assert Path(json.loads(capsys.readouterr().out)["index"]).is_file()
     assert main(["study", "export", "--db", str(study_db), "--out", str(tmp_path / "x"), "--json"]) == 0

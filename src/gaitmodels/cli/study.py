@@ -14,6 +14,7 @@ from typing import Annotated, Any, Optional
 
 import typer
 from rich.table import Table
+from rich.text import Text
 
 from gaitmodels.cli._common import console, print_json
 from gaitmodels.errors import InvalidParameterError
@@ -67,8 +68,9 @@ def _print_status(rep: dict[str, Any]) -> None:
     t.add_row("[bold]all[/bold]", *(f"[bold]{rep['counts'][s]}[/bold]" for s in statuses))
     console.print(t)
     for p in rep["problems"][:20]:
-        console.print(f"[yellow]{p['status']}[/yellow] {p['trial_id']} {p['analysis']}: {p['reason']}",
-                      highlight=False, markup=False)
+        # reasons come from files and may hold brackets: plain text, only the status styled
+        console.print(Text.assemble((p["status"], "yellow"), f" {p['trial_id']} {p['analysis']}: {p['reason']}"),
+                      highlight=False)
     if len(rep["problems"]) > 20:
         console.print(f"... and {len(rep['problems']) - 20} more (see --json)")
 

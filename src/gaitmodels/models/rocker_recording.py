@@ -204,7 +204,9 @@ def foot_length(trial: Trial, *, static: Trial | None = None, given_m: float | N
                     continue
                 used.append(f"{heels[side]}→{toes[side]}")
         if not per_side:
-            looked.append(f"{kind} {tr.source.name} (heel {heels}, toe {toes})")
+            found = {what: ", ".join(n for n in names.values() if n) or "none" for what, names in
+                     (("heel", heels), ("toe", toes))}  # fmt: skip
+            looked.append(f"{kind} {tr.source.name} (heel markers: {found['heel']}; toe markers: {found['toe']})")
             continue
         src = (f"{kind} {tr.source.name}: {'horizontal' if distance == 'horizontal' else '3-D'} heel-to-toe marker "
                f"distance, median over frames, {' and '.join(used)}"
