@@ -154,3 +154,35 @@ def test_wbds_pair_with_subjects_table(capsys, tmp_path):
     from gaitmodels.io.wbds import read_subjects_speeds
 
     assert d["belt_speed_m_s"] == pytest.approx(read_subjects_speeds(table)["WBDS01"]["T05"])  # the T05 column
+
+
+def test_alias_maps_a_lab_s_own_marker_names(capsys, tmp_path):
+    # addbio_subject4 with its knee markers renamed as another lab might name them
+    trial = read_trial(shared_data("addbio_subject4", "walking4.trc"))
+    grf = shared_data("addbio_subject4", "walking4_grf.mot").read_bytes()
+    lab = {"r_knee": "KneeLatRight", "L_knee": "KneeLatLeft"}
+    for stem, names in (("orig", {}), ("lab", lab)):
+        m = trial.markers
+        write_trc(tmp_path / f"{stem}.trc", Markers(m.time, {names.get(k, k): v for k, v in m.positions.items()},
+                                                    m.rate_hz))  # fmt: skip
+        (tmp_path / f"{stem}_grf.mot").write_bytes(grf)
+    base = ["stiffness", "--mass", "62.6", "--json"]
+    assert main([*base[:1], str(tmp_path / "orig.trc"), *base[1:]]) == 0
+    ref = json.loads(capsys.readouterr().out)
+    assert main([*base[:1], str(tmp_path / "lab.trc"), *base[1:]]) == 2
+    assert "missing: LKNE, RKNE" in capsys.readouterr().err
+    args = [*base[:1], str(tmp_path / "lab.trc"), *base[1:], "--alias", "RKNE=KneeLatRight", "--alias",
+            "lkne=kneelatleft"]  # names compared like the alias table: case, dots, underscores ignored
+    assert main(args) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["knee_stiffness_n_per_m"] == ref["knee_stiffness_n_per_m"]
+    assert got["hip_stiffness_n_per_m"] == ref["hip_stiffness_n_per_m"]
+    for bad, msg in ((["--alias", "RKNE"], "write CANONICAL=YOUR_NAME"), (["--alias", "KNEE=KneeLatRight"],
+                     "'KNEE' is not a canonical marker name"), (["--alias", "RKNE=Nope"], "no marker 'Nope'"),
+                     (["--alias", "RASI=KneeLatRight"], "already has 'r.ASIS' for RASI")):
+        assert main([*base[:1], str(tmp_path / "lab.trc"), *base[1:], *bad]) == 2
+        assert msg in capsys.readouterr().err
+    assert main(["inspect", str(tmp_path / "lab.trc"), "--json", "--alias", "RKNE=KneeLatRight"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert "RKNE" in info["markers"]["names"]
+    assert info["notes"]["aliases"] == "renamed by --alias: KneeLatRight → RKNE"

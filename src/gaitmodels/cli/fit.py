@@ -15,7 +15,7 @@ import typer
 from rich.table import Table
 
 from gaitmodels.cli._common import console, print_json
-from gaitmodels.cli.gait import ComChoice, ForcesOpt, JsonOpt, LegOpt, MassOpt, SubjectsOpt, load_trial
+from gaitmodels.cli.gait import AliasOpt, ComChoice, ForcesOpt, JsonOpt, LegOpt, MassOpt, SubjectsOpt, load_trial
 
 
 class ModelChoice(str, Enum):
@@ -95,13 +95,14 @@ def register(app: typer.Typer) -> None:
         belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s.")]
         = None,
         out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet and PNG here.")] = None,
+        alias: AliasOpt = None,
         json: JsonOpt = False,
     ) -> None:
         """Fit B-SLIP/VPP templates (Kelly & Wensing 2024) to the averaged cycle; print ε_C, ε_G, ε_tp."""
         from gaitmodels.gait.averaging import average_cycle
         from gaitmodels.models.templates.fit import FitTarget, fit_template, fit_variants
 
-        trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects)
+        trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias)
         avg = average_cycle(trial, window=window, com=com.value, belt_speed_m_s=belt_speed)
         target = FitTarget.from_average_cycle(avg)
         if model == ModelChoice.all:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 from enum import Enum
 from pathlib import Path
@@ -39,6 +40,11 @@ VerticalOpt = Annotated[
 UnitsOpt = Annotated[
     Optional[str], typer.Option("--units", help="Marker length unit mm/cm/m when the header lacks or misstates it.")
 ]
+AliasOpt = Annotated[
+    Optional[list[str]],
+    typer.Option("--alias", help="CANONICAL=YOUR_NAME: your marker stands for a canonical one (e.g. "
+                                 "RASI=Hip_R_Front); repeatable."),
+]
 ForwardOpt = Annotated[
     Optional[str],
     typer.Option("--forward", help="Source axis of the walking direction, e.g. -z (default: detected)."),
@@ -55,12 +61,21 @@ def load_trial(
     vertical_axis: str | None = None,
     units: str | None = None,
     forward: str | None = None,
+    alias: Sequence[str] | None = None,
 ) -> Trial:
-    """Read a recording and apply subject values given on the command line (recorded as their source)."""
+    """Read a recording, rename the markers given by ``--alias`` to their canonical names and apply subject values
+    given on the command line (each recorded as its source)."""
     from gaitmodels.io import read_trial
+    from gaitmodels.io.aliases import parse_alias, rename_to_canonical
 
+    mapping = dict(parse_alias(a) for a in alias or ())
     trial = read_trial(path, forces=forces, subjects_table=subjects, vertical_axis=vertical_axis, units=units,
-                       forward=forward)
+                       forward=forward, aliases={c: [n] for c, n in mapping.items()})
+    if mapping:
+        if trial.markers is None:
+            raise InvalidParameterError(f"{path}: --alias renames markers, and this recording has none")
+        markers, note = rename_to_canonical(trial.markers, mapping, where=str(path))
+        trial = replace(trial, markers=markers, notes={**trial.notes, "aliases": note})
     given = {}
     if mass is not None:
         if not (np.isfinite(mass) and mass > 0):
@@ -133,11 +148,12 @@ def register(app: typer.Typer) -> None:
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
+        alias: AliasOpt = None,
         json: JsonOpt = False,
     ) -> None:
         """Print what was found in a recording: markers, plates, rates, duration, detected cycles, subject."""
         info = inspect_trial(load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects,
-                                        vertical_axis=vertical_axis, units=units, forward=forward))
+                                        vertical_axis=vertical_axis, units=units, forward=forward, alias=alias))
         if json:
             print_json(info)
             return
@@ -185,6 +201,7 @@ def register(app: typer.Typer) -> None:
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
+        alias: AliasOpt = None,
         json: JsonOpt = False,
     ) -> None:
         """Average the gait cycles of one steady-state window; write CSV + Parquet + PNG; print a summary."""
@@ -192,7 +209,7 @@ def register(app: typer.Typer) -> None:
         from gaitmodels.gait.cycles import CycleOptions, detect_gait_events
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects,
-                           vertical_axis=vertical_axis, units=units, forward=forward)
+                           vertical_axis=vertical_axis, units=units, forward=forward, alias=alias)
         opt = CycleOptions(min_cycles=min_cycles)
         ev = detect_gait_events(trial, opt)
         avg = average_cycle(trial, options=opt, events=ev, window=window, com=com.value, belt_speed_m_s=belt_speed,

@@ -18,7 +18,7 @@ import numpy as np
 import typer
 
 from gaitmodels.cli._common import console, err_console, print_json
-from gaitmodels.cli.gait import ForcesOpt, MassOpt, SubjectsOpt
+from gaitmodels.cli.gait import AliasOpt, ForcesOpt, MassOpt, SubjectsOpt
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.models import rocker
 
@@ -215,6 +215,7 @@ def recording_command(
     forces: Path | None = None,
     mass: float | None = None,
     subjects: Path | None = None,
+    alias: list[str] | None = None,
     foot_length: float | None = None,
     leg_length: float | None = None,
     static: Path | None = None,
@@ -232,8 +233,8 @@ def recording_command(
         if not lo < foot_length < hi:
             raise InvalidParameterError(f"--foot-length {foot_length} m is outside the plausible range ({lo}, {hi}) "
                                         "m; give it in metres (e.g. 0.25, not 25)")
-    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects)
-    static_trial = load_trial(static) if static is not None else None
+    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias)
+    static_trial = load_trial(static, alias=alias) if static is not None else None
     a = analyse_recording(trial, static=static_trial, foot_length_m=foot_length, belt_speed_m_s=belt_speed,
                           double_support_fraction=double_support_fraction)
     doc = a.to_dict()
@@ -269,6 +270,7 @@ def rollfactor_command(
         Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s (else recorded/estimated).")
     ] = None,
     out: Annotated[Optional[Path], typer.Option("--out", help="Write the steps CSV and PNG figures here.")] = None,
+    alias: AliasOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document.")] = False,
 ) -> None:
     """Roll factor ρ = S_l/(S_l − f), walking style and the model's cadence, speed and CoM excursion — for given
@@ -283,16 +285,16 @@ def rollfactor_command(
             raise InvalidParameterError("--dynamics is for the model-only mode; a recording reports both the "
                                         "printed (predicted) and the exact (predicted_exact) dynamics")
         a, doc, outputs = recording_command(
-            path, forces=forces, mass=mass, subjects=subjects, foot_length=foot_length, leg_length=leg_length,
-            static=static,
-            belt_speed=belt_speed, double_support_fraction=double_support_fraction, out=out)
+            path, forces=forces, mass=mass, subjects=subjects, alias=alias, foot_length=foot_length,
+            leg_length=leg_length, static=static, belt_speed=belt_speed,
+            double_support_fraction=double_support_fraction, out=out)
         if as_json:
             print_json(doc)
         else:
             _print_recording(a, outputs)
         return
     given = {"--forces": forces, "--mass": mass, "--subjects": subjects, "--static": static,
-             "--belt-speed": belt_speed, "--out": out}
+             "--belt-speed": belt_speed, "--out": out, "--alias": alias}
     extra = [k for k, v in given.items() if v is not None]
     if extra:
         raise InvalidParameterError(f"{', '.join(extra)} need(s) a recording PATH; the model-only mode takes "

@@ -20,7 +20,7 @@ import pandas as pd
 import typer
 
 from gaitmodels.cli._common import console, print_json
-from gaitmodels.cli.gait import ForcesOpt, JsonOpt, LegOpt, MassOpt, SubjectsOpt, load_trial
+from gaitmodels.cli.gait import AliasOpt, ForcesOpt, JsonOpt, LegOpt, MassOpt, SubjectsOpt, load_trial
 from gaitmodels.errors import DataFormatError, InvalidParameterError, MissingDataError
 from gaitmodels.models.mass_spring import (
     PERRY_PHASES,
@@ -247,11 +247,12 @@ def read_table(path: Path) -> Mapping[str, HarmonicCoefficients]:
 
 
 def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_length: float | None,
-               subjects: Path | None, sex: str | None, window: int | None, paper_literal: bool,
-               table: Mapping[str, HarmonicCoefficients], out: Path | None, as_json: bool) -> None:  # fmt: skip
+               subjects: Path | None, alias: list[str] | None, sex: str | None, window: int | None,
+               paper_literal: bool, table: Mapping[str, HarmonicCoefficients], out: Path | None,
+               as_json: bool) -> None:  # fmt: skip
     from gaitmodels.models.mass_spring_recording import recording_stiffness
 
-    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects)
+    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias)
     res = recording_stiffness(trial, window=window, sex=sex, paper_literal=paper_literal,  # type: ignore[arg-type]
                               table=table)
     report = recording_report(res)
@@ -311,6 +312,7 @@ def register(app: typer.Typer) -> None:
                                          "stiffness_cohort_table.csv: its All Trials rows)."),
         ] = None,
         out: Annotated[Optional[Path], typer.Option("--out", help="Write profile CSV and PNG figures here.")] = None,
+        alias: AliasOpt = None,
         as_json: JsonOpt = False,
     ) -> None:
         """Knee and hip vertical stiffness of both legs over the gait cycle (Zhao, Cao & Liao 2023).
@@ -325,10 +327,10 @@ def register(app: typer.Typer) -> None:
                     "--cadence is for the universal equations; with a recording the stride frequency comes from "
                     "its cycles"
                 )
-            _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, sex=sex,
+            _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias, sex=sex,
                        window=window, paper_literal=paper_literal, table=table, out=out, as_json=as_json)  # fmt: skip
             return
-        given = (("--forces", forces), ("--subjects", subjects), ("--window", window))
+        given = (("--forces", forces), ("--subjects", subjects), ("--window", window), ("--alias", alias))
         extra = [n for n, v in given if v is not None]
         if extra:
             raise InvalidParameterError(f"{', '.join(extra)} need a recording PATH (universal mode takes none)")

@@ -26,11 +26,11 @@ from types import MappingProxyType
 
 import numpy as np
 
-from gaitmodels.errors import MissingDataError
+from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.trial import Markers
 
 __all__ = ["DEFAULT_ALIASES", "find_marker", "get_marker", "merge_aliases", "normalise", "toe_markers",
-           "mean_position"]
+           "mean_position", "parse_alias", "rename_to_canonical"]
 
 
 def _left(right: Sequence[str]) -> tuple[str, ...]:
@@ -147,6 +147,41 @@ def mean_position(markers: Markers, names: Sequence[str]) -> np.ndarray:
     return np.mean([markers.positions[n] for n in names], axis=0)
 
 
+def parse_alias(text: str) -> tuple[str, str]:
+    """``"RASI=Hip_R_Front"`` (the command line's ``--alias``) → ``("RASI", "Hip_R_Front")``; the canonical name
+    must be a key of :data:`DEFAULT_ALIASES`."""
+    canonical, sep, name = (part.strip() for part in str(text).partition("="))
+    if not sep or not canonical or not name:
+        raise InvalidParameterError(f"--alias {text!r}: write CANONICAL=YOUR_NAME, e.g. RASI=Hip_R_Front")
+    if canonical.upper() not in DEFAULT_ALIASES:
+        raise InvalidParameterError(f"--alias {text!r}: {canonical!r} is not a canonical marker name; known: "
+                                    f"{', '.join(DEFAULT_ALIASES)}")
+    return canonical.upper(), name
+
+
+def rename_to_canonical(markers: Markers, mapping: Mapping[str, str], *, where: str = "") -> tuple[Markers, str]:
+    """``markers`` with each source name of ``mapping`` (canonical → source name, compared as :func:`normalise`
+    does) renamed to its canonical name, and a note saying so. The command line's ``--alias`` uses it, so that
+    every later step finds the marker; MissingDataError when a name is not in the file, InvalidParameterError
+    when the file already has another marker for that canonical name."""
+    where = f"{where}: " if where else ""
+    present = {normalise(n): n for n in markers.names}
+    renames = {}
+    for canonical, name in mapping.items():
+        src = present.get(normalise(name))
+        if src is None:
+            raise MissingDataError(f"{where}--alias {canonical}={name}: no marker {name!r} in the file; markers "
+                                   f"present: {', '.join(markers.names) or 'none'}")
+        other = find_marker(markers, canonical)
+        if other is not None and other != src:
+            raise InvalidParameterError(f"{where}--alias {canonical}={name}: the file already has {other!r} for "
+                                        f"{canonical}; drop the alias or rename one marker")
+        renames[src] = canonical
+    positions = {renames.get(n, n): p for n, p in markers.positions.items()}
+    note = ", ".join(f"{src} → {canonical}" for src, canonical in renames.items())
+    return Markers(markers.time, positions, markers.rate_hz), f"renamed by --alias: {note}"
+
+
 def get_marker(
     markers: Markers,
     canonical: str,
@@ -164,12 +199,13 @@ def get_marker(
         raise MissingDataError(
             f"{where}marker {canonical} not found; looked for {', '.join(candidates(canonical, aliases))} "
             f"(compared without case, '.', '_', '-', spaces); markers present: {', '.join(markers.names) or 'none'}. "
-            f"If your file names it differently, pass aliases={{'{canonical}': ['YourName']}}"
+            f"If your file names it differently, pass --alias {canonical}=YourName "
+            f"(Python: aliases={{'{canonical}': ['YourName']}})"
         )
     pos = markers.positions[name]
     if not np.isfinite(pos).any():
         raise MissingDataError(
             f"{where}marker {name} (for {canonical}) is missing (NaN) in every frame; re-label it in your "
-            f"capture software or map another marker to {canonical} with aliases={{'{canonical}': ['OtherName']}}"
+            f"capture software or map another marker to {canonical} with --alias {canonical}=OtherName"
         )
     return pos

@@ -146,7 +146,8 @@ def _require_leg_markers(
         raise MissingDataError(
             f"{where}: the segment centres of mass of the stiffness model need markers that are missing: "
             f"{', '.join(missing)}{hint}. Markers present: {', '.join(present) or 'none'}. Joint-centre markers are "
-            "required (thigh/shank cluster markers alone are not used); map your names with aliases={'RKNE': [...]}"
+            "required (thigh/shank cluster markers alone are not used); map your names with --alias RKNE=NAME "
+            "(Python: aliases=)"
         )
     return out
 

@@ -130,8 +130,8 @@ def heel_strikes(trial: Trial) -> HeelStrikes:
     raise MissingDataError(
         f"{trial.source}: the roll-factor analysis needs heel strikes — heel markers on both feet (RHEE and LHEE or "
         f"an alias; found right {names['right']}, left {names['left']}) or force plates (none). Markers present: "
-        f"{present}. Add your heel-marker names with aliases={{'RHEE': [...], 'LHEE': [...]}} or give the forces "
-        "file (--forces)"
+        f"{present}. Map your heel-marker names with --alias RHEE=NAME --alias LHEE=NAME (Python: aliases=) or give "
+        "the forces file (--forces)"
     )
 
 
