@@ -382,3 +382,38 @@ def test_a_database_of_an_earlier_version_gains_the_style_column(tmp_path):
         trials = s.trials_frame()
     assert list(trials.columns)[-1] == "style" and trials.loc[0, "trial_id"] == "t1"
     assert trials.loc[0, "style"] is None
+
+
+def test_manifest_aliases_rename_a_lab_s_markers_and_enter_the_key(tmp_path):
+    from gaitmodels.io import read_trial
+    from gaitmodels.io.trc import write_trc
+
+    trial = read_trial(shared_data("addbio_subject4", "walking4.trc"))
+    m = trial.markers
+    lab = {"r_knee": "KneeLatRight", "L_knee": "KneeLatLeft"}
+    write_trc(tmp_path / "lab.trc", Markers(m.time, {lab.get(k, k): v for k, v in m.positions.items()}, m.rate_hz))
+    write_trc(tmp_path / "orig.trc", m)
+    for stem in ("lab", "orig"):
+        (tmp_path / f"{stem}_grf.mot").write_bytes(shared_data("addbio_subject4", "walking4_grf.mot").read_bytes())
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("trial,trial_id,subject,mass_kg,aliases\n"
+                        "orig.trc,orig,A,62.6,\n"
+                        "lab.trc,lab,A,62.6,RKNE=KneeLatRight; LKNE=KneeLatLeft\n"
+                        "lab.trc,lab_plain,A,62.6,\n")
+    d = load_definition(manifest, analyses=("stiffness-subject",))
+    plain = tmp_path / "plain.csv"
+    plain.write_text("trial,trial_id,subject,mass_kg\nlab.trc,lab,A,62.6\n")
+    key = {t.trial.trial_id: t.key for t in d.tasks()}["lab"]
+    assert key != load_definition(plain, analyses=("stiffness-subject",)).tasks()[0].key  # aliases enter the key
+    db = tmp_path / "s.sqlite"
+    assert run_study(d, db, workers=0, progress=False).counts == {
+        "pending": 0, "running": 0, "done": 2, "failed": 0, "unprocessable": 1}
+    with StudyStore(db) as s:
+        w = s.metrics_frame().set_index("trial_id")
+        info = s.trial_info()
+    assert w.loc["lab", "knee_left_median_n_per_m"] == w.loc["orig", "knee_left_median_n_per_m"]
+    assert "missing: LKNE, RKNE" in w.loc["lab_plain", "reason"]
+    assert info["lab"]["notes"]["aliases"] == "renamed by --alias: KneeLatRight → RKNE, KneeLatLeft → LKNE"
+    manifest.write_text("trial,aliases\nlab.trc,RKNE:KneeLatRight\n")
+    with pytest.raises(DataFormatError, match=r"m\.csv, row 2, aliases: .*CANONICAL=YOUR_NAME.*';'"):
+        load_definition(manifest)

@@ -66,16 +66,12 @@ def load_trial(
     """Read a recording, rename the markers given by ``--alias`` to their canonical names and apply subject values
     given on the command line (each recorded as its source)."""
     from gaitmodels.io import read_trial
-    from gaitmodels.io.aliases import parse_alias, rename_to_canonical
+    from gaitmodels.io.aliases import parse_alias, with_canonical_names
 
     mapping = dict(parse_alias(a) for a in alias or ())
     trial = read_trial(path, forces=forces, subjects_table=subjects, vertical_axis=vertical_axis, units=units,
                        forward=forward, aliases={c: [n] for c, n in mapping.items()})
-    if mapping:
-        if trial.markers is None:
-            raise InvalidParameterError(f"{path}: --alias renames markers, and this recording has none")
-        markers, note = rename_to_canonical(trial.markers, mapping, where=str(path))
-        trial = replace(trial, markers=markers, notes={**trial.notes, "aliases": note})
+    trial = with_canonical_names(trial, mapping)
     given = {}
     if mass is not None:
         if not (np.isfinite(mass) and mass > 0):

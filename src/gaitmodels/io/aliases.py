@@ -20,6 +20,7 @@ length: the metatarsal heads lie about a quarter of the foot length behind the t
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
@@ -27,10 +28,10 @@ from types import MappingProxyType
 import numpy as np
 
 from gaitmodels.errors import InvalidParameterError, MissingDataError
-from gaitmodels.trial import Markers
+from gaitmodels.trial import Markers, Trial
 
 __all__ = ["DEFAULT_ALIASES", "find_marker", "get_marker", "merge_aliases", "normalise", "toe_markers",
-           "mean_position", "parse_alias", "rename_to_canonical"]
+           "mean_position", "parse_alias", "rename_to_canonical", "with_canonical_names"]
 
 
 def _left(right: Sequence[str]) -> tuple[str, ...]:
@@ -180,6 +181,17 @@ def rename_to_canonical(markers: Markers, mapping: Mapping[str, str], *, where: 
     positions = {renames.get(n, n): p for n, p in markers.positions.items()}
     note = ", ".join(f"{src} → {canonical}" for src, canonical in renames.items())
     return Markers(markers.time, positions, markers.rate_hz), f"renamed by --alias: {note}"
+
+
+def with_canonical_names(trial: Trial, mapping: Mapping[str, str]) -> Trial:
+    """``trial`` with :func:`rename_to_canonical` applied to its markers and the note added to its notes
+    (unchanged for an empty ``mapping``); InvalidParameterError when it has no markers to rename."""
+    if not mapping:
+        return trial
+    if trial.markers is None:
+        raise InvalidParameterError(f"{trial.source}: --alias renames markers, and this recording has none")
+    markers, note = rename_to_canonical(trial.markers, mapping, where=str(trial.source))
+    return replace(trial, markers=markers, notes={**trial.notes, "aliases": note})
 
 
 def get_marker(

@@ -18,7 +18,8 @@ Data sources:
   ``leg_length_m``), ``foot_length_m``, ``speed_label``, ``speed_m_s`` (belt speed; or ``belt_speed_m_s``),
   ``condition`` and ``style`` (the walking style the subject was asked to walk in — ``small_broken_steps``,
   ``inefficient`` or ``inverted_pendulum`` — against which the report scores the roll-factor classification,
-  Xiang et al. 2023 Table 1). Empty cells are unknown.
+  Xiang et al. 2023 Table 1) and ``aliases`` (the lab's own marker names, ``RASI=Hip_R_Front; LASI=Hip_L_Front``,
+  as ``--alias`` on the command line). Empty cells are unknown.
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ class TrialSpec:
     condition : free label (e.g. ``"treadmill"``).
     style : the labelled walking style of the trial (Xiang et al. 2023), ``""`` when not labelled; not part of the
         task key (it does not change any result, only how the report scores them).
+    aliases : ``(canonical, source name)`` pairs: markers renamed to canonical names when the trial is read (part
+        of the task key).
     problem : why the trial cannot be processed, found while defining the study (e.g. no subject row); its tasks
         are recorded as unprocessable with this reason.
     """
@@ -69,6 +72,7 @@ class TrialSpec:
     condition: str = ""
     problem: str | None = None
     style: str = ""
+    aliases: tuple[tuple[str, str], ...] = ()
 
     def subject_values(self) -> dict[str, float | None]:
         """The values that enter the task key (they change the result)."""
@@ -166,7 +170,7 @@ class StudyDefinition:
                     "trial_id": t.trial_id, "trial": digests[t.path], "partner": digests[t.forces],
                     "subject": t.subject_values(),
                     "analysis": name, "version": get_analysis(name).version, "options": opts,
-                })
+                } | ({"aliases": [list(a) for a in t.aliases]} if t.aliases else {}))
                 key = hashlib.sha256(payload.encode()).hexdigest()
                 out.append(Task(key, t, name, opts))
         return out
@@ -242,7 +246,7 @@ def discover_wbds(directory: str | Path, *, subjects_table: str | Path | None = 
 
 # --- manifest --------------------------------------------------------------------------------------------------
 _MANIFEST_COLUMNS = {"trial", "forces", "subject", "mass_kg", "leg_m", "leg_length_m", "foot_length_m", "speed_label",
-                     "speed_m_s", "belt_speed_m_s", "condition", "trial_id", "style"}  # fmt: skip
+                     "speed_m_s", "belt_speed_m_s", "condition", "trial_id", "style", "aliases"}  # fmt: skip
 
 
 def _cell(row: pd.Series, *names: str) -> str | None:
@@ -275,6 +279,15 @@ def _style(row: pd.Series, path: Path, line: int) -> str:
         raise DataFormatError(f"{path}, row {line}: style is {style!r}; it must be one of {', '.join(STYLES)} "
                               "(or empty)")
     return style
+
+
+def _aliases(row: pd.Series, path: Path, line: int) -> tuple[tuple[str, str], ...]:
+    from gaitmodels.io.aliases import parse_alias
+
+    try:
+        return tuple(parse_alias(a) for a in (_cell(row, "aliases") or "").split(";") if a.strip())
+    except InvalidParameterError as exc:
+        raise DataFormatError(f"{path}, row {line}, aliases: {exc} (separate several with ';')") from exc
 
 
 def read_manifest(path: str | Path) -> list[TrialSpec]:
@@ -313,6 +326,7 @@ def read_manifest(path: str | Path) -> list[TrialSpec]:
             foot_length_m=_positive(row, path, line, "foot_length_m"), speed_label=_cell(row, "speed_label") or "",
             speed_m_s=_positive(row, path, line, "speed_m_s", "belt_speed_m_s"),
             condition=_cell(row, "condition") or "", style=_style(row, path, line),
+            aliases=_aliases(row, path, line),
         ))  # fmt: skip
     if not out:
         raise MissingDataError(f"{path}: the manifest lists no trials")

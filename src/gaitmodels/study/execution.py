@@ -70,6 +70,7 @@ class RunSummary:
 def load_trial_spec(spec: TrialSpec) -> Any:
     """Read a study trial with its subject values (they override the file's) and belt speed."""
     from gaitmodels.io import read_trial
+    from gaitmodels.io.aliases import with_canonical_names
     from gaitmodels.trial import Subject
 
     if spec.problem:
@@ -81,7 +82,9 @@ def load_trial_spec(spec: TrialSpec) -> Any:
                                ("foot_length_m", spec.foot_length_m)) if v is not None}  # fmt: skip
     named = {"subject_id": src} if spec.subject_id else {}
     subject = Subject(**given, subject_id=spec.subject_id or None, sources={k: src for k in given} | named)
-    trial = read_trial(spec.path, forces=spec.forces, subject=subject)
+    trial = with_canonical_names(
+        read_trial(spec.path, forces=spec.forces, subject=subject, aliases={c: [n] for c, n in spec.aliases}),
+        dict(spec.aliases))
     if spec.speed_m_s is not None:
         trial = replace(trial, belt_speed_m_s=float(spec.speed_m_s), notes=dict(trial.notes) | {
             "belt_speed": f"{spec.speed_m_s} m/s from the study definition"})
