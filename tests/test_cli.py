@@ -186,3 +186,18 @@ def test_alias_maps_a_lab_s_own_marker_names(capsys, tmp_path):
     info = json.loads(capsys.readouterr().out)
     assert "RKNE" in info["markers"]["names"]
     assert info["notes"]["aliases"] == "renamed by --alias: KneeLatRight → RKNE"
+
+
+def test_brackets_in_names_are_printed_not_read_as_markup(capsys, tmp_path):
+    # a file and a marker named with square brackets (as rich markup would read them) in the table and the error
+    trial = read_trial(shared_data("bmc_walk", "walk1.trc"))
+    m = trial.markers
+    path = tmp_path / "trial[bold].trc"
+    odd = "[/red]L.Iliac.Crest"
+    write_trc(path, Markers(m.time, {(odd if k == "L.Iliac.Crest" else k): v for k, v in m.positions.items()},
+                            m.rate_hz))  # fmt: skip
+    assert main(["inspect", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "trial[bold].trc" in out and odd in out
+    assert main(["stiffness", str(path), "--mass", "72.5"]) == 2  # no forces file: the error names the file
+    assert "trial[bold].trc: per-foot vertical GRF is missing" in capsys.readouterr().err.replace("\n", "")

@@ -7,6 +7,7 @@ into its message on stderr and exit status 2, without a traceback.
 from __future__ import annotations
 
 import typer
+from rich.text import Text
 
 from gaitmodels.cli._common import err_console
 from gaitmodels.errors import GaitModelsError
@@ -40,7 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         app(args=argv, prog_name="gaitmodels", standalone_mode=False)
     except GaitModelsError as exc:
-        err_console.print(f"[bold red]error:[/bold red] {exc}", highlight=False, soft_wrap=True)
+        # the message names files and markers: plain text (a '[' in a name must not be read as markup)
+        err_console.print(Text.assemble(("error:", "bold red"), f" {exc}"), highlight=False, soft_wrap=True)
         return 2
     except typer.Exit as exc:
         return int(exc.exit_code)

@@ -11,6 +11,7 @@ from typing import Annotated, Optional
 import numpy as np
 import typer
 from rich.table import Table
+from rich.text import Text
 
 from gaitmodels.cli._common import console, print_json
 from gaitmodels.errors import InvalidParameterError
@@ -154,27 +155,27 @@ def register(app: typer.Typer) -> None:
             print_json(info)
             return
         t = Table(title=f"{path.name}", show_header=False)
-        t.add_row("files", "\n".join(info["files"]))
+        t.add_row("files", Text("\n".join(info["files"])))
         t.add_row("duration", f"{info['duration_s']:.2f} s")
         t.add_row("treadmill", str(info["treadmill"]))
-        t.add_row("subject", ", ".join(f"{k}={v}" for k, v in info["subject"].items() if v not in (None, {})))
+        t.add_row("subject", Text(", ".join(f"{k}={v}" for k, v in info["subject"].items() if v not in (None, {}))))
         if info["markers"]:
             m = info["markers"]
-            t.add_row("markers", f"{len(m['names'])} at {m['rate_hz']:g} Hz, {m['frames']} frames: "
-                      + " ".join(m["names"]))
+            t.add_row("markers", Text(f"{len(m['names'])} at {m['rate_hz']:g} Hz, {m['frames']} frames: "
+                                      + " ".join(m["names"])))
         for p in info["plates"]:
-            t.add_row(p["name"], f"{p['rate_hz']:g} Hz, {p['samples']} samples, max Fz {p['max_vertical_n']:.0f} N"
-                      + (f", {p['foot']} foot" if p["foot"] else ""))
+            t.add_row(Text(p["name"]), f"{p['rate_hz']:g} Hz, {p['samples']} samples, "
+                      f"max Fz {p['max_vertical_n']:.0f} N" + (f", {p['foot']} foot" if p["foot"] else ""))
         ev = info["events"]
         if "error" in ev:
-            t.add_row("events", f"[yellow]{ev['error']}[/yellow]")
+            t.add_row("events", Text(ev["error"], style="yellow"))
         else:
             t.add_row("events", f"{ev['cycles']} cycles (lead foot {ev['lead_foot']}), footfalls {ev['footfalls']}")
             for i, w in enumerate(ev["windows"]):
                 t.add_row(f"window {i}", f"{w['start_s']:.1f}–{w['end_s']:.1f} s, {w['cycles']} cycles, "
                           f"stride {w['mean_stride_time_s']:.3f} ± {w['sd_stride_time_s']:.3f} s")
         for k, v in info["notes"].items():
-            t.add_row(k, v)
+            t.add_row(Text(k), Text(v))
         console.print(t)
 
     @app.command()

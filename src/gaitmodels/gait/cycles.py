@@ -238,7 +238,7 @@ def detect_footfalls(
     return footfalls, FootForces(time, force, cop, complete), stances, notes
 
 
-def kinematic_footfalls(markers: Markers) -> list[Footfall]:
+def kinematic_footfalls(markers: Markers, *, where: str = "") -> list[Footfall]:
     """Footfalls from markers alone.
 
     Touchdown: the heel marker reaches its lowest point after swing (:func:`~gaitmodels.gait.events.floor_contacts`;
@@ -263,8 +263,9 @@ def kinematic_footfalls(markers: Markers) -> list[Footfall]:
         hname, toe = find_marker(markers, side + "HEE"), toe_markers(markers, side)
         if hname is None:
             raise MissingDataError(
-                f"kinematic gait events need heel markers (RHEE and LHEE or an alias); markers present: "
-                f"{', '.join(markers.names)}. Add your names to the alias table (gaitmodels.io.aliases)"
+                f"{where + ': ' if where else ''}kinematic gait events (there is no force) need heel markers (RHEE "
+                f"and LHEE or an alias); markers present: {', '.join(markers.names)}. Map your names with --alias "
+                "RHEE=NAME --alias LHEE=NAME (Python: io.aliases.with_canonical_names), or give the forces file"
             )
         tds, _ = floor_contacts(t, markers.positions[hname][:, 2])
         los = np.array([])
@@ -442,7 +443,7 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None) -> Gai
         notes += more
         footfalls = _add_off_plate_footfalls(kin, footfalls, foot_forces, notes)
     elif trial.markers is not None:
-        footfalls = kinematic_footfalls(trial.markers)
+        footfalls = kinematic_footfalls(trial.markers, where=str(trial.source))
         notes.append("no force plates: events from heel (touchdown) and toe (liftoff) markers")
     else:
         raise MissingDataError(f"{trial.source}: neither force plates nor markers — nothing to find gait events in")
