@@ -12,9 +12,11 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 
-# Piped output (files, CI logs) gets a width that fits the tables; a terminal keeps its own width.
-console = Console(width=None if sys.stdout.isatty() else 120)
-err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 120)
+# Piped output (files, CI logs) gets a width that fits the tables; a terminal keeps its own width. Markup is off:
+# file names, marker labels and messages are printed as they are (a "[" in them is text); styles come from
+# rich.text.Text.
+console = Console(width=None if sys.stdout.isatty() else 120, markup=False)
+err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 120, markup=False)
 
 
 def to_jsonable(obj: Any) -> Any:

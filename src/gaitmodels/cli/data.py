@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.text import Text
 
 from gaitmodels.cli._common import console, err_console, print_json
 from gaitmodels.io.fetch import API_ENV_VAR, DATASETS, DEFAULT_TIMEOUT_S, FetchSummary, fetch
@@ -15,12 +16,10 @@ data_app = typer.Typer(help="Public data sets: download and unpack.", no_args_is
 
 def _print_summary(s: FetchSummary) -> None:
     counts = {status: sum(f.status == status for f in s.files) for status in ("downloaded", "resumed", "skipped")}
-    console.print(
-        f"[bold]{s.dataset}[/bold] (DOI {s.doi}, {s.license}) in {s.directory}: {len(s.files)} file(s) — "
+    console.print(Text.assemble(
+        (s.dataset, "bold"), f" (DOI {s.doi}, {s.license}) in {s.directory}: {len(s.files)} file(s) — "
         f"{counts['downloaded']} downloaded, {counts['resumed']} resumed, {counts['skipped']} already complete; "
-        f"{s.bytes_transferred:,} bytes transferred.",
-        highlight=False, soft_wrap=True,
-    )
+        f"{s.bytes_transferred:,} bytes transferred."), highlight=False, soft_wrap=True)
     for f in s.files:
         line = f"  {f.name}: {f.size:,} bytes, {f.status}, {'MD5 ok' if f.md5_verified else 'size ok (no MD5 given)'}"
         if f.extracted is not None:

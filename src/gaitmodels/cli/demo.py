@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.text import Text
 
 from gaitmodels.cli._common import console, print_json, to_jsonable
 
@@ -162,6 +163,5 @@ def register(app: typer.Typer) -> None:
         from rich.markdown import Markdown
 
         console.print(Markdown((out / "REPORT.md").read_text(encoding="utf-8")))
-        console.print(
-            f"[bold]wrote[/bold] {out}/ (summary.json, REPORT.md, data/, cycles/, stiffness/, fits/, study/)"
-        )
+        console.print(Text.assemble(
+            ("wrote", "bold"), f" {out}/ (summary.json, REPORT.md, data/, cycles/, stiffness/, fits/, study/)"))

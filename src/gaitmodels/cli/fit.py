@@ -12,6 +12,7 @@ from typing import Annotated, Optional
 
 import numpy as np
 import typer
+from rich.text import Text
 from rich.table import Table
 
 from gaitmodels.cli._common import console, print_json
@@ -135,13 +136,13 @@ def register(app: typer.Typer) -> None:
             table.add_column(col, no_wrap=True)
         for fit in fits:
             k_min, k_max = fit.stiffness_range_kn_per_m()
-            table.add_row(fit.label, "yes" if fit.success else "[red]no[/red]", str(fit.iterations),
+            table.add_row(fit.label, "yes" if fit.success else Text("no", style="red"), str(fit.iterations),
                           f"{fit.solve_time_s:.2f}", f"{fit.eps_com:.4f}", f"{fit.eps_grf:.3f}",
                           f"{fit.eps_timing_s:.4f}", f"{k_min:.1f}–{k_max:.1f}", f"{fit.rest_length_m:.3f}")
         console.print(table)
         for fit in fits:
             for reason in fit.reasons:
-                console.print(f"[yellow]{fit.label}: {reason}[/yellow]")
+                console.print(Text(f"{fit.label}: {reason}", style="yellow"))
         for note in target.notes:
             console.print(f"note: {note}")
         if out is not None:

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Optional
 
 import numpy as np
 import typer
+from rich.text import Text
 
 from gaitmodels.cli._common import console, err_console, print_json
 from gaitmodels.cli.gait import AliasOpt, ForcesOpt, MassOpt, SubjectsOpt
@@ -91,8 +92,8 @@ def model_report(
 
 def _print_report(rep: dict[str, Any]) -> None:
     p, par = rep["predicted"], rep["parameters"]
-    console.print(
-        f"[bold]Roll factor[/bold] ρ = {rep['roll_factor']:.4f}  (S_l/f = {rep['step_to_foot_ratio']:.3f}, "
+    console.print(Text.assemble(
+        ("Roll factor", "bold"), f" ρ = {rep['roll_factor']:.4f}  (S_l/f = {rep['step_to_foot_ratio']:.3f}, "
         f"style: {rep['style'].replace('_', ' ')}; "
         f"equivalent rocker radius {rep['equivalent_rocker_radius_m']:.3f} m)\n"
         f"Model (Xiang et al. 2023, {par['dynamics']} dynamics, ξ = {par['double_support_fraction']:g} per "
@@ -101,11 +102,9 @@ def _print_report(rep: dict[str, Any]) -> None:
         f"  cadence          {_fmt(p['cadence_steps_per_min'], '.2f')} steps/min\n"
         f"  speed            {_fmt(p['speed_m_s'], '.4f')} m/s ({_fmt(p['speed_km_h'], '.3f')} km/h)\n"
         f"  CoM excursion    {100 * p['com_excursion_m']:.3f} cm (eq. 12), "
-        f"{_fmt(100 * p['com_excursion_exact_arc_m'], '.3f')} cm (exact arc)",
-        highlight=False,
-    )
+        f"{_fmt(100 * p['com_excursion_exact_arc_m'], '.3f')} cm (exact arc)"), highlight=False)
     for note in rep["notes"]:
-        err_console.print(f"[yellow]note:[/yellow] {note}", highlight=False)
+        err_console.print(Text.assemble(("note:", "yellow"), f" {note}"), highlight=False)
 
 
 def _fmt(v: float | None, spec: str) -> str:
@@ -153,7 +152,7 @@ def _print_recording(a: RecordingAnalysis, outputs: list[Path]) -> None:
     for o in outputs:
         console.print(f"wrote {o}", highlight=False)
     for note in d["notes"]:
-        err_console.print(f"[yellow]note:[/yellow] {note}", highlight=False)
+        err_console.print(Text.assemble(("note:", "yellow"), f" {note}"), highlight=False)
 
 
 def write_recording_outputs(a: RecordingAnalysis, out: Path, stem: str) -> list[Path]:

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Optional
 import numpy as np
 import pandas as pd
 import typer
+from rich.text import Text
 
 from gaitmodels.cli._common import console, print_json
 from gaitmodels.cli.gait import AliasOpt, ForcesOpt, JsonOpt, LegOpt, MassOpt, SubjectsOpt, load_trial
@@ -267,8 +268,9 @@ def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_lengt
         print_json(report)
         return
     inp = report["inputs"]
-    console.print(f"[bold]{path.name}[/bold]: {res.n_cycles} cycle(s), T {inp['cycle_duration_s']:.3f} s, "
-                  f"M {inp['mass_kg']:.1f} kg, l {inp['leg_length_m']:.3f} m, {inp['sex']}")  # fmt: skip
+    console.print(Text.assemble(
+        (path.name, "bold"), f": {res.n_cycles} cycle(s), T {inp['cycle_duration_s']:.3f} s, "
+        f"M {inp['mass_kg']:.1f} kg, l {inp['leg_length_m']:.3f} m, {inp['sex']}"))
     _print_summaries(report)
     console.print("fit R²: " + ", ".join(f"{k} {v:.3f}" for k, v in res.fit_r2.items()))
     for name in ("universal", "subject"):
@@ -353,7 +355,7 @@ def register(app: typer.Typer) -> None:
         if as_json:
             print_json(report)
             return
-        console.print(f"[bold]{profile.source}[/bold]  pelvis: {profile.options.pelvis_method}")
+        console.print(Text.assemble((profile.source, "bold"), f"  pelvis: {profile.options.pelvis_method}"))
         _print_summaries(report)
         if report["pelvis_error_pp"] is not None:
             console.print(

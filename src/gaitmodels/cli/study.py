@@ -65,7 +65,7 @@ def _print_status(rep: dict[str, Any]) -> None:
         t.add_column(s, justify="right")
     for a, row in rep["by_analysis"].items():
         t.add_row(a, *(str(row.get(s, 0)) for s in statuses))
-    t.add_row("[bold]all[/bold]", *(f"[bold]{rep['counts'][s]}[/bold]" for s in statuses))
+    t.add_row(Text("all", style="bold"), *(Text(str(rep["counts"][s]), style="bold") for s in statuses))
     console.print(t)
     for p in rep["problems"][:20]:
         # reasons come from files and may hold brackets: plain text, only the status styled
