@@ -588,7 +588,7 @@ def analyse_recording(
     except (InsufficientDataError, InvalidParameterError) as exc:
         raise type(exc)(f"{trial.source}: {exc} (heel strikes from {strikes.source})") from exc
     notes += steps.notes
-    exc, com_method, more = step_com_excursions(trial, steps)
+    excursions, com_method, more = step_com_excursions(trial, steps)
     notes += more
     leg = leg_length(trial, static=static)
     rho = steps.median_roll_factor
@@ -609,6 +609,6 @@ def analyse_recording(
     notes += more
     return RecordingAnalysis(
         source=str(trial.source), steps=steps, strikes=strikes, foot=foot, leg=leg, belt=belt,
-        com_excursion_per_step_m=exc, com_method=com_method, predicted=predicted, predicted_exact=predicted_exact,
-        cycles=tuple(cycles), angle_markers=angle_markers, notes=tuple(notes),
+        com_excursion_per_step_m=excursions, com_method=com_method, predicted=predicted,
+        predicted_exact=predicted_exact, cycles=tuple(cycles), angle_markers=angle_markers, notes=tuple(notes),
     )

@@ -216,16 +216,19 @@ def discover_wbds(directory: str | Path, *, subjects_table: str | Path | None = 
     if not directory.is_dir():
         raise DataFormatError(f"{directory}: not a folder; give a WBDS-layout folder or a manifest CSV")
     files: dict[str, dict[str, Path]] = {}
+    names: dict[str, re.Match[str]] = {}
     for p in sorted(directory.iterdir()):
         if m := _wbds_file(p):
-            files.setdefault(p.stem[: m.start("kind")], {})[m["kind"].lower()] = p
+            stem = p.stem[: m.start("kind")]
+            files.setdefault(stem, {})[m["kind"].lower()] = p
+            names[stem] = m
     if not files:
         raise MissingDataError(f"{directory}: no WBDS trial files (WBDSxxwalkTyymkr.txt / ..grf.txt) found")
     table = Path(subjects_table) if subjects_table is not None else _find_subjects_table(directory)
     subjects, speeds = read_subjects_table(table), read_subjects_speeds(table)
     out = []
     for stem, kinds in files.items():
-        m = _wbds_file(next(iter(kinds.values())))
+        m = names[stem]
         treadmill = m["mode"].upper() == "T"
         key = m["subject"].upper()
         label = (f"T{int(m['trial']):02d}" if treadmill
