@@ -274,6 +274,10 @@ def style_recognition(df: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
+_COHORT_COLUMNS = ["speed_label", "n_subjects", "signal", "harmonic", "amplitude", "phase_rad", "scale",
+                   "paper_amplitude", "paper_phase_rad"]
+
+
 def stiffness_cohort_table(trials: pd.DataFrame, tables: Sequence[Mapping[str, object]]) -> pd.DataFrame:
     """Zhao Table 1 for a study's population: ``tables[i]`` is the coefficient table (one leg) of the trial in row
     ``i`` of ``trials`` (columns ``subject_id``, ``speed_label``). Per speed label and over all trials, each
@@ -286,21 +290,18 @@ def stiffness_cohort_table(trials: pd.DataFrame, tables: Sequence[Mapping[str, o
 
     if len(trials) != len(tables):
         raise InvalidParameterError(f"{len(trials)} trials but {len(tables)} coefficient tables")
+    if not len(trials):
+        return pd.DataFrame(columns=_COHORT_COLUMNS)
     paper = table_to_frame(TABLE1).rename(columns={"amplitude": "paper_amplitude", "phase_rad": "paper_phase_rad"})
-    labels = trials["speed_label"].astype(str)
-    groups = [(sp, trials.index[labels == sp]) for sp in _speed_order(trials["speed_label"])]
+    labels, subjects = trials["speed_label"].astype(str).to_numpy(), trials["subject_id"].astype(str).to_numpy()
+    groups = [(sp, np.flatnonzero(labels == sp)) for sp in _speed_order(trials["speed_label"])]
     frames = []
-    for label, idx in [*groups, (ALL_TRIALS, trials.index)]:
-        pos = trials.index.get_indexer(idx)
+    for label, positions in [*groups, (ALL_TRIALS, np.arange(len(trials)))]:
         by_subject: dict[str, list] = {}
-        for i in pos:
-            by_subject.setdefault(str(trials["subject_id"].iloc[i]), []).append(tables[i])
-        if not by_subject:
-            continue
+        for i in positions:
+            by_subject.setdefault(subjects[i], []).append(tables[i])
         cohort = cohort_table([cohort_table(t) for t in by_subject.values()])
         in_order = {k: cohort[k] for k in TABLE1 if k in cohort}  # Table 1's order
         f = table_to_frame(in_order).merge(paper, on=["signal", "harmonic", "scale"], how="left")
         frames.append(f.assign(speed_label=label, n_subjects=len(by_subject)))
-    cols = ["speed_label", "n_subjects", "signal", "harmonic", "amplitude", "phase_rad", "scale", "paper_amplitude",
-            "paper_phase_rad"]
-    return pd.concat(frames, ignore_index=True)[cols] if frames else pd.DataFrame(columns=cols)
+    return pd.concat(frames, ignore_index=True)[_COHORT_COLUMNS]
