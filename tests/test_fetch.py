@@ -412,6 +412,8 @@ def test_cli_text_summary(server: Server, tmp_path: Path, capsys: pytest.Capture
     assert main(["data", "fetch", "fukuchi", str(tmp_path), "--api", server.base]) == 0
     out = capsys.readouterr().out
     assert "2 downloaded" in out and "Subject information:" in out and "gaitmodels cycles" in out
+    assert f"gaitmodels study run {tmp_path / 'WBDSascii'} --subjects {tmp_path / 'WBDSinfo.csv'}" in out.replace(
+        "\n", "")
 
 
 def test_cli_offline_exits_2_with_message(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
