@@ -62,7 +62,7 @@ def test_inspect_reports_markers_plates_cycles_and_mass_estimate(capsys):
     code, out, _ = run(capsys, "inspect", shared_data("bmc_walk", "walk1.trc"), "--mass", 72.5, "--json")
     assert json.loads(out)["events"]["cycles"] == 2
     code, out, _ = run(capsys, "inspect", shared_data("bmc_walk", "walk1.trc"))
-    assert code == 0 and "plate 7" in out
+    assert code == 0 and "plate 7" in out and "mass estimate │ 72.5 kg" in out
 
 
 @pytest.mark.parametrize(

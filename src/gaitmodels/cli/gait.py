@@ -166,6 +166,10 @@ def register(app: typer.Typer) -> None:
         for p in info["plates"]:
             t.add_row(Text(p["name"]), f"{p['rate_hz']:g} Hz, {p['samples']} samples, "
                       f"max Fz {p['max_vertical_n']:.0f} N" + (f", {p['foot']} foot" if p["foot"] else ""))
+        est = info.get("mass_estimate_kg")
+        if est:
+            t.add_row("mass estimate", f"{est['value']:.1f} kg (mean vertical GRF / g over "
+                      f"{est['whole_cycles_on_plates']} whole cycle(s) on the plates; pass --mass to use it)")
         ev = info["events"]
         if "error" in ev:
             t.add_row("events", Text(ev["error"], style="yellow"))
