@@ -120,6 +120,7 @@ def test_fetched_layout_wbds_info_one_folder_up_and_overground_conditions(tmp_pa
         "OC", "OC", "OF")  # passes of one speed condition form one group
     assert t["WBDS01walkO01C"].condition == "overground" and t["WBDS01walkO01C"].speed_m_s is None
     assert t["WBDS01walkO01C"].mass_kg == 74.3 and t["WBDS01walkO01C"].leg_length_m == 0.89
+    assert t["WBDS01walkT05"].height_m == pytest.approx(1.81)  # WBDSinfo Height is in cm
     assert t["WBDS02walkT05"].problem == "subject WBDS02 has no row in the subjects table WBDSinfo.csv"
 
 
@@ -417,3 +418,35 @@ def test_manifest_aliases_rename_a_lab_s_markers_and_enter_the_key(tmp_path):
     manifest.write_text("trial,aliases\nlab.trc,RKNE:KneeLatRight\n")
     with pytest.raises(DataFormatError, match=r"m\.csv, row 2, aliases: .*CANONICAL=YOUR_NAME.*';'"):
         load_definition(manifest)
+
+
+def test_foot_length_from_height_is_opt_in_and_second_to_the_markers(wbds, tmp_path):
+    src, grf = wbds / "WBDS01walkT05mkr.txt", wbds / "WBDS01walkT05grf.txt"
+    notoe = tmp_path / src.name
+    mk = pd.read_csv(src, sep="\t")
+    mk.drop(columns=[c for c in mk.columns if "MT2" in c]).to_csv(notoe, sep="\t", index=False)  # like WBDS: no toe
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("trial,trial_id,forces,subject,mass_kg,leg_m,height_m,speed_label,speed_m_s\n"
+                        f"{src},toe,{grf},S1,65,0.9,1.75,T05,1.04355\n"
+                        f"{notoe},notoe,{grf},S1,65,0.9,1.75,T05,1.04355\n"
+                        f"{notoe},noheight,{grf},S1,65,0.9,,T05,1.04355\n")
+    runs = {}
+    for opt in (False, True):
+        d = load_definition(manifest, analyses=("rollfactor",),
+                            options={"rollfactor": {"foot_length_from_height": opt}})
+        run_study(d, tmp_path / f"{opt}.sqlite", workers=0, progress=False)
+        with StudyStore(tmp_path / f"{opt}.sqlite") as s:
+            runs[opt] = (s.metrics_frame().set_index("trial_id"), s.task_notes())
+    off, on = runs[False][0], runs[True][0]
+    assert off.loc["notoe", "status"] == "unprocessable" and "foot length unknown" in off.loc["notoe", "reason"]
+    assert "--option rollfactor.foot_length_from_height=true" in off.loc["notoe", "reason"]  # the way out
+    # opted in: the toe marker still comes first; the height only where no marker gives the foot
+    assert on.loc["toe", "foot_length_from_markers"] == 1 and on.loc["toe", "foot_length_from_height"] == 0
+    assert on.loc["toe", "foot_length_used_m"] == off.loc["toe", "foot_length_used_m"]
+    assert on.loc["notoe", "status"] == "done" and on.loc["notoe", "foot_length_from_height"] == 1
+    assert on.loc["notoe", "foot_length_used_m"] == pytest.approx(0.152 * 1.75)
+    assert "not measured" in runs[True][1][on.loc["notoe", "key"]][0]
+    assert on.loc["noheight", "status"] == "unprocessable" and "body height" in on.loc["noheight", "reason"]
+    with pytest.raises(InvalidParameterError, match="true or false"):
+        load_definition(manifest, analyses=("rollfactor",),
+                        options={"rollfactor": {"foot_length_from_height": 1}}).tasks()

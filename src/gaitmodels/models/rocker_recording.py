@@ -174,6 +174,20 @@ def _is_mt2(name: str) -> bool:
     return "mt2" in n or "2meta" in n
 
 
+#: Foot length per body height (Winter 2009, Biomechanics and Motor Control of Human Movement, Fig. 4.1, after
+#: Drillis & Contini 1966): the opt-in estimate where no foot length is measured and no toe marker gives one.
+FOOT_LENGTH_PER_HEIGHT = 0.152
+
+
+def foot_length_from_height(height_m: float) -> Length:
+    """The anthropometric estimate f = 0.152 × body height (:data:`FOOT_LENGTH_PER_HEIGHT`), said in its source;
+    used only when asked for (``foot_length_from_height`` of the study's roll-factor analysis)."""
+    if not (np.isfinite(height_m) and 1.0 <= height_m <= 2.3):
+        raise InvalidParameterError(f"body height must be in metres (1.0–2.3 m), got {height_m}")
+    return Length(FOOT_LENGTH_PER_HEIGHT * float(height_m),
+                  f"estimated as {FOOT_LENGTH_PER_HEIGHT} × body height {height_m:.3f} m (Winter 2009; not measured)")
+
+
 def foot_length(trial: Trial, *, static: Trial | None = None, given_m: float | None = None) -> Length:
     """Foot length f (see the module docstring for the order of sources and the marker caveats).
 

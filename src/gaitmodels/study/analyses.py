@@ -255,7 +255,15 @@ def subject_harmonics(arrays: Mapping[str, np.ndarray], leg: str = "left") -> di
             for sig, ref in TABLE1.items() if f"harmonics_{leg}_{sig}_amplitude" in arrays}  # fmt: skip
 
 
-@register_analysis("rollfactor", defaults=CYCLE_DEFAULTS | {"dynamics": "printed"}, version="3",
+def _normalise_rollfactor(options: dict[str, Any]) -> dict[str, Any]:
+    if not isinstance(options["foot_length_from_height"], bool):
+        raise InvalidParameterError(f"rollfactor.foot_length_from_height must be true or false, got "
+                                    f"{options['foot_length_from_height']!r}")
+    return options
+
+
+@register_analysis("rollfactor", defaults=CYCLE_DEFAULTS | {"dynamics": "printed", "foot_length_from_height": False},
+                   version="3", normalise=_normalise_rollfactor,
                    description="Xiang 2023 roll factor from the measured step length and the foot length, "
                                "joint-angle characteristic points")
 def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
@@ -270,27 +278,40 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
     the markers by :func:`~gaitmodels.models.rocker_recording.analyse_recording` (f: heel-to-toe marker distance;
     leg: hip-marker height, see that module), the source kept in the task notes and the metrics
     ``foot_length_from_markers`` / ``leg_length_from_markers`` = 1 (the values used: ``foot_length_used_m``,
-    ``leg_length_used_m``); with no markers to derive it from the task is unprocessable with that module's message.
+    ``leg_length_used_m``); with no markers to derive it from the task is unprocessable with that module's message,
+    unless ``foot_length_from_height`` (default False) allows the anthropometric estimate 0.152 × body height
+    (:func:`~gaitmodels.models.rocker_recording.foot_length_from_height`; metric ``foot_length_from_height`` = 1) —
+    for data sets such as WBDS, whose marker set has no toe marker and which give the height but no foot length.
     Characteristic points that cannot be found (no joint markers) are left out with a note.
     """
     from gaitmodels.errors import GaitModelsError
-    from gaitmodels.models import rocker
+    from gaitmodels.models import rocker, rocker_recording
     from gaitmodels.models.rocker_recording import analyse_recording
 
     s = trial.subject
     foot, leg, notes = s.foot_length_m, s.leg_length_m, []
+    source = "subject"
+    if foot is None:  # a data error makes the task unprocessable
+        try:
+            length, source = rocker_recording.foot_length(trial), "markers"
+        except MissingDataError as exc:
+            if not options["foot_length_from_height"]:
+                raise MissingDataError(f"{exc}; in a study, --option rollfactor.foot_length_from_height=true "
+                                       "estimates it from the body height instead") from exc
+            if s.height_m is None:
+                raise MissingDataError(f"{exc}; foot_length_from_height needs the body height (WBDSinfo Height or "
+                                       "the manifest's height_m), and it is unknown") from exc
+            length, source = rocker_recording.foot_length_from_height(s.height_m), "height"
+        foot = length.value_m
+        notes.append(f"foot length {foot:.4f} m {length.source if source == 'height' else 'from ' + length.source}")
     rec = None
-    if foot is None or leg is None:  # the lengths are needed: a data error makes the task unprocessable
+    if leg is None:  # needed: a data error makes the task unprocessable
         rec = analyse_recording(trial, foot_length_m=foot, belt_speed_m_s=trial.belt_speed_m_s)
-        if foot is None:
-            foot = rec.foot.value_m
-            notes.append(f"foot length {foot:.4f} m from {rec.foot.source}")
-        if leg is None:
-            if rec.leg is None:
-                raise MissingDataError(f"{trial.source}: the roll-factor model needs the leg length (subjects table "
-                                       "column leg_m) and no HJC, GTR or ASIS + malleolus markers to derive it")
-            leg = rec.leg.value_m
-            notes.append(f"leg length {leg:.4f} m from {rec.leg.source}")
+        if rec.leg is None:
+            raise MissingDataError(f"{trial.source}: the roll-factor model needs the leg length (subjects table "
+                                   "column leg_m) and no HJC, GTR or ASIS + malleolus markers to derive it")
+        leg = rec.leg.value_m
+        notes.append(f"leg length {leg:.4f} m from {rec.leg.source}")
     elif trial.markers is not None:  # only for the characteristic points: their absence is a note
         try:
             rec = analyse_recording(trial, foot_length_m=foot, belt_speed_m_s=trial.belt_speed_m_s)
@@ -307,7 +328,8 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
            "model_cadence_steps_per_min": float(pred.cadence_steps_per_min),
            "model_speed_m_s": float(pred.speed_m_s),
            "com_excursion_m": float(pred.com_excursion_m), "foot_length_used_m": foot, "leg_length_used_m": leg,
-           "foot_length_from_markers": float(s.foot_length_m is None),
+           "foot_length_from_markers": float(source == "markers"),
+           "foot_length_from_height": float(source == "height"),
            "leg_length_from_markers": float(s.leg_length_m is None)}  # fmt: skip
     out |= {f"cp_{name}_deg": v for name, v in (cp["median"] if cp else {}).items()}
     if rec is not None:  # the step-by-step classification (the report scores it against labelled styles)

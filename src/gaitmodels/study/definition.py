@@ -15,11 +15,11 @@ Data sources:
   of the table) or the overground condition ``OS``/``OC``/``OF`` (all passes of one condition form one group).
 * **Manifest CSV** (:func:`read_manifest`): one row per trial; ``#`` lines are comments; columns ``trial`` (path,
   relative to the manifest's folder; required), ``forces`` (partner file), ``subject``, ``mass_kg``, ``leg_m`` (or
-  ``leg_length_m``), ``foot_length_m``, ``speed_label``, ``speed_m_s`` (belt speed; or ``belt_speed_m_s``),
-  ``condition`` and ``style`` (the walking style the subject was asked to walk in — ``small_broken_steps``,
-  ``inefficient`` or ``inverted_pendulum`` — against which the report scores the roll-factor classification,
-  Xiang et al. 2023 Table 1) and ``aliases`` (the lab's own marker names, ``RASI=Hip_R_Front; LASI=Hip_L_Front``,
-  as ``--alias`` on the command line). Empty cells are unknown.
+  ``leg_length_m``), ``foot_length_m``, ``height_m``, ``speed_label``, ``speed_m_s`` (belt speed; or
+  ``belt_speed_m_s``), ``condition``, ``style`` (the walking style the subject was asked to walk in —
+  ``small_broken_steps``, ``inefficient`` or ``inverted_pendulum`` — against which the report scores the
+  roll-factor classification, Xiang et al. 2023 Table 1) and ``aliases`` (the lab's own marker names,
+  ``RASI=Hip_R_Front; LASI=Hip_L_Front``, as ``--alias`` on the command line). Empty cells are unknown.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ class TrialSpec:
     ----------
     trial_id : unique name in the study (file stem without ``mkr``/``grf`` for WBDS, the manifest's file stem).
     path : the file passed to :func:`~gaitmodels.io.read_trial`; forces : its partner file, or None.
-    subject_id, mass_kg, leg_length_m, foot_length_m : subject values (None = unknown).
+    subject_id, mass_kg, leg_length_m, foot_length_m, height_m : subject values (None = unknown).
     speed_label : the speed group of the statistics (e.g. ``"T05"``); speed_m_s : treadmill belt speed or None.
     condition : free label (e.g. ``"treadmill"``).
     style : the labelled walking style of the trial (Xiang et al. 2023), ``""`` when not labelled; not part of the
@@ -73,11 +73,12 @@ class TrialSpec:
     problem: str | None = None
     style: str = ""
     aliases: tuple[tuple[str, str], ...] = ()
+    height_m: float | None = None
 
     def subject_values(self) -> dict[str, float | None]:
         """The values that enter the task key (they change the result)."""
         return {"mass_kg": self.mass_kg, "leg_length_m": self.leg_length_m, "foot_length_m": self.foot_length_m,
-                "speed_m_s": self.speed_m_s}
+                "speed_m_s": self.speed_m_s} | ({"height_m": self.height_m} if self.height_m is not None else {})
 
     def to_row(self) -> dict[str, Any]:
         d = asdict(self)
@@ -240,7 +241,7 @@ def discover_wbds(directory: str | Path, *, subjects_table: str | Path | None = 
         out.append(TrialSpec(
             trial_id=stem, path=path, forces=forces, subject_id=key,
             mass_kg=s.mass_kg if s else None, leg_length_m=s.leg_length_m if s else None,
-            foot_length_m=s.foot_length_m if s else None, speed_label=label,
+            foot_length_m=s.foot_length_m if s else None, height_m=s.height_m if s else None, speed_label=label,
             speed_m_s=speeds.get(key, {}).get(label) if treadmill else None,
             condition="treadmill" if treadmill else "overground", problem=problem,
         ))  # fmt: skip
@@ -248,8 +249,9 @@ def discover_wbds(directory: str | Path, *, subjects_table: str | Path | None = 
 
 
 # --- manifest --------------------------------------------------------------------------------------------------
-_MANIFEST_COLUMNS = {"trial", "forces", "subject", "mass_kg", "leg_m", "leg_length_m", "foot_length_m", "speed_label",
-                     "speed_m_s", "belt_speed_m_s", "condition", "trial_id", "style", "aliases"}  # fmt: skip
+_MANIFEST_COLUMNS = {"trial", "forces", "subject", "mass_kg", "leg_m", "leg_length_m", "foot_length_m", "height_m",
+                     "speed_label", "speed_m_s", "belt_speed_m_s", "condition", "trial_id", "style",
+                     "aliases"}  # fmt: skip
 
 
 def _cell(row: pd.Series, *names: str) -> str | None:
@@ -327,6 +329,7 @@ def read_manifest(path: str | Path) -> list[TrialSpec]:
             subject_id=_cell(row, "subject") or "", mass_kg=_positive(row, path, line, "mass_kg"),
             leg_length_m=_positive(row, path, line, "leg_m", "leg_length_m"),
             foot_length_m=_positive(row, path, line, "foot_length_m"), speed_label=_cell(row, "speed_label") or "",
+            height_m=_positive(row, path, line, "height_m"),
             speed_m_s=_positive(row, path, line, "speed_m_s", "belt_speed_m_s"),
             condition=_cell(row, "condition") or "", style=_style(row, path, line),
             aliases=_aliases(row, path, line),

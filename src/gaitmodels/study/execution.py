@@ -79,7 +79,8 @@ def load_trial_spec(spec: TrialSpec) -> Any:
         raise DataFormatError(f"{spec.path}: trial file not found")
     src = "study definition"
     given = {k: v for k, v in (("mass_kg", spec.mass_kg), ("leg_length_m", spec.leg_length_m),
-                               ("foot_length_m", spec.foot_length_m)) if v is not None}  # fmt: skip
+                               ("foot_length_m", spec.foot_length_m), ("height_m", spec.height_m))
+             if v is not None}  # fmt: skip
     named = {"subject_id": src} if spec.subject_id else {}
     subject = Subject(**given, subject_id=spec.subject_id or None, sources={k: src for k in given} | named)
     trial = with_canonical_names(
