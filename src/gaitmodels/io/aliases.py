@@ -31,7 +31,7 @@ from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.trial import Markers, Trial
 
 __all__ = ["DEFAULT_ALIASES", "find_marker", "get_marker", "merge_aliases", "normalise", "toe_markers",
-           "mean_position", "parse_alias", "rename_to_canonical", "with_canonical_names"]
+           "mean_position", "parse_alias", "with_canonical_names"]
 
 
 def _left(right: Sequence[str]) -> tuple[str, ...]:
@@ -160,38 +160,32 @@ def parse_alias(text: str) -> tuple[str, str]:
     return canonical.upper(), name
 
 
-def rename_to_canonical(markers: Markers, mapping: Mapping[str, str], *, where: str = "") -> tuple[Markers, str]:
-    """``markers`` with each source name of ``mapping`` (canonical → source name, compared as :func:`normalise`
-    does) renamed to its canonical name, and a note saying so. The command line's ``--alias`` uses it, so that
-    every later step finds the marker; MissingDataError when a name is not in the file, InvalidParameterError
-    when the file already has another marker for that canonical name."""
-    where = f"{where}: " if where else ""
+def with_canonical_names(trial: Trial, mapping: Mapping[str, str]) -> Trial:
+    """``trial`` with each marker named in ``mapping`` (canonical → source name, compared as :func:`normalise`
+    does) renamed to its canonical name, so that every later step finds it, and a note saying so (the command
+    line's ``--alias``; unchanged for an empty ``mapping``). MissingDataError when a name is not in the file;
+    InvalidParameterError when the trial has no markers or already has another marker for that canonical name."""
+    if not mapping:
+        return trial
+    where, markers = trial.source, trial.markers
+    if markers is None:
+        raise InvalidParameterError(f"{where}: --alias renames markers, and this recording has none")
     present = {normalise(n): n for n in markers.names}
     renames = {}
     for canonical, name in mapping.items():
         src = present.get(normalise(name))
         if src is None:
-            raise MissingDataError(f"{where}--alias {canonical}={name}: no marker {name!r} in the file; markers "
+            raise MissingDataError(f"{where}: --alias {canonical}={name}: no marker {name!r} in the file; markers "
                                    f"present: {', '.join(markers.names) or 'none'}")
         other = find_marker(markers, canonical)
         if other is not None and other != src:
-            raise InvalidParameterError(f"{where}--alias {canonical}={name}: the file already has {other!r} for "
+            raise InvalidParameterError(f"{where}: --alias {canonical}={name}: the file already has {other!r} for "
                                         f"{canonical}; drop the alias or rename one marker")
         renames[src] = canonical
     positions = {renames.get(n, n): p for n, p in markers.positions.items()}
     note = ", ".join(f"{src} → {canonical}" for src, canonical in renames.items())
-    return Markers(markers.time, positions, markers.rate_hz), f"renamed by --alias: {note}"
-
-
-def with_canonical_names(trial: Trial, mapping: Mapping[str, str]) -> Trial:
-    """``trial`` with :func:`rename_to_canonical` applied to its markers and the note added to its notes
-    (unchanged for an empty ``mapping``); InvalidParameterError when it has no markers to rename."""
-    if not mapping:
-        return trial
-    if trial.markers is None:
-        raise InvalidParameterError(f"{trial.source}: --alias renames markers, and this recording has none")
-    markers, note = rename_to_canonical(trial.markers, mapping, where=str(trial.source))
-    return replace(trial, markers=markers, notes={**trial.notes, "aliases": note})
+    return replace(trial, markers=Markers(markers.time, positions, markers.rate_hz),
+                   notes={**trial.notes, "aliases": f"renamed by --alias: {note}"})
 
 
 def get_marker(

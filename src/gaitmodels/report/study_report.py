@@ -95,6 +95,11 @@ def html_table(df: pd.DataFrame, *, index: bool = True, text_columns: tuple[str,
     return "".join(out)
 
 
+def _section(title: str, note: str, body: str) -> str:
+    """An HTML section: heading, an explanatory note (our own text, may hold markup) and its body."""
+    return f'<h2>{html.escape(title)}</h2><p class="note">{note}</p>{body}'
+
+
 def _write_table(df: pd.DataFrame, folder: Path, name: str, *, index: bool = True) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     csv, md = folder / f"{name}.csv", folder / f"{name}.md"
@@ -222,29 +227,31 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         cohort = st.stiffness_cohort_table(stiff.iloc[kept], [harmonics[i] for i in kept])
         written += _write_table(cohort, tables, "stiffness_cohort_table", index=False)
         show = cohort[cohort["speed_label"] == st.ALL_TRIALS].drop(columns=["speed_label"])
-        sections.append("<h2>Vertical-stiffness model: the cohort's harmonic table (Zhao et al. 2023 Table 1)</h2>"
-                        '<p class="note">Left-leg harmonic coefficients (eq. 7: amplitude per leg length, or '
-                        "per body weight for the VGRF; sine phase in rad) averaged over each subject's trials and "
-                        "then over the subjects (mean amplitude, circular-mean phase), beside the paper's Table 1. "
-                        "Per speed in tables/stiffness_cohort_table.csv; <code>gaitmodels stiffness --table</code> "
-                        "uses such a table in place of Table 1.</p>" + html_table(show, index=False))
+        sections.append(_section(
+            "Vertical-stiffness model: the cohort's harmonic table (Zhao et al. 2023 Table 1)",
+            "Left-leg harmonic coefficients (eq. 7: amplitude per leg length, or per body weight for the VGRF; sine "
+            "phase in rad) averaged over each subject's trials and then over the subjects (mean amplitude, "
+            "circular-mean phase), beside the paper's Table 1. Per speed in tables/stiffness_cohort_table.csv; "
+            "<code>gaitmodels stiffness --table</code> uses such a table in place of Table 1.",
+            html_table(show, index=False)))
     rec = st.style_recognition(wide)
     if len(rec):
         written += _write_table(rec, tables, "style_recognition", index=False)
-        sections.append("<h2>Walking-style recognition (Xiang et al. 2023 Table 1)</h2>"
-                        '<p class="note">Each step of a trial labelled with a walking style (manifest column '
-                        "<code>style</code>) classified by its roll factor: accuracy = steps of the style recognised "
-                        "as it; error rate = steps of the other styles taken for it; <code>as_*</code> = the "
-                        "classification of the style's steps.</p>" + html_table(rec, index=False))
+        sections.append(_section(
+            "Walking-style recognition (Xiang et al. 2023 Table 1)",
+            "Each step of a trial labelled with a walking style (manifest column <code>style</code>) classified by "
+            "its roll factor: accuracy = steps of the style recognised as it; error rate = steps of the other "
+            "styles taken for it; <code>as_*</code> = the classification of the style's steps.",
+            html_table(rec, index=False)))
     reg = st.roll_factor_regressions(wide)
     if len(reg):
         written += _write_table(reg, tables, "rollfactor_regressions", index=False)
         fig = plot_roll_factor_regressions(wide, reg, figures / "rollfactor_regressions.png", synthetic=synthetic)
         written.append(fig)
-        sections.append("<h2>Joint-angle characteristic points vs roll factor (Xiang et al. 2023 Figs. 7–9)</h2>"
-                        '<p class="note">Median point of each trial\'s cycles regressed on the trial\'s ρ; slope in '
-                        "degrees per unit ρ.</p>" + html_table(reg, index=False)
-                        + _img(fig, "roll-factor regressions"))
+        sections.append(_section(
+            "Joint-angle characteristic points vs roll factor (Xiang et al. 2023 Figs. 7–9)",
+            "Median point of each trial's cycles regressed on the trial's ρ; slope in degrees per unit ρ.",
+            html_table(reg, index=False) + _img(fig, "roll-factor regressions")))
     bad = trials[trials["status"].isin(["failed", "unprocessable"])] if len(trials) else trials
     sections.append("<h2>Tasks that did not succeed</h2>"
                     + (html_table(bad, index=False, text_columns=("reason", "path")) if len(bad) else "<p>None.</p>"))
