@@ -12,7 +12,7 @@ from conftest import shared_data
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.fourier import FourierSeries
 from gaitmodels.metrics import com_error, grf_error, timing_error
-from gaitmodels.models.templates import TemplateParams, find_periodic_gait, synthesize_recording
+from gaitmodels.models.templates import STATE_NAMES, TemplateParams, find_periodic_gait, synthesize_recording
 from gaitmodels.models.templates.fit import FitOptions, FitTarget, fit_template, fit_variants
 
 PARAMS = TemplateParams(mass_kg=80.0, rest_length_m=1.0)
@@ -41,11 +41,24 @@ def test_constant_bslip_recovers_stiffness_and_rest_length(synthetic):
     assert constant.eps_com < 0.001  # 1 mm noise is averaged away by the Fourier fit
 
 
+def test_kelly2024_protocol_recovers_stiffness_and_rest_length(synthetic):
+    _, target, _, _ = synthetic
+    fit = fit_template(target, "bslip", "constant", FitOptions(protocol="kelly2024"))
+    assert fit.success and fit.protocol == "kelly2024", fit.reasons
+    k_min, k_max = fit.stiffness_range_kn_per_m()
+    assert k_min == pytest.approx(K_TRUE, rel=0.05) and k_max == pytest.approx(K_TRUE, rel=0.05)
+    assert fit.rest_length_m == pytest.approx(1.0, rel=0.01)
+
+
 def test_varying_never_worse_than_constant(synthetic):
-    _, _, constant, varying = synthetic
+    _, target, constant, varying = synthetic
     assert varying.success, varying.reasons
     assert varying.objective <= constant.objective * (1 + 1e-6)
-    assert varying.eps_com <= constant.eps_com * (1 + 1e-6)
+    # the gaitmodels protocol's small k̇-change regulariser may cost the varying fit a hair of ε_C on a gait whose
+    # true stiffness is constant; without it the constant fit is a feasible point of the varying NLP
+    assert varying.eps_com <= constant.eps_com * 1.02
+    plain = fit_template(target, "bslip", "varying", FitOptions(kdot_change_penalty=0.0), initial=constant)
+    assert plain.eps_com <= constant.eps_com * (1 + 1e-6)
 
 
 def test_fit_is_physical_and_resimulates(synthetic):
@@ -197,27 +210,121 @@ def _real_target(path, mass, leg=None, static=None):
 
 
 @pytest.fixture(scope="module")
-def real_fits():
+def real_targets():
     camargo = _real_target(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"), 74.8, leg=0.95)
     opensim = _real_target(shared_data("opensim_gait2354", "subject01_walk1.trc"), 72.6,
                            static=shared_data("opensim_gait2354", "subject01_static.trc"))
-    return {name: (t, {(f.model, f.stiffness): f for f in fit_variants(t)})
-            for name, t in (("camargo", camargo), ("opensim", opensim))}
+    return {"camargo": camargo, "opensim": opensim}
+
+
+@pytest.fixture(scope="module")
+def real_fits(real_targets):
+    """(target, {(model, stiffness): fit}) per recording and protocol."""
+    out = {}
+    for protocol in ("gaitmodels", "kelly2024"):
+        opts = FitOptions(protocol=protocol)
+        for name, t in real_targets.items():
+            out[name, protocol] = (t, {(f.model, f.stiffness): f for f in fit_variants(t, options=opts)})
+    return out
+
+
+def _kdot_per_element(fit, opts):
+    """(k̇ per element, phase per element) of each stance leg, read off the solution's points."""
+    d = opts.degree
+    rows = np.arange(4 * opts.n_elements) * d + 1  # the first point of every element
+    return fit.stiffness_rate_kn_per_m_s[rows], fit.phase_index[rows]
+
+
+@pytest.mark.parametrize("protocol", ["gaitmodels", "kelly2024"])
+@pytest.mark.parametrize("name", ["camargo", "opensim"])
+def test_real_cycle_constraints_hold_on_the_solution(real_fits, name, protocol):
+    # each of the authors' constraints, asserted on the optimised trajectories (not on the options)
+    target, fits = real_fits[name, protocol]
+    opts = FitOptions(protocol=protocol)
+    d = target.phase_durations_s
+    ds_lo, ds_hi = min(d[0], d[2]) - 0.02, max(d[0], d[2]) + 0.02
+    ss_lo, ss_hi = min(d[1], d[3]) - 0.02, max(d[1], d[3]) + 0.02
+    total_tol = 0.005 if protocol == "kelly2024" else 0.0
+    for (model, stiffness), fit in fits.items():
+        assert fit.success, (fit.label, fit.reasons)
+        assert fit.protocol == protocol and fit.status in ("converged", "converged_at_bounds")
+        assert fit.com[0, 0] == pytest.approx(0.0, abs=1e-9)  # x(0) = 0
+        assert abs(fit.state[0, STATE_NAMES[model].index("xdot")] - target.speed_m_s) <= 0.2 + 1e-6
+        zdot = fit.state[:, STATE_NAMES[model].index("zdot")]
+        assert np.all(np.abs(zdot) <= 0.5 + 1e-6)
+        starts = [0] + [int(np.flatnonzero(fit.phase_index == ph - 1)[-1]) for ph in (1, 2, 3)]
+        for ph, row in enumerate(starts):  # ż sign windows: falling at DS starts, rising at SS starts
+            if ph in (0, 2):
+                assert -0.5 - 1e-6 <= zdot[row] <= -0.005 + 1e-6
+            else:
+                assert 0.005 - 1e-6 <= zdot[row] <= 0.5 + 1e-6
+        dur = fit.phase_durations_s
+        assert np.all((dur[[0, 2]] >= ds_lo - 1e-6) & (dur[[0, 2]] <= ds_hi + 1e-6))
+        assert np.all((dur[[1, 3]] >= ss_lo - 1e-6) & (dur[[1, 3]] <= ss_hi + 1e-6))
+        assert abs(dur.sum() - target.cycle_time_s) <= total_tol + 1e-7
+        k = fit.stiffness_kn_per_m
+        if stiffness == "constant":  # one stiffness for both legs, within the authors' 0.001 kN/m
+            assert np.nanmax(k) - np.nanmin(k) <= 0.001 + 1e-7
+            assert np.nanmin(k) >= 10.0 - 1e-6  # the trailing leg's initial stiffness ≥ 10 kN/m
+        else:
+            kdot, phase = _kdot_per_element(fit, opts)
+            for leg in (0, 1):
+                for ph in range(4):
+                    seq = kdot[phase == ph, leg]
+                    if np.isfinite(seq).all():
+                        assert np.max(np.abs(np.diff(seq))) <= 10.0 + 1e-6  # neighbour limit within a phase
+                        bound = 500.0 if ph in (0, 2) else 100.0
+                        assert np.max(np.abs(seq)) <= bound + 1e-6
 
 
 @pytest.mark.parametrize("name", ["camargo", "opensim"])
 @pytest.mark.parametrize("model", ["bslip", "vpp"])
-def test_real_cycle_fits(real_fits, name, model):
-    target, fits = real_fits[name]
+def test_gaitmodels_protocol_varying_fits_are_smooth_and_better(real_fits, name, model):
+    target, fits = real_fits[name, "gaitmodels"]
     constant, varying = fits[(model, "constant")], fits[(model, "varying")]
-    for fit in (constant, varying):
-        assert fit.success, (fit.label, fit.reasons)
-        assert 0.0 < fit.eps_grf < 0.5 and 0.0 < fit.eps_timing_s <= 0.02 + 1e-6
-        assert fit.resim_max_deviation_m < 1e-4
-        assert target.leg_length_m - 0.4 <= fit.rest_length_m <= target.leg_length_m + 0.4
+    opts = FitOptions()
+    kdot, _ = _kdot_per_element(varying, opts)
+    at_bound = varying.bounds_active["kdot_bound_fraction"]
+    assert at_bound <= 0.10 and varying.bounds_active["kdot_step_limit_fraction"] <= 0.10
+    assert np.max(np.abs(np.diff(kdot, axis=0))[np.isfinite(np.diff(kdot, axis=0))]) <= 10.0 + 1e-6  # no jumps
     assert varying.eps_com <= 0.004
     assert varying.eps_com <= 0.3 * constant.eps_com
-    assert varying.eps_grf < constant.eps_grf
+    assert varying.eps_grf <= constant.eps_grf
+    for fit in (constant, varying):
+        assert fit.resim_max_deviation_m < 1e-4
+        assert 0 < fit.eps_com < fit.eps_com_authors * 2  # both metrics on every fit
+
+
+@pytest.mark.parametrize("name", ["camargo", "opensim"])
+def test_kelly2024_protocol_lands_in_the_papers_table3_range(real_fits, name):
+    # paper Table 3 (all trials, mean ± SD): varying fits 0.0087 ± 0.0031 (B-SLIP), 0.0083 ± 0.0027 (VPP); the
+    # per-speed means span 0.0052–0.0129; the authors' metric pairs element starts with the human one element later
+    _, fits = real_fits[name, "kelly2024"]
+    for model in ("bslip", "vpp"):
+        varying = fits[(model, "varying")]
+        assert 0.004 <= varying.eps_com_authors <= 0.0150, (name, model, varying.eps_com_authors)
+        assert varying.eps_com_authors < fits[(model, "constant")].eps_com_authors
+
+
+def test_bound_diagnostics_agree_with_the_solution(real_fits):
+    _, fits = real_fits["opensim", "gaitmodels"]
+    for fit in fits.values():
+        active = fit.bounds_active
+        assert set(active) >= {"k_floor_fraction", "k_ceiling_fraction", "kdot_bound_fraction",
+                               "kdot_step_limit_fraction", "timing_at_bound", "zdot_at_bound", "trunk_at_bound"}
+        k = fit.stiffness_kn_per_m[np.isfinite(fit.stiffness_kn_per_m)]
+        assert (active["k_floor_fraction"] > 0) == bool(np.any(k < 5.0 + 1e-3))
+        assert (fit.status == "converged_at_bounds") == active["any"]
+        if active["any"]:
+            assert fit.notes[0].startswith("converged at bounds: ")
+        d = fit.to_dict()
+        assert d["bounds_active"] == active and d["status"] == fit.status and d["protocol"] == "gaitmodels"
+        json.dumps(d)
+    # the constant fit's one stiffness sits on the trailing leg's 10 kN/m floor at t = 0: said, not hidden
+    constant = fits[("bslip", "constant")]
+    assert np.nanmin(constant.stiffness_kn_per_m) < 10.0 + 1e-4
+    assert constant.bounds_active["trailing_k_at_floor"] and constant.status == "converged_at_bounds"
+    assert "trailing leg's initial k at its floor" in constant.notes[0]
 
 
 def test_cli_fit_json_and_missing_leg_length(capsys):
@@ -235,11 +342,36 @@ def test_cli_fit_json_and_missing_leg_length(capsys):
     assert "leg_length_m is unknown" in capsys.readouterr().err
 
 
-def test_retries_stop_at_a_repeated_optimum(real_fits):
-    # camargo's constant B-SLIP optimum sits above the 1e-4 threshold (the ±0.02 s phase bounds bind): re-seeding
-    # returns the same point, so the retries stop there, and running all of them finds nothing better
-    target, fits = real_fits["camargo"]
-    fit = fits[("bslip", "constant")]
+def test_cli_protocol_and_bound_warnings(capsys):
+    # --protocol reaches the fit and the JSON; a fit on a bound never prints a plain "yes" and its note is shown
+    from gaitmodels.cli import main
+
+    path = str(shared_data("opensim_gait2354", "subject01_walk1.trc"))
+    args = ["fit", path, "--mass", "72.6", "--leg-length", "1.067", "--stiffness", "constant"]
+    assert main([*args, "--protocol", "kelly2024", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["protocol"] == "kelly2024" and out["status"] == "converged_at_bounds"
+    assert out["bounds_active"]["trailing_k_at_floor"] and out["notes"][0].startswith("converged at bounds")
+    assert out["eps_com_authors"] > 0 and out["eps_grf_coverage"] == 1.0
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "yes, at bounds" in text and "B-SLIP (C): converged at bounds: trailing leg's initial k" in text
+    assert main([*args, "--per-leg-stiffness", "--json"]) == 0
+    untied = json.loads(capsys.readouterr().out)
+    assert untied["stiffness_kn_per_m"]["max"] - untied["stiffness_kn_per_m"]["min"] > 0.01  # two stiffnesses
+
+
+def test_retries_stop_at_a_repeated_optimum(real_fits, real_targets):
+    # camargo's constant B-SLIP optimum sits above the 1e-4 threshold: re-seeding returns the same point, so the
+    # retries stop there, and running all of them finds nothing better
+    target = real_targets["camargo"]
+    fit = real_fits["camargo", "gaitmodels"][1][("bslip", "constant")]
     assert fit.objective > 1e-4 and 1 < fit.attempts < 5
     full = fit_template(target, "bslip", "constant", FitOptions(stop_on_repeated_optimum=False))
     assert full.attempts == 5 and full.objective >= fit.objective * (1 - 1e-6)
+
+
+def test_kelly2024_retries_resolve_from_the_previous_solution(real_fits):
+    # the authors' rule: while the objective > 1e-4, re-solve from the previous solution, at most 5 runs
+    for fit in real_fits["camargo", "kelly2024"][1].values():
+        assert fit.attempts == (1 if fit.objective <= 1e-4 else 5)

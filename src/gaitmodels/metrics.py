@@ -4,8 +4,12 @@
   at absolute time since heel strike, divided by the leg length (the alternative RMSE over the 2n scalars is √2
   smaller; this library uses the per-point Euclidean form).
 - ``ε_G = √(mean_j (F_z,model − F_z,hum)²) / (M g)`` — vertical GRF per leg, both legs pooled, the human force
-  evaluated at the model's absolute times (wrapping periodically when the model time exceeds the human cycle).
+  evaluated at the model's absolute times (wrapping periodically when the model time exceeds the human cycle);
+  over the points where the plates measured both feet when a stance was off the plates.
 - ``ε_tp = √((1/4) Σ_k (t_k,model − t_k,hum)²)`` — RMSE of the four phase durations [s].
+
+:func:`com_error_authors` and :func:`grf_error_authors` reproduce the authors' code (``quantOptim.m``,
+``postOptAnalysis2.m``), so a fit can be compared with the paper's tables.
 """
 
 from __future__ import annotations
@@ -29,6 +33,34 @@ def com_error(model_xz: npt.ArrayLike, human_xz: npt.ArrayLike, leg_length_m: fl
     return float(np.sqrt(np.mean(np.sum((model - human) ** 2, axis=1))) / leg_length_m)
 
 
+def com_error_authors(model_xz: npt.ArrayLike, human_xz: npt.ArrayLike, leg_length_m: float) -> float:
+    """ε_C as the authors' code computes it (``quantOptim.m``): ``√(mean_j (|Δx_j| + |Δz_j|)²) / L_leg``.
+
+    The per-point error is the L1 norm ``vecnorm([Δx; Δz], 1)`` (probably meant as a dimension argument; it is what
+    produced the paper's Table 3) over the element-start states; the caller pairs them with the human samples
+    (:func:`authors_reference_times`). Up to √2 larger than the Euclidean form of :func:`com_error`.
+    """
+    model, human = np.asarray(model_xz, float), np.asarray(human_xz, float)
+    if model.shape != human.shape or model.ndim != 2 or model.shape[1] != 2 or len(model) == 0:
+        raise InvalidParameterError(f"ε_C needs two (n, 2) CoM arrays of equal shape, got {model.shape}, {human.shape}")
+    if not leg_length_m > 0:
+        raise InvalidParameterError(f"ε_C needs a positive leg length, got {leg_length_m!r}")
+    return float(np.sqrt(np.mean(np.sum(np.abs(model - human), axis=1) ** 2)) / leg_length_m)
+
+
+def authors_reference_times(durations_s: npt.ArrayLike, n_elements: int) -> np.ndarray:
+    """Human sample times the authors' ε_C pairs with the element-start states (``nlpSolver.m`` ``timeElem``).
+
+    Phase 1: ``linspace(0, T_1, N)``; phases 2–4: ``T_prev + n·T_p/N`` for n = 1…N. Against the element starts
+    ``T_prev + (n − 1)·T_p/N`` that is one element late in phases 2–4 and 0 … 1 element late in phase 1.
+    """
+    d = np.asarray(durations_s, float)
+    starts = np.concatenate([[0.0], np.cumsum(d)[:-1]])
+    first = np.linspace(0.0, d[0], n_elements)
+    rest = [starts[p] + d[p] * np.arange(1, n_elements + 1) / n_elements for p in range(1, len(d))]
+    return np.concatenate([first, *rest])
+
+
 def grf_error(
     model_time_s: npt.ArrayLike,
     model_force_z_n: npt.ArrayLike,
@@ -38,8 +70,12 @@ def grf_error(
     *,
     period_s: float | None = None,
     g: float = G,
-) -> float:
+    return_coverage: bool = False,
+) -> float | tuple[float, float]:
     """ε_G: vertical-GRF RMSE over both legs pooled, divided by body weight.
+
+    Where the human force is unknown (NaN: a stance no plate saw) the model point is left out; ε_G is then the
+    error over the measured part of the cycle, and NaN when nothing was measured.
 
     Parameters
     ----------
@@ -49,6 +85,7 @@ def grf_error(
     human_force_z_n : (m, L) measured vertical force per foot [N].
     mass_kg : body mass [kg].
     period_s : human cycle time used to wrap model times (default the last human time).
+    return_coverage : also return the share of model points where every leg's human force is known.
     """
     t = np.asarray(model_time_s, float)
     fm = np.asarray(model_force_z_n, float).reshape(len(t), -1)
@@ -62,7 +99,29 @@ def grf_error(
     rel = t - th[0]
     local = th[0] + np.where((rel >= 0) & (rel <= period), rel, np.mod(rel, period))
     human = np.column_stack([np.interp(local, th, fh[:, k]) for k in range(fh.shape[1])])
-    return float(np.sqrt(np.mean((fm - human) ** 2)) / (mass_kg * g))
+    known = np.isfinite(human).all(axis=1)
+    value = float(np.sqrt(np.mean((fm[known] - human[known]) ** 2)) / (mass_kg * g)) if known.any() else float("nan")
+    return (value, float(known.mean())) if return_coverage else value
+
+
+def grf_error_authors(model_time_s: npt.ArrayLike, model_force_z_n: npt.ArrayLike, human_time_s: npt.ArrayLike,
+                      human_force_z_n: npt.ArrayLike, mass_kg: float, *, g: float = 9.81) -> float:
+    """ε_G as the authors' code computes it: the mean over the legs of each leg's RMSE / (m·9.81), the human force
+    taken at the *normalised* model time (t / t_end × the human cycle) and clipped at 0 (``calcGRF.m``,
+    ``quantOptim.m``, ``postOptAnalysis2.m``). NaN human samples (a stance off the plates) are left out."""
+    t = np.asarray(model_time_s, float)
+    fm = np.asarray(model_force_z_n, float).reshape(len(t), -1)
+    th = np.asarray(human_time_s, float)
+    fh = np.asarray(human_force_z_n, float).reshape(len(th), -1)
+    if fm.shape[1] != fh.shape[1] or len(th) < 2 or np.any(np.diff(th) <= 0) or not t.max() > 0:
+        raise InvalidParameterError("ε_G needs matching leg columns, increasing human times and a positive span")
+    local = th[0] + (t / t.max()) * (th[-1] - th[0])
+    human = np.column_stack([np.maximum(np.interp(local, th, fh[:, k]), 0.0) for k in range(fh.shape[1])])
+    per_leg = []
+    for k in range(fh.shape[1]):
+        known = np.isfinite(human[:, k])
+        per_leg.append(np.sqrt(np.mean((fm[known, k] - human[known, k]) ** 2)) if known.any() else np.nan)
+    return float(np.mean(per_leg) / (mass_kg * g))
 
 
 def timing_error(model_durations_s: npt.ArrayLike, human_durations_s: npt.ArrayLike) -> float:

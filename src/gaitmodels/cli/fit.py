@@ -30,8 +30,15 @@ class StiffnessChoice(str, Enum):
     varying = "varying"
 
 
-SUMMARY_KEYS = ("model", "stiffness", "status", "success", "iterations", "attempts", "solve_time_s", "build_time_s",
-                "objective", "eps_com", "eps_grf", "eps_timing_s", "stiffness_kn_per_m", "rest_length_m")
+class ProtocolChoice(str, Enum):
+    gaitmodels = "gaitmodels"
+    kelly2024 = "kelly2024"
+
+
+SUMMARY_KEYS = ("model", "stiffness", "protocol", "status", "solver_status", "success", "notes", "iterations",
+                "attempts", "solve_time_s", "build_time_s", "objective", "eps_com", "eps_com_authors", "eps_grf",
+                "eps_grf_authors", "eps_grf_coverage", "eps_timing_s", "bounds_active", "stiffness_kn_per_m",
+                "rest_length_m")
 
 
 def plot_fit(fits: list, target, path: Path, *, synthetic: bool = False) -> Path:
@@ -78,6 +85,19 @@ def plot_fit(fits: list, target, path: Path, *, synthetic: bool = False) -> Path
     return path
 
 
+def ok_cell(fit) -> Text:
+    """The table's verdict: "yes" only for a converged fit with no active bound."""
+    if not fit.success:
+        return Text("no", style="red")
+    if fit.at_bounds:
+        return Text("yes, at bounds", style="yellow")
+    return Text("yes")
+
+
+def _cell(value: float, fmt: str) -> str:
+    return format(value, fmt) if np.isfinite(value) else "—"
+
+
 def register(app: typer.Typer) -> None:
     @app.command()
     def fit(
@@ -96,20 +116,37 @@ def register(app: typer.Typer) -> None:
         belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s.")]
         = None,
         out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet and PNG here.")] = None,
+        protocol: Annotated[ProtocolChoice, typer.Option(
+            "--protocol", help="gaitmodels (corrected choices) or kelly2024 (the authors' formulation, to reproduce "
+                               "the paper); see docs/methods.md.")] = ProtocolChoice.gaitmodels,
+        per_leg_stiffness: Annotated[bool, typer.Option(
+            "--per-leg-stiffness", help="Constant variant: each leg its own constant k (not the paper's one k).")]
+        = False,
         alias: AliasOpt = None,
         json: JsonOpt = False,
     ) -> None:
         """Fit B-SLIP/VPP templates (Kelly & Wensing 2024) to the averaged cycle; print ε_C, ε_G, ε_tp."""
         from gaitmodels.gait.averaging import average_cycle
-        from gaitmodels.models.templates.fit import FitTarget, fit_template, fit_variants
+        from gaitmodels.gait.cycles import CycleOptions
+        from gaitmodels.gait.events import EventOptions
+        from gaitmodels.models.templates.fit import (
+            PROTOCOL_EVENT_SMOOTHING_S,
+            FitOptions,
+            FitTarget,
+            fit_template,
+            fit_variants,
+        )
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias)
-        avg = average_cycle(trial, window=window, com=com.value, belt_speed_m_s=belt_speed)
+        events = EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol.value])
+        avg = average_cycle(trial, options=CycleOptions(events=events), window=window, com=com.value,
+                            belt_speed_m_s=belt_speed)
         target = FitTarget.from_average_cycle(avg)
+        options = FitOptions(protocol=protocol.value, tie_constant_stiffness=not per_leg_stiffness)
         if model == ModelChoice.all:
-            fits = fit_variants(target)
+            fits = fit_variants(target, options=options)
         else:
-            fits = [fit_template(target, model.value, stiffness.value)]
+            fits = [fit_template(target, model.value, stiffness.value, options)]
         rows = [{k: fit.to_dict()[k] for k in SUMMARY_KEYS} | {"reasons": list(fit.reasons)} for fit in fits]
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
@@ -131,18 +168,21 @@ def register(app: typer.Typer) -> None:
             return
         from rich import box
 
-        table = Table(title=f"{path.name}: template fits (Kelly & Wensing 2024)", box=box.SIMPLE_HEAD)
-        for col in ("variant", "ok", "iter", "solve s", "ε_C", "ε_G", "ε_tp s", "k kN/m", "ℓ0 m"):
+        table = Table(title=f"{path.name}: template fits (Kelly & Wensing 2024), protocol {protocol.value}",
+                      box=box.SIMPLE_HEAD)
+        for col in ("variant", "ok", "iter", "solve s", "ε_C", "ε_C authors", "ε_G", "ε_tp s", "k kN/m", "ℓ0 m"):
             table.add_column(col, no_wrap=True)
         for fit in fits:
             k_min, k_max = fit.stiffness_range_kn_per_m()
-            table.add_row(fit.label, "yes" if fit.success else Text("no", style="red"), str(fit.iterations),
-                          f"{fit.solve_time_s:.2f}", f"{fit.eps_com:.4f}", f"{fit.eps_grf:.3f}",
+            table.add_row(fit.label, ok_cell(fit), str(fit.iterations), f"{fit.solve_time_s:.2f}",
+                          f"{fit.eps_com:.4f}", f"{fit.eps_com_authors:.4f}", _cell(fit.eps_grf, ".3f"),
                           f"{fit.eps_timing_s:.4f}", f"{k_min:.1f}–{k_max:.1f}", f"{fit.rest_length_m:.3f}")
         console.print(table)
         for fit in fits:
             for reason in fit.reasons:
                 console.print(Text(f"{fit.label}: {reason}", style="yellow"))
+            for note in fit.notes:
+                console.print(Text(f"{fit.label}: {note}", style="yellow" if note.startswith("converged at") else ""))
         for note in target.notes:
             console.print(f"note: {note}")
         if out is not None:

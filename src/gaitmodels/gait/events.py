@@ -39,6 +39,11 @@ class EventOptions:
         Gaps below the threshold shorter than this do not split a stance [s] (debounce, SPEC_NOTES §3.3 item 6).
     baseline_margin_s : float
         Samples closer than this to a stance are not used to estimate the unloaded baseline [s].
+    smoothing_window_s : float
+        Moving-mean window applied to the vertical force before detection [s], rounded to whole samples (0 = none,
+        the default: hysteresis and debounce handle the noise). The authors of Kelly & Wensing 2024 smooth with
+        MATLAB ``movmean(F, 20)`` on the 300 Hz WBDS force, i.e. 20/300 s = 66.7 ms; that lengthens double support
+        by ~70 ms per cycle on camargo_treadmill.
     """
 
     threshold_fraction: float = 0.01
@@ -46,8 +51,11 @@ class EventOptions:
     min_stance_s: float = 0.10
     min_gap_s: float = 0.02
     baseline_margin_s: float = 0.05
+    smoothing_window_s: float = 0.0
 
     def __post_init__(self) -> None:
+        if not 0 <= self.smoothing_window_s <= 0.5:
+            raise InvalidParameterError(f"smoothing_window_s must be within 0–0.5 s, got {self.smoothing_window_s!r}")
         if not 0 < self.threshold_fraction < self.core_fraction < 1:
             raise InvalidParameterError(
                 "event options need 0 < threshold_fraction < core_fraction < 1, got "
@@ -85,6 +93,18 @@ class Stances:
     def complete(self) -> np.ndarray:
         """Boolean mask of stances with both touchdown and liftoff inside the record."""
         return np.isfinite(self.touchdown_s) & np.isfinite(self.liftoff_s)
+
+
+def moving_mean(x: np.ndarray, window: int) -> np.ndarray:
+    """MATLAB ``movmean(x, window)``: centred window (for an even window one more sample before than after),
+    shrinking at the ends (the mean of the samples that exist)."""
+    if window <= 1:
+        return x
+    before, after = window // 2, (window - 1) // 2
+    c = np.concatenate([[0.0], np.cumsum(x)])
+    i = np.arange(len(x))
+    lo, hi = np.maximum(i - before, 0), np.minimum(i + after + 1, len(x))
+    return (c[hi] - c[lo]) / (hi - lo)
 
 
 def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -134,6 +154,7 @@ def detect_stances(
     if len(t) < 3:
         raise InsufficientDataError(f"{label}: only {len(t)} force samples; a recording of walking is needed")
     dt = float(np.median(np.diff(t)))
+    f = moving_mean(f, int(round(opt.smoothing_window_s / dt)))
 
     # Stance cores: long runs well above the baseline; then bridge short dips (debounce).
     starts, ends = _runs(f > opt.core_fraction * body_weight_n)

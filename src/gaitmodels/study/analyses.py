@@ -115,7 +115,9 @@ def resolve_options(name: str, overrides: Mapping[str, Any] | None = None) -> di
 
 # --- shared preparation: the averaged cycle, cached per worker ----------------------------------------------------
 CYCLE_DEFAULTS: dict[str, Any] = {"min_cycles": 12, "window_rel_tol": 0.05, "com": "auto", "window": None,
-                                  "required_cycles": 1}  # fmt: skip
+                                  "required_cycles": 1, "event_smoothing_s": None}  # fmt: skip
+"""``event_smoothing_s``: moving-mean window of the vertical GRF before the events [s]; None = 0, or for a template
+fit its protocol's value (kelly2024: 20/300 s, the authors' 20 samples at the WBDS force rate)."""
 _CACHE: OrderedDict[tuple[int, str], tuple[Trial, Any]] = OrderedDict()
 _CACHE_SIZE = 4
 _CACHE_LOCK = threading.Lock()
@@ -129,7 +131,10 @@ def average_cycle_cached(trial: Trial, options: Mapping[str, Any]) -> Any:
     from gaitmodels.gait.averaging import average_cycle
     from gaitmodels.gait.cycles import CycleOptions
 
+    from gaitmodels.gait.events import EventOptions
+
     cyc = {k: options.get(k, v) for k, v in CYCLE_DEFAULTS.items()}
+    cyc["event_smoothing_s"] = float(cyc["event_smoothing_s"] or 0.0)
     key = (id(trial), json.dumps(cyc, sort_keys=True))
     with _CACHE_LOCK:
         hit = _CACHE.get(key)
@@ -140,7 +145,8 @@ def average_cycle_cached(trial: Trial, options: Mapping[str, Any]) -> Any:
                 raise value
             return value
     try:
-        value = average_cycle(trial, options=CycleOptions(min_cycles=int(cyc["min_cycles"]),
+        events = EventOptions(smoothing_window_s=cyc["event_smoothing_s"])
+        value = average_cycle(trial, options=CycleOptions(events=events, min_cycles=int(cyc["min_cycles"]),
                                                           window_rel_tol=float(cyc["window_rel_tol"])),
                               window=cyc["window"], com=cyc["com"], required_cycles=int(cyc["required_cycles"]))
     except Exception as exc:  # noqa: BLE001 - cached and re-raised for the trial's other analyses
@@ -354,6 +360,7 @@ def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:
         target = FitTarget.from_average_cycle(avg)
         fit_opts = fit_options(options)
         fit = fit_template(target, model, stiffness, fit_opts)
+        active = fit.bounds_active
         k_min, k_max = fit.stiffness_range_kn_per_m()
         arrays = {"time_s": fit.time_s, "phase_index": fit.phase_index, "com_m": fit.com,
                   "human_com_m": fit.human_com, "stiffness_kn_per_m": fit.stiffness_kn_per_m,
@@ -361,18 +368,25 @@ def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:
         if fit.trunk_angle_rad is not None:
             arrays["trunk_angle_rad"] = fit.trunk_angle_rad
         out: dict[str, Any] = {
-            "eps_com": fit.eps_com, "eps_grf": fit.eps_grf, "eps_timing_s": fit.eps_timing_s,
-            "objective": fit.objective,
+            "eps_com": fit.eps_com, "eps_com_authors": fit.eps_com_authors, "eps_grf": fit.eps_grf,
+            "eps_grf_authors": fit.eps_grf_authors, "eps_grf_coverage": fit.eps_grf_coverage,
+            "eps_timing_s": fit.eps_timing_s, "objective": fit.objective,
+            "at_bounds": float(fit.at_bounds),
+            **{key: float(active[key]) for key in ("k_floor_fraction", "k_ceiling_fraction", "kdot_bound_fraction",
+                                                   "kdot_step_limit_fraction")},
+            "timing_at_bound": float(bool(active["timing_at_bound"])),
             "stiffness_min_kn_per_m": k_min, "stiffness_max_kn_per_m": k_max, "rest_length_m": fit.rest_length_m,
             "touchdown_angle_a_deg": float(np.rad2deg(fit.touchdown_angles_rad[0])),
             "resim_max_deviation_m": fit.resim_max_deviation_m,
-            "solver": {"status": fit.status, "success": fit.success, "iterations": fit.iterations,
+            "solver": {"status": fit.solver_status, "fit_status": fit.status, "protocol": fit.protocol,
+                       "bounds_active": active, "success": fit.success, "iterations": fit.iterations,
                        "attempts": fit.attempts, "build_time_s": fit.build_time_s, "solve_time_s": fit.solve_time_s,
                        "objective": fit.objective, "reasons": list(fit.reasons), "checks": dict(fit.checks)},
             "arrays": arrays,
+            "notes": list(fit.notes),
         }
         if not fit.success:
-            out["failure"] = f"{fit.status}: " + ("; ".join(fit.reasons) or "not successful")
+            out["failure"] = f"{fit.solver_status}: " + ("; ".join(fit.reasons) or "not successful")
         return out
 
     run.__doc__ = (f"Template fit {model} / {stiffness} stiffness (Kelly & Wensing 2024); options = cycle options "
@@ -399,7 +413,14 @@ def fit_options(options: Mapping[str, Any]) -> Any:
             continue
         kind = kinds.get(k)
         try:
-            if k == "ipopt_options":
+            if v is None:  # the protocol's value
+                vals[k] = None
+            elif kind is bool:
+                text = str(v).strip().lower()
+                if text not in ("true", "false", "1", "0", "yes", "no"):
+                    raise ValueError(f"{v!r} is not true or false")
+                vals[k] = text in ("true", "1", "yes")
+            elif k == "ipopt_options":
                 pairs = v.items() if isinstance(v, Mapping) else v
                 vals[k] = tuple((str(name), val) for name, val in pairs)
             elif kind is int:
@@ -419,8 +440,15 @@ def fit_options(options: Mapping[str, Any]) -> Any:
 
 
 def _normalise_fit(options: dict[str, Any]) -> dict[str, Any]:
-    """Check the fit options at definition time and store them converted (``3.0`` and ``3`` give one key)."""
-    return {k: v for k, v in options.items() if k in CYCLE_DEFAULTS} | asdict(fit_options(options))
+    """Check the fit options at definition time and store them converted and resolved (``3.0`` and ``3`` give one
+    key; a value left to the protocol is stored as the protocol's value, the event smoothing included)."""
+    from gaitmodels.models.templates.fit import PROTOCOL_EVENT_SMOOTHING_S
+
+    fit = fit_options(options)
+    cycle = {k: v for k, v in options.items() if k in CYCLE_DEFAULTS}
+    if cycle.get("event_smoothing_s") is None:
+        cycle["event_smoothing_s"] = PROTOCOL_EVENT_SMOOTHING_S[fit.protocol]
+    return cycle | asdict(fit)
 
 
 def _register_fits() -> None:
@@ -428,10 +456,12 @@ def _register_fits() -> None:
         from gaitmodels.models.templates.fit import FitOptions
     except ImportError:  # the template fit is not available in this installation
         return
-    defaults = CYCLE_DEFAULTS | asdict(FitOptions())
+    from dataclasses import fields
+
+    defaults = CYCLE_DEFAULTS | {f.name: f.default for f in fields(FitOptions)}  # None: the protocol decides
     for name, (model, stiffness, label) in FIT_VARIANTS.items():
         register_analysis(name, defaults=defaults, description=f"{label} template fit (Kelly & Wensing 2024)",
-                          variant=label, normalise=_normalise_fit)(_fit_analysis(model, stiffness))
+                          version="2", variant=label, normalise=_normalise_fit)(_fit_analysis(model, stiffness))
 
 
 _register_fits()

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -43,17 +44,21 @@ from scipy.optimize import brentq
 from gaitmodels.constants import G
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
-from gaitmodels.metrics import com_error, grf_error, timing_error
+from gaitmodels.metrics import (
+    authors_reference_times,
+    com_error,
+    com_error_authors,
+    grf_error,
+    grf_error_authors,
+    timing_error,
+)
 from gaitmodels.models.templates.dynamics import KN, STATE_NAMES, TemplateParams, leg_function
 from gaitmodels.models.templates.nlp import PHASES, STANCE, SUPPORT, CollocationNlp, NlpConfig, build_solver
 from gaitmodels.models.templates.simulate import PiecewiseRate, simulate
 
-K_BOUNDS_KN_PER_M = (5.0, 50.0)
-KDOT_BOUND_KN_PER_M_S = 100.0
-THETA_BOUNDS_RAD = (np.deg2rad(5.0), np.deg2rad(45.0))
-TRUNK_BOUNDS_RAD = (np.deg2rad(-5.0), np.deg2rad(10.0))
-TRUNK_RATE_BOUND_RAD_S = np.deg2rad(100.0)
 TRUNK_GUESS_RAD = 0.05
+AUTHORS_GUESS = {"trunk_deg": 10.0, "k_kn_per_m": 20.0, "theta_deg": 20.0}
+"""The authors' initial guess (SPEC_NOTES §5), used by the kelly2024 protocol."""
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -208,35 +213,104 @@ class FitTarget:
         )
 
 
+PROTOCOLS: dict[str, dict[str, Any]] = {
+    "gaitmodels": {"weighting": "absolute", "reference_times": "own", "retry_seed": "reseed",
+                   "stop_on_repeated_optimum": True, "kdot_change_penalty": 1e-5, "total_duration_tolerance_s": 0.0},
+    "kelly2024": {"weighting": "normalised", "reference_times": "element_end", "retry_seed": "previous",
+                  "stop_on_repeated_optimum": False, "kdot_change_penalty": 0.0, "total_duration_tolerance_s": 0.005},
+}
+"""The choices that differ between the two fit protocols (docs/methods.md, "Fit protocols"); every other option
+(bounds, constraints) is the authors' in both. A :class:`FitOptions` field left at None takes its protocol's value."""
+
+#: Moving-mean window [s] applied to the vertical GRF before the 1% BW events: the authors' ``movmean(F, 20)`` on
+#: the 300 Hz WBDS force is 20/300 s; the gaitmodels protocol detects events on the raw force with hysteresis
+#: (:mod:`gaitmodels.gait.events`). The study and the CLI build the averaged cycle with it.
+PROTOCOL_EVENT_SMOOTHING_S = {"gaitmodels": 0.0, "kelly2024": 20 / 300}
+
+
 @dataclass(frozen=True)
 class FitOptions:
-    """Settings of a template fit (defaults: Kelly & Wensing 2024 and the documented decisions above).
+    """Settings of a template fit: the protocol, the NLP bounds and constraints, the solver.
+
+    Defaults are the authors' published formulation (Kelly & Wensing 2024 and their code, SPEC_NOTES §5) with the
+    ``"gaitmodels"`` protocol's corrected choices; ``FitOptions(protocol="kelly2024")`` reproduces the authors'
+    choices (see :data:`PROTOCOLS`). Angles in degrees, stiffness in kN/m, its rate in kN/m/s, else SI.
 
     Attributes
     ----------
+    protocol : {"gaitmodels", "kelly2024"}
     n_elements, degree : Radau grid per phase (25 × 4).
-    duration_tolerance_s : δ, each phase within ±δ of the human duration (0.02 s, authors' code).
-    weighting : "absolute" (w_j = h·b_m, SPEC_NOTES §3.3 item 3) or "normalised" (b_m/N per phase, authors' code).
-    retry_threshold, max_retries : re-seeded attempts while the objective exceeds the threshold (1e-4, 4).
+    timing_window : "phase_type" (authors: both double supports within [min(DS1, DS2) − δ, max(DS1, DS2) + δ],
+        likewise both single supports) or "phase" (each phase within its own duration ± δ).
+    duration_tolerance_s : δ (0.02 s); total_duration_tolerance_s : the four durations sum to the measured cycle
+        time within this (kelly2024: 0.005 s, the authors'; gaitmodels: 0, exactly the measured cycle time).
+    tie_constant_stiffness : constant variant: one stiffness for both legs (|k_A − k_B| ≤ tie_tolerance, authors
+        and paper); False gives each leg its own constant k (an extra option, not the paper).
+    tie_tolerance_kn_per_m : 0.001 kN/m (authors).
+    k_min_kn_per_m, k_max_kn_per_m : stiffness bounds [5, 50]; trailing_k_min_kn_per_m : the trailing leg's
+        stiffness at t = 0 (≥ 10, authors).
+    kdot_max_ds_kn_per_m_s, kdot_max_ss_kn_per_m_s : |k̇| bounds in double / single support (500 / 100, authors).
+    kdot_step_limit_kn_per_m_s : largest change of k̇ between neighbouring elements of a phase (10, authors;
+        ``inf`` removes it).
+    zdot_max_m_s : |ż| bound (0.5); zdot_start_min_m_s : ż ≤ −this at each double-support start and ≥ +this at
+        each single-support start (0.005, authors; the paper states the first sign only).
+    xdot_window_m_s, xdot_start_window_m_s : ẋ within the mean speed ± 0.5 everywhere and ± 0.2 at t = 0.
+    start_at_origin : x(0) = 0 (the human fore-aft CoM starts at 0 at heel strike).
+    theta_min_deg, theta_max_deg : touchdown angle bounds [5, 45]; rest_length_window_m : ℓ0 = leg length ± 0.4.
+    trunk_min_deg, trunk_max_deg, trunk_rate_max_deg_s : VPP trunk angle [−5, 10]° and rate ± 100°/s.
+    weighting : "absolute" (w_j = h·b_m, SPEC_NOTES §3.3 item 3) or "normalised" (b_m/N per phase, authors).
+    reference_times : "own" (each collocation point against the human CoM at its own time) or "element_end"
+        (every point of an element against the human CoM at the element's end, authors' code).
+    retry_threshold, max_retries : further attempts while the objective exceeds the threshold (1e-4, 4).
+    retry_seed : "reseed" (a converged attempt is re-seeded from the data with another stiffness guess) or
+        "previous" (every retry starts from the previous solution, authors).
+    stop_on_repeated_optimum : end the retries when an attempt converges to the best objective so far.
     max_iter, tol : IPOPT settings per attempt.
-    kdot_penalty : optional weight of ∫k̇² dt (varying only, in the scaled objective); 0 = the paper.
+    kdot_penalty : weight of ∫k̇² dt (varying only, scaled objective); 0 = the paper.
+    kdot_change_penalty : weight of Σ(Δk̇)²/N over neighbouring elements (varying only, scaled objective;
+        gaitmodels 1e-5, kelly2024 0).
     hip_offset_m, vp_ds_m, vp_ss_m, inertia_kg_m2 : VPP presets (Table 1).
     resim_tolerance_m : largest CoM deviation of the forward re-simulation accepted as agreement.
     symbolic, hessian : "SX"/"exact" (fast); "MX"/"limited-memory" reproduce a naive configuration.
     mu_strategy, mu_oracle : IPOPT barrier update ("adaptive"/"probing"; "monotone" is IPOPT's default).
-    stop_on_repeated_optimum : end the retries when a re-seeded attempt converges to the best objective so far.
     ipopt_options : extra IPOPT options ``(("name", value), ...)``.
     """
 
+    protocol: str = "gaitmodels"
     n_elements: int = 25
     degree: int = 4
+    timing_window: str = "phase_type"
     duration_tolerance_s: float = 0.02
-    weighting: str = "absolute"
+    total_duration_tolerance_s: float | None = None
+    tie_constant_stiffness: bool = True
+    tie_tolerance_kn_per_m: float = 0.001
+    k_min_kn_per_m: float = 5.0
+    k_max_kn_per_m: float = 50.0
+    trailing_k_min_kn_per_m: float = 10.0
+    kdot_max_ds_kn_per_m_s: float = 500.0
+    kdot_max_ss_kn_per_m_s: float = 100.0
+    kdot_step_limit_kn_per_m_s: float = 10.0
+    zdot_max_m_s: float = 0.5
+    zdot_start_min_m_s: float = 0.005
+    xdot_window_m_s: float = 0.5
+    xdot_start_window_m_s: float = 0.2
+    start_at_origin: bool = True
+    theta_min_deg: float = 5.0
+    theta_max_deg: float = 45.0
+    rest_length_window_m: float = 0.4
+    trunk_min_deg: float = -5.0
+    trunk_max_deg: float = 10.0
+    trunk_rate_max_deg_s: float = 100.0
+    weighting: str | None = None
+    reference_times: str | None = None
     retry_threshold: float = 1e-4
     max_retries: int = 4
+    retry_seed: str | None = None
+    stop_on_repeated_optimum: bool | None = None
     max_iter: int = 500
     tol: float = 1e-8
     kdot_penalty: float = 0.0
+    kdot_change_penalty: float | None = None
     hip_offset_m: float = 0.1
     vp_ds_m: float = 0.0
     vp_ss_m: float = 0.25
@@ -246,14 +320,37 @@ class FitOptions:
     hessian: str = "exact"
     mu_strategy: str = "adaptive"
     mu_oracle: str = "probing"
-    stop_on_repeated_optimum: bool = True
     ipopt_options: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
-        if self.weighting not in ("absolute", "normalised"):
-            raise InvalidParameterError(f"weighting must be 'absolute' or 'normalised', got {self.weighting!r}")
-        if not 0 < self.duration_tolerance_s < 0.5 or self.max_retries < 0 or self.kdot_penalty < 0:
-            raise InvalidParameterError("need 0 < duration_tolerance_s < 0.5 s, max_retries ≥ 0, kdot_penalty ≥ 0")
+        if self.protocol not in PROTOCOLS:
+            raise InvalidParameterError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {self.protocol!r}")
+        for name, value in PROTOCOLS[self.protocol].items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
+        choices = {"weighting": ("absolute", "normalised"), "reference_times": ("own", "element_end"),
+                   "retry_seed": ("reseed", "previous"), "timing_window": ("phase_type", "phase")}
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise InvalidParameterError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+        if not 0 < self.duration_tolerance_s < 0.5 or not 0 <= self.total_duration_tolerance_s < 0.5:
+            raise InvalidParameterError("need 0 < duration_tolerance_s < 0.5 s and 0 ≤ total_duration_tolerance_s "
+                                        "< 0.5 s")
+        if self.max_retries < 0 or self.kdot_penalty < 0 or self.kdot_change_penalty < 0:
+            raise InvalidParameterError("need max_retries ≥ 0, kdot_penalty ≥ 0 and kdot_change_penalty ≥ 0")
+        if not 0 < self.k_min_kn_per_m < self.k_max_kn_per_m:
+            raise InvalidParameterError(f"need 0 < k_min_kn_per_m < k_max_kn_per_m, got {self.k_min_kn_per_m}, "
+                                        f"{self.k_max_kn_per_m}")
+        positive = ("kdot_max_ds_kn_per_m_s", "kdot_max_ss_kn_per_m_s", "kdot_step_limit_kn_per_m_s",
+                    "zdot_max_m_s", "xdot_window_m_s", "xdot_start_window_m_s", "rest_length_window_m",
+                    "trunk_rate_max_deg_s", "tie_tolerance_kn_per_m")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise InvalidParameterError(f"{name} must be positive, got {getattr(self, name)!r}")
+        if not 0 <= self.zdot_start_min_m_s < self.zdot_max_m_s:
+            raise InvalidParameterError("need 0 ≤ zdot_start_min_m_s < zdot_max_m_s")
+        if not 0 < self.theta_min_deg < self.theta_max_deg < 90 or not self.trunk_min_deg < self.trunk_max_deg:
+            raise InvalidParameterError("need 0 < theta_min_deg < theta_max_deg < 90 and trunk_min_deg < trunk_max_deg")
 
     def nlp_config(self, model: str, stiffness: str) -> NlpConfig:
         return NlpConfig(model=model, stiffness=stiffness, n_elements=self.n_elements, degree=self.degree,
@@ -268,9 +365,12 @@ class TemplateFit:
 
     Attributes
     ----------
-    model, stiffness : the variant ("bslip"/"vpp", "constant"/"varying").
-    status : IPOPT return status of the kept attempt; success : converged and every check passed.
-    reasons : why it is not a success (empty when it is).
+    model, stiffness : the variant ("bslip"/"vpp", "constant"/"varying"); protocol : the fit protocol.
+    status : "converged", "converged_at_bounds" (converged, with a bound or limit active: see ``bounds_active``)
+        or "failed"; solver_status : IPOPT's return status of the kept attempt.
+    success : converged and every check passed (also when converged at bounds).
+    reasons : why it is not a success (empty when it is); notes : what the reader must know about the numbers
+        (an active bound, ε_G over part of the cycle, why a metric is missing).
     iterations : IPOPT iterations summed over attempts; attempts : number of solves.
     build_time_s : solver construction time (0 when a cached solver was reused); solve_time_s : all attempts.
     objective : Σ w_j ‖y_j − y_hum‖² of the kept attempt (m²·s with absolute weighting).
@@ -283,7 +383,13 @@ class TemplateFit:
     phase_durations_s, human_phase_durations_s : (4,).
     touchdown_angles_rad : (θ_A at t = 0, θ_B at DS2), from the vertical.
     feet_m : (p_B in DS1, p_A, p_B from DS2); rest_length_m : ℓ0.
-    eps_com, eps_grf, eps_timing_s : the metrics (ε_G NaN without a measured per-foot force).
+    eps_com, eps_grf, eps_timing_s : the metrics; ε_C with each point at its own time.
+    eps_com_authors : ε_C as the authors' code computes it (element-start states against the human CoM one element
+        later, :func:`gaitmodels.metrics.com_error_authors`), comparable with the paper's Table 3.
+    eps_grf_authors : ε_G as the authors' code computes it (:func:`gaitmodels.metrics.grf_error_authors`).
+    eps_grf_coverage : share of the model's points where a measured force exists for both feet (ε_G is computed
+        over those; NaN with a note when there is none).
+    bounds_active : which bounds and limits the optimum sits on (:func:`bound_diagnostics`).
     resim_status, resim_max_deviation_m : forward re-simulation (solve_ivp) result and its largest CoM deviation
         from the collocation solution over their common span; resim_phase_durations_s.
     checks : name → bool.
@@ -291,9 +397,12 @@ class TemplateFit:
 
     model: str
     stiffness: str
+    protocol: str
     status: str
+    solver_status: str
     success: bool
     reasons: tuple[str, ...]
+    notes: tuple[str, ...]
     iterations: int
     attempts: int
     build_time_s: float
@@ -318,8 +427,12 @@ class TemplateFit:
     leg_length_m: float
     mass_kg: float
     eps_com: float
+    eps_com_authors: float
     eps_grf: float
+    eps_grf_authors: float
+    eps_grf_coverage: float
     eps_timing_s: float
+    bounds_active: dict[str, Any]
     resim_status: str
     resim_max_deviation_m: float
     resim_phase_durations_s: np.ndarray
@@ -337,10 +450,14 @@ class TemplateFit:
         """Scalars and short vectors (the ``gaitmodels fit --json`` payload)."""
         k_min, k_max = self.stiffness_range_kn_per_m()
         return {
-            "model": self.model, "stiffness": self.stiffness, "status": self.status, "success": self.success,
-            "reasons": list(self.reasons), "iterations": self.iterations, "attempts": self.attempts,
+            "model": self.model, "stiffness": self.stiffness, "protocol": self.protocol, "status": self.status,
+            "solver_status": self.solver_status, "success": self.success, "reasons": list(self.reasons),
+            "notes": list(self.notes), "iterations": self.iterations, "attempts": self.attempts,
             "solve_time_s": self.solve_time_s, "build_time_s": self.build_time_s, "objective": self.objective,
-            "eps_com": self.eps_com, "eps_grf": self.eps_grf, "eps_timing_s": self.eps_timing_s,
+            "eps_com": self.eps_com, "eps_com_authors": self.eps_com_authors,
+            "eps_grf": _finite_or_none(self.eps_grf), "eps_grf_authors": _finite_or_none(self.eps_grf_authors),
+            "eps_grf_coverage": self.eps_grf_coverage,
+            "eps_timing_s": self.eps_timing_s, "bounds_active": dict(self.bounds_active),
             "stiffness_kn_per_m": {"min": k_min, "max": k_max}, "rest_length_m": self.rest_length_m,
             "touchdown_angles_deg": np.rad2deg(self.touchdown_angles_rad).tolist(),
             "phase_durations_s": self.phase_durations_s.tolist(),
@@ -352,6 +469,10 @@ class TemplateFit:
             "resim_status": self.resim_status, "resim_max_deviation_m": self.resim_max_deviation_m,
             "checks": dict(self.checks),
         }
+
+    @property
+    def at_bounds(self) -> bool:
+        return self.status == "converged_at_bounds"
 
     def to_dataframe(self) -> pd.DataFrame:
         """One row per point: time, phase, CoM (model, human), per-leg k, k̇, GRF, leg length (SI, k in kN/m)."""
@@ -370,6 +491,10 @@ class TemplateFit:
 
 
 # ---------------------------------------------------------------------------------------------------------------
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
 def _parameters(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> np.ndarray:
     p = np.zeros(nlp.p.size)
     for name, series in (("fourier_x", target.com_fourier_x), ("fourier_z", target.com_fourier_z)):
@@ -383,7 +508,9 @@ def _parameters(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> 
     values = {"period_s": target.cycle_time_s, "mass_kg": target.mass_kg, "hip_offset_m": options.hip_offset_m,
               "vp_ds_m": options.vp_ds_m, "vp_ss_m": options.vp_ss_m, "inertia_kg_m2": options.inertia_kg_m2,
               "g": G, "absolute_weighting": 1.0 if options.weighting == "absolute" else 0.0,
-              "objective_scale": _objective_scale(target), "kdot_penalty": options.kdot_penalty}
+              "reference_shift": 1.0 if options.reference_times == "element_end" else 0.0,
+              "objective_scale": _objective_scale(target), "kdot_penalty": options.kdot_penalty,
+              "kdot_change_penalty": options.kdot_change_penalty}
     for name, value in values.items():
         nlp.p.put(p, name, value)
     return p
@@ -422,42 +549,60 @@ def _rest_length_guess(target: FitTarget, model: str, options: FitOptions, phi: 
 
         if reach > 0 and gap(top + 1.0) > 0:
             guesses.append(brentq(gap, top, top + 1.0))
-    lo, hi = target.leg_length_m - 0.4, target.leg_length_m + 0.4
+    window = options.rest_length_window_m
     ell0 = float(np.mean(guesses)) if guesses else target.leg_length_m
-    return float(np.clip(ell0, lo + 1e-3, hi - 1e-3))
+    return float(np.clip(ell0, target.leg_length_m - window + 1e-3, target.leg_length_m + window - 1e-3))
 
 
 def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, k_scale: float = 1.0) -> np.ndarray:
+    """The data-based guess (gaitmodels protocol, module docstring) or the authors' (kelly2024: ℓ0 = leg length,
+    θ_TD = 20°, k = 20 kN/m, trunk 10°); CoM position and velocity from the Fourier fits in both."""
     cfg = nlp.config
     model = cfg.model
     names = STATE_NAMES[model]
     w = np.zeros(nlp.x.size)
     d = target.phase_durations_s
-    phi = TRUNK_GUESS_RAD
-    ell0 = _rest_length_guess(target, model, options, phi if model == "vpp" else 0.0)
-    z_range = float(np.ptp(target.com_fourier_z(np.linspace(0, target.cycle_time_s, 201))))
-    k0 = float(np.clip(k_scale * target.mass_kg * G / (z_range + 0.01) / KN, *K_BOUNDS_KN_PER_M))
+    k_lo, k_hi = options.k_min_kn_per_m, options.k_max_kn_per_m
+    theta_lo, theta_hi = np.deg2rad(options.theta_min_deg), np.deg2rad(options.theta_max_deg)
+    authors = options.protocol == "kelly2024"
+    if authors:
+        phi = np.deg2rad(AUTHORS_GUESS["trunk_deg"])
+        ell0 = target.leg_length_m
+        k0 = float(np.clip(k_scale * AUTHORS_GUESS["k_kn_per_m"], k_lo, k_hi))
+    else:
+        phi = TRUNK_GUESS_RAD
+        ell0 = _rest_length_guess(target, model, options, phi if model == "vpp" else 0.0)
+        z_range = float(np.ptp(target.com_fourier_z(np.linspace(0, target.cycle_time_s, 201))))
+        k0 = float(np.clip(k_scale * target.mass_kg * G / (z_range + 0.01) / KN, k_lo, k_hi))
+    k0_trailing = max(k0, options.trailing_k_min_kn_per_m)
     fx, fz = target.com_fourier_x, target.com_fourier_z
     scheme_nodes = np.concatenate([[0.0], _radau_nodes(cfg.degree)])
     times = _node_times(d, cfg.n_elements, scheme_nodes)
     for ph, t in enumerate(times):
         X = np.zeros((len(names), len(t)))
-        X[names.index("x")], X[names.index("z")] = fx(t), fz(t)
+        X[names.index("x")], X[names.index("z")] = fx(t) - (fx(0.0) if options.start_at_origin else 0.0), fz(t)
         X[names.index("xdot")], X[names.index("zdot")] = fx(t, 1), fz(t, 1)
         if model == "vpp":
             X[names.index("phi")] = phi
-        if ph in (0, 2):
-            X[names.index("zdot"), 0] = min(X[names.index("zdot"), 0], -0.01)
+        sign = -1.0 if ph in (0, 2) else 1.0  # ż < 0 at each double-support start, > 0 at each single-support start
+        zd0 = X[names.index("zdot"), 0]
+        X[names.index("zdot"), 0] = sign * max(sign * zd0, options.zdot_start_min_m_s + 0.005)
         nlp.x.put(w, f"X{ph}", X[:-2])
-        nlp.x.put(w, f"K{ph}", k0)
+        k = np.full((len(STANCE[ph]), cfg.n_elements + 1), k0)
+        if ph == 0:
+            k[1] = k0_trailing
+        nlp.x.put(w, f"K{ph}", k)
     p_phi = phi if model == "vpp" else 0.0
     tt = np.array([0.0, d[:2].sum(), d[0]])  # TD of A, TD of B, LO of B
-    xh, zh = _hip(model, fx(tt), fz(tt), p_phi, options)
-    zh = np.minimum(zh, ell0 * np.cos(THETA_BOUNDS_RAD[0]))
-    theta = np.clip(np.arccos(zh[:2] / ell0), THETA_BOUNDS_RAD[0] + 1e-3, THETA_BOUNDS_RAD[1] - 1e-3)
+    xh, zh = _hip(model, fx(tt) - (fx(0.0) if options.start_at_origin else 0.0), fz(tt), p_phi, options)
+    if authors:
+        theta = np.full(2, np.deg2rad(AUTHORS_GUESS["theta_deg"]))
+    else:
+        zh = np.minimum(zh, ell0 * np.cos(theta_lo))
+        theta = np.clip(np.arccos(zh[:2] / ell0), theta_lo + 1e-3, theta_hi - 1e-3)
     p_a = xh[0] + ell0 * np.sin(theta[0])
     p_b2 = xh[1] + ell0 * np.sin(theta[1])
-    p_b1 = xh[2] - np.sqrt(max(ell0**2 - zh[2] ** 2, 0.0))
+    p_b1 = xh[2] - np.sqrt(max(ell0**2 - min(zh[2], ell0) ** 2, 0.0))
     nlp.x.put(w, "durations", d)
     nlp.x.put(w, "rest_length", ell0)
     nlp.x.put(w, "theta_td", theta)
@@ -471,51 +616,94 @@ def _radau_nodes(degree: int) -> np.ndarray:
     return radau_scheme(degree).nodes[1:]
 
 
+def _duration_bounds(target: FitTarget, options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Phase-duration windows: per phase type (authors: [min − δ, max + δ] of the two DS, likewise SS) or each
+    phase its own ± δ; never below half the human value."""
+    d, delta = target.phase_durations_s, options.duration_tolerance_s
+    if options.timing_window == "phase_type":
+        low = np.array([min(d[0], d[2]), min(d[1], d[3])])[[0, 1, 0, 1]] - delta
+        high = np.array([max(d[0], d[2]), max(d[1], d[3])])[[0, 1, 0, 1]] + delta
+    else:
+        low, high = d - delta, d + delta
+    return np.maximum(low, 0.5 * d), high
+
+
 def _bounds(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Variable bounds of one solve (FitOptions; SPEC_NOTES §5)."""
     cfg = nlp.config
     names = STATE_NAMES[cfg.model]
     lb, ub = np.full(nlp.x.size, -np.inf), np.full(nlp.x.size, np.inf)
-    d, delta = target.phase_durations_s, options.duration_tolerance_s
-    nlp.x.put(lb, "durations", np.maximum(d - delta, 0.5 * d))
-    nlp.x.put(ub, "durations", d + delta)
-    nlp.x.put(lb, "rest_length", target.leg_length_m - 0.4)
-    nlp.x.put(ub, "rest_length", target.leg_length_m + 0.4)
-    nlp.x.put(lb, "theta_td", THETA_BOUNDS_RAD[0])
-    nlp.x.put(ub, "theta_td", THETA_BOUNDS_RAD[1])
+    low_d, high_d = _duration_bounds(target, options)
+    nlp.x.put(lb, "durations", low_d)
+    nlp.x.put(ub, "durations", high_d)
+    nlp.x.put(lb, "rest_length", target.leg_length_m - options.rest_length_window_m)
+    nlp.x.put(ub, "rest_length", target.leg_length_m + options.rest_length_window_m)
+    nlp.x.put(lb, "theta_td", np.deg2rad(options.theta_min_deg))
+    nlp.x.put(ub, "theta_td", np.deg2rad(options.theta_max_deg))
     x_ref = target.com_fourier_x(np.linspace(0.0, target.cycle_time_s, 201))
+    x_ref = x_ref - (x_ref[0] if options.start_at_origin else 0.0)
     nlp.x.put(lb, "feet", x_ref.min() - 2.0)
     nlp.x.put(ub, "feet", x_ref.max() + 2.0)
-    v = target.com_fourier_x.slope if target.com_fourier_x.slope > 0 else target.speed_m_s
-    low = {"x": x_ref.min() - 0.5, "z": 0.3, "xdot": v - 0.5, "zdot": -1.0, "phi": TRUNK_BOUNDS_RAD[0],
-           "phidot": -TRUNK_RATE_BOUND_RAD_S, "k_A": K_BOUNDS_KN_PER_M[0], "k_B": K_BOUNDS_KN_PER_M[0]}
-    high = {"x": x_ref.max() + 0.5, "z": 3.0, "xdot": v + 0.5, "zdot": 1.0, "phi": TRUNK_BOUNDS_RAD[1],
-            "phidot": TRUNK_RATE_BOUND_RAD_S, "k_A": K_BOUNDS_KN_PER_M[1], "k_B": K_BOUNDS_KN_PER_M[1]}
+    v = target.speed_m_s  # belt speed on a treadmill, mean speed overground (the authors: the belt speed)
+    trunk, rate = np.deg2rad([options.trunk_min_deg, options.trunk_max_deg]), np.deg2rad(options.trunk_rate_max_deg_s)
+    zmax = options.zdot_max_m_s
+    leg = target.leg_length_m  # CoM height within [L cos 30°, 2 L] (B-SLIP), [L cos 30°, 1.5 (L + r_h)] (VPP)
+    z_top = 2 * leg if cfg.model == "bslip" else 1.5 * (leg + options.hip_offset_m)
+    low = {"x": x_ref.min() - 0.5, "z": leg * np.cos(np.pi / 6), "xdot": v - options.xdot_window_m_s, "zdot": -zmax,
+           "phi": trunk[0], "phidot": -rate}
+    high = {"x": x_ref.max() + 0.5, "z": z_top, "xdot": v + options.xdot_window_m_s, "zdot": zmax, "phi": trunk[1],
+            "phidot": rate}
     n_col = cfg.n_points + 1
-    names = names[:-2]  # the stiffness is bounded through K (element boundaries; linear in between)
+    mech = names[:-2]  # the stiffness is bounded through K (element boundaries; linear in between)
+    iz, ix = mech.index("zdot"), mech.index("xdot")
     for ph in range(4):
-        nlp.x.put(lb, f"K{ph}", K_BOUNDS_KN_PER_M[0])
-        nlp.x.put(ub, f"K{ph}", K_BOUNDS_KN_PER_M[1])
-        lo = np.tile(np.array([low[n] for n in names])[:, None], (1, n_col))
-        hi = np.tile(np.array([high[n] for n in names])[:, None], (1, n_col))
-        if ph in (0, 2):  # CoM falling at the start of double support (paper §2.4)
-            hi[names.index("zdot"), 0] = -1e-3
+        nlp.x.put(lb, f"K{ph}", options.k_min_kn_per_m)
+        nlp.x.put(ub, f"K{ph}", options.k_max_kn_per_m)
+        lo = np.tile(np.array([low[n] for n in mech])[:, None], (1, n_col))
+        hi = np.tile(np.array([high[n] for n in mech])[:, None], (1, n_col))
+        if ph in (0, 2):  # CoM falling at the start of double support (paper §2.4), rising at single support's
+            hi[iz, 0] = -options.zdot_start_min_m_s
+        else:
+            lo[iz, 0] = options.zdot_start_min_m_s
+        if ph == 0:
+            lo[ix, 0], hi[ix, 0] = v - options.xdot_start_window_m_s, v + options.xdot_start_window_m_s
+            if options.start_at_origin:
+                lo[mech.index("x"), 0] = hi[mech.index("x"), 0] = 0.0
         nlp.x.put(lb, f"X{ph}", lo)
         nlp.x.put(ub, f"X{ph}", hi)
         if cfg.stiffness == "varying":
-            nlp.x.put(lb, f"U{ph}", -KDOT_BOUND_KN_PER_M_S)
-            nlp.x.put(ub, f"U{ph}", KDOT_BOUND_KN_PER_M_S)
+            bound = options.kdot_max_ds_kn_per_m_s if SUPPORT[ph] == "AB" else options.kdot_max_ss_kn_per_m_s
+            nlp.x.put(lb, f"U{ph}", -bound)
+            nlp.x.put(ub, f"U{ph}", bound)
+    k0_lb = nlp.x.get(lb, "K0")
+    k0_lb[1, 0] = max(options.trailing_k_min_kn_per_m, options.k_min_kn_per_m)  # trailing leg B at t = 0
+    nlp.x.put(lb, "K0", k0_lb)
     return lb, ub
 
 
+def _constraint_bounds(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the rows set per solve: duration sum, the constant variant's tie, the k̇ neighbour limit."""
+    lbg, ubg = nlp.g_bounds[0].copy(), nlp.g_bounds[1].copy()
+    rows = nlp.g_blocks
+    lbg[rows["duration_sum"]] = target.cycle_time_s - options.total_duration_tolerance_s
+    ubg[rows["duration_sum"]] = target.cycle_time_s + options.total_duration_tolerance_s
+    if nlp.config.stiffness == "constant" and options.tie_constant_stiffness:
+        lbg[rows["k_tie"]], ubg[rows["k_tie"]] = -options.tie_tolerance_kn_per_m, options.tie_tolerance_kn_per_m
+    if "kdot_step" in rows:
+        lbg[rows["kdot_step"]] = -options.kdot_step_limit_kn_per_m_s
+        ubg[rows["kdot_step"]] = options.kdot_step_limit_kn_per_m_s
+    return lbg, ubg
+
+
 def _solve_once(nlp: CollocationNlp, w0: np.ndarray, p: np.ndarray, lb: np.ndarray, ub: np.ndarray,
-                lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, str, int, float, float]:
+                lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, str, int, float, float, np.ndarray]:
     start = time.perf_counter()
     sol = nlp.solver(x0=w0, p=p, lbx=lb, ubx=ub, lbg=lbg, ubg=ubg)
     elapsed = time.perf_counter() - start
     stats = nlp.solver.stats()
     w = np.asarray(sol["x"]).ravel()
-    cost = float(nlp.outputs(w, p)[2])
-    return w, str(stats["return_status"]), int(stats["iter_count"]), elapsed, cost
+    cost = float(nlp.outputs(w, p)[1])
+    return w, str(stats["return_status"]), int(stats["iter_count"]), elapsed, cost, np.asarray(sol["g"]).ravel()
 
 
 def fit_template(
@@ -534,13 +722,15 @@ def fit_template(
     model : {"bslip", "vpp"}
     stiffness : {"constant", "varying"}
     options : FitOptions
+        The protocol, bounds and solver settings (default ``FitOptions()``, the gaitmodels protocol).
     initial : a previous fit (e.g. the constant-stiffness twin, for a warm start) or a raw solution vector of the
-        same configuration; default the data-based guess.
+        same configuration; default the protocol's initial guess.
 
     Returns
     -------
     TemplateFit
-        ``success`` is False, with ``reasons``, when the solver did not converge or a physical check failed.
+        ``success`` is False, with ``reasons``, when the solver did not converge or a physical check failed;
+        ``status`` is "converged_at_bounds" when the optimum sits on a bound (``bounds_active``).
     """
     opts = options or FitOptions()
     cfg = opts.nlp_config(model, stiffness)
@@ -549,25 +739,28 @@ def fit_template(
     _built.add(cfg)
     p = _parameters(nlp, target, opts)
     lb, ub = _bounds(nlp, target, opts)
-    lbg, ubg = nlp.g_bounds[0].copy(), nlp.g_bounds[1].copy()
-    lbg[nlp.g_sum_index] = ubg[nlp.g_sum_index] = target.cycle_time_s
+    lbg, ubg = _constraint_bounds(nlp, target, opts)
     w0 = _seed(nlp, target, opts, initial)
-    attempts: list[tuple[np.ndarray, str, int, float, float]] = []
+    attempts: list[tuple] = []
     k_scales = (1.0, 1.5, 0.67, 2.0, 0.5)
     for attempt in range(1 + opts.max_retries):
         result = _solve_once(nlp, w0, p, lb, ub, lbg, ubg)
         attempts.append(result)
-        w, status, _, _, cost = result
+        w, status, _, _, cost, _ = result
         if status in CONVERGED and cost <= opts.retry_threshold:
             break
         earlier = [a[4] for a in attempts[:-1] if a[1] in CONVERGED]
         if attempt == opts.max_retries or (opts.stop_on_repeated_optimum and status in CONVERGED and earlier
                                            and abs(min(earlier) - cost) <= 1e-6 * abs(min(earlier))):
             break
-        w0 = w if status not in CONVERGED else _initial_guess(nlp, target, opts, k_scales[(attempt + 1) % 5])
+        if opts.retry_seed == "previous" or status not in CONVERGED:
+            w0 = w
+        else:
+            w0 = _initial_guess(nlp, target, opts, k_scales[(attempt + 1) % 5])
     converged = [a for a in attempts if a[1] in CONVERGED]
     best = min(converged, key=lambda a: a[4]) if converged else attempts[-1]
-    return _result(nlp, target, opts, best, attempts, nlp.build_time_s if fresh else 0.0, p)
+    return _result(nlp, target, opts, best, attempts, nlp.build_time_s if fresh else 0.0, p,
+                   (lb, ub, lbg, ubg))
 
 
 _built: set[NlpConfig] = set()
@@ -611,12 +804,102 @@ def _phase_start(fit: TemplateFit, ph: int) -> int:
     return 0 if ph == 0 else int(np.flatnonzero(fit.phase_index == ph - 1)[-1])
 
 
+def _at_bound(value: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Entries on their lower or upper bound, within 1e-5 of the bound range (IPOPT's interior-point optimum sits
+    within ~1e-8 of an active bound; an inactive one is far from it at this scale)."""
+    value, low, high = (np.broadcast_to(np.asarray(a, float), np.shape(value)) for a in (value, low, high))
+    span = np.where(np.isfinite(high - low), high - low, 1.0)
+    tol = 1e-5 * np.maximum(span, 1e-3)
+    on = (np.isfinite(low) & (value <= low + tol)) | (np.isfinite(high) & (value >= high - tol))
+    return on & ~(low == high)  # a fixed value (an equality) is not a bound the optimum chose
+
+
+def bound_diagnostics(nlp: CollocationNlp, w: np.ndarray, g: np.ndarray,
+                      bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> dict[str, Any]:
+    """Which bounds and limits a solution sits on.
+
+    Returns
+    -------
+    dict
+        ``k_floor_fraction``, ``k_ceiling_fraction``: share of the stance legs' element-boundary stiffness values
+        at the lower / upper stiffness bound; ``trailing_k_at_floor``: the trailing leg's stiffness at t = 0 on its
+        own floor (10 kN/m, authors; for the tied constant variant, the one stiffness);
+        ``kdot_bound_fraction``: share of elements whose k̇ is at its bound;
+        ``kdot_step_limit_fraction``: share of neighbouring-element pairs whose k̇ change is at its limit (0 for
+        the constant variant); ``timing_at_bound``: the phases (``"DS1"`` …) whose duration, or ``"total"`` when
+        the duration sum, is on a bound; ``zdot_at_bound``, ``xdot_at_bound``, ``trunk_at_bound`` (angle or rate,
+        VPP), ``rest_length_at_bound``, ``touchdown_angle_at_bound``: booleans; ``any``: any of these.
+    """
+    lb, ub, lbg, ubg = bounds
+    cfg = nlp.config
+    names = STATE_NAMES[cfg.model][:-2]
+
+    def block(name: str) -> np.ndarray:
+        return _at_bound(nlp.x.get(w, name), nlp.x.get(lb, name), nlp.x.get(ub, name))
+
+    k_vals = np.concatenate([nlp.x.get(w, f"K{ph}").ravel() for ph in range(4)])
+    k_low = np.concatenate([nlp.x.get(lb, f"K{ph}").ravel() for ph in range(4)])
+    k_high = np.concatenate([nlp.x.get(ub, f"K{ph}").ravel() for ph in range(4)])
+    floor, ceiling = k_low.min(), k_high.max()  # the stiffness bounds (the trailing leg's t = 0 floor is above)
+    k_floor = _at_bound(k_vals, floor, np.inf)
+    k_ceiling = _at_bound(k_vals, -np.inf, ceiling)
+    trailing_lb = nlp.x.get(lb, "K0")[1, 0]
+    trailing = bool(trailing_lb > floor and _at_bound(nlp.x.get(w, "K0")[1, 0], trailing_lb, np.inf))
+    states = [block(f"X{ph}") for ph in range(4)]
+    out: dict[str, Any] = {
+        "k_floor_fraction": float(k_floor.mean()) if k_vals.size else 0.0,
+        "k_ceiling_fraction": float(k_ceiling.mean()) if k_vals.size else 0.0,
+        "trailing_k_at_floor": trailing,
+        "kdot_bound_fraction": 0.0,
+        "kdot_step_limit_fraction": 0.0,
+    }
+    if cfg.stiffness == "varying":
+        out["kdot_bound_fraction"] = float(np.concatenate([block(f"U{ph}").ravel() for ph in range(4)]).mean())
+        rows = nlp.g_blocks["kdot_step"]
+        out["kdot_step_limit_fraction"] = float(_at_bound(g[rows], lbg[rows], ubg[rows]).mean())
+    timing = [PHASES[i] for i in np.flatnonzero(block("durations").ravel())]
+    rows = nlp.g_blocks["duration_sum"]
+    if _at_bound(g[rows], lbg[rows], ubg[rows]).any():
+        timing.append("total")
+    out["timing_at_bound"] = timing
+    out["zdot_at_bound"] = bool(any(s[names.index("zdot")].any() for s in states))
+    out["xdot_at_bound"] = bool(any(s[names.index("xdot")].any() for s in states))
+    out["trunk_at_bound"] = bool(cfg.model == "vpp" and any(
+        s[names.index("phi")].any() or s[names.index("phidot")].any() for s in states))
+    out["rest_length_at_bound"] = bool(block("rest_length").any())
+    out["touchdown_angle_at_bound"] = bool(block("theta_td").any())
+    out["any"] = bool(out["k_floor_fraction"] or out["k_ceiling_fraction"] or out["kdot_bound_fraction"]
+                      or out["kdot_step_limit_fraction"] or timing
+                      or any(out[k] for k in ("trailing_k_at_floor", "zdot_at_bound", "xdot_at_bound", "trunk_at_bound",
+                                              "rest_length_at_bound", "touchdown_angle_at_bound")))
+    return out
+
+
+def describe_bounds(active: Mapping[str, Any]) -> str:
+    """One line naming the active bounds of :func:`bound_diagnostics` (empty when none)."""
+    parts = []
+    for key, text in (("k_floor_fraction", "k at its floor"), ("k_ceiling_fraction", "k at its ceiling"),
+                      ("kdot_bound_fraction", "k̇ at its bound"),
+                      ("kdot_step_limit_fraction", "k̇ change at its limit")):
+        if active.get(key):
+            parts.append(f"{text} ({100 * active[key]:.0f}%)")
+    if active.get("trailing_k_at_floor"):
+        parts.append("trailing leg's initial k at its floor")
+    if active.get("timing_at_bound"):
+        parts.append("duration of " + ", ".join(active["timing_at_bound"]) + " on its bound")
+    for key, text in (("zdot_at_bound", "ż"), ("xdot_at_bound", "ẋ"), ("trunk_at_bound", "trunk angle/rate"),
+                      ("rest_length_at_bound", "ℓ0"), ("touchdown_angle_at_bound", "touchdown angle")):
+        if active.get(key):
+            parts.append(f"{text} on its bound")
+    return "; ".join(parts)
+
+
 def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tuple, attempts: list, build_s: float,
-            p: np.ndarray) -> TemplateFit:
+            p: np.ndarray, bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> TemplateFit:
     cfg = nlp.config
     model, names = cfg.model, STATE_NAMES[cfg.model]
     nx, n_col = len(names), cfg.n_points + 1
-    w, status, _, _, cost = best
+    w, solver_status, _, _, cost, g = best
     X = [np.asarray(v) for v in nlp.states(w)]
     U = [nlp.x.get(w, f"U{ph}") if cfg.stiffness == "varying" else np.zeros((len(STANCE[ph]), cfg.n_elements))
          for ph in range(4)]
@@ -624,8 +907,7 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
     ell0 = float(nlp.x.get(w, "rest_length")[0, 0])
     theta = nlp.x.get(w, "theta_td").ravel()
     feet = nlp.x.get(w, "feet").ravel()
-    times_out, ref = (np.asarray(v) for v in nlp.outputs(w, p)[:2])
-    times = np.concatenate([[0.0], times_out.ravel()])
+    times = np.concatenate([[0.0], np.asarray(nlp.outputs(w, p)[0]).ravel()])
     params = TemplateParams(mass_kg=target.mass_kg, rest_length_m=ell0, hip_offset_m=opts.hip_offset_m,
                             vp_ds_m=opts.vp_ds_m, vp_ss_m=opts.vp_ss_m, inertia_kg_m2=opts.inertia_kg_m2)
     phase_feet = [(feet[1], feet[0]), (feet[1], 0.0), (feet[1], feet[2]), (0.0, feet[2])]
@@ -652,48 +934,70 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
                 k[rows, leg] = np.nan
                 kdot[rows, leg] = np.nan
     com = state[:, :2]
-    human = np.vstack([state[:1, :2] * np.nan, ref.T])
-    t0_ref = np.array([target.com_fourier_x(0.0), target.com_fourier_z(0.0)])
-    human[0] = t0_ref
+    x0 = target.com_fourier_x(0.0) if opts.start_at_origin else 0.0
+    human = np.column_stack([target.com_fourier_x(times) - x0, target.com_fourier_z(times)])
     pts = slice(1, None)  # the 4·N·d collocation points (the metrics' points)
     eps_c = com_error(com[pts], human[pts], target.leg_length_m)
-    eps_g = float("nan")
-    if target.force_z_n is not None:
-        eps_g = grf_error(times[pts], grf_z[pts], target.force_time_s, target.force_z_n, target.mass_kg,
-                          period_s=target.cycle_time_s)
+    # the authors' pairing: each element's start state against the human CoM at the element's end
+    starts = np.arange(4 * cfg.n_elements) * cfg.degree  # rows of the element-start states
+    t_auth = authors_reference_times(durations, cfg.n_elements)
+    eps_c_authors = com_error_authors(com[starts], np.column_stack(
+        [target.com_fourier_x(t_auth) - x0, target.com_fourier_z(t_auth)]), target.leg_length_m)
+    notes: list[str] = []
+    eps_g, eps_g_authors, coverage = float("nan"), float("nan"), 0.0
+    if target.force_z_n is None:
+        notes.append("ε_G not computed: no measured per-foot vertical force for this cycle")
+    else:
+        eps_g, coverage = grf_error(times[pts], grf_z[pts], target.force_time_s, target.force_z_n, target.mass_kg,
+                                    period_s=target.cycle_time_s, return_coverage=True)
+        eps_g_authors = grf_error_authors(times[pts], grf_z[pts], target.force_time_s, target.force_z_n,
+                                          target.mass_kg)
+        if coverage == 0:
+            notes.append("ε_G not computed: the plates measured no part of the cycle for both feet")
+        elif coverage < 1:
+            notes.append(f"ε_G over the {100 * coverage:.0f}% of the cycle where the plates measured both feet "
+                         "(a stance off the force plates)")
     eps_t = timing_error(durations, target.phase_durations_s)
 
     resim_status, deviation, resim_durations = _resimulate(model, cfg, opts, params, X, U, durations, theta, feet,
                                                            times, com)
     tol_len = 1e-6
     stance_over = np.nanmax(lengths - ell0)
-    k_all = k[np.isfinite(k)]  # stance legs (a swing leg carries no stiffness)
     state[:, nx - 2:] = k
+    lb, ub, lbg, ubg = bounds
+    low_d, high_d = _duration_bounds(target, opts)
     checks = {
-        "converged": status in CONVERGED,
+        "converged": solver_status in CONVERGED,
         "no_tension": bool(stance_over <= tol_len),
-        "stiffness_in_bounds": bool(np.all(k_all >= K_BOUNDS_KN_PER_M[0] - 1e-6)
-                                    and np.all(k_all <= K_BOUNDS_KN_PER_M[1] + 1e-6)
-                                    and np.all(np.abs(np.concatenate([u.ravel() for u in U]))
-                                               <= KDOT_BOUND_KN_PER_M_S + 1e-6)),
-        "durations": bool(abs(durations.sum() - target.cycle_time_s) <= 1e-6 and np.all(
-            np.abs(durations - target.phase_durations_s) <= opts.duration_tolerance_s + 1e-6)),
+        "within_bounds": bool(np.all(w >= lb - 1e-6 * (1 + np.abs(lb))) and np.all(w <= ub + 1e-6 * (1 + np.abs(ub)))
+                              and np.all(g >= lbg - 1e-6) and np.all(g <= ubg + 1e-6)),
+        "durations": bool(abs(durations.sum() - target.cycle_time_s) <= opts.total_duration_tolerance_s + 1e-6
+                          and np.all(durations >= low_d - 1e-6) and np.all(durations <= high_d + 1e-6)),
         "resimulation": bool(resim_status == "completed" and deviation <= opts.resim_tolerance_m),
     }
     reasons = []
     if not checks["converged"]:
-        reasons.append(f"IPOPT did not converge: {status}")
+        reasons.append(f"IPOPT did not converge: {solver_status}")
     if not checks["no_tension"]:
         reasons.append(f"a stance leg is longer than ℓ0 by {1000 * stance_over:.3f} mm (tension)")
-    if not checks["stiffness_in_bounds"]:
-        reasons.append("stiffness or stiffness rate outside its bounds")
+    if not checks["within_bounds"]:
+        reasons.append("a variable or constraint is outside its bounds")
     if not checks["durations"]:
         reasons.append("phase durations violate the timing constraints")
     if not checks["resimulation"]:
         reasons.append(f"forward re-simulation {resim_status!r} deviates {1000 * deviation:.2f} mm from the "
                        f"collocation solution (tolerance {1000 * opts.resim_tolerance_m:.1f} mm)")
+    active = bound_diagnostics(nlp, w, g, bounds)
+    if not checks["converged"]:
+        status = "failed"
+    elif active["any"]:
+        status = "converged_at_bounds"
+        notes.insert(0, "converged at bounds: " + describe_bounds(active))
+    else:
+        status = "converged"
     return TemplateFit(
-        model=model, stiffness=cfg.stiffness, status=status, success=not reasons, reasons=tuple(reasons),
+        model=model, stiffness=cfg.stiffness, protocol=opts.protocol, status=status, solver_status=solver_status,
+        success=not reasons, reasons=tuple(reasons), notes=tuple(notes),
         iterations=sum(a[2] for a in attempts), attempts=len(attempts), build_time_s=build_s,
         solve_time_s=sum(a[3] for a in attempts), objective=cost, time_s=times, phase_index=phase_index,
         state=state, com=com, human_com=human, stiffness_kn_per_m=k, stiffness_rate_kn_per_m_s=kdot,
@@ -701,7 +1005,9 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
         trunk_angle_rad=state[:, names.index("phi")] if model == "vpp" else None,
         phase_durations_s=durations, human_phase_durations_s=target.phase_durations_s.copy(),
         touchdown_angles_rad=theta, feet_m=feet, rest_length_m=ell0, leg_length_m=target.leg_length_m,
-        mass_kg=target.mass_kg, eps_com=eps_c, eps_grf=eps_g, eps_timing_s=eps_t, resim_status=resim_status,
+        mass_kg=target.mass_kg, eps_com=eps_c, eps_com_authors=eps_c_authors, eps_grf=eps_g,
+        eps_grf_authors=eps_g_authors,
+        eps_grf_coverage=coverage, eps_timing_s=eps_t, bounds_active=active, resim_status=resim_status,
         resim_max_deviation_m=deviation, resim_phase_durations_s=resim_durations, checks=checks, solution=w,
     )
 

@@ -127,7 +127,8 @@ def param_layout(n_harmonics: int) -> tuple[tuple[str, int], ...]:
     n_fourier = 2 + 2 * n_harmonics  # a0, slope, a_1..a_N, b_1..b_N
     return (("fourier_x", n_fourier), ("fourier_z", n_fourier), ("period_s", 1), ("mass_kg", 1),
             ("hip_offset_m", 1), ("vp_ds_m", 1), ("vp_ss_m", 1), ("inertia_kg_m2", 1), ("g", 1),
-            ("absolute_weighting", 1), ("objective_scale", 1), ("kdot_penalty", 1))
+            ("absolute_weighting", 1), ("reference_shift", 1), ("objective_scale", 1), ("kdot_penalty", 1),
+            ("kdot_change_penalty", 1))
 
 
 class _Layout:
@@ -166,7 +167,8 @@ class CollocationNlp:
     (all but k_A, k_B) per phase (column 0 = phase start, then the collocation points); ``K0..K3`` (n_stance, N + 1)
     the stance legs' stiffness at the element boundaries and, for the varying variant, ``U0..U3`` (n_stance, N)
     stiffness rates per element. ``states`` maps ``w`` to the full (n_state, N·d + 1) state per phase (stiffness in
-    closed form, 0 for a swing leg). ``g`` blocks are documented in :func:`build_solver`.
+    closed form, 0 for a swing leg). ``g`` blocks are documented in :func:`build_solver`; ``g_blocks`` names the rows whose bounds a solve sets
+    (``"duration_sum"``, ``"k_tie"``, ``"kdot_step"``).
     """
 
     config: NlpConfig
@@ -174,9 +176,9 @@ class CollocationNlp:
     x: _Layout
     p: _Layout
     g_bounds: tuple[np.ndarray, np.ndarray]
-    g_sum_index: int
+    g_blocks: dict[str, slice]
     build_time_s: float
-    outputs: ca.Function  # (x, p) -> absolute times and human reference at the collocation points
+    outputs: ca.Function  # (x, p) -> absolute times of the collocation points, unscaled CoM cost
     states: ca.Function  # x -> full state (n_state, N·d + 1) of each phase, stiffness in closed form
 
 
@@ -301,6 +303,9 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
         d_phase[e * d : e * d + d + 1, e * d : e * d + d] = D[:, 1:]
     d_phase = ca.DM(ca.sparsify(ca.DM(d_phase)))
     tau_phase = ca.DM((np.arange(n_el)[:, None] + scheme.nodes[None, 1:]).ravel()[None, :])
+    # reference times of the objective: each point's own time (shift 0) or its element's end (shift 1, the authors')
+    elem_end = ca.DM(np.repeat(np.arange(1, n_el + 1), d)[None, :].astype(float))
+    tau_ref = tau_phase + P["reference_shift"] * (elem_end - tau_phase)
     b_phase = ca.DM(np.tile(b, n_el)[None, :])
     # closed-form stiffness at the N·d + 1 columns: k = K @ k_start + h · U @ k_ramp (column 0 = element 0 start)
     col_elem = np.concatenate([[0], np.repeat(np.arange(n_el), d)])
@@ -314,8 +319,10 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
 
     eq: list[Any] = []
     ineq: list[Any] = []
+    kdot_steps: list[Any] = []
     cost = 0
     penalty = 0
+    change_penalty = 0
     times, ref, full = [], [], []
     obj_blocks: list[dict[str, Any]] = []
     t0 = 0
@@ -335,6 +342,9 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
             k_stance = k_stance + h * ca.mtimes(U, k_ramp)
             eq.append(ca.vec(K[:, 1:] - K[:, :-1] - h * U))  # k continuity over the elements
             penalty = penalty + h * ca.sumsqr(U)
+            steps = U[:, 1:] - U[:, :-1]  # k̇ change between neighbouring elements of the phase (authors' code)
+            kdot_steps.append(ca.vec(steps))
+            change_penalty = change_penalty + ca.sumsqr(steps) / n_el
         else:
             eq.append(ca.vec(K[:, 1:] - K[:, :-1]))
         rows = [k_stance[STANCE[ph].index(leg), :] if leg in STANCE[ph] else ca.DM.zeros(1, n_el * d + 1)
@@ -346,15 +356,15 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
         sdot = f_dyn(points, ca.DM.zeros(2, n_el * d), phase_feet[ph], par)[:n_mech, :]
         eq.append(ca.vec(ca.mtimes(X_mech, d_phase) - h * sdot))
         t = t0 + h * tau_phase
-        y_ref, dy_ref, d2y_ref = _fourier_pair(P["fourier_x"], P["fourier_z"], t, config.n_harmonics, omega)
+        t_ref = t0 + h * tau_ref
+        y_ref, dy_ref, d2y_ref = _fourier_pair(P["fourier_x"], P["fourier_z"], t_ref, config.n_harmonics, omega)
         weight = b_phase * (alpha * h + (1 - alpha) / n_el)
         cost = cost + ca.sum2(weight * ca.sum1((points[:2, :] - y_ref) ** 2))
         x_start = xl.blocks[f"X{ph}"][0]
         obj_blocks.append({"e": points[:2, :] - y_ref, "dy": dy_ref, "d2y": d2y_ref, "w": weight,
-                           "w1": b_phase * alpha / n_el, "s": tau_phase / n_el,
+                           "w1": b_phase * alpha / n_el, "s": tau_ref / n_el,
                            "idx": [[x_start + c * n_mech + r for c in range(1, n_el * d + 1)] for r in range(2)]})
         times.append(t)
-        ref.append(y_ref)
         # no tension at every point of the phase, except where an equality already puts the leg at ℓ0 (the
         # leading leg at heel strike, the trailing leg at liftoff): a duplicate active constraint breaks LICQ
         lengths = f_leg(X, phase_feet[ph], par)[1]
@@ -387,12 +397,26 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
 
     g_eq = ca.vertcat(*eq)
     n_eq = g_eq.shape[0]
-    g_sum = ca.sum1(durations)
+    # rows whose bounds each solve sets: the duration sum, the tie of the two legs' initial stiffness, k̇ steps
+    k0 = xl.take(w, "K0")[:, 0]
+    settable = {"duration_sum": ca.sum1(durations), "k_tie": k0[0] - k0[1]}
+    if varying:
+        # the stance leg that carries on across a phase boundary: A at DS1→SS1 and SS1→DS2, B at DS2→SS2
+        for ph, leg in ((0, 0), (1, 0), (2, 1)):
+            before, after = xl.take(w, f"U{ph}"), xl.take(w, f"U{ph + 1}")
+            kdot_steps.append(after[STANCE[ph + 1].index(leg), 0] - before[STANCE[ph].index(leg), -1])
+        settable["kdot_step"] = ca.vertcat(*kdot_steps)
+    g_blocks, row = {}, n_eq
+    for name, expr in settable.items():
+        g_blocks[name] = slice(row, row + expr.shape[0])
+        row += expr.shape[0]
     g_ineq = ca.vertcat(*ineq)
-    g = ca.vertcat(g_eq, g_sum, g_ineq)
-    lbg = np.concatenate([np.zeros(n_eq), [0.0], np.full(g_ineq.shape[0], -np.inf)])
-    ubg = np.concatenate([np.zeros(n_eq), [0.0], np.zeros(g_ineq.shape[0])])
-    objective = P["objective_scale"] * cost + (P["kdot_penalty"] * penalty if varying else 0)
+    g = ca.vertcat(g_eq, *settable.values(), g_ineq)
+    n_set = row - n_eq
+    lbg = np.concatenate([np.zeros(n_eq), np.full(n_set, -np.inf), np.full(g_ineq.shape[0], -np.inf)])
+    ubg = np.concatenate([np.zeros(n_eq), np.full(n_set, np.inf), np.zeros(g_ineq.shape[0])])
+    regulariser = (P["kdot_penalty"] * penalty + P["kdot_change_penalty"] * change_penalty) if varying else 0
+    objective = P["objective_scale"] * cost + regulariser
 
     opts: dict[str, Any] = {
         "print_time": False,
@@ -413,15 +437,15 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
     if explicit:  # hand-written objective derivatives (module docstring), automatic ones for the constraints
         grad_cost, hess_cost = _objective_derivatives(obj_blocks, xl.size, xl.blocks["durations"][0])
         lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
-        rest = P["kdot_penalty"] * penalty if varying else ca.SX(0)
+        rest = regulariser if varying else ca.SX(0)
         grad_f = P["objective_scale"] * grad_cost + ca.gradient(rest, w)
         hess = ca.triu(ca.hessian(lam_f * rest + ca.dot(lam_g, g), w)[0]) + lam_f * P["objective_scale"] * hess_cost
         opts["grad_f"] = ca.Function("grad_f", [w, p], [objective, grad_f])
         opts["hess_lag"] = ca.Function("hess_lag", [w, p, lam_f, lam_g], [hess])
     solver = ca.nlpsol(f"fit_{model}_{config.stiffness}", "ipopt", {"x": w, "p": p, "f": objective, "g": g}, opts)
-    outputs = ca.Function("fit_outputs", [w, p], [ca.horzcat(*times), ca.horzcat(*ref), cost])
+    outputs = ca.Function("fit_outputs", [w, p], [ca.horzcat(*times), cost])
     states = ca.Function("fit_states", [w], full)
     return CollocationNlp(
-        config=config, solver=solver, x=xl, p=pl, g_bounds=(lbg, ubg), g_sum_index=n_eq,
+        config=config, solver=solver, x=xl, p=pl, g_bounds=(lbg, ubg), g_blocks=g_blocks,
         build_time_s=time.perf_counter() - t_start, outputs=outputs, states=states,
     )
