@@ -450,3 +450,33 @@ def test_foot_length_from_height_is_opt_in_and_second_to_the_markers(wbds, tmp_p
     with pytest.raises(InvalidParameterError, match="true or false"):
         load_definition(manifest, analyses=("rollfactor",),
                         options={"rollfactor": {"foot_length_from_height": 1}}).tasks()
+
+
+def test_fit_protocol_option_reaches_the_study_and_matches_the_cli(wbds, tmp_path, capsys):
+    # --option protocol=kelly2024: the stored options are the resolved protocol (the authors' GRF smoothing before
+    # the events included), the metrics carry both ε_C forms and the bound flags, and the number is the CLI's
+    from gaitmodels.cli import main
+
+    trial = wbds / "WBDS01walkT05mkr.txt"
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("trial,subject,mass_kg,leg_m,foot_length_m,speed_label,speed_m_s\n"
+                        f"{trial},S1,65,0.9,0.22,T05,1.04355\n")
+    db = tmp_path / "p.sqlite"
+    assert main(["study", "run", str(manifest), "--db", str(db), "--analyses", "fit-bslip-c", "--workers", "0",
+                 "--option", "fit-bslip-c.protocol=kelly2024", "--json"]) == 0
+    capsys.readouterr()
+    with StudyStore(db) as s:
+        row = s.metrics_frame().set_index("analysis").loc["fit-bslip-c"]
+        solver = s.solver_frame().set_index("key").loc[row.key]
+    options = json.loads(row.options)
+    assert options["protocol"] == "kelly2024" and options["weighting"] == "normalised"
+    assert options["reference_times"] == "element_end" and options["event_smoothing_s"] == pytest.approx(20 / 300)
+    assert solver.protocol == "kelly2024" and solver.fit_status in ("converged", "converged_at_bounds")
+    assert row.at_bounds == float(solver.fit_status == "converged_at_bounds")
+    assert 0 < row.eps_com and 0 < row.eps_com_authors and row.eps_grf_coverage == 1.0
+    assert main(["fit", str(trial), "--mass", "65", "--leg-length", "0.9", "--belt-speed", "1.04355",
+                 "--stiffness", "constant", "--protocol", "kelly2024", "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    assert cli["eps_com"] == pytest.approx(row.eps_com, rel=1e-9)
+    assert cli["eps_com_authors"] == pytest.approx(row.eps_com_authors, rel=1e-9)
+    assert cli["status"] == solver.fit_status

@@ -171,3 +171,30 @@ def test_stiffness_cohort_table_averages_each_subject_first():
     assert allt.loc[("thigh", 1), "paper_amplitude"] == a and (allt.n_subjects == 2).all()
     assert list(out.signal.drop_duplicates()) == list(TABLE1)  # Table 1's order
     assert list(out.speed_label.drop_duplicates()) == ["T05", "T07", st.ALL_TRIALS]
+
+
+def test_outlier_rules_of_the_two_protocols():
+    # 11 tight values and two high ones: x = 1.09 is flagged by every one-sided rule; y = 1.07 only by the authors'
+    # sequential leave-one-out (postOptAnalysis2.m), once x is gone — and only when x comes first (order-dependent)
+    base = 1.0 + 0.01 * np.arange(-5, 6)
+    v = np.r_[1.09, 1.07, base]
+    assert np.flatnonzero(st.flag_outliers(v)).tolist() == [0]  # gaitmodels: simultaneous, order-independent
+    assert np.flatnonzero(st.flag_outliers(v, rule="authors")).tolist() == [0, 1]
+    assert np.flatnonzero(st.flag_outliers(v[::-1], rule="authors")).tolist() == [len(v) - 1]
+    low = np.r_[base, 0.5]  # a fit far *better* than its group: only the two-sided postOptAnalysis.m drops it
+    assert not st.flag_outliers(low).any() and not st.flag_outliers(low, rule="authors").any()
+    assert np.flatnonzero(st.flag_outliers(low, rule="authors-two-sided")).tolist() == [len(low) - 1]
+    with pytest.raises(st.InvalidParameterError, match="outlier rule"):
+        st.flag_outliers(v, rule="median")
+
+
+def test_inclusion_map_uses_each_protocols_rule():
+    base = 1.0 + 0.01 * np.arange(-5, 6)
+    values = np.r_[1.09, 1.07, base]
+    rows = [{"trial_id": f"{p}{i}", "subject_id": f"S{i:02d}", "speed_label": "T05", "variant": "B-SLIP (V)",
+             "status": "done", "eps_com": x, "protocol": p} for p in ("gaitmodels", "kelly2024")
+            for i, x in enumerate(values)]
+    inc = st.inclusion_map(pd.DataFrame(rows))
+    out = inc[inc["inclusion"] == "outlier"]
+    assert sorted(out["trial_id"]) == ["gaitmodels0", "kelly20240", "kelly20241"]
+    assert set(inc.loc[inc["protocol"] == "kelly2024", "outlier_rule"]) == {"authors"}

@@ -197,34 +197,42 @@ def test_unfollowable_data_is_not_a_silent_success():
 
 
 # --- real cycles -------------------------------------------------------------------------------------------------
-def _real_target(path, mass, leg=None, static=None):
+def _real_target(path, mass, leg=None, static=None, protocol="gaitmodels"):
     from gaitmodels.gait.averaging import average_cycle
+    from gaitmodels.gait.cycles import CycleOptions
+    from gaitmodels.gait.events import EventOptions
     from gaitmodels.io import read_trial
+    from gaitmodels.models.templates.fit import PROTOCOL_EVENT_SMOOTHING_S
 
     trial = read_trial(path)
     if static is not None:  # leg length = ASIS height in the standing trial
         st = read_trial(static)
         leg = float(np.mean([np.nanmean(st.markers.positions[n][:, 2]) for n in ("R.ASIS", "L.ASIS")]))
     trial = trial.with_subject(replace(trial.subject, mass_kg=mass, leg_length_m=leg))
-    return FitTarget.from_average_cycle(average_cycle(trial))
+    events = EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol])  # kelly2024: the authors'
+    return FitTarget.from_average_cycle(average_cycle(trial, options=CycleOptions(events=events)))
 
 
 @pytest.fixture(scope="module")
 def real_targets():
-    camargo = _real_target(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"), 74.8, leg=0.95)
-    opensim = _real_target(shared_data("opensim_gait2354", "subject01_walk1.trc"), 72.6,
-                           static=shared_data("opensim_gait2354", "subject01_static.trc"))
-    return {"camargo": camargo, "opensim": opensim}
+    """Averaged cycle per (recording, protocol): kelly2024 smooths the force before the events, as the authors."""
+    out = {}
+    for protocol in ("gaitmodels", "kelly2024"):
+        out["camargo", protocol] = _real_target(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"), 74.8,
+                                                leg=0.95, protocol=protocol)
+        out["opensim", protocol] = _real_target(shared_data("opensim_gait2354", "subject01_walk1.trc"), 72.6,
+                                                static=shared_data("opensim_gait2354", "subject01_static.trc"),
+                                                protocol=protocol)
+    return out
 
 
 @pytest.fixture(scope="module")
 def real_fits(real_targets):
-    """(target, {(model, stiffness): fit}) per recording and protocol."""
+    """(target, {(model, stiffness): fit}) per (recording, protocol)."""
     out = {}
-    for protocol in ("gaitmodels", "kelly2024"):
-        opts = FitOptions(protocol=protocol)
-        for name, t in real_targets.items():
-            out[name, protocol] = (t, {(f.model, f.stiffness): f for f in fit_variants(t, options=opts)})
+    for (name, protocol), t in real_targets.items():
+        fits = fit_variants(t, options=FitOptions(protocol=protocol))
+        out[name, protocol] = (t, {(f.model, f.stiffness): f for f in fits})
     return out
 
 
@@ -246,7 +254,11 @@ def test_real_cycle_constraints_hold_on_the_solution(real_fits, name, protocol):
     ss_lo, ss_hi = min(d[1], d[3]) - 0.02, max(d[1], d[3]) + 0.02
     total_tol = 0.005 if protocol == "kelly2024" else 0.0
     for (model, stiffness), fit in fits.items():
-        assert fit.success, (fit.label, fit.reasons)
+        if protocol == "gaitmodels":
+            assert fit.success, (fit.label, fit.reasons)
+        else:  # the authors' formulation may yield a gait the forward simulation does not reproduce: said, not hidden
+            assert all(ok for name, ok in fit.checks.items() if name != "resimulation"), (fit.label, fit.checks)
+            assert fit.success == fit.checks["resimulation"] and fit.success == (not fit.reasons)
         assert fit.protocol == protocol and fit.status in ("converged", "converged_at_bounds")
         assert fit.com[0, 0] == pytest.approx(0.0, abs=1e-9)  # x(0) = 0
         assert abs(fit.state[0, STATE_NAMES[model].index("xdot")] - target.speed_m_s) <= 0.2 + 1e-6
@@ -265,7 +277,7 @@ def test_real_cycle_constraints_hold_on_the_solution(real_fits, name, protocol):
         k = fit.stiffness_kn_per_m
         if stiffness == "constant":  # one stiffness for both legs, within the authors' 0.001 kN/m
             assert np.nanmax(k) - np.nanmin(k) <= 0.001 + 1e-7
-            assert np.nanmin(k) >= 10.0 - 1e-6  # the trailing leg's initial stiffness ≥ 10 kN/m
+            assert k[0, 1] >= 10.0 - 1e-6  # the trailing leg's initial stiffness ≥ 10 kN/m (the tie: A within 1 N/m)
         else:
             kdot, phase = _kdot_per_element(fit, opts)
             for leg in (0, 1):
@@ -364,7 +376,7 @@ def test_cli_protocol_and_bound_warnings(capsys):
 def test_retries_stop_at_a_repeated_optimum(real_fits, real_targets):
     # camargo's constant B-SLIP optimum sits above the 1e-4 threshold: re-seeding returns the same point, so the
     # retries stop there, and running all of them finds nothing better
-    target = real_targets["camargo"]
+    target = real_targets["camargo", "gaitmodels"]
     fit = real_fits["camargo", "gaitmodels"][1][("bslip", "constant")]
     assert fit.objective > 1e-4 and 1 < fit.attempts < 5
     full = fit_template(target, "bslip", "constant", FitOptions(stop_on_repeated_optimum=False))

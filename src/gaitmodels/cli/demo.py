@@ -14,6 +14,7 @@ import typer
 from rich.text import Text
 
 from gaitmodels.cli._common import console, print_json, to_jsonable
+from gaitmodels.cli.fit import ok_cell
 
 
 def run_demo(out: Path, *, workers: int = 2) -> dict:
@@ -134,7 +135,7 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
         "",
         "| variant | success | ε_C | ε_G | ε_tp [s] | k [kN/m] | ℓ0 [m] |",
         "|---|---|---|---|---|---|---|",
-        *(f"| {f.label} | {'yes' if f.success else 'no'} | {f.eps_com:.4f} | {f.eps_grf:.3f} | "
+        *(f"| {f.label} | {ok_cell(f).plain} | {f.eps_com:.4f} | {f.eps_grf:.3f} | "
           f"{f.eps_timing_s:.4f} | {f.stiffness_range_kn_per_m()[0]:.1f}–{f.stiffness_range_kn_per_m()[1]:.1f} | "
           f"{f.rest_length_m:.3f} |" for f in fits),
         "",

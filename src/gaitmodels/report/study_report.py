@@ -46,6 +46,9 @@ __all__ = ["build_study_report", "markdown_table", "html_table", "trial_details_
 
 _TABLES = (
     ("table3_eps_com", "eps_com", "Table 3: CoM tracking error ε_C (÷ leg length), mean ± SD"),
+    ("table3_eps_com_authors", "eps_com_authors",
+     "Table 3, the authors' ε_C metric (element starts against the human one element later, L1 per point; "
+     "the one to compare with the paper's Table 3), mean ± SD"),
     ("table5_eps_grf", "eps_grf", "Table 5: vertical GRF error ε_G (÷ body weight), mean ± SD"),
     ("table6_eps_timing", "eps_timing_s", "Table 6: gait-event timing error ε_tp [s], mean ± SD"),
 )
@@ -59,6 +62,7 @@ text-align:right}th{background:#f0f0f0}td.t{text-align:left;max-width:40em;overf
 img{max-width:100%;border:1px solid #ddd}.banner{background:#fff3cd;border:2px solid #d39e00;padding:.6em 1em;
 font-weight:bold}.counts span{display:inline-block;margin-right:1.2em;padding:.2em .6em;border-radius:.3em;color:#fff}
 .note{color:#555;font-size:.9em}details{margin:.2em 0}summary{cursor:pointer;font-size:.9em}
+.warn{background:#fff3cd;border-left:4px solid #d39e00;padding:.4em .8em}
 """
 
 
@@ -153,6 +157,31 @@ def trial_details_html(trials: pd.DataFrame, tasks: pd.DataFrame, info: dict[str
     return "".join(parts)
 
 
+def _protocol_note(inc: pd.DataFrame) -> str:
+    if "protocol" not in inc.columns:
+        return ""
+    used = ", ".join(f"{p} (outlier rule {r})" for p, r in
+                     inc[["protocol", "outlier_rule"]].drop_duplicates().itertuples(index=False))
+    return f'<p class="note">Fit protocol: {html.escape(used)} (docs/methods.md, "Fit protocols").</p>'
+
+
+def _bounds_warning(inc: pd.DataFrame) -> str:
+    """A visible warning when included fits converged with a bound or limit active (their numbers are the optimum
+    of a constrained problem, not of the model alone)."""
+    if "at_bounds" not in inc.columns:
+        return ""
+    kept = inc[inc["inclusion"] == "included"]
+    hit = kept[kept["at_bounds"] == 1]
+    if hit.empty:
+        return ""
+    per = hit.groupby("variant").size().reindex(kept["variant"].drop_duplicates()).fillna(0).astype(int)
+    total = kept.groupby("variant").size()
+    parts = ", ".join(f"{v} {n} of {total[v]}" for v, n in per.items())
+    return (f'<p class="warn">Converged at bounds: {len(hit)} of {len(kept)} included fits sit on a bound or limit '
+            f"({html.escape(parts)}). Which bounds: tables/inclusion.csv (at_bounds, k_floor_fraction, "
+            "kdot_bound_fraction, kdot_step_limit_fraction, timing_at_bound) and each task's notes below.</p>")
+
+
 def build_study_report(db: str | Path, out: str | Path, *, title: str | None = None) -> dict[str, Any]:
     """Write the report of the study in ``db`` to ``out`` (see the module docstring); returns a summary dict with
     the status counts and the written paths."""
@@ -180,8 +209,11 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
     if len(fits):
         inc = st.inclusion_map(fits)
         cmp = st.compare(inc)
-        inc_cols = ["trial_id", "subject_id", "speed_label", "variant", "status", "inclusion", "reason", "eps_com",
-                    "eps_grf", "eps_timing_s"]
+        inc_cols = [c for c in ("trial_id", "subject_id", "speed_label", "variant", "protocol", "status",
+                                "inclusion", "outlier_rule", "reason", "eps_com", "eps_com_authors", "eps_grf",
+                                "eps_grf_authors", "eps_grf_coverage", "eps_timing_s", "at_bounds",
+                                "k_floor_fraction", "k_ceiling_fraction", "kdot_bound_fraction",
+                                "kdot_step_limit_fraction", "timing_at_bound") if c in inc.columns]
         written += _write_table(inc[inc_cols], tables, "inclusion", index=False)
         written += _write_table(cmp, tables, "comparisons", index=False)
         t2 = st.paired_counts_table(cmp)
@@ -198,7 +230,8 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                  f"has {int(sizes.min())} successful fits, so the leave-one-out SD of step 2 rests on "
                  f"{max(int(sizes.min()) - 1, 0)} values and flags readily (the paper had about 24 per group).</p>"
                  if len(sizes) and sizes.min() < 8 else "")  # fmt: skip
-        sections.append("<h2>Inclusion map (Fig. 3)</h2>" + small + html_table(counts_inc)
+        sections.append("<h2>Inclusion map (Fig. 3)</h2>" + small + _protocol_note(inc) + _bounds_warning(inc)
+                        + html_table(counts_inc)
                         + _img(fig3, "inclusion map")
                         + "<h2>Table 2: subject-trial pairs in each comparison</h2>" + html_table(t2)
                         + "<h2>Headline results (All Trials, paired subsets)</h2>"
@@ -207,11 +240,16 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                           "*** p &lt; 0.0005.</p>"
                         + html_table(head, index=False))
         for name, metric, caption in _TABLES:
+            if metric not in inc.columns:
+                continue
             t = st.summary_table(inc, metric)
             written += _write_table(t, tables, name)
-            fig = plot_metric_by_speed(inc, cmp, metric, figures / f"{_FIGS[metric]}.png", synthetic=synthetic)
-            written.append(fig)
-            sections.append(f"<h2>{html.escape(caption)}</h2>" + html_table(t) + _img(fig, caption))
+            body = html_table(t)
+            if metric in _FIGS:
+                fig = plot_metric_by_speed(inc, cmp, metric, figures / f"{_FIGS[metric]}.png", synthetic=synthetic)
+                written.append(fig)
+                body += _img(fig, caption)
+            sections.append(f"<h2>{html.escape(caption)}</h2>" + body)
     else:
         sections.append('<h2>Template fits</h2><p class="note">No template-fit tasks in this study.</p>')
 

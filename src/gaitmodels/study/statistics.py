@@ -4,11 +4,18 @@ Input: a DataFrame with one row per (trial, variant) and columns ``trial_id``, `
 ``variant`` (``"B-SLIP (C)"`` …), ``status`` (``done``/``failed``/``unprocessable``) and the metrics ``eps_com``,
 ``eps_grf``, ``eps_timing_s`` (:func:`fit_table` builds it from a study database).
 
-- **Outlier rule** (SPEC_NOTES §3.3 item 12, the recommended reading of "ε_C exceeded twice the SD"): step 1,
-  within each (variant, speed) drop successful trials with ε_C > μ + 2σ (one-sided, σ with n − 1); step 2,
-  "remove and compare", drop a remaining trial j when ε_C,j > μ₋ⱼ + 2σ₋ⱼ of the other step-1 survivors,
-  with all
-  step-2 flags applied simultaneously (order-independent). A σ needs ≥ 2 values; smaller groups flag nothing.
+- **Outlier rules** (:data:`OUTLIER_RULES`), within each (variant, speed) group of successful fits, σ with n − 1;
+  a σ needs ≥ 2 values, smaller groups flag nothing:
+
+  - ``"gaitmodels"`` (the gaitmodels protocol; SPEC_NOTES §3.3 item 12, the recommended reading of "ε_C exceeded
+    twice the SD"): step 1 drop ε_C > μ + 2σ; step 2, "remove and compare", drop a remaining trial j when
+    ε_C,j > μ₋ⱼ + 2σ₋ⱼ of the other step-1 survivors, all step-2 flags applied simultaneously (order-independent).
+  - ``"authors"`` (the kelly2024 protocol; the authors' ``postOptAnalysis2.m``, the script that covers all 24
+    subjects and runs the paper's signed-rank tests): step 1 drop ε_C ≥ μ + 2σ; step 2 one pass over the trials in
+    subject order, dropping trial i when ε_C,i ≥ μ₋ᵢ + 2σ₋ᵢ of the trials still kept (sequential: earlier drops
+    change later thresholds, as in the script).
+  - ``"authors-two-sided"``: the older ``postOptAnalysis.m`` (subjects 1–14): one pass, drop ε_C ≥ μ + 2σ or
+    ε_C ≤ μ − 2σ.
 - **Inclusion map** (Fig. 3): unprocessable / failed (optimisation) / outlier / included.
 - **Tests** (per speed and over all trials) for the four comparisons B-SLIP C vs V, VPP C vs V, B-SLIP vs VPP for C
   and for V, on pairs (same trial) included in both variants: paired two-sided Wilcoxon signed-rank
@@ -42,6 +49,8 @@ __all__ = ["METRICS", "VARIANTS", "COMPARISONS", "ALL_TRIALS", "INCLUSION", "per
            "style_recognition"]  # fmt: skip
 
 METRICS = {"eps_com": "ε_C", "eps_grf": "ε_G", "eps_timing_s": "ε_tp [s]"}
+#: The outlier rule each fit protocol uses (module docstring).
+OUTLIER_RULES = {"gaitmodels": "gaitmodels", "kelly2024": "authors"}
 VARIANTS = ("B-SLIP (C)", "B-SLIP (V)", "VPP (C)", "VPP (V)")
 #: (base, variant) of the paper's four comparisons, in the order of its Table 2.
 COMPARISONS = (("B-SLIP (C)", "B-SLIP (V)"), ("VPP (C)", "VPP (V)"), ("B-SLIP (C)", "VPP (C)"),
@@ -62,15 +71,21 @@ def stars(p: float) -> str:
     return "***" if p < 0.0005 else "**" if p < 0.005 else "*" if p < 0.05 else ""
 
 
-def flag_outliers(values: pd.Series | np.ndarray, *, k: float = 2.0) -> np.ndarray:
-    """Outlier flags of one (variant, speed) group of successful ε_C values (two steps, module docstring).
+def flag_outliers(values: pd.Series | np.ndarray, *, k: float = 2.0, rule: str = "gaitmodels") -> np.ndarray:
+    """Outlier flags of one (variant, speed) group of successful ε_C values (``rule``: module docstring).
 
-    Returns a boolean array, True = outlier (step 1 or step 2). NaN values are never flagged and never counted.
+    Returns a boolean array, True = outlier. NaN values are never flagged and never counted. For ``"authors"`` the
+    values must come in the script's order (by subject).
     """
     x = np.asarray(values, float)
     ok = np.isfinite(x)
     out = np.zeros(x.shape, bool)
     v = x[ok]
+    if rule in ("authors", "authors-two-sided"):
+        out[np.flatnonzero(ok)] = _authors_outliers(v, k, two_sided=rule == "authors-two-sided")
+        return out
+    if rule != "gaitmodels":
+        raise InvalidParameterError(f"unknown outlier rule {rule!r}; use gaitmodels, authors or authors-two-sided")
     if v.size >= 2:
         step1 = v > v.mean() + k * v.std(ddof=1)
     else:
@@ -89,21 +104,47 @@ def flag_outliers(values: pd.Series | np.ndarray, *, k: float = 2.0) -> np.ndarr
     return out
 
 
-def inclusion_map(df: pd.DataFrame, *, metric: str = "eps_com", k: float = 2.0) -> pd.DataFrame:
+def _authors_outliers(v: np.ndarray, k: float, *, two_sided: bool) -> np.ndarray:
+    if v.size < 2:
+        return np.zeros(v.size, bool)
+    mu, sd = v.mean(), v.std(ddof=1)
+    flags = (v >= mu + k * sd) | ((v <= mu - k * sd) if two_sided else False)
+    if two_sided:
+        return flags
+    for i in range(v.size):  # postOptAnalysis2.m: one sequential leave-one-out pass over the survivors
+        others = np.flatnonzero(~flags)
+        others = others[others != i]
+        if not flags[i] and others.size >= 2 and v[i] >= v[others].mean() + k * v[others].std(ddof=1):
+            flags[i] = True
+    return flags
+
+
+def inclusion_map(df: pd.DataFrame, *, metric: str = "eps_com", k: float = 2.0,
+                  rule: str | None = None) -> pd.DataFrame:
     """``df`` with a column ``inclusion`` ∈ {unprocessable, failed, outlier, included} (Fig. 3); tasks of an
     unfinished study (pending/running) are ``"pending"``.
 
-    Outliers are flagged on ``metric`` within each (variant, speed_label) among the ``done`` rows.
+    Outliers are flagged on ``metric`` within each (variant, speed_label) among the ``done`` rows, by ``rule``
+    (default: the rule of each row's ``protocol`` column, :data:`OUTLIER_RULES`, else ``"gaitmodels"``), in subject
+    order; the rule used is in the column ``outlier_rule``.
     """
     _require(df, ("variant", "speed_label", "status", metric))
     out = df.copy()
+    if rule is None:
+        protocols = out["protocol"] if "protocol" in out.columns else pd.Series("gaitmodels", index=out.index)
+        out["outlier_rule"] = protocols.map(OUTLIER_RULES).fillna("gaitmodels")
+    else:
+        out["outlier_rule"] = rule
     status = out["status"].to_numpy()
     inc = np.select([status == "unprocessable", status == "failed", status == "done"],
                     ["unprocessable", "failed", "included"], "pending").astype(object)
-    done = (out["status"] == "done").to_numpy()
-    for _, idx in out[done].groupby(["variant", "speed_label"]).groups.items():
-        pos = out.index.get_indexer(idx)
-        inc[pos[flag_outliers(out.loc[idx, metric].to_numpy(), k=k)]] = "outlier"
+    done = out[(out["status"] == "done").to_numpy()]
+    order = [c for c in ("subject_id", "trial_id") if c in done.columns]
+    done = done.sort_values(order, kind="stable") if order else done
+    for _, group in done.groupby(["variant", "speed_label", "outlier_rule"]):
+        pos = out.index.get_indexer(group.index)
+        flags = flag_outliers(group[metric].to_numpy(), k=k, rule=str(group["outlier_rule"].iloc[0]))
+        inc[pos[flags]] = "outlier"
     out["inclusion"] = inc
     return out
 
@@ -216,10 +257,22 @@ def fit_table(store: object) -> pd.DataFrame:
     df = store.metrics_frame()  # type: ignore[attr-defined]
     df = df[df["analysis"].isin(list(FIT_VARIANTS))].copy()
     df["variant"] = df["analysis"].map({k: v[2] for k, v in FIT_VARIANTS.items()})
+    if "options" in df.columns:  # the fit protocol of each task (stored resolved in its options)
+        df["protocol"] = [_options_protocol(o) for o in df["options"]]
     for m in METRICS:
         if m not in df.columns:
             df[m] = np.nan
     return df.reset_index(drop=True)
+
+
+def _options_protocol(options: object) -> str:
+    import json
+
+    try:
+        value = json.loads(options) if isinstance(options, str) else dict(options)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return "gaitmodels"
+    return str(value.get("protocol") or "gaitmodels")
 
 
 def roll_factor_regressions(df: pd.DataFrame) -> pd.DataFrame:

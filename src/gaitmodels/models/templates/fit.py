@@ -554,9 +554,11 @@ def _rest_length_guess(target: FitTarget, model: str, options: FitOptions, phi: 
     return float(np.clip(ell0, target.leg_length_m - window + 1e-3, target.leg_length_m + window - 1e-3))
 
 
-def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, k_scale: float = 1.0) -> np.ndarray:
-    """The data-based guess (gaitmodels protocol, module docstring) or the authors' (kelly2024: ℓ0 = leg length,
-    θ_TD = 20°, k = 20 kN/m, trunk 10°); CoM position and velocity from the Fourier fits in both."""
+def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, k_scale: float = 1.0,
+                   style: str | None = None) -> np.ndarray:
+    """The data-based guess (``style="data"``, the gaitmodels protocol's first, module docstring) or the authors'
+    (``"authors"``, the kelly2024 protocol's: ℓ0 = leg length, θ_TD = 20°, k = 20 kN/m, trunk 10°); CoM position
+    and velocity from the Fourier fits in both; ``k_scale`` scales the stiffness guess."""
     cfg = nlp.config
     model = cfg.model
     names = STATE_NAMES[model]
@@ -564,7 +566,7 @@ def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, 
     d = target.phase_durations_s
     k_lo, k_hi = options.k_min_kn_per_m, options.k_max_kn_per_m
     theta_lo, theta_hi = np.deg2rad(options.theta_min_deg), np.deg2rad(options.theta_max_deg)
-    authors = options.protocol == "kelly2024"
+    authors = (style or ("authors" if options.protocol == "kelly2024" else "data")) == "authors"
     if authors:
         phi = np.deg2rad(AUTHORS_GUESS["trunk_deg"])
         ell0 = target.leg_length_m
@@ -742,7 +744,7 @@ def fit_template(
     lbg, ubg = _constraint_bounds(nlp, target, opts)
     w0 = _seed(nlp, target, opts, initial)
     attempts: list[tuple] = []
-    k_scales = (1.0, 1.5, 0.67, 2.0, 0.5)
+    reseeds = (("authors", 1.0), ("data", 1.5), ("data", 0.67), ("data", 2.0))  # other basins, in this order
     for attempt in range(1 + opts.max_retries):
         result = _solve_once(nlp, w0, p, lb, ub, lbg, ubg)
         attempts.append(result)
@@ -756,7 +758,8 @@ def fit_template(
         if opts.retry_seed == "previous" or status not in CONVERGED:
             w0 = w
         else:
-            w0 = _initial_guess(nlp, target, opts, k_scales[(attempt + 1) % 5])
+            style, k_scale = reseeds[attempt % len(reseeds)]
+            w0 = _initial_guess(nlp, target, opts, k_scale, style)
     converged = [a for a in attempts if a[1] in CONVERGED]
     best = min(converged, key=lambda a: a[4]) if converged else attempts[-1]
     return _result(nlp, target, opts, best, attempts, nlp.build_time_s if fresh else 0.0, p,
@@ -985,8 +988,12 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
     if not checks["durations"]:
         reasons.append("phase durations violate the timing constraints")
     if not checks["resimulation"]:
+        early = np.flatnonzero(np.abs(resim_durations - durations) > 1e-3)
+        why = (f"; its {PHASES[early[0]]} lasts {resim_durations[early[0]]:.3f} s against the fit's "
+               f"{durations[early[0]]:.3f} s (an event the collocation does not forbid, e.g. the swing leg reaching "
+               "its touchdown height early, ends the phase)") if len(early) else ""
         reasons.append(f"forward re-simulation {resim_status!r} deviates {1000 * deviation:.2f} mm from the "
-                       f"collocation solution (tolerance {1000 * opts.resim_tolerance_m:.1f} mm)")
+                       f"collocation solution (tolerance {1000 * opts.resim_tolerance_m:.1f} mm){why}")
     active = bound_diagnostics(nlp, w, g, bounds)
     if not checks["converged"]:
         status = "failed"
