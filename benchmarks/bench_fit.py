@@ -8,7 +8,10 @@ IPOPT's default monotone barrier update, capped at ``naive_iter`` iterations. Ot
 the load average is printed before and after; run it several times and compare medians. Targets (issue 3): median
 solve ≤ 0.3 s, build ≤ 2 s per variant.
 
-Run: ``/work/venv/bin/python benchmarks/bench_fit.py [repeats] [naive_iter] [cycle]``. ``cycle`` is
+Both protocols (``gaitmodels`` with the naive comparison, ``kelly2024`` with the authors' GRF smoothing before
+the events and their retry rule: up to 5 solves while the objective exceeds 1e-4).
+
+Run: ``python benchmarks/bench_fit.py [repeats] [naive_iter] [cycle]``. ``cycle`` is
 ``opensim`` (default: the ``opensim_gait2354`` cycle from ../shared/data, 72.6 kg, leg length 1.067 m = ASIS height
 of the static trial, pelvis-marker CoM) or ``camargo`` (``camargo_treadmill``, 74.8 kg, leg length 0.95 m, CoM from
 GRF integration); a synthetic periodic B-SLIP gait when the data are absent. On camargo the constant-stiffness optima
@@ -30,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gaitmodels.models.templates.fit import FitOptions, FitTarget, fit_template
+from gaitmodels.models.templates.fit import PROTOCOL_EVENT_SMOOTHING_S, FitOptions, FitTarget, fit_template
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 CYCLES = {  # name -> (recording, mass kg, leg length m, label)
@@ -42,15 +45,18 @@ CYCLES = {  # name -> (recording, mass kg, leg length m, label)
 VARIANTS = (("bslip", "constant"), ("bslip", "varying"), ("vpp", "constant"), ("vpp", "varying"))
 
 
-def _target(cycle: str = "opensim") -> tuple[FitTarget, str]:
+def _target(cycle: str = "opensim", protocol: str = "gaitmodels") -> tuple[FitTarget, str]:
     path, mass, leg, label = CYCLES[cycle]
     if path.exists():
         from gaitmodels.gait.averaging import average_cycle
+        from gaitmodels.gait.cycles import CycleOptions
+        from gaitmodels.gait.events import EventOptions
         from gaitmodels.io import read_trial
 
         trial = read_trial(path)
         trial = trial.with_subject(replace(trial.subject, mass_kg=mass, leg_length_m=leg))
-        return FitTarget.from_average_cycle(average_cycle(trial)), label
+        events = EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol])
+        return FitTarget.from_average_cycle(average_cycle(trial, options=CycleOptions(events=events))), label
     from gaitmodels.models.templates import TemplateParams, find_periodic_gait, synthesize_recording
 
     gait = find_periodic_gait(TemplateParams(mass_kg=80.0, rest_length_m=1.0), 20.0, np.deg2rad(21.0),
@@ -59,32 +65,36 @@ def _target(cycle: str = "opensim") -> tuple[FitTarget, str]:
 
 
 def main(repeats: int = 5, naive_iter: int = 300, cycle: str = "opensim") -> None:
-    target, label = _target(cycle)
-    print(f"cycle: {label}, T = {target.cycle_time_s:.3f} s; {repeats} fits per variant after the build; "
-          f"load average {os.getloadavg()[0]:.2f}")
-    rows = []
-    naive = FitOptions(symbolic="MX", hessian="limited-memory", mu_strategy="monotone", max_iter=naive_iter,
-                       max_retries=0)
-    for model, stiffness in VARIANTS:
-        first = fit_template(target, model, stiffness)
-        solves, walls = [], []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            fit = fit_template(target, model, stiffness)
-            walls.append(time.perf_counter() - t0)
-            solves.append(fit.solve_time_s)
-        slow = fit_template(target, model, stiffness, naive)
-        rows.append((model, stiffness, first.build_time_s, statistics.median(solves), statistics.median(walls),
-                     fit.iterations, fit.success, fit.eps_com, slow.build_time_s, slow.solve_time_s, slow.iterations,
-                     slow.status, slow.eps_com))
-    head = (f"{'variant':16s} {'build s':>8s} {'solve s':>8s} {'wall s':>7s} {'iter':>5s} {'ok':>3s} {'eps_C':>8s} | "
-            f"{'naive build':>11s} {'naive solve':>11s} {'iter':>5s} {'eps_C':>8s} {'status':22s} {'ratio':>6s}")
-    print(head)
-    print("-" * len(head))
-    for m, s, b, sv, w, it, ok, ec, nb, ns, nit, nst, nec in rows:
-        print(f"{m + ' ' + s:16s} {b:8.2f} {sv:8.3f} {w:7.3f} {it:5d} {'y' if ok else 'n':>3s} {ec:8.5f} | "
-              f"{nb:11.2f} {ns:11.2f} {nit:5d} {nec:8.5f} {nst[:22]:22s} {ns / sv:6.1f}")
-    print("targets: median solve ≤ 0.3 s, build ≤ 2 s per variant; ratio = naive solve / median solve; "
+    print(f"{repeats} fits per variant after the build; load average {os.getloadavg()[0]:.2f}")
+    head = (f"{'protocol':10s} {'variant':16s} {'build s':>8s} {'solve s':>8s} {'wall s':>7s} {'iter':>5s} "
+            f"{'att':>3s} {'ok':>3s} {'eps_C':>8s} {'at bounds':>9s} | {'naive solve':>11s} {'iter':>5s} "
+            f"{'naive status':22s} {'ratio':>6s}")
+    for protocol in ("gaitmodels", "kelly2024"):
+        target, label = _target(cycle, protocol)
+        options = FitOptions(protocol=protocol)
+        print(f"cycle: {label}, protocol {protocol}, T = {target.cycle_time_s:.3f} s")
+        print(head)
+        print("-" * len(head))
+        for model, stiffness in VARIANTS:
+            first = fit_template(target, model, stiffness, options)
+            solves, walls = [], []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                fit = fit_template(target, model, stiffness, options)
+                walls.append(time.perf_counter() - t0)
+                solves.append(fit.solve_time_s)
+            solve = statistics.median(solves)
+            line = (f"{protocol:10s} {model + ' ' + stiffness:16s} {first.build_time_s:8.2f} {solve:8.3f} "
+                    f"{statistics.median(walls):7.3f} {fit.iterations:5d} {fit.attempts:3d} "
+                    f"{'y' if fit.success else 'n':>3s} {fit.eps_com:8.5f} {'yes' if fit.at_bounds else 'no':>9s} | ")
+            if protocol == "gaitmodels":  # the same NLP, naively configured, in the same run
+                naive = replace(options, symbolic="MX", hessian="limited-memory", mu_strategy="monotone",
+                                max_iter=naive_iter, max_retries=0)
+                slow = fit_template(target, model, stiffness, naive)
+                line += (f"{slow.solve_time_s:11.2f} {slow.iterations:5d} {slow.solver_status[:22]:22s} "
+                         f"{slow.solve_time_s / (solve / fit.attempts):6.1f}")
+            print(line)
+    print("targets: median solve ≤ 0.3 s, build ≤ 2 s per variant; ratio = naive solve / median solve per attempt; "
           f"load average {os.getloadavg()[0]:.2f}")
 
 

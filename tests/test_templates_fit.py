@@ -387,3 +387,45 @@ def test_kelly2024_retries_resolve_from_the_previous_solution(real_fits):
     # the authors' rule: while the objective > 1e-4, re-solve from the previous solution, at most 5 runs
     for fit in real_fits["camargo", "kelly2024"][1].values():
         assert fit.attempts == (1 if fit.objective <= 1e-4 else 5)
+
+
+def test_grf_metrics_over_the_measured_part_and_the_authors_forms():
+    t_h = np.linspace(0.0, 1.0, 101)
+    f_h = np.column_stack([100 * t_h, 50 * np.ones_like(t_h)])
+    f_h[60:, 1] = np.nan  # the second foot's stance left the plates
+    t_m = np.array([0.25, 0.5, 0.75])
+    f_m = np.array([[25.0 + 9.81, 50.0], [50.0, 50.0 + 2 * 9.81], [75.0, 0.0]])
+    value, coverage = grf_error(t_m, f_m, t_h, f_h, 1.0, period_s=1.0, return_coverage=True)
+    assert coverage == pytest.approx(2 / 3)  # the point at 0.75 s has no measured force for foot B
+    assert value == pytest.approx(np.sqrt((9.81**2 + (2 * 9.81) ** 2) / 4) / 9.81)
+    assert np.isnan(grf_error(t_m[2:], f_m[2:], t_h, f_h, 1.0))  # nothing measured: NaN, never 0
+    # the authors': per-leg RMSEs averaged, human force at the normalised model time, clipped at 0
+    from gaitmodels.metrics import authors_reference_times, com_error_authors, grf_error_authors
+
+    f_full = np.column_stack([100 * t_h - 10, 50 * np.ones_like(t_h)])
+    t_long = np.array([0.5, 1.0, 2.0])  # model cycle of 2 s: compared at t/2 of the human cycle
+    f_mod = np.array([[15.0, 50.0], [40.0, 50.0], [90.0, 50.0 + 9.81 * 3]])
+    per_leg = [np.sqrt(np.mean(np.array([15 - 15, 40 - 40, 90 - 90]) ** 2)), np.sqrt(9.81**2 * 9 / 3)]
+    assert grf_error_authors(t_long, f_mod, t_h, f_full, 1.0) == pytest.approx(np.mean(per_leg) / 9.81)
+    assert grf_error_authors(np.array([0.0, 1.0]), np.array([[0.0, 50], [90, 50]]), t_h, f_full,
+                             1.0) == pytest.approx(0.0)  # −10 N at t = 0 is clipped to 0
+    # ε_C of the authors: L1 per point; reference grid one element late except the first phase
+    assert com_error_authors(np.zeros((2, 2)), np.array([[0.003, 0.004], [0.003, 0.004]]), 0.5) == pytest.approx(
+        0.007 / 0.5)
+    ref = authors_reference_times([0.1, 0.4, 0.1, 0.4], 4)
+    assert ref[:4] == pytest.approx(np.linspace(0, 0.1, 4)) and ref[4:8] == pytest.approx(0.1 + 0.1 * np.arange(1, 5))
+
+
+def test_eps_grf_where_a_stance_was_off_the_plates():
+    # addbio walking4: one stance of the averaged cycle no plate saw; ε_G over the rest, with its coverage noted
+    target = _real_target(shared_data("addbio_subject4", "walking4.trc"), 62.6, leg=0.9)
+    fit = fit_template(target, "bslip", "constant")
+    assert 0.5 < fit.eps_grf_coverage < 1.0 and np.isfinite(fit.eps_grf) and 0 < fit.eps_grf < 0.5
+    assert any(f"ε_G over the {100 * fit.eps_grf_coverage:.0f}% of the cycle" in n for n in fit.notes)
+    t = np.mod(fit.time_s[1:], target.cycle_time_s)
+    human = np.column_stack([np.interp(t, target.force_time_s, target.force_z_n[:, k]) for k in (0, 1)])
+    keep = np.isfinite(human).all(axis=1)
+    assert keep.mean() == pytest.approx(fit.eps_grf_coverage, abs=0.01)
+    manual = np.sqrt(np.mean((fit.grf_z[1:][keep] - human[keep]) ** 2)) / target.weight_n
+    assert fit.eps_grf == pytest.approx(manual, rel=0.02)
+    assert fit.to_dict()["eps_grf"] == fit.eps_grf

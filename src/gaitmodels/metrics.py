@@ -21,8 +21,7 @@ from gaitmodels.constants import G
 from gaitmodels.errors import InvalidParameterError
 
 
-def com_error(model_xz: npt.ArrayLike, human_xz: npt.ArrayLike, leg_length_m: float) -> float:
-    """ε_C: CoM RMSE (Euclidean per point) divided by the leg length; inputs (n, 2) arrays of (x, z) [m]."""
+def _com_difference(model_xz: npt.ArrayLike, human_xz: npt.ArrayLike, leg_length_m: float) -> np.ndarray:
     model, human = np.asarray(model_xz, float), np.asarray(human_xz, float)
     if model.shape != human.shape or model.ndim != 2 or model.shape[1] != 2 or len(model) == 0:
         raise InvalidParameterError(
@@ -30,7 +29,13 @@ def com_error(model_xz: npt.ArrayLike, human_xz: npt.ArrayLike, leg_length_m: fl
         )
     if not leg_length_m > 0:
         raise InvalidParameterError(f"ε_C needs a positive leg length, got {leg_length_m!r}")
-    return float(np.sqrt(np.mean(np.sum((model - human) ** 2, axis=1))) / leg_length_m)
+    return model - human
+
+
+def com_error(model_xz: npt.ArrayLike, human_xz: npt.ArrayLike, leg_length_m: float) -> float:
+    """ε_C: CoM RMSE (Euclidean per point) divided by the leg length; inputs (n, 2) arrays of (x, z) [m]."""
+    diff = _com_difference(model_xz, human_xz, leg_length_m)
+    return float(np.sqrt(np.mean(np.sum(diff**2, axis=1))) / leg_length_m)
 
 
 def com_error_authors(model_xz: npt.ArrayLike, human_xz: npt.ArrayLike, leg_length_m: float) -> float:
@@ -40,12 +45,8 @@ def com_error_authors(model_xz: npt.ArrayLike, human_xz: npt.ArrayLike, leg_leng
     produced the paper's Table 3) over the element-start states; the caller pairs them with the human samples
     (:func:`authors_reference_times`). Up to √2 larger than the Euclidean form of :func:`com_error`.
     """
-    model, human = np.asarray(model_xz, float), np.asarray(human_xz, float)
-    if model.shape != human.shape or model.ndim != 2 or model.shape[1] != 2 or len(model) == 0:
-        raise InvalidParameterError(f"ε_C needs two (n, 2) CoM arrays of equal shape, got {model.shape}, {human.shape}")
-    if not leg_length_m > 0:
-        raise InvalidParameterError(f"ε_C needs a positive leg length, got {leg_length_m!r}")
-    return float(np.sqrt(np.mean(np.sum(np.abs(model - human), axis=1) ** 2)) / leg_length_m)
+    diff = _com_difference(model_xz, human_xz, leg_length_m)
+    return float(np.sqrt(np.mean(np.sum(np.abs(diff), axis=1) ** 2)) / leg_length_m)
 
 
 def authors_reference_times(durations_s: npt.ArrayLike, n_elements: int) -> np.ndarray:

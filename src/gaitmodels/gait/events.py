@@ -43,7 +43,7 @@ class EventOptions:
         Moving-mean window applied to the vertical force before detection [s], rounded to whole samples (0 = none,
         the default: hysteresis and debounce handle the noise). The authors of Kelly & Wensing 2024 smooth with
         MATLAB ``movmean(F, 20)`` on the 300 Hz WBDS force, i.e. 20/300 s = 66.7 ms; that lengthens double support
-        by ~70 ms per cycle on camargo_treadmill.
+        by 43–45 ms on camargo_treadmill.
     """
 
     threshold_fraction: float = 0.01

@@ -8,33 +8,31 @@ leg length, per-foot vertical GRF for scoring); :func:`fit_template` solves the 
 :func:`~.simulate.simulate` (scipy ``solve_ivp``) and physical checks. :func:`fit_variants` runs the four
 variants, seeding each varying fit from its constant twin.
 
-Decisions where the paper is silent (documented, SPEC_NOTES §3.3/§5):
+The formulation follows :class:`FitOptions`: its ``protocol`` ("gaitmodels", default, or "kelly2024", the authors'
+published code) fixes the choices that differ (:data:`PROTOCOLS`: weighting, reference times, retries, the total
+duration, the k̇-change regulariser, and before the fit the GRF smoothing of the events,
+:data:`PROTOCOL_EVENT_SMOOTHING_S`); every bound is a field. docs/methods.md ("Fit protocols") compares paper,
+authors' code and both protocols point by point. Details of this module:
 
-- durations within ±``duration_tolerance_s`` (0.02 s, the authors' code) of the human ones, summing exactly to
-  the measured cycle time;
-- bounds from the authors' code: θ_TD ∈ [5°, 45°], ℓ0 = leg length ± 0.4 m, ẋ = mean speed ± 0.5 m/s, trunk
-  angle −5°…10° and rate ±100°/s (VPP); ż is bounded ±1 m/s (authors ±0.5) and ≤ −1 mm/s at the start of DS;
-- k̇ ∈ ±100 kN/m/s in every phase (the paper; the authors' code used ±500 in DS);
 - retries: while the objective exceeds ``retry_threshold`` (1e-4, paper) up to ``max_retries`` (4) further
-  attempts; an attempt that did not converge is re-seeded from its own result (the paper), one that converged
-  above the threshold from the data guess with another stiffness guess (re-solving from a converged point would
-  return the same point); the best converged attempt is kept; with ``stop_on_repeated_optimum`` (default, not in
-  the paper) the retries end once a re-seeded attempt converges to the best objective so far (relative 1e-6):
-  the threshold is then out of reach of re-seeding (on the camargo cycle every retry returned the same optimum,
-  the per-phase ±0.02 s timing bound being the binding constraint);
-- initial guess from the data: CoM position and velocity from the Fourier fits; ℓ0 from the no-slip stance
-  geometry ``x(t_LO) − x(t_TD) = √(ℓ0² − z_h,TD²) + √(ℓ0² − z_h,LO²)`` of both legs (the pelvis CoM can sit
+  attempts; kelly2024 re-solves from the previous solution (the authors); gaitmodels re-seeds an attempt that
+  converged above the threshold from the authors' guess, then from the data guess with other stiffness guesses
+  (re-solving from a converged point returns it), one that did not converge from its own result, and stops once an
+  attempt converges to the best objective so far (relative 1e-6); the best converged attempt is kept;
+- the gaitmodels initial guess from the data: CoM position and velocity from the Fourier fits; ℓ0 from the no-slip
+  stance geometry ``x(t_LO) − x(t_TD) = √(ℓ0² − z_h,TD²) + √(ℓ0² − z_h,LO²)`` of both legs (the pelvis CoM can sit
   above the measured leg length); θ_TD and the feet from the same geometry; k = m g / (vertical CoM range + 1 cm)
-  (≈ 15 kN/m on the real cycles; with + 3 cm, ≈ 10.5 kN/m, the camargo constant B-SLIP sat on the edge of a slow
-  basin: 90–190 instead of 14–17 iterations for any guess below ~11 kN/m); k̇ = 0; VPP trunk 0.05 rad;
+  (≈ 15 kN/m on the real cycles); k̇ = 0; VPP trunk 0.05 rad;
+- bound diagnostics (:func:`bound_diagnostics`): which bounds the optimum sits on; a converged fit with any is
+  ``status="converged_at_bounds"``, said first in its notes;
 - the objective is scaled internally by ``1e4/(T L²)`` (order one); the reported objective is unscaled.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
 from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -332,7 +330,8 @@ class FitOptions:
                    "retry_seed": ("reseed", "previous"), "timing_window": ("phase_type", "phase")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
-                raise InvalidParameterError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+                raise InvalidParameterError(
+                    f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         if not 0 < self.duration_tolerance_s < 0.5 or not 0 <= self.total_duration_tolerance_s < 0.5:
             raise InvalidParameterError("need 0 < duration_tolerance_s < 0.5 s and 0 ≤ total_duration_tolerance_s "
                                         "< 0.5 s")
@@ -350,7 +349,8 @@ class FitOptions:
         if not 0 <= self.zdot_start_min_m_s < self.zdot_max_m_s:
             raise InvalidParameterError("need 0 ≤ zdot_start_min_m_s < zdot_max_m_s")
         if not 0 < self.theta_min_deg < self.theta_max_deg < 90 or not self.trunk_min_deg < self.trunk_max_deg:
-            raise InvalidParameterError("need 0 < theta_min_deg < theta_max_deg < 90 and trunk_min_deg < trunk_max_deg")
+            raise InvalidParameterError(
+                "need 0 < theta_min_deg < theta_max_deg < 90 and trunk_min_deg < trunk_max_deg")
 
     def nlp_config(self, model: str, stiffness: str) -> NlpConfig:
         return NlpConfig(model=model, stiffness=stiffness, n_elements=self.n_elements, degree=self.degree,
@@ -871,10 +871,10 @@ def bound_diagnostics(nlp: CollocationNlp, w: np.ndarray, g: np.ndarray,
         s[names.index("phi")].any() or s[names.index("phidot")].any() for s in states))
     out["rest_length_at_bound"] = bool(block("rest_length").any())
     out["touchdown_angle_at_bound"] = bool(block("theta_td").any())
+    flags = ("trailing_k_at_floor", "zdot_at_bound", "xdot_at_bound", "trunk_at_bound", "rest_length_at_bound",
+             "touchdown_angle_at_bound")
     out["any"] = bool(out["k_floor_fraction"] or out["k_ceiling_fraction"] or out["kdot_bound_fraction"]
-                      or out["kdot_step_limit_fraction"] or timing
-                      or any(out[k] for k in ("trailing_k_at_floor", "zdot_at_bound", "xdot_at_bound", "trunk_at_bound",
-                                              "rest_length_at_bound", "touchdown_angle_at_bound")))
+                      or out["kdot_step_limit_fraction"] or timing or any(out[k] for k in flags))
     return out
 
 

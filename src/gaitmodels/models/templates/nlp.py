@@ -167,8 +167,8 @@ class CollocationNlp:
     (all but k_A, k_B) per phase (column 0 = phase start, then the collocation points); ``K0..K3`` (n_stance, N + 1)
     the stance legs' stiffness at the element boundaries and, for the varying variant, ``U0..U3`` (n_stance, N)
     stiffness rates per element. ``states`` maps ``w`` to the full (n_state, N·d + 1) state per phase (stiffness in
-    closed form, 0 for a swing leg). ``g`` blocks are documented in :func:`build_solver`; ``g_blocks`` names the rows whose bounds a solve sets
-    (``"duration_sum"``, ``"k_tie"``, ``"kdot_step"``).
+    closed form, 0 for a swing leg). ``g`` blocks are documented in :func:`build_solver`; ``g_blocks`` names the
+    rows whose bounds a solve sets (``"duration_sum"``, ``"k_tie"``, ``"kdot_step"``).
     """
 
     config: NlpConfig
