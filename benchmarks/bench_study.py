@@ -33,7 +33,7 @@ def main(n_subjects: int = 3, n_speeds: int = 3) -> None:
         for workers in (1, 2):
             for label, analyses in (("fits", tuple(FIT_VARIANTS)), ("fast", ("cycles", "stiffness", "rollfactor"))):
                 db = Path(tmp) / f"{label}{workers}.sqlite"
-                s = run_study(load_definition(data, analyses=analyses), db, workers=workers, progress=False)
+                s = run_study(load_definition(data, analyses=analyses), db, workers=workers)
                 with StudyStore(db) as store:
                     done = store.status_counts()["done"]
                 rates[(label, workers)] = s.ran / s.elapsed_s

@@ -163,7 +163,7 @@ def test_noisy_offset_baseline_single_foot_signal():
 def test_right_side_is_right_in_the_lab_frame(name):
     """walk1.trc reads mirrored (right-side markers on the left of a right-handed frame); walk2.trc does not.
     In the lab frame both have the right side at y < 0, and forces/COP follow the same transform."""
-    from gaitmodels.io.aliases import get_marker
+    from gaitmodels.markers import get_marker
 
     trial = read_trial(shared_data("bmc_walk", name))
     m = trial.markers

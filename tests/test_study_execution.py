@@ -131,7 +131,7 @@ def test_serial_run_values_and_unprocessable_trials(wbds, tmp_path):
         f"{wbds / 'WBDS01walkT05mkr.txt'},S1,65,0.9,0.22,T05,1.04355,treadmill\n"
         "missing_walk.trc,S9,70,0.9,0.22,T05,1.1,treadmill\n")
     db = tmp_path / "m.sqlite"
-    summary = run_study(load_definition(manifest, analyses=(*FAST, "fit-bslip-c")), db, workers=0, progress=False)
+    summary = run_study(load_definition(manifest, analyses=(*FAST, "fit-bslip-c")), db, workers=0)
     assert summary.counts["done"] == 4 and summary.counts["unprocessable"] == 4
     with StudyStore(db) as s:
         w = s.metrics_frame().set_index(["trial_id", "analysis"])
@@ -152,7 +152,7 @@ def test_serial_run_values_and_unprocessable_trials(wbds, tmp_path):
 
     # the corrupt force file of the WBDS folder → unprocessable with the reader's message; the others finish
     db2 = tmp_path / "w.sqlite"
-    s2 = run_study(load_definition(wbds, analyses=("cycles",)), db2, workers=0, progress=False)
+    s2 = run_study(load_definition(wbds, analyses=("cycles",)), db2, workers=0)
     assert s2.counts == {"pending": 0, "running": 0, "done": 3, "failed": 0, "unprocessable": 1}
     with StudyStore(db2) as s:
         bad = s.tasks_frame().set_index("trial_id").loc["WBDS02walkT03"]
@@ -162,8 +162,7 @@ def test_serial_run_values_and_unprocessable_trials(wbds, tmp_path):
 _RUNNER = """
 import sys
 from gaitmodels.study import load_definition, run_study
-run_study(load_definition(sys.argv[1], analyses=("cycles", "rollfactor", "stiffness")), sys.argv[2], workers=1,
-          progress=False)
+run_study(load_definition(sys.argv[1], analyses=("cycles", "rollfactor", "stiffness")), sys.argv[2], workers=1)
 """
 
 
@@ -202,7 +201,7 @@ def test_sigkill_mid_study_then_resume_runs_every_task_exactly_once(wbds, tmp_pa
     finished = before[before.status == "done"]
     assert 9 <= len(finished) < 48, "the study must be killed in the middle"
 
-    summary = run_study(load_definition(manifest, analyses=FAST), db, workers=0, progress=False)
+    summary = run_study(load_definition(manifest, analyses=FAST), db, workers=0)
     assert summary.skipped == len(finished) and summary.counts["done"] == 48
     with StudyStore(db) as s:
         after = s.tasks_frame().set_index("key")
@@ -224,11 +223,11 @@ def test_sigkill_mid_study_then_resume_runs_every_task_exactly_once(wbds, tmp_pa
 def test_dask_local_cluster_gives_the_process_pool_numbers(wbds, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     d = load_definition(wbds, analyses=FAST)
-    run_study(d, tmp_path / "pool.sqlite", workers=2, progress=False)
+    run_study(d, tmp_path / "pool.sqlite", workers=2)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
-        s = run_study(d, tmp_path / "dask.sqlite", scheduler=cluster.scheduler_address, progress=False)
+        s = run_study(d, tmp_path / "dask.sqlite", scheduler=cluster.scheduler_address)
     assert s.counts["done"] == 9 and s.counts["unprocessable"] == 3
     a, b = _metrics(tmp_path / "pool.sqlite"), _metrics(tmp_path / "dask.sqlite")
     assert len(a) > 50
@@ -291,7 +290,7 @@ def test_subject_stiffness_and_roll_factor_with_lengths_from_the_markers(wbds, t
                         f"{noknee / src.name},noknee,{grf},S1,65,,T05,1.04355\n")
     db = tmp_path / "s.sqlite"
     d = load_definition(manifest, analyses=("cycles", "stiffness-subject", "rollfactor"))
-    summary = run_study(d, db, workers=0, progress=False)
+    summary = run_study(d, db, workers=0)
     assert summary.counts["done"] == 5 and summary.counts["unprocessable"] == 1
     with StudyStore(db) as s:
         w = s.metrics_frame().set_index(["trial_id", "analysis"])
@@ -357,7 +356,7 @@ def test_labelled_walking_styles_are_scored_as_in_xiang_table1(tmp_path):
                         f"{data / 'addbio_subject4' / 'walking4.trc'},A,62.6,inverted_pendulum\n")
     db = tmp_path / "s.sqlite"
     assert run_study(load_definition(manifest, analyses=("rollfactor",)), db, workers=0,
-                     progress=False).counts["done"] == 3
+                     ).counts["done"] == 3
     build_study_report(db, tmp_path / "rep")
     rec = pd.read_csv(tmp_path / "rep" / "tables" / "style_recognition.csv").set_index("style")
     # walk1: 3 steps, walk2: 2, walking4: 1 — every one classified as inverted-pendulum walking
@@ -407,7 +406,7 @@ def test_manifest_aliases_rename_a_lab_s_markers_and_enter_the_key(tmp_path):
     key = {t.trial.trial_id: t.key for t in d.tasks()}["lab"]
     assert key != load_definition(plain, analyses=("stiffness-subject",)).tasks()[0].key  # aliases enter the key
     db = tmp_path / "s.sqlite"
-    assert run_study(d, db, workers=0, progress=False).counts == {
+    assert run_study(d, db, workers=0).counts == {
         "pending": 0, "running": 0, "done": 2, "failed": 0, "unprocessable": 1}
     with StudyStore(db) as s:
         w = s.metrics_frame().set_index("trial_id")
@@ -434,7 +433,7 @@ def test_foot_length_from_height_is_opt_in_and_second_to_the_markers(wbds, tmp_p
     for opt in (False, True):
         d = load_definition(manifest, analyses=("rollfactor",),
                             options={"rollfactor": {"foot_length_from_height": opt}})
-        run_study(d, tmp_path / f"{opt}.sqlite", workers=0, progress=False)
+        run_study(d, tmp_path / f"{opt}.sqlite", workers=0)
         with StudyStore(tmp_path / f"{opt}.sqlite") as s:
             runs[opt] = (s.metrics_frame().set_index("trial_id"), s.task_notes())
     off, on = runs[False][0], runs[True][0]

@@ -175,7 +175,7 @@ def test_c3d_metadata_with_markup_is_shown_escaped_in_the_trial_details(tmp_path
     (tmp_path / "m.csv").write_text("trial,subject,mass_kg,leg_m,speed_label\nevil.c3d,<b>S1</b>,70,0.9,T05\n")
     db = tmp_path / "s.sqlite"
     s = run_study(load_definition(tmp_path / "m.csv", analyses=("cycles", "stiffness-subject", "rollfactor")), db,
-                  workers=0, progress=False)
+                  workers=0)
     assert s.counts["unprocessable"] == 3  # 0.6 s of three markers: no gait to analyse
     with StudyStore(db) as store:
         info = store.trial_info()["evil"]

@@ -85,9 +85,12 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
     fit_rows = [{k: f.to_dict()[k] for k in SUMMARY_KEYS} | {"reasons": list(f.reasons)} for f in fits]
 
     # 5. a whole study over a small SYNTHETIC data set in the WBDS layout: store, statistics, HTML report
+    from gaitmodels.report.study_report import build_study_report
     from gaitmodels.study.synthetic_data import run_synthetic_study
 
-    study = run_synthetic_study(out / "study", workers=workers, progress=False)
+    study = run_synthetic_study(out / "study", workers=workers)
+    study["report"] = build_study_report(study["db"], out / "study" / "study-report",
+                                         title="gaitmodels demo study")["index"]
 
     summary = {
         "synthetic": True,

@@ -44,12 +44,9 @@ SUMMARY_KEYS = ("model", "stiffness", "protocol", "status", "solver_status", "su
 def plot_fit(fits: list, target, path: Path, *, synthetic: bool = False) -> Path:
     """CoM (human mean ± SD, model, gait events), k(t) per leg, vertical GRF (model vs measured ± SD); PNG.
     ``synthetic=True`` labels the figure as SYNTHETIC data (the demo)."""
-    import matplotlib
+    from gaitmodels.report.figures import subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(4, 1, figsize=(7, 10), sharex=True, constrained_layout=True)
+    fig, axes = subplots(4, 1, figsize=(7, 10), sharex=True)
     if target.com_time_s is not None:
         t = target.com_time_s
         trend = target.com_fourier_x.a0 + target.com_fourier_x.slope * t
@@ -81,7 +78,6 @@ def plot_fit(fits: list, target, path: Path, *, synthetic: bool = False) -> Path
     axes[0].legend(fontsize=7, loc="best")
     fig.suptitle(("SYNTHETIC DATA — " if synthetic else "") + target.label, fontsize=9)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
 
 

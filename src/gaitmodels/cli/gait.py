@@ -67,7 +67,7 @@ def load_trial(
     """Read a recording, rename the markers given by ``--alias`` to their canonical names and apply subject values
     given on the command line (each recorded as its source)."""
     from gaitmodels.io import read_trial
-    from gaitmodels.io.aliases import parse_alias, with_canonical_names
+    from gaitmodels.markers import parse_alias, with_canonical_names
 
     mapping = dict(parse_alias(a) for a in alias or ())
     trial = read_trial(path, forces=forces, subjects_table=subjects, vertical_axis=vertical_axis, units=units,

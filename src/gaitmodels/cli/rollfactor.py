@@ -157,10 +157,7 @@ def _print_recording(a: RecordingAnalysis, outputs: list[Path]) -> None:
 
 def write_recording_outputs(a: RecordingAnalysis, out: Path, stem: str) -> list[Path]:
     """Write ``<stem>_rollfactor_steps.csv`` and the two figures (PNG, matplotlib Agg) into ``out``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from gaitmodels.report.figures import subplots
 
     out.mkdir(parents=True, exist_ok=True)
     csv, fig1, fig2 = (out / f"{stem}_rollfactor_{n}" for n in ("steps.csv", "steps.png", "parameters.png"))
@@ -170,7 +167,7 @@ def write_recording_outputs(a: RecordingAnalysis, out: Path, stem: str) -> list[
     rho = s.roll_factor
     k = np.arange(1, s.n_steps + 1)
     top = max(2.6, float(np.nanmax(rho)) + 0.2) if np.isfinite(rho).any() else 2.6
-    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    fig, ax = subplots(figsize=(7, 4))
     ax.axhspan(1.0, 2.0, color="C2", alpha=0.15, label="inverted-pendulum walking (1 < ρ ≤ 2, S_l ≥ 2f)")
     ax.axhspan(2.0, top, color="C1", alpha=0.15, label="inefficient walking (ρ > 2, f < S_l < 2f)")
     ax.plot(k, rho, "o-", color="C0", label="ρ per step")
@@ -188,10 +185,9 @@ def write_recording_outputs(a: RecordingAnalysis, out: Path, stem: str) -> list[
     ax.set_title(f"{stem}: roll factor per step (f = {a.foot.value_m:.3f} m)")
     ax.legend(loc="upper right", fontsize=7)
     fig.savefig(fig1, dpi=120)
-    plt.close(fig)
 
     meas = a.measured
-    fig, axes = plt.subplots(1, 4, figsize=(11, 3.6), constrained_layout=True)
+    fig, axes = subplots(1, 4, figsize=(11, 3.6))
     labels = ("measured", "model 2 − ρ", "model 1/ρ")
     for ax, (key, title, scale) in zip(axes, (("step_length_m", "step length [m]", 1),
                                               ("cadence_steps_per_min", "cadence [steps/min]", 1),
@@ -204,7 +200,6 @@ def write_recording_outputs(a: RecordingAnalysis, out: Path, stem: str) -> list[
         ax.tick_params(axis="x", labelrotation=30, labelsize=8)
     fig.suptitle(f"{stem}: measured vs predicted at the median ρ = {_fmt(a.median_roll_factor, '.3f')}")
     fig.savefig(fig2, dpi=120)
-    plt.close(fig)
     return [csv, fig1, fig2]
 
 

@@ -128,14 +128,11 @@ def harmonics_dataframe(res: RecordingStiffness) -> pd.DataFrame:
 
 def write_recording_figures(res: RecordingStiffness, out_dir: Path) -> list[Path]:
     """Measured averaged signals vs their harmonic fits, and the pelvis over the strides (measured vs models)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from gaitmodels.report.figures import subplots
 
     s = res.signals.cycle_fraction
     t = s * res.signals.duration_s
-    fig, axes = plt.subplots(3, 2, figsize=(10, 9), sharex=True)
+    fig, axes = subplots(3, 2, figsize=(10, 9), sharex=True)
     panels = [["pelvis"], ["vgrf_left", "vgrf_right"], ["thigh_left", "thigh_right"], ["knee_left", "knee_right"],
               ["shank_left", "shank_right"], ["ankle_left", "ankle_right"]]  # fmt: skip
     for ax, keys in zip(axes.ravel(), panels):
@@ -149,13 +146,11 @@ def write_recording_figures(res: RecordingStiffness, out_dir: Path) -> list[Path
     for ax in axes[-1]:
         ax.set_xlabel("cycle fraction t/T (left heel strike at 0)")
     fig.suptitle(f"Averaged signals vs {res.fits['pelvis'].n_harmonics}-harmonic fits (eqs. 6–7)")
-    fig.tight_layout()
     paths = [out_dir / "harmonic_fits.png"]
     fig.savefig(paths[0], dpi=120)
-    plt.close(fig)
     if res.strides is not None:
         st = res.strides
-        fig, ax = plt.subplots(figsize=(9, 3.8))
+        fig, ax = subplots(figsize=(9, 3.8))
         ax.plot(st.time_s, st.measured_z_m, "k.", ms=3, label="measured (pelvis markers)")
         for name in ("universal", "subject"):
             label = f"model, {name} (E_pp {res.validation[name].e_pp:.3f})"
@@ -163,10 +158,8 @@ def write_recording_figures(res: RecordingStiffness, out_dir: Path) -> list[Path
         ax.set_xlabel("time [s]")
         ax.set_ylabel("pelvis vertical displacement [m]")
         ax.legend(fontsize=8)
-        fig.tight_layout()
         paths.append(out_dir / "pelvis_strides.png")
         fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
     return paths
 
 
@@ -177,15 +170,12 @@ def write_figures(
 
     ``initial_contact`` = (left, right) heel-strike cycle fractions for the phase shading.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from gaitmodels.report.figures import subplots
 
     s = profile.cycle_fraction
     written = []
     for joint in ("knee", "hip"):
-        fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+        fig, axes = subplots(3, 1, figsize=(8, 8), sharex=True)
         for ax, side, ic in zip(axes[:2], ("left", "right"), initial_contact):
             _shade_phases(ax, ic)
             k = profile.stiffness(joint, side)
@@ -201,23 +191,19 @@ def write_figures(
         axes[2].set_xlabel("cycle fraction t/T (left heel strike at 0)")
         axes[2].legend(loc="upper left")
         axes[0].set_title(f"Vertical {joint} stiffness (red dashed: poles; shaded: double support, swing)")
-        fig.tight_layout()
         path = out_dir / f"{joint}_stiffness.png"
         fig.savefig(path, dpi=120)
-        plt.close(fig)
         written.append(path)
     t = np.arange(1, 351) / 100.0
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    fig, ax = subplots(figsize=(8, 3.5))
     ax.plot(t, profile.pelvis_at(t), label=f"model ({profile.options.pelvis_method})")
     if profile.reference_pelvis_z_m is not None:
         ax.plot(t, profile.pelvis_at(t, reference=True), label="reference (Table 1 / measured)")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("pelvis vertical displacement [m]")
     ax.legend()
-    fig.tight_layout()
     path = out_dir / "pelvis.png"
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     written.append(path)
     return written
 

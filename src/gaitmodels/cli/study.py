@@ -9,6 +9,7 @@ and rerun at any time; ``study status`` prints the counts, ``study report`` writ
 from __future__ import annotations
 
 import json as _json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
@@ -16,7 +17,7 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
-from gaitmodels.cli._common import console, print_json
+from gaitmodels.cli._common import console, err_console, print_json
 from gaitmodels.errors import InvalidParameterError
 
 DbOpt = Annotated[Path, typer.Option("--db", help="Study database (SQLite file; created by `study run`).")]
@@ -75,6 +76,37 @@ def _print_status(rep: dict[str, Any]) -> None:
         console.print(f"... and {len(rep['problems']) - 20} more (see --json)")
 
 
+class StudyProgress:
+    """A rich progress bar on stderr for :func:`~gaitmodels.study.run_study`'s ``progress`` callback: done / failed /
+    unprocessable / remaining counts and an ETA."""
+
+    def __init__(self, *, enabled: bool) -> None:
+        self.enabled, self.bar, self.task = enabled, None, None
+
+    def __enter__(self) -> StudyProgress:
+        return self
+
+    def __call__(self, counts: Mapping[str, int], total: int) -> None:
+        if not self.enabled or total == 0:
+            return
+        left = total - sum(counts.values())
+        text = (f"done {counts.get('done', 0)} · failed {counts.get('failed', 0)} · unprocessable "
+                f"{counts.get('unprocessable', 0)} · remaining {left}")
+        if self.bar is None:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+            self.bar = Progress(TextColumn("study"), BarColumn(), MofNCompleteColumn(),
+                                TextColumn("{task.fields[counts]}"), TextColumn("ETA"), TimeRemainingColumn(),
+                                console=err_console, transient=False)
+            self.bar.start()
+            self.task = self.bar.add_task("study", total=total, counts=text)
+        self.bar.update(self.task, completed=total - left, counts=text)
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
 def register(app: typer.Typer) -> None:
     study_app = typer.Typer(help="Resumable studies over a data set: run, status, report, export.",
                             no_args_is_help=True)
@@ -105,8 +137,9 @@ def register(app: typer.Typer) -> None:
 
         names = [a.strip() for a in analyses.split(",") if a.strip()] if analyses else None
         defn = load_definition(data, analyses=names, options=parse_options(option or []), subjects_table=subjects)
-        summary = run_study(defn, db, workers=workers, scheduler=scheduler, retry_failed=retry_failed,
-                            progress=progress and not json)
+        with StudyProgress(enabled=progress and not json) as bar:
+            summary = run_study(defn, db, workers=workers, scheduler=scheduler, retry_failed=retry_failed,
+                                progress=bar)
         if json:
             print_json(summary.to_dict() | {"db": str(db)})
             return

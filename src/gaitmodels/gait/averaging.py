@@ -177,7 +177,7 @@ def _single_supports(cycles: list[GaitCycle], lead: str) -> dict[str, list[tuple
 
 def estimate_belt_speed(trial: Trial, events: GaitEvents, cycles: list[GaitCycle]) -> BeltSpeed:
     """Belt speed from the stance foot's heel marker in mid single support, else from the centre of pressure."""
-    from gaitmodels.io.aliases import find_marker
+    from gaitmodels.markers import find_marker
 
     ss = _single_supports(cycles, events.lead_foot)
     m = trial.markers

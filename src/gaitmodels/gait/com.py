@@ -109,7 +109,7 @@ def pelvis_centroid(markers: Markers, *, max_gap_s: float = 0.1, aliases=None, l
     MissingDataError
         Neither both ASIS with both PSIS nor both ASIS with a sacral marker are present.
     """
-    from gaitmodels.io.aliases import find_marker
+    from gaitmodels.markers import find_marker
 
     names = {c: find_marker(markers, c, aliases) for c in (*PELVIS_MARKERS, "SACR")}
     if names["RASI"] and names["LASI"] and names["RPSI"] and names["LPSI"]:
@@ -121,7 +121,7 @@ def pelvis_centroid(markers: Markers, *, max_gap_s: float = 0.1, aliases=None, l
         raise MissingDataError(
             f"{label or 'trial'}: the pelvis-marker CoM needs RASI, LASI and RPSI+LPSI (or a sacral marker); "
             f"not found: {', '.join(missing)}. Markers present: {', '.join(markers.names)}. Add your names to the "
-            "alias table (gaitmodels.io.aliases) or use the GRF CoM (--com grf)"
+            "alias table (gaitmodels.markers) or use the GRF CoM (--com grf)"
         )
     filled, n_filled = [], 0
     for name in use:

@@ -246,12 +246,12 @@ def kinematic_footfalls(markers: Markers, *, where: str = "") -> list[Footfall]:
     Richards & Higginson 2008), which holds overground and on a treadmill; without pelvis markers, the last frame
     of the toe marker on the floor before it rises (later than the force-based toe-off by up to ~0.1 s). Without a
     toe marker the midpoint of the 1st and 5th metatarsal heads stands in
-    (:func:`~gaitmodels.io.aliases.toe_markers`).
+    (:func:`~gaitmodels.markers.toe_markers`).
     """
     from scipy.signal import find_peaks
 
     from gaitmodels.gait.com import pelvis_centroid
-    from gaitmodels.io.aliases import find_marker, mean_position, toe_markers
+    from gaitmodels.markers import find_marker, mean_position, toe_markers
 
     try:
         pelvis_x = pelvis_centroid(markers).position[:, 0]
@@ -265,7 +265,7 @@ def kinematic_footfalls(markers: Markers, *, where: str = "") -> list[Footfall]:
             raise MissingDataError(
                 f"{where + ': ' if where else ''}kinematic gait events (there is no force) need heel markers (RHEE "
                 f"and LHEE or an alias); markers present: {', '.join(markers.names)}. Map your names with --alias "
-                "RHEE=NAME --alias LHEE=NAME (Python: io.aliases.with_canonical_names), or give the forces file"
+                "RHEE=NAME --alias LHEE=NAME (Python: gaitmodels.markers.with_canonical_names), or give the forces file"
             )
         tds, _ = floor_contacts(t, markers.positions[hname][:, 2])
         los = np.array([])

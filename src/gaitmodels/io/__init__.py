@@ -2,10 +2,11 @@
 
 Formats: OpenSim ``.trc``/``.mot``/``.sto`` (:mod:`.trc`, :mod:`.mot`), C3D via ezc3d (:mod:`.c3d`), BMC/Cortex
 ``.forces`` (:mod:`.forces`), Fukuchi et al. 2018 WBDS text files and subject table (:mod:`.wbds`), a plain
-time,vertical-force CSV (:mod:`.vgrf_csv`). Axes and units: :mod:`.frame`. Marker names: :mod:`.aliases`.
+time,vertical-force CSV (:mod:`.vgrf_csv`). Axes and units: :mod:`.frame`. Marker names: :mod:`gaitmodels.markers`
+(core, shared with the gait and model layers).
 """
 
-from gaitmodels.io.aliases import DEFAULT_ALIASES, find_marker, get_marker, merge_aliases, normalise
+from gaitmodels.markers import DEFAULT_ALIASES, find_marker, get_marker, merge_aliases, normalise
 from gaitmodels.io.mot import write_mot
 from gaitmodels.io.reader import detect_format, partner_file, read_trial
 from gaitmodels.io.trc import LAB_TO_OPENSIM, write_trc

@@ -33,7 +33,7 @@ import numpy as np
 
 from gaitmodels.errors import InvalidParameterError, UnitsError
 from gaitmodels.io._text import LENGTH_UNITS, RawMarkers, RawPlate
-from gaitmodels.io.aliases import find_marker
+from gaitmodels.markers import find_marker
 from gaitmodels.trial import ForcePlate, Markers
 
 __all__ = ["COP_MIN_FORCE_N", "OVERGROUND_MIN_SPEED_M_S", "parse_axis", "to_lab", "rotation"]

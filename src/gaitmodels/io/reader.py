@@ -194,7 +194,7 @@ def read_trial(
     subjects_table : subjects CSV (see :func:`~gaitmodels.io.wbds.read_subjects_table`) or a mapping key →
         Subject; the row whose key prefixes the trial name (``WBDS01``) is attached, and for WBDS treadmill trials
         the ``Tyy`` column sets ``belt_speed_m_s``
-    aliases : extra marker names per canonical name (see :mod:`gaitmodels.io.aliases`); used for the plausibility
+    aliases : extra marker names per canonical name (see :mod:`gaitmodels.markers`); used for the plausibility
         checks and direction detection
 
     Raises

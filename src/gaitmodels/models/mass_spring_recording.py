@@ -49,7 +49,7 @@ from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import AverageCycle, average_cycle
 from gaitmodels.gait.cycles import CycleOptions, GaitEvents, detect_gait_events
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
-from gaitmodels.io.aliases import find_marker, normalise, toe_markers
+from gaitmodels.markers import find_marker, normalise, toe_markers
 from gaitmodels.models.mass_spring import (
     DE_LEVA_1996,
     PelvisErrors,
@@ -247,7 +247,7 @@ def recording_signals(
     shank_com : {"shank_foot", "shank"}
         Shank signal = CoM of shank + foot (default, the paper's shank mass) or of the shank alone.
     aliases : mapping, optional
-        Extra marker names (see :mod:`gaitmodels.io.aliases`).
+        Extra marker names (see :mod:`gaitmodels.markers`).
 
     Raises
     ------

@@ -49,7 +49,7 @@ import numpy as np
 from gaitmodels.errors import GaitModelsError, InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import BeltSpeed
 from gaitmodels.gait.cycles import GaitEvents
-from gaitmodels.io.aliases import find_marker, mean_position, normalise, toe_markers
+from gaitmodels.markers import find_marker, mean_position, normalise, toe_markers
 from gaitmodels.models import rocker
 from gaitmodels.trial import Markers, Trial
 

@@ -1,16 +1,25 @@
-"""Figures of averaged gait cycles (matplotlib, Agg backend; written to PNG)."""
+"""Figures of averaged gait cycles (written to PNG).
+
+Every gaitmodels figure is a :class:`matplotlib.figure.Figure` made with :func:`subplots`, never through pyplot: no
+backend is selected or switched (a notebook's inline backend stays as it is) and no global figure state is kept.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from gaitmodels.gait.averaging import AverageCycle
 
-from gaitmodels.gait.averaging import AverageCycle  # noqa: E402
+
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float],
+             constrained_layout: bool = True, **kwargs: Any) -> tuple[Figure, Any]:
+    """A new :class:`~matplotlib.figure.Figure` and its axes (``Figure.subplots`` arguments), without pyplot."""
+    fig = Figure(figsize=figsize, layout="constrained" if constrained_layout else None)
+    return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
 def _phase_lines(ax, avg: AverageCycle) -> None:
@@ -21,7 +30,7 @@ def _phase_lines(ax, avg: AverageCycle) -> None:
 
 def plot_average_cycle(avg: AverageCycle, path: Path, *, title: str | None = None, synthetic: bool = False) -> Path:
     """CoM (fore-aft detrended, vertical) and per-foot vertical GRF of an averaged cycle, mean ± SD, with events."""
-    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True, constrained_layout=True)
+    fig, axes = subplots(3, 1, figsize=(7, 8), sharex=True)
     t = avg.time
     trend = avg.com_fourier_x.a0 + avg.com_fourier_x.slope * t
     for ax, ms, fit, label in (
@@ -50,5 +59,4 @@ def plot_average_cycle(avg: AverageCycle, path: Path, *, title: str | None = Non
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path

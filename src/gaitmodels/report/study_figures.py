@@ -1,4 +1,4 @@
-"""Figures of a study (matplotlib, Agg backend, PNG) in the style of Kelly & Wensing 2024 Figs. 3, 4, 6 and 8.
+"""Figures of a study (PNG, without pyplot: :func:`gaitmodels.report.figures.subplots`) in the style of Kelly & Wensing 2024 Figs. 3, 4, 6 and 8.
 
 - :func:`plot_inclusion_map` (Fig. 3): subjects × speeds per variant, coloured included (green), outlier (yellow),
   failed optimisation (red), unprocessable (black).
@@ -15,15 +15,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
-
-from gaitmodels.study.statistics import ALL_TRIALS, INCLUSION, METRICS, VARIANTS  # noqa: E402
+from gaitmodels.report.figures import subplots
+from gaitmodels.study.statistics import ALL_TRIALS, INCLUSION, METRICS, VARIANTS
 
 INCLUSION_COLOURS = {"unprocessable": "black", "failed": "tab:red", "outlier": "gold", "included": "tab:green",
                      "pending": "0.85"}  # fmt: skip
@@ -33,12 +32,11 @@ _PANELS = ((("B-SLIP (C)", "VPP (C)"), "constant stiffness: model type"),
            (("VPP (C)", "VPP (V)"), "VPP: stiffness type"))  # fmt: skip
 
 
-def _save(fig: plt.Figure, path: Path, title: str, synthetic: bool) -> Path:
+def _save(fig: Figure, path: Path, title: str, synthetic: bool) -> Path:
     fig.suptitle(("SYNTHETIC DATA — " if synthetic else "") + title, fontsize=10)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
@@ -52,8 +50,8 @@ def plot_inclusion_map(df: pd.DataFrame, path: Path, *, synthetic: bool = False)
     cmap = ListedColormap([INCLUSION_COLOURS[c] for c in cats])
     subjects = sorted(df["subject_id"].astype(str).unique())
     speeds = _speeds(df["speed_label"])
-    fig, axes = plt.subplots(1, len(VARIANTS), figsize=(3 + 1.6 * len(VARIANTS), 1.5 + 0.25 * len(subjects)),
-                             sharey=True, constrained_layout=True)
+    fig, axes = subplots(1, len(VARIANTS), figsize=(3 + 1.6 * len(VARIANTS), 1.5 + 0.25 * len(subjects)),
+                         sharey=True)
     for ax, v in zip(np.atleast_1d(axes), VARIANTS):
         grid = np.full((len(subjects), len(speeds)), np.nan)
         for _, r in df[df["variant"] == v].iterrows():
@@ -63,7 +61,7 @@ def plot_inclusion_map(df: pd.DataFrame, path: Path, *, synthetic: bool = False)
         ax.set_title(v, fontsize=9)
         ax.set_xticks(range(len(speeds)), speeds, fontsize=7, rotation=90)
         ax.set_yticks(range(len(subjects)), subjects, fontsize=7)
-    handles = [plt.Rectangle((0, 0), 1, 1, color=INCLUSION_COLOURS[c]) for c in INCLUSION]
+    handles = [Rectangle((0, 0), 1, 1, color=INCLUSION_COLOURS[c]) for c in INCLUSION]
     fig.legend(handles, INCLUSION, loc="outside lower center", ncol=4, fontsize=8)
     return _save(fig, path, "Subject-trial inclusion map", synthetic)
 
@@ -74,7 +72,7 @@ def plot_metric_by_speed(df: pd.DataFrame, comparison: pd.DataFrame, metric: str
     inc = df[df["inclusion"] == "included"]
     speeds = _speeds(df["speed_label"])
     xs = np.arange(len(speeds))
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True, constrained_layout=True)
+    fig, axes = subplots(2, 2, figsize=(10, 7), sharex=True)
     for ax, ((a, b), title) in zip(axes.ravel(), _PANELS):
         for off, v, colour in ((-0.1, a, "tab:blue"), (0.1, b, "tab:orange")):
             g = inc[inc["variant"] == v].groupby("speed_label")[metric]
@@ -103,7 +101,7 @@ def plot_trial_metrics(df: pd.DataFrame, metrics: Sequence[tuple[str, str]], pat
                        synthetic: bool = False) -> Path:
     """Per-trial ``(analysis, metric)`` values against the speed label, one panel each, one marker per subject."""
     speeds = _speeds(df["speed_label"])
-    fig, axes = plt.subplots(1, len(metrics), figsize=(4 * len(metrics), 3.5), constrained_layout=True, squeeze=False)
+    fig, axes = subplots(1, len(metrics), figsize=(4 * len(metrics), 3.5), squeeze=False)
     for ax, (analysis, metric) in zip(axes[0], metrics):
         rows = df[(df["analysis"] == analysis) & (df["status"] == "done")]
         if metric in rows.columns:
@@ -123,8 +121,7 @@ def plot_roll_factor_regressions(df: pd.DataFrame, regressions: pd.DataFrame, pa
     rows = df[(df["analysis"] == "rollfactor") & (df["status"] == "done")]
     n = len(regressions)
     cols = min(n, 3)
-    fig, axes = plt.subplots(-(-n // cols), cols, figsize=(3.6 * cols, 2.9 * -(-n // cols)), constrained_layout=True,
-                             squeeze=False)
+    fig, axes = subplots(-(-n // cols), cols, figsize=(3.6 * cols, 2.9 * -(-n // cols)), squeeze=False)
     for ax, (_, r) in zip(axes.flat, regressions.iterrows()):
         x, y = rows["roll_factor"].to_numpy(float), rows[f"cp_{r['point']}_deg"].to_numpy(float)
         ax.plot(x, y, "o", ms=4)

@@ -287,7 +287,7 @@ def _style(row: pd.Series, path: Path, line: int) -> str:
 
 
 def _aliases(row: pd.Series, path: Path, line: int) -> tuple[tuple[str, str], ...]:
-    from gaitmodels.io.aliases import parse_alias
+    from gaitmodels.markers import parse_alias
 
     try:
         return tuple(parse_alias(a) for a in (_cell(row, "aliases") or "").split(";") if a.strip())

@@ -29,7 +29,7 @@ import socket
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -70,7 +70,7 @@ class RunSummary:
 def load_trial_spec(spec: TrialSpec) -> Any:
     """Read a study trial with its subject values (they override the file's) and belt speed."""
     from gaitmodels.io import read_trial
-    from gaitmodels.io.aliases import with_canonical_names
+    from gaitmodels.markers import with_canonical_names
     from gaitmodels.trial import Subject
 
     if spec.problem:
@@ -251,6 +251,10 @@ def _dask(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None], sch
             own.close()
 
 
+ProgressCallback = Callable[[Mapping[str, int], int], None]
+"""``progress(counts, total)`` of :func:`run_study`."""
+
+
 def run_study(
     definition: StudyDefinition,
     db: str | Path,
@@ -259,7 +263,7 @@ def run_study(
     scheduler: str | None = None,
     client: Any = None,
     retry_failed: bool = False,
-    progress: bool = True,
+    progress: ProgressCallback | None = None,
 ) -> RunSummary:
     """Run every unfinished task of ``definition``, writing results to the SQLite file ``db``.
 
@@ -271,7 +275,9 @@ def run_study(
     scheduler : Dask scheduler address (``tcp://host:8786``); client : a ``dask.distributed.Client`` or a cluster
         object (LocalCluster, dask-jobqueue SLURMCluster/PBSCluster); either one selects Dask instead of the pool
     retry_failed : also rerun tasks recorded as failed or unprocessable (default: only pending/interrupted ones)
-    progress : show a rich progress bar (done / failed / unprocessable / remaining, ETA)
+    progress : ``progress(counts, total)``, called before the first result and after each: the counts of the
+        finished statuses (done / failed / unprocessable) of this run so far and the number of tasks it runs
+        (the CLI draws a progress bar with it)
     """
     if workers is not None and workers < 0:
         raise InvalidParameterError(f"--workers must be ≥ 0 (0 = in this process), got {workers}")
@@ -294,45 +300,16 @@ def run_study(
             stream = _serial(chunks, on_submit)
         else:
             stream = _pool(chunks, on_submit, min(workers or os.cpu_count() or 1, len(chunks)))
-        with _Progress(len(todo), enabled=progress) as bar:
-            for results in stream:
-                for r in results:
-                    store.write_result(r)
-                    bar.advance(r.status)
+        done = {s: 0 for s in FINAL_STATUSES}
+        if progress is not None:
+            progress(dict(done), len(todo))
+        for results in stream:
+            for r in results:
+                store.write_result(r)
+                done[r.status] = done.get(r.status, 0) + 1
+                if progress is not None:
+                    progress(dict(done), len(todo))
         counts = store.status_counts()
     return RunSummary(len(tasks), len(tasks) - len(todo), len(todo), counts, time.time() - t_start)
 
 
-class _Progress:
-    """rich progress bar with done / failed / unprocessable / remaining counts and an ETA."""
-
-    def __init__(self, total: int, *, enabled: bool) -> None:
-        self.total, self.enabled = total, enabled and total > 0
-        self.counts = {s: 0 for s in FINAL_STATUSES}
-
-    def __enter__(self) -> _Progress:
-        if self.enabled:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-            from gaitmodels.cli._common import err_console
-
-            self.bar = Progress(TextColumn("study"), BarColumn(), MofNCompleteColumn(),
-                                TextColumn("{task.fields[counts]}"), TextColumn("ETA"), TimeRemainingColumn(),
-                                console=err_console, transient=False)
-            self.bar.start()
-            self.task = self.bar.add_task("study", total=self.total, counts=self._text())
-        return self
-
-    def _text(self) -> str:
-        c = self.counts
-        left = self.total - sum(c.values())
-        return f"done {c['done']} · failed {c['failed']} · unprocessable {c['unprocessable']} · remaining {left}"
-
-    def advance(self, status: str) -> None:
-        self.counts[status] = self.counts.get(status, 0) + 1
-        if self.enabled:
-            self.bar.update(self.task, advance=1, counts=self._text())
-
-    def __exit__(self, *exc: object) -> None:
-        if self.enabled:
-            self.bar.stop()

@@ -115,12 +115,10 @@ def run_synthetic_study(
     *,
     analyses: tuple[str, ...] | None = None,
     workers: int | None = 2,
-    progress: bool = False,
 ) -> dict:
-    """Demo: write the SYNTHETIC WBDS data set to ``out/study-data``, run the study into ``out/study.sqlite`` and
-    write its report to ``out/study-report`` (index.html). Rerunning reuses finished tasks. Returns a JSON-ready
-    summary (counts, paths, ``"synthetic": True``)."""
-    from gaitmodels.report.study_report import build_study_report
+    """Demo: write the SYNTHETIC WBDS data set to ``out/study-data`` and run the study into ``out/study.sqlite``
+    (the caller writes the report, :func:`gaitmodels.report.build_study_report`). Rerunning reuses finished
+    tasks. Returns a JSON-ready summary (counts, paths, ``"synthetic": True``)."""
     from gaitmodels.study.definition import load_definition
     from gaitmodels.study.execution import run_study
 
@@ -128,8 +126,5 @@ def run_synthetic_study(
     data = out / "study-data"
     if not (data / f"{SYNTHETIC_LABEL}_README.txt").is_file():
         write_synthetic_wbds(data)
-    summary = run_study(load_definition(data, analyses=analyses), out / "study.sqlite", workers=workers,
-                        progress=progress)
-    report = build_study_report(out / "study.sqlite", out / "study-report", title="gaitmodels demo study")
-    return {"synthetic": True, "data": str(data), "db": str(out / "study.sqlite"), "report": report["index"],
-            "run": summary.to_dict()}
+    summary = run_study(load_definition(data, analyses=analyses), out / "study.sqlite", workers=workers)
+    return {"synthetic": True, "data": str(data), "db": str(out / "study.sqlite"), "run": summary.to_dict()}

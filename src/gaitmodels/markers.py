@@ -1,4 +1,6 @@
-"""One marker alias table: canonical marker names (Vicon Plug-in-Gait style) → the names real files use.
+"""Marker names, in the core below every layer (the readers, the gait layer and the models use it).
+
+One alias table: canonical marker names (Vicon Plug-in-Gait style) → the names real files use.
 
 Names are compared after :func:`normalise` (lower case, without ``.``, ``_``, ``-`` and spaces), so ``R.ASIS``,
 ``RASI``, ``r.ASIS`` and ``R_ASIS`` all resolve to ``RASI``. Users extend the table per call with

@@ -7,7 +7,7 @@ import pytest
 
 from gaitmodels.errors import MissingDataError
 from gaitmodels.io import DEFAULT_ALIASES, find_marker, get_marker, normalise, read_trial, write_mot, write_trc
-from gaitmodels.io.aliases import toe_markers
+from gaitmodels.markers import toe_markers
 from gaitmodels.trial import ForcePlate, Markers
 
 
