@@ -46,7 +46,9 @@ def study_db(tmp_path_factory) -> Path:
                 store.write_result(TaskResult(t.key, "unprocessable", f"{t.trial.path}: {EVIL} trial file not found"))
                 continue
             m = {"eps_com": scale[t.analysis] * (1 + 0.2 * rng.standard_normal()),
-                 "eps_grf": 0.1 + 0.05 * rng.random(), "eps_timing_s": 0.02 * rng.random()}
+                 "eps_grf": 0.1 + 0.05 * rng.random(), "eps_timing_s": 0.02 * rng.random(),
+                 "at_bounds": float(t.analysis == "fit-vpp-v" and t.trial.trial_id.startswith("t1"))}
+            m["eps_com_authors"] = 1.5 * m["eps_com"]
             failed = t.trial.trial_id == "t3T05" and t.analysis == "fit-bslip-c"
             store.write_result(TaskResult(t.key, "failed" if failed else "done",
                                           "Maximum_Iterations_Exceeded: not converged" if failed else None, m,
@@ -77,6 +79,11 @@ def test_report_tables_match_the_statistics_and_escape_markup(study_db, tmp_path
     assert page.count("data:image/png;base64,") >= 4
     # 5 processable subjects, one failed fit: the smallest (variant, speed) group has 4 successful fits
     assert "the smallest group here has 4 successful fits" in page
+    # fits that converged at bounds are said above the tables, not only in a CSV column
+    assert "Converged at bounds: 2 of" in page and "VPP (V) 2 of" in page
+    assert inc.loc[inc.at_bounds == 1, "variant"].tolist() == ["VPP (V)", "VPP (V)"]
+    t3a = pd.read_csv(out / "tables" / "table3_eps_com_authors.csv", index_col=0)
+    assert "the authors&#x27; ε_C metric" in page and list(t3a.index) == list(t3.index)
 
 
 def test_report_regresses_characteristic_points_on_the_roll_factor(tmp_path):

@@ -365,6 +365,7 @@ def test_cli_protocol_and_bound_warnings(capsys):
     assert out["protocol"] == "kelly2024" and out["status"] == "converged_at_bounds"
     assert out["bounds_active"]["trailing_k_at_floor"] and out["notes"][0].startswith("converged at bounds")
     assert out["eps_com_authors"] > 0 and out["eps_grf_coverage"] == 1.0
+    assert any("belt speed" in n for n in out["cycle_notes"])  # the notes the table prints are in the JSON too
     assert main(args) == 0
     text = capsys.readouterr().out
     assert "yes, at bounds" in text and "B-SLIP (C): converged at bounds: trailing leg's initial k" in text

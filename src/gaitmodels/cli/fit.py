@@ -143,7 +143,8 @@ def register(app: typer.Typer) -> None:
             fits = fit_variants(target, options=options)
         else:
             fits = [fit_template(target, model.value, stiffness.value, options)]
-        rows = [{k: fit.to_dict()[k] for k in SUMMARY_KEYS} | {"reasons": list(fit.reasons)} for fit in fits]
+        rows = [{k: fit.to_dict()[k] for k in SUMMARY_KEYS} | {"reasons": list(fit.reasons),
+                                                                "cycle_notes": list(target.notes)} for fit in fits]
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
             written = []

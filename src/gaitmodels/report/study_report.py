@@ -244,7 +244,7 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                 continue
             t = st.summary_table(inc, metric)
             written += _write_table(t, tables, name)
-            body = html_table(t)
+            body = _bounds_warning(inc) + html_table(t)
             if metric in _FIGS:
                 fig = plot_metric_by_speed(inc, cmp, metric, figures / f"{_FIGS[metric]}.png", synthetic=synthetic)
                 written.append(fig)
