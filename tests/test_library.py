@@ -28,3 +28,46 @@ def test_layer_contracts_hold():
     root = Path(__file__).resolve().parents[1]
     out = subprocess.run([exe, "--no-cache"], capture_output=True, text=True, cwd=root)
     assert out.returncode == 0 and "0 broken" in out.stdout, out.stdout[-2000:] + out.stderr[-2000:]
+
+
+def test_subject_validates_its_own_values():
+    import pytest
+
+    from gaitmodels import Subject
+    from gaitmodels.errors import InvalidParameterError, UnitsError
+
+    s = Subject(mass_kg=72, leg_length_m=0.95, height_m=1.78, foot_length_m=0.26, sex="male")
+    assert s.mass_kg == 72.0 and isinstance(s.mass_kg, float) and s.weight_n == pytest.approx(72 * 9.81)
+    with pytest.raises(InvalidParameterError, match="mass_kg must be a positive number of kg"):
+        Subject(mass_kg=-5)
+    with pytest.raises(UnitsError, match=r"leg_length_m = 900 m is outside the human range 0.3–1.5 m"):
+        Subject(leg_length_m=900)  # millimetres
+    with pytest.raises(UnitsError, match="height_m = 178 m"):
+        Subject(height_m=178)  # centimetres
+    with pytest.raises(InvalidParameterError, match="number of m"):
+        Subject(foot_length_m="0.26")
+    with pytest.raises(InvalidParameterError, match="sex"):
+        Subject(sex="m")
+
+
+def test_reprs_are_short():
+    # a notebook prints results, not 12,000 characters of arrays
+    from dataclasses import replace
+
+    from conftest import shared_data
+    from gaitmodels.gait.averaging import average_cycle
+    from gaitmodels.io import read_trial
+    from gaitmodels.models.mass_spring import universal_stiffness_profile
+    from gaitmodels.models.templates.fit import FitOptions, FitTarget, fit_template
+
+    trial = read_trial(shared_data("opensim_gait2354", "subject01_walk1.trc"))
+    trial = trial.with_subject(replace(trial.subject, mass_kg=72.6, leg_length_m=1.067))
+    avg = average_cycle(trial)
+    target = FitTarget.from_average_cycle(avg)
+    fit = fit_template(target, "bslip", "constant", FitOptions(max_retries=0))
+    profile = universal_stiffness_profile(70.0, 0.9, 0.9)
+    for obj in (trial, trial.markers, trial.plates[0], avg, target, fit, profile):
+        text = repr(obj)
+        assert len(text) < 1000 and text.startswith(type(obj).__name__ + "("), text[:200]
+        assert "array(" in text or obj is trial  # arrays appear as their shapes
+    assert "'subject01_walk1.trc'" in repr(trial) and "status='converged" in repr(fit)

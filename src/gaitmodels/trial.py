@@ -18,6 +18,8 @@ from typing import Literal
 
 import numpy as np
 
+from gaitmodels._repr import short_repr
+
 Side = Literal["left", "right"]
 Sex = Literal["male", "female"]
 
@@ -28,6 +30,14 @@ def _frozen_array(a: np.ndarray | None) -> np.ndarray | None:
     a = np.asarray(a, dtype=float)
     a.setflags(write=False)
     return a
+
+
+#: Plausible human values of the :class:`Subject` fields (SI): (low, high, unit). Outside them the value is almost
+#: certainly in another unit (mm, cm, g) and is refused.
+HUMAN_RANGES: dict[str, tuple[float, float, str]] = {
+    "mass_kg": (5.0, 400.0, "kg"), "leg_length_m": (0.3, 1.5, "m"), "height_m": (0.5, 2.6, "m"),
+    "foot_length_m": (0.08, 0.4, "m"),
+}
 
 
 @dataclass(frozen=True)
@@ -54,6 +64,22 @@ class Subject:
     sources: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        from gaitmodels.errors import InvalidParameterError, UnitsError
+
+        for name, (lo, hi, unit) in HUMAN_RANGES.items():
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                raise InvalidParameterError(f"Subject {name} must be a number of {unit}, got {value!r}")
+            if not (np.isfinite(value) and value > 0):
+                raise InvalidParameterError(f"Subject {name} must be a positive number of {unit}, got {value!r}")
+            if not lo <= value <= hi:
+                raise UnitsError(f"Subject {name} = {value:g} {unit} is outside the human range {lo:g}–{hi:g} "
+                                 f"{unit}; give it in {unit}")
+            object.__setattr__(self, name, float(value))
+        if self.sex is not None and self.sex not in ("male", "female"):
+            raise InvalidParameterError(f"Subject sex must be 'male', 'female' or None, got {self.sex!r}")
         object.__setattr__(self, "sources", MappingProxyType(dict(self.sources)))
 
     @property
@@ -74,6 +100,8 @@ class Markers:
     positions : Mapping[str, (n, 3) array], m, lab frame; names as in the source file.
     rate_hz : float
     """
+
+    __repr__ = short_repr
 
     time: np.ndarray
     positions: Mapping[str, np.ndarray]
@@ -110,6 +138,8 @@ class ForcePlate:
         Set when the source states which foot the signal belongs to (per-foot files); None for a plate that any foot
         may step on (assignment then happens in :mod:`gaitmodels.gait.events`).
     """
+
+    __repr__ = short_repr
 
     name: str
     time: np.ndarray
@@ -149,6 +179,8 @@ class Trial:
     notes : Mapping[str, str]
         Reader decisions a user should see: axes and units of the source, detected walking direction, substitutions.
     """
+
+    __repr__ = short_repr
 
     source: Path
     markers: Markers | None = None

@@ -17,6 +17,7 @@ from typing import Literal
 import numpy as np
 import pandas as pd
 
+from gaitmodels._repr import short_repr
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait import com as com_mod
 from gaitmodels.gait.cycles import PHASES, CycleOptions, GaitCycle, GaitEvents, SteadyWindow, detect_gait_events
@@ -71,6 +72,8 @@ class AverageCycle:
     com_method : str
     notes : tuple of str
     """
+
+    __repr__ = short_repr
 
     source: Path
     subject: Subject

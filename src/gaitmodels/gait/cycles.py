@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gaitmodels._repr import short_repr
 from gaitmodels.constants import G
 from gaitmodels.errors import InsufficientDataError, MissingDataError
 from gaitmodels.gait.events import EventOptions, Stances, detect_stances, floor_contacts
@@ -114,6 +115,8 @@ class SteadyWindow:
 @dataclass(frozen=True)
 class GaitEvents:
     """Everything event detection found in one trial."""
+
+    __repr__ = short_repr
 
     lead_foot: str
     footfalls: tuple[Footfall, ...]

@@ -35,6 +35,7 @@ from typing import Literal
 import numpy as np
 import pandas as pd
 
+from gaitmodels._repr import short_repr
 from gaitmodels.constants import G
 from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
@@ -525,6 +526,8 @@ class StiffnessProfile:
     fit_r2 : mapping
         R² of the Fourier fits of sampled subject signals (empty for the universal equations).
     """
+
+    __repr__ = short_repr
 
     cycle_fraction: np.ndarray
     time_s: np.ndarray

@@ -44,6 +44,7 @@ from typing import Literal
 
 import numpy as np
 
+from gaitmodels._repr import short_repr
 from gaitmodels.constants import G
 from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import AverageCycle, average_cycle
@@ -194,6 +195,8 @@ class RecordingSignals:
         Role → source marker name(s).
     notes : tuple of str
     """
+
+    __repr__ = short_repr
 
     cycle_fraction: np.ndarray
     duration_s: float
@@ -417,6 +420,8 @@ class RecordingStiffness:
         itself: the floor set by stride-to-stride variability) → PelvisErrors over the strides.
     notes : tuple of str
     """
+
+    __repr__ = short_repr
 
     signals: RecordingSignals
     profile: StiffnessProfile

@@ -41,6 +41,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize, stats
 
+from gaitmodels._repr import short_repr
 from gaitmodels.constants import G
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 
@@ -276,6 +277,8 @@ class RollFactorPrediction:
     equivalent_rocker_radius_m : r = L(1 − 1/ρ) (eq. 1 inverted).
     foot_length_m, leg_length_m, double_support_fraction, dynamics : the model parameters used.
     """
+
+    __repr__ = short_repr
 
     roll_factor: FloatOrArray
     step_length_m: FloatOrArray
@@ -571,6 +574,8 @@ class StepAnalysis:
     n_skipped : intervals between two strikes of the same foot (a missed strike), not counted as steps.
     notes : hints for the user (e.g. steps shorter than the foot with no belt speed given).
     """
+
+    __repr__ = short_repr
 
     strike_time_s: np.ndarray
     leading_foot: np.ndarray

@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from gaitmodels._repr import short_repr
 from gaitmodels.errors import GaitModelsError, InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import BeltSpeed
 from gaitmodels.gait.cycles import GaitEvents
@@ -467,6 +468,8 @@ class RecordingAnalysis:
     predicted, predicted_exact : model predictions for the median ρ (printed (2 − ρ) and exact 1/ρ dynamics).
     cycles, angle_markers : characteristic points per cycle, and the markers used per foot.
     """
+
+    __repr__ = short_repr
 
     source: str
     steps: rocker.StepAnalysis

@@ -174,7 +174,8 @@ def _bounds_warning(inc: pd.DataFrame) -> str:
     hit = kept[kept["at_bounds"] == 1]
     if hit.empty:
         return ""
-    per = hit.groupby("variant").size().reindex(kept["variant"].drop_duplicates()).fillna(0).astype(int)
+    order = [v for v in st.VARIANTS if v in set(kept["variant"])]
+    per = hit.groupby("variant").size().reindex(order).fillna(0).astype(int)
     total = kept.groupby("variant").size()
     parts = ", ".join(f"{v} {n} of {total[v]}" for v, n in per.items())
     return (f'<p class="warn">Converged at bounds: {len(hit)} of {len(kept)} included fits sit on a bound or limit '

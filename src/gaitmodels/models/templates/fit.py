@@ -39,6 +39,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import brentq
 
+from gaitmodels._repr import short_repr
 from gaitmodels.constants import G
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
@@ -85,6 +86,8 @@ class FitTarget:
     label : str
     notes : tuple of str
     """
+
+    __repr__ = short_repr
 
     com_fourier_x: FourierSeries
     com_fourier_z: FourierSeries
@@ -394,6 +397,8 @@ class TemplateFit:
         from the collocation solution over their common span; resim_phase_durations_s.
     checks : name → bool.
     """
+
+    __repr__ = short_repr
 
     model: str
     stiffness: str
