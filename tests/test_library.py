@@ -71,3 +71,49 @@ def test_reprs_are_short():
         assert len(text) < 1000 and text.startswith(type(obj).__name__ + "("), text[:200]
         assert "array(" in text or obj is trial  # arrays appear as their shapes
     assert "'subject01_walk1.trc'" in repr(trial) and "status='converged" in repr(fit)
+
+
+def _readme_python_block() -> str:
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    start = text.index("```python\n") + len("```python\n")
+    return text[start:text.index("```", start)]
+
+
+def test_readme_python_block_runs_as_written_and_matches_the_cli(capsys, monkeypatch):
+    import json
+    from pathlib import Path
+
+    import gaitmodels as gm
+    from conftest import shared_data
+    from gaitmodels.cli import main
+
+    path = str(shared_data("addbio_subject4", "walking4.trc"))  # fails under CI when the recording is absent
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    scope: dict = {}
+    exec(compile(_readme_python_block(), "README.md", "exec"), scope)  # noqa: S102 - the README's own code
+    printed = capsys.readouterr().out
+    assert printed.count("eps_C") == 4 and "median roll factor" in printed and "pelvis E_pp" in printed
+    # the same numbers whichever way they are asked for: the API against the CLI's JSON
+    api_fit = gm.fit_templates(scope["cycle"], models=("bslip",), stiffness=("constant",))[0]
+    assert main(["fit", path, "--mass", "62.6", "--leg-length", "0.89", "--stiffness", "constant", "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    assert cli["eps_com"] == api_fit.eps_com and cli["eps_grf"] == api_fit.eps_grf
+    assert cli["status"] == api_fit.status
+    assert main(["stiffness", path, "--mass", "62.6", "--json"]) == 0
+    stiff = json.loads(capsys.readouterr().out)
+    assert stiff["pelvis_error_pp"]["subject"] == scope["knee_hip"].validation["subject"].e_pp
+
+
+def test_public_api_is_documented_and_its_examples_run():
+    import doctest
+
+    import gaitmodels as gm
+    from gaitmodels import api
+
+    for name in gm._API:
+        func = getattr(gm, name)
+        assert name in gm.__doc__ and "Examples" in func.__doc__ and "Parameters" in func.__doc__, name
+    result = doctest.testmod(api, extraglobs={"gm": gm}, optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0 and result.attempted >= 2

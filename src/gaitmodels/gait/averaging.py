@@ -71,6 +71,10 @@ class AverageCycle:
     treadmill : bool
     com_method : str
     notes : tuple of str
+    events : GaitEvents
+        The events the cycles came from (the models reuse them: no event is detected twice).
+    trial : Trial
+        The recording the cycle was averaged from (the models that need more than the averaged signals read it).
     """
 
     __repr__ = short_repr
@@ -98,6 +102,8 @@ class AverageCycle:
     treadmill: bool
     com_method: str
     notes: tuple[str, ...] = field(default=())
+    events: GaitEvents | None = field(default=None, repr=False, compare=False)
+    trial: Trial | None = field(default=None, repr=False, compare=False)
 
     @property
     def other_foot(self) -> str:
@@ -398,4 +404,6 @@ def average_cycle(
         treadmill=bool(treadmill),
         com_method=com,
         notes=tuple(notes),
+        events=ev,
+        trial=trial,
     )

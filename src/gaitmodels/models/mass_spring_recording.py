@@ -487,6 +487,7 @@ def recording_stiffness(
     options: CycleOptions | None = None,
     eps_m: float = 1e-4,
     table: Mapping[str, HarmonicCoefficients] = TABLE1,
+    cycle: AverageCycle | None = None,
 ) -> RecordingStiffness:
     """Subject's own stiffness, harmonics and pelvis validation from a recording (issue 4 items 4–5).
 
@@ -496,6 +497,9 @@ def recording_stiffness(
     half-cycle fill) and :func:`universal_stiffness_profile` (``table``, default Table 1, at the subject's M, l,
     f = 1/T) → the model pelvis of each against the measured pelvis over the window's strides
     (:func:`pelvis_errors`: E_pp primary, RMSE/p-p, eq. 13 literal guarded at ``eps_m``).
+
+    ``cycle``: an averaged cycle of ``trial`` with the pelvis CoM (:func:`~gaitmodels.gait.averaging.average_cycle`
+    with ``com="pelvis"``) to use as it is — its events and window — instead of detecting and averaging again.
 
     Raises
     ------
@@ -513,8 +517,12 @@ def recording_stiffness(
         )
     if n_harmonics < 1:
         raise InvalidParameterError(f"n_harmonics must be at least 1, got {n_harmonics}")
-    ev = detect_gait_events(trial, options)
-    avg = average_cycle(trial, options=options, events=ev, window=window, com="pelvis")
+    if cycle is not None and cycle.com_method == "pelvis" and cycle.events is not None:
+        ev, avg = cycle.events, cycle
+    else:
+        ev = cycle.events if cycle is not None and cycle.events is not None else detect_gait_events(trial, options)
+        window = cycle.window_index if cycle is not None and window is None else window
+        avg = average_cycle(trial, options=options, events=ev, window=window, com="pelvis")
     rs = recording_signals(avg, sex=sex, leg_length_m=leg_length_m, shank_com=shank_com, aliases=aliases)
     sig, s, T = rs.signals, rs.cycle_fraction, rs.duration_s
     t = s * T

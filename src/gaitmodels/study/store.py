@@ -128,7 +128,7 @@ class StudyStore:
     def register(self, definition: Any, tasks: Iterable[Any]) -> None:
         """Record the definition, its trials and tasks (new keys pending; known keys keep their status); the
         tasks of this definition become the ``current`` ones."""
-        from gaitmodels import __version__
+        from gaitmodels.constants import VERSION as __version__
 
         tasks = list(tasks)
         now = time.time()
