@@ -17,9 +17,11 @@ of the static trial, pelvis-marker CoM) or ``camargo`` (``camargo_treadmill``, 7
 GRF integration); a synthetic periodic B-SLIP gait when the data are absent. On camargo the constant-stiffness optima
 sit above the paper's 1e-4 retry threshold, so those fits take two attempts (the second confirms the optimum).
 
-Last run (this machine, load ≈ 0.3–1, median of 5; solve s / iterations; builds 0.6–1.3 s):
-opensim B-SLIP C 0.069/12, B-SLIP V 0.140/23, VPP C 0.141/17, VPP V 0.252/28;
-camargo B-SLIP C 0.171/29 (2 attempts), B-SLIP V 0.135/22, VPP C 0.374/43 (2 attempts), VPP V 0.232/25.
+Last run (this machine, load ≈ 1, median of 5; solve s / iterations / attempts; builds 0.8–1.5 s), opensim:
+gaitmodels B-SLIP C 0.094/13/1, B-SLIP V 0.128/18/1, VPP C 0.143/14/1, VPP V 0.248/21/1 (12–46× the naive set-up);
+kelly2024 B-SLIP C 0.90/102/5, B-SLIP V 0.32/38/1, VPP C 1.05/83/5, VPP V 0.55/32/1 — the authors' retry rule
+re-solves the constant fits from their own solution five times (their objectives stay above 1e-4), and their
+formulation (element-end references, Δk̇ on its limit) needs 30–40 iterations where the gaitmodels one needs ~20.
 """
 
 from __future__ import annotations
