@@ -163,10 +163,17 @@ def _fuzzed(seed: bytes, case, *, keep_all: bool = False) -> bytes:
     return bytes(data)
 
 
-@pytest.mark.parametrize("fmt", list(SEEDS))
+@pytest.mark.parametrize("fmt", [*SEEDS, "trc_tab_runs"])
 def test_fuzz_reader_raises_only_package_errors(fmt, tmp_path_factory):
-    parts, reader = SEEDS[fmt]
-    seed = shared_data(*parts).read_bytes()
+    if fmt == "trc_tab_runs":  # the Cortex/EVaRT header form: fields in runs of tabs and spaces
+        from test_io_readers import _tab_run_header
+
+        parts, reader = SEEDS["trc"]
+        seed = _tab_run_header(shared_data(*parts).read_text()).encode()
+        fmt = "trc"
+    else:
+        parts, reader = SEEDS[fmt]
+        seed = shared_data(*parts).read_bytes()
     folder = tmp_path_factory.mktemp(f"fuzz_{fmt}")
     counter = iter(range(10**6))
 

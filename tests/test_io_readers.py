@@ -243,3 +243,40 @@ def test_overground_pass_names_carry_the_speed_condition(tmp_path):
     trial = read_trial(tmp_path / "WBDS01walkO02Cgrf.txt")  # the partner is found with the condition letter
     assert [f.name for f in trial.files] == ["WBDS01walkO02Cmkr.txt", "WBDS01walkO02Cgrf.txt"]
     assert trial.treadmill is False and trial.notes["treadmill"] == "overground (walkO) from the file name"
+
+
+def _tab_run_header(text: str, num_markers_delta: int = 0) -> str:
+    """A TRC header as Cortex/EVaRT and older OpenSim examples write it: fields padded and separated by runs of
+    tabs (``  100.0\\t\\t  100.0\\t\\t    238 ...``), optionally declaring fewer markers than it names."""
+    lines = text.split("\n")
+    keys, vals = lines[1].split(), lines[2].split()
+    if num_markers_delta:
+        vals[keys.index("NumMarkers")] = str(int(vals[keys.index("NumMarkers")]) + num_markers_delta)
+    lines[1] = "\t\t".join(f"{k:>12s}" for k in keys) + "\t"
+    lines[2] = "\t\t".join(f"{v:>12s}" for v in vals) + "\t\t"
+    return "\n".join(lines)
+
+
+def test_trc_header_fields_found_by_name_whatever_the_whitespace(tmp_path):
+    src = shared_data("opensim_gait2354", "subject01_walk1.trc")
+    plain = read_trial(src)
+    p = tmp_path / "cortex.trc"
+    p.write_text(_tab_run_header(src.read_text(), num_markers_delta=-3))
+    assert "\t\t" in p.read_text().split("\n")[2] and "  " in p.read_text().split("\n")[1]
+    back = read_trial(p)
+    assert back.markers.rate_hz == plain.markers.rate_hz == 60.0
+    assert set(back.markers.positions) == set(plain.markers.positions)
+    for name, xyz in plain.markers.positions.items():
+        np.testing.assert_array_equal(back.markers.positions[name], xyz)
+    assert "NumMarkers=38 but 41 names" in back.notes["trc_header"]
+
+
+def test_trc_header_numframes_not_a_number(tmp_path):
+    from gaitmodels.errors import DataFormatError
+
+    src = shared_data("opensim_gait2354", "subject01_walk1.trc").read_text().split("\n")
+    src[2] = src[2].replace("       151", "inf", 1)
+    p = tmp_path / "inf.trc"
+    p.write_text("\n".join(src))
+    with pytest.raises(DataFormatError, match=r"inf\.trc: header field NumFrames='inf' is not a whole number"):
+        read_trial(p)

@@ -128,11 +128,10 @@ def time_and_rate(time: np.ndarray, *, path: Path, column: str) -> tuple[np.ndar
     return time, float((time.size - 1) / (time[-1] - time[0]))
 
 
-def header_fields(keys_line: str, values_line: str, sep: str = "\t") -> dict[str, str]:
-    """Two header lines (names, values) → {name: value}, by name not position."""
-    keys = [k.strip() for k in keys_line.split(sep)]
-    vals = [v.strip() for v in values_line.split(sep)]
-    return {k: v for k, v in zip(keys, vals, strict=False) if k}
+def header_fields(keys_line: str, values_line: str) -> dict[str, str]:
+    """Two header lines (names, values) → {name: value}, matched by name: fields are separated by any run of
+    whitespace (one tab, runs of tabs as Cortex/EVaRT write, spaces), since neither names nor values hold blanks."""
+    return dict(zip(keys_line.split(), values_line.split(), strict=False))
 
 
 def check_delimiter(lines: list[str], *, path: Path, sep: str = "\t", fmt: str) -> None:

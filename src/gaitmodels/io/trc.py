@@ -107,8 +107,9 @@ def read_trc(path: str | Path, *, units: str | None = None) -> RawRecording:
     if n_frames is not None:
         try:
             expected = int(float(n_frames))
-        except ValueError as exc:
-            raise DataFormatError(f"{path}: header field NumFrames={n_frames!r} is not a number") from exc
+        except (ValueError, OverflowError) as exc:
+            raise DataFormatError(f"{path}: header field NumFrames={n_frames!r} is not a whole number of frames; "
+                                  "correct the header or re-export the file") from exc
         if data.shape[0] < expected:
             raise DataFormatError(
                 f"{path}: header field NumFrames says {expected} frames but the file holds {data.shape[0]}; the file "
