@@ -144,7 +144,9 @@ def test_serial_run_values_and_unprocessable_trials(wbds, tmp_path):
     assert 0.9 < cyc.cycle_duration_s < 1.05 and cyc.n_cycles >= 12
     roll = w.loc[("WBDS01walkT05mkr", "rollfactor")]
     step = cyc.speed_m_s * cyc.cycle_duration_s / 2
-    assert roll.step_length_m == pytest.approx(step) and roll.roll_factor == pytest.approx(step / (step - 0.22))
+    assert roll.step_length_mean_m == pytest.approx(step)
+    assert roll.roll_factor_mean_step == pytest.approx(step / (step - 0.22))
+    assert roll.roll_factor_per_step == 1 and roll.step_length_m == pytest.approx(step, rel=1e-3)  # median step
     fit = w.loc[("WBDS01walkT05mkr", "fit-bslip-c")]
     assert fit.status == "done" and fit.eps_com < 0.01  # a B-SLIP fitted to B-SLIP-generated data
     assert solver.set_index("key").loc[fit_key, "status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -329,7 +331,8 @@ def test_subject_stiffness_and_roll_factor_with_lengths_from_the_markers(wbds, t
     cyc, roll = w.loc[("full", "cycles")], w.loc[("full", "rollfactor")]
     assert roll.foot_length_from_markers == 1 and roll.foot_length_used_m == pytest.approx(0.22, abs=1e-3)
     step = cyc.speed_m_s * cyc.cycle_duration_s / 2
-    assert roll.roll_factor == pytest.approx(step / (step - roll.foot_length_used_m), rel=1e-12)
+    assert roll.roll_factor_mean_step == pytest.approx(step / (step - roll.foot_length_used_m), rel=1e-12)
+    assert roll.roll_factor == pytest.approx(roll.roll_factor_mean_step, rel=1e-3)  # the per-step median
     assert any("heel-to-toe" in n for n in notes[roll.key])
     # joint-angle characteristic points for the report's regressions on ρ (Xiang Figs. 7–9), where the markers allow
     cps = [c for c in w.columns if c.startswith("cp_")]
@@ -479,3 +482,23 @@ def test_fit_protocol_option_reaches_the_study_and_matches_the_cli(wbds, tmp_pat
     assert cli["eps_com"] == pytest.approx(row.eps_com, rel=1e-9)
     assert cli["eps_com_authors"] == pytest.approx(row.eps_com_authors, rel=1e-9)
     assert cli["status"] == solver.fit_status
+
+
+def test_roll_factor_is_the_same_from_the_study_the_cli_and_the_api(wbds, tmp_path, capsys):
+    import gaitmodels as gm
+    from gaitmodels.cli import main
+
+    trial = wbds / "WBDS01walkT05mkr.txt"
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("trial,subject,mass_kg,leg_m,foot_length_m,speed_label,speed_m_s\n"
+                        f"{trial},S1,65,0.9,0.22,T05,1.04355\n")
+    db = tmp_path / "r.sqlite"
+    run_study(load_definition(manifest, analyses=("rollfactor",)), db, workers=0)
+    with StudyStore(db) as s:
+        study = s.metrics_frame().set_index("analysis").loc["rollfactor"]
+    assert main(["rollfactor", str(trial), "--mass", "65", "--leg-length", "0.9", "--foot-length", "0.22",
+                 "--belt-speed", "1.04355", "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    api = gm.roll_factor(gm.average_cycle(gm.read_trial(trial, mass_kg=65, leg_length_m=0.9),
+                                          belt_speed_m_s=1.04355), foot_length_m=0.22)
+    assert study.roll_factor == cli["roll_factor"]["median"] == api.median_roll_factor

@@ -269,13 +269,16 @@ def _normalise_rollfactor(options: dict[str, Any]) -> dict[str, Any]:
 
 
 @register_analysis("rollfactor", defaults=CYCLE_DEFAULTS | {"dynamics": "printed", "foot_length_from_height": False},
-                   version="3", normalise=_normalise_rollfactor,
+                   version="4", normalise=_normalise_rollfactor,
                    description="Xiang 2023 roll factor from the measured step length and the foot length, "
                                "joint-angle characteristic points")
 def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
-    """ρ = S_l/(S_l − f) (Xiang et al. 2023 eq. 2) with S_l = speed × cycle time / 2 (the mean step length in the
-    belt frame) and the foot length f; model cadence and speed for that ρ (eqs. 9–10, ``dynamics`` "printed"
-    (2 − ρ) or "exact" (1/ρ)); and, where the markers allow, the median joint-angle characteristic points
+    """ρ = S_l/(S_l − f) (Xiang et al. 2023 eq. 2): ``roll_factor`` is the median of the per-step ρ of
+    :func:`~gaitmodels.models.rocker_recording.analyse_recording` (the number ``gaitmodels rollfactor PATH`` and
+    ``gaitmodels.roll_factor`` give; ``step_length_m`` the median step), or, without per-step heel strikes, the ρ of
+    the mean step (``roll_factor_per_step`` = 0 then); ``roll_factor_mean_step`` is always the ρ of S_l = speed ×
+    cycle time / 2 (the mean step in the belt frame); model cadence and speed for ρ (eqs. 9–10, ``dynamics``
+    "printed" (2 − ρ) or "exact" (1/ρ)); and, where the markers allow, the median joint-angle characteristic points
     ``cp_{Hmax,…,Amin2}_deg`` of the trial's cycles (Xiang Fig. 3), which the study report regresses on ρ over the
     trials (Figs. 7–9), and the number of steps classified as each walking style ``steps_<style>`` (per-step ρ),
     which the report scores against the manifest's ``style`` labels (Table 1).
@@ -311,32 +314,38 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
         foot = length.value_m
         notes.append(f"foot length {foot:.4f} m {length.source if source == 'height' else 'from ' + length.source}")
     rec = None
-    if leg is None:  # needed: a data error makes the task unprocessable
+    try:  # the step-by-step analysis of the CLI's `rollfactor PATH` (the same numbers whichever way asked)
         rec = analyse_recording(trial, foot_length_m=foot, belt_speed_m_s=trial.belt_speed_m_s)
+    except GaitModelsError as exc:
+        if leg is None:  # needed for the leg length: a data error makes the task unprocessable
+            raise
+        notes.append(f"no step-by-step analysis ({exc}): roll factor from the averaged cycle's mean step")
+    if leg is None:
         if rec.leg is None:
             raise MissingDataError(f"{trial.source}: the roll-factor model needs the leg length (subjects table "
                                    "column leg_m) and no HJC, GTR or ASIS + malleolus markers to derive it")
         leg = rec.leg.value_m
         notes.append(f"leg length {leg:.4f} m from {rec.leg.source}")
-    elif trial.markers is not None:  # only for the characteristic points: their absence is a note
-        try:
-            rec = analyse_recording(trial, foot_length_m=foot, belt_speed_m_s=trial.belt_speed_m_s)
-        except GaitModelsError as exc:
-            notes.append(f"joint-angle characteristic points omitted: {exc}")
     cp = rec.characteristic_points_deg() if rec is not None else None
     if rec is not None and cp is None:
         notes += [n for n in rec.notes if "characteristic points" in n] or ["no joint-angle characteristic points"]
     avg = average_cycle_cached(trial, options)
-    step = avg.speed_m_s * avg.duration_s / 2
-    rho = float(rocker.roll_factor(step, foot, invalid="nan"))
+    mean_step = avg.speed_m_s * avg.duration_s / 2
+    rho_mean = float(rocker.roll_factor(mean_step, foot, invalid="nan"))
+    if rec is not None and np.isfinite(rec.median_roll_factor):
+        rho, step = float(rec.median_roll_factor), float(rec.measured["step_length_m"])
+    else:
+        rho, step = rho_mean, mean_step
     pred = rocker.predict(rho, foot, leg, dynamics=options["dynamics"], invalid="nan")
-    out = {"step_length_m": step, "roll_factor": rho, "measured_cadence_steps_per_min": 120.0 / avg.duration_s,
+    out = {"step_length_m": step, "roll_factor": rho, "step_length_mean_m": mean_step,
+           "roll_factor_mean_step": rho_mean, "measured_cadence_steps_per_min": 120.0 / avg.duration_s,
            "model_cadence_steps_per_min": float(pred.cadence_steps_per_min),
            "model_speed_m_s": float(pred.speed_m_s),
            "com_excursion_m": float(pred.com_excursion_m), "foot_length_used_m": foot, "leg_length_used_m": leg,
            "foot_length_from_markers": float(source == "markers"),
            "foot_length_from_height": float(source == "height"),
-           "leg_length_from_markers": float(s.leg_length_m is None)}  # fmt: skip
+           "leg_length_from_markers": float(s.leg_length_m is None),
+           "roll_factor_per_step": float(rec is not None and np.isfinite(rec.median_roll_factor))}  # fmt: skip
     out |= {f"cp_{name}_deg": v for name, v in (cp["median"] if cp else {}).items()}
     if rec is not None:  # the step-by-step classification (the report scores it against labelled styles)
         out |= {f"steps_{style}": float(np.sum(rec.steps.style == style)) for style in rocker.STYLES}
