@@ -454,15 +454,21 @@ def test_foot_length_from_height_is_opt_in_and_second_to_the_markers(wbds, tmp_p
                         options={"rollfactor": {"foot_length_from_height": 1}}).tasks()
 
 
+def _one_trial_manifest(folder: Path, trial: Path) -> Path:
+    """A manifest of one synthetic WBDS trial: 65 kg, leg 0.9 m, foot 0.22 m, belt 1.04355 m/s."""
+    manifest = folder / "m.csv"
+    manifest.write_text("trial,subject,mass_kg,leg_m,foot_length_m,speed_label,speed_m_s\n"
+                        f"{trial},S1,65,0.9,0.22,T05,1.04355\n")
+    return manifest
+
+
 def test_fit_protocol_option_reaches_the_study_and_matches_the_cli(wbds, tmp_path, capsys):
     # --option protocol=kelly2024: the stored options are the resolved protocol (the authors' GRF smoothing before
     # the events included), the metrics carry both ε_C forms and the bound flags, and the number is the CLI's
     from gaitmodels.cli import main
 
     trial = wbds / "WBDS01walkT05mkr.txt"
-    manifest = tmp_path / "m.csv"
-    manifest.write_text("trial,subject,mass_kg,leg_m,foot_length_m,speed_label,speed_m_s\n"
-                        f"{trial},S1,65,0.9,0.22,T05,1.04355\n")
+    manifest = _one_trial_manifest(tmp_path, trial)
     db = tmp_path / "p.sqlite"
     assert main(["study", "run", str(manifest), "--db", str(db), "--analyses", "fit-bslip-c", "--workers", "0",
                  "--option", "fit-bslip-c.protocol=kelly2024", "--json"]) == 0
@@ -489,9 +495,7 @@ def test_roll_factor_is_the_same_from_the_study_the_cli_and_the_api(wbds, tmp_pa
     from gaitmodels.cli import main
 
     trial = wbds / "WBDS01walkT05mkr.txt"
-    manifest = tmp_path / "m.csv"
-    manifest.write_text("trial,subject,mass_kg,leg_m,foot_length_m,speed_label,speed_m_s\n"
-                        f"{trial},S1,65,0.9,0.22,T05,1.04355\n")
+    manifest = _one_trial_manifest(tmp_path, trial)
     db = tmp_path / "r.sqlite"
     run_study(load_definition(manifest, analyses=("rollfactor",)), db, workers=0)
     with StudyStore(db) as s:
