@@ -201,3 +201,51 @@ def test_brackets_in_names_are_printed_not_read_as_markup(capsys, tmp_path):
     assert "trial[bold].trc" in out and odd in out
     assert main(["stiffness", str(path), "--mass", "72.5"]) == 2  # no forces file: the error names the file
     assert "trial[bold].trc: per-foot vertical GRF is missing" in capsys.readouterr().err.replace("\n", "")
+
+
+def test_every_option_a_message_names_exists():
+    # an error message that names a CLI option must name one the app has (and the reader options are on every
+    # command that reads a recording)
+    import re
+    from pathlib import Path
+
+    from typer.main import get_command
+
+    from gaitmodels.cli import app
+
+    def options(command, path=()):
+        found = {o for p in getattr(command, "params", []) for o in (*p.opts, *p.secondary_opts)}
+        per = {path: found}
+        for name, sub in getattr(command, "commands", {}).items():
+            per |= options(sub, (*path, name))
+        return per
+
+    per_command = options(get_command(app))
+    known = set().union(*per_command.values())
+    src = Path(__file__).resolve().parents[1] / "src" / "gaitmodels"
+    named = {m.group(1): f for f in src.rglob("*.py")
+             for m in re.finditer(r"(?<![\w-])(--[a-z][a-z0-9-]*)", f.read_text(encoding="utf-8"))}
+    assert not {o: str(f) for o, f in named.items() if o not in known}
+    for command in (("inspect",), ("cycles",), ("fit",), ("stiffness",), ("rollfactor",)):
+        assert {"--units", "--vertical-axis", "--forward", "--alias", "--forces"} <= per_command[command], command
+
+
+def test_units_option_reaches_the_reader_of_every_command(tmp_path, capsys):
+    from conftest import shared_data
+
+    from gaitmodels.cli import main
+
+    src = shared_data("opensim_gait2354", "subject01_walk1.trc")
+    lines = src.read_text().split("\n")
+    keys, vals = lines[1].split("\t"), lines[2].split("\t")
+    i = keys.index("Units")
+    lines[1], lines[2] = "\t".join(keys[:i] + keys[i + 1:]), "\t".join(vals[:i] + vals[i + 1:])
+    p = tmp_path / "subject01_walk1.trc"
+    p.write_text("\n".join(lines))
+    (tmp_path / "subject01_walk1_grf.mot").write_bytes(src.with_name("subject01_walk1_grf.mot").read_bytes())
+    args = ["fit", str(p), "--mass", "72.6", "--leg-length", "1.067", "--stiffness", "constant", "--json"]
+    assert main(args) == 2
+    assert "header field Units is missing; pass --units mm" in capsys.readouterr().err
+    assert main([*args, "--units", "mm"]) == 0 and json.loads(capsys.readouterr().out)["success"]
+    assert main(["rollfactor", str(p), "--units", "mm", "--foot-length", "0.26", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["roll_factor"]["median"] > 1

@@ -16,7 +16,19 @@ from rich.text import Text
 from rich.table import Table
 
 from gaitmodels.cli._common import console, print_json
-from gaitmodels.cli.gait import AliasOpt, ComChoice, ForcesOpt, JsonOpt, LegOpt, MassOpt, SubjectsOpt, load_trial
+from gaitmodels.cli.gait import (
+    AliasOpt,
+    ComChoice,
+    ForcesOpt,
+    ForwardOpt,
+    JsonOpt,
+    LegOpt,
+    MassOpt,
+    SubjectsOpt,
+    UnitsOpt,
+    VerticalOpt,
+    load_trial,
+)
 
 
 class ModelChoice(str, Enum):
@@ -118,6 +130,9 @@ def register(app: typer.Typer) -> None:
         per_leg_stiffness: Annotated[bool, typer.Option(
             "--per-leg-stiffness", help="Constant variant: each leg its own constant k (not the paper's one k).")]
         = False,
+        vertical_axis: VerticalOpt = None,
+        units: UnitsOpt = None,
+        forward: ForwardOpt = None,
         alias: AliasOpt = None,
         json: JsonOpt = False,
     ) -> None:
@@ -133,7 +148,8 @@ def register(app: typer.Typer) -> None:
             fit_variants,
         )
 
-        trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias)
+        trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
+                           vertical_axis=vertical_axis, units=units, forward=forward)
         events = EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol.value])
         avg = average_cycle(trial, options=CycleOptions(events=events), window=window, com=com.value,
                             belt_speed_m_s=belt_speed)

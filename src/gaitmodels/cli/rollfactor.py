@@ -19,7 +19,7 @@ import typer
 from rich.text import Text
 
 from gaitmodels.cli._common import console, err_console, print_json
-from gaitmodels.cli.gait import AliasOpt, ForcesOpt, MassOpt, SubjectsOpt
+from gaitmodels.cli.gait import AliasOpt, ForcesOpt, ForwardOpt, MassOpt, SubjectsOpt, UnitsOpt, VerticalOpt
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.models import rocker
 
@@ -216,6 +216,7 @@ def recording_command(
     belt_speed: float | None = None,
     double_support_fraction: float = rocker.DEFAULT_DOUBLE_SUPPORT_FRACTION,
     out: Path | None = None,
+    **reader: str | None,
 ) -> tuple[RecordingAnalysis, dict[str, Any], list[Path]]:
     """Recording mode: read the trial (and static trial), analyse, optionally write outputs; returns the analysis,
     its JSON document and the files written."""
@@ -227,8 +228,9 @@ def recording_command(
         if not lo < foot_length < hi:
             raise InvalidParameterError(f"--foot-length {foot_length} m is outside the plausible range ({lo}, {hi}) "
                                         "m; give it in metres (e.g. 0.25, not 25)")
-    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias)
-    static_trial = load_trial(static, alias=alias) if static is not None else None
+    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
+                       **reader)
+    static_trial = load_trial(static, alias=alias, **reader) if static is not None else None
     a = analyse_recording(trial, static=static_trial, foot_length_m=foot_length, belt_speed_m_s=belt_speed,
                           double_support_fraction=double_support_fraction)
     doc = a.to_dict()
@@ -264,6 +266,9 @@ def rollfactor_command(
         Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s (else recorded/estimated).")
     ] = None,
     out: Annotated[Optional[Path], typer.Option("--out", help="Write the steps CSV and PNG figures here.")] = None,
+    vertical_axis: VerticalOpt = None,
+    units: UnitsOpt = None,
+    forward: ForwardOpt = None,
     alias: AliasOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document.")] = False,
 ) -> None:
@@ -281,14 +286,16 @@ def rollfactor_command(
         a, doc, outputs = recording_command(
             path, forces=forces, mass=mass, subjects=subjects, alias=alias, foot_length=foot_length,
             leg_length=leg_length, static=static, belt_speed=belt_speed,
-            double_support_fraction=double_support_fraction, out=out)
+            double_support_fraction=double_support_fraction, out=out, vertical_axis=vertical_axis, units=units,
+            forward=forward)
         if as_json:
             print_json(doc)
         else:
             _print_recording(a, outputs)
         return
     given = {"--forces": forces, "--mass": mass, "--subjects": subjects, "--static": static,
-             "--belt-speed": belt_speed, "--out": out, "--alias": alias}
+             "--belt-speed": belt_speed, "--out": out, "--alias": alias, "--vertical-axis": vertical_axis,
+             "--units": units, "--forward": forward}
     extra = [k for k, v in given.items() if v is not None]
     if extra:
         raise InvalidParameterError(f"{', '.join(extra)} need(s) a recording PATH; the model-only mode takes "

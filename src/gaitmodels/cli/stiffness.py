@@ -21,7 +21,18 @@ import typer
 from rich.text import Text
 
 from gaitmodels.cli._common import console, print_json
-from gaitmodels.cli.gait import AliasOpt, ForcesOpt, JsonOpt, LegOpt, MassOpt, SubjectsOpt, load_trial
+from gaitmodels.cli.gait import (
+    AliasOpt,
+    ForcesOpt,
+    ForwardOpt,
+    JsonOpt,
+    LegOpt,
+    MassOpt,
+    SubjectsOpt,
+    UnitsOpt,
+    VerticalOpt,
+    load_trial,
+)
 from gaitmodels.errors import DataFormatError, InvalidParameterError, MissingDataError
 from gaitmodels.models.mass_spring import (
     PERRY_PHASES,
@@ -236,10 +247,11 @@ def read_table(path: Path) -> Mapping[str, HarmonicCoefficients]:
 def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_length: float | None,
                subjects: Path | None, alias: list[str] | None, sex: str | None, window: int | None,
                paper_literal: bool, table: Mapping[str, HarmonicCoefficients], out: Path | None,
-               as_json: bool) -> None:  # fmt: skip
+               as_json: bool, **reader: str | None) -> None:  # fmt: skip
     from gaitmodels.models.mass_spring_recording import recording_stiffness
 
-    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias)
+    trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
+                       **reader)
     res = recording_stiffness(trial, window=window, sex=sex, paper_literal=paper_literal,  # type: ignore[arg-type]
                               table=table)
     report = recording_report(res)
@@ -300,6 +312,9 @@ def register(app: typer.Typer) -> None:
                                          "stiffness_cohort_table.csv: its All Trials rows)."),
         ] = None,
         out: Annotated[Optional[Path], typer.Option("--out", help="Write profile CSV and PNG figures here.")] = None,
+        vertical_axis: VerticalOpt = None,
+        units: UnitsOpt = None,
+        forward: ForwardOpt = None,
         alias: AliasOpt = None,
         as_json: JsonOpt = False,
     ) -> None:
@@ -316,9 +331,11 @@ def register(app: typer.Typer) -> None:
                     "its cycles"
                 )
             _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias, sex=sex,
-                       window=window, paper_literal=paper_literal, table=table, out=out, as_json=as_json)  # fmt: skip
+                       window=window, paper_literal=paper_literal, table=table, out=out, as_json=as_json,
+                       vertical_axis=vertical_axis, units=units, forward=forward)  # fmt: skip
             return
-        given = (("--forces", forces), ("--subjects", subjects), ("--window", window), ("--alias", alias))
+        given = (("--forces", forces), ("--subjects", subjects), ("--window", window), ("--alias", alias),
+                 ("--vertical-axis", vertical_axis), ("--units", units), ("--forward", forward))
         extra = [n for n, v in given if v is not None]
         if extra:
             raise InvalidParameterError(f"{', '.join(extra)} need a recording PATH (universal mode takes none)")

@@ -305,7 +305,8 @@ def average_cycle(
                 notes.append("GRF CoM: mean height set to the leg length (no markers; the fits optimise ℓ0)")
             else:
                 raise MissingDataError(
-                    f"{label}: the GRF CoM needs a reference height: pass --leg-length M or --com-height M"
+                    f"{label}: the GRF CoM needs a reference height and there are no pelvis markers: pass "
+                    "--leg-length M (Python: average_cycle(..., com_height_m=H))"
                 )
         if treadmill:
             speed = belt.value_m_s

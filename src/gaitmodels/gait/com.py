@@ -93,8 +93,8 @@ def fill_gaps(
     if lengths[worst] > max_gap_s:
         raise InsufficientDataError(
             f"{label} has a gap of {lengths[worst]:.3f} s from t = {t[starts[worst]]:.3f} s "
-            f"(longest bridgeable: {max_gap_s} s). Crop the trial, raise max_gap_s (--max-gap) if you accept a "
-            "spline over that span, or use another CoM method (--com grf)"
+            f"(longest bridgeable: {max_gap_s} s). Use another CoM method (--com grf), or, if you accept a spline "
+            "over that span, raise it (Python: average_cycle(..., max_gap_s=...))"
         )
     out = xyz.copy()
     out[inner] = CubicSpline(t[ok], xyz[ok], axis=0)(t[inner])

@@ -74,7 +74,8 @@ def read_trc(path: str | Path, *, units: str | None = None) -> RawRecording:
     notes: dict[str, str] = {}
     unit_field = _field(fields, "Units")
     if units is None and unit_field is None:
-        raise DataFormatError(f"{path}: header field Units is missing; pass units='mm' (or 'm', 'cm') to read_trial")
+        raise DataFormatError(f"{path}: header field Units is missing; pass --units mm (or m, cm; Python: "
+                              "read_trial(..., units='mm'))")
     unit = units or unit_field
     scale = length_scale(unit, path=path, field="the Units header field" if units is None else "units=")
     notes["marker_units"] = f"{unit} (from {'units= argument' if units else 'header field Units'})"
