@@ -295,7 +295,7 @@ def test_analyse_steps_treadmill_and_missed_strike():
     assert a.notes == ()
     without_belt = r.analyse_steps(lt, lx, rt, rx, foot_length_m=F)  # treadmill analysed as overground
     assert without_belt.style_shares()["small_broken_steps"] == 1.0
-    assert "belt_speed_m_s" in without_belt.notes[0]
+    assert any("belt_speed_m_s" in n for n in without_belt.notes)
     with pytest.raises(InvalidParameterError, match="walking direction"):  # walking towards −x
         r.analyse_steps(lt, -np.arange(lt.size) * 1.4, rt, -np.arange(rt.size) * 1.4 - 0.7, foot_length_m=F)
 
@@ -432,3 +432,14 @@ def test_cli_human_output(capsys):
     assert main(["rollfactor", "--step-length", "0.7", "--foot-length", "0.25", "--leg-length", "0.9"]) == 0
     out = capsys.readouterr().out
     assert "1.5556" in out and "105.65" in out
+
+
+def test_standing_and_turning_steps_are_skipped_not_classified():
+    # a pass of 8 steps, then a strike in place (standing) and one behind (turning): skipped and counted, never
+    # a walking style
+    t = np.arange(11) * 0.5
+    x = np.r_[np.arange(9) * 0.65, 8 * 0.65, 8 * 0.65 - 0.4]
+    a = r.analyse_steps(t[0::2], x[0::2], t[1::2], x[1::2], foot_length_m=F)
+    assert a.n_steps == 8 and a.n_skipped == 2 and np.allclose(a.step_length_m, 0.65)
+    assert any("2 step(s) of zero or negative length" in n for n in a.notes)
+    assert "small_broken_steps" not in set(a.style)

@@ -70,6 +70,9 @@ def _check_recording(a):
     # real walking: measured cadence within 20 % of the printed-dynamics prediction (the widest gap, gait2354:
     # 98.1 measured vs 83.0 steps/min at ρ = 1.70); CoM excursions 1.5–6 cm and within a factor 2 of each other
     assert meas["cadence_steps_per_min"] == pytest.approx(pred["cadence_steps_per_min"], rel=0.20)
+    # a gap over 15% is said where the reader looks, never reported silently as agreement
+    gap = abs(pred["cadence_steps_per_min"] / meas["cadence_steps_per_min"] - 1)
+    assert (gap > 0.15) == any(n.startswith("model cadence") and "more than 15%" in n for n in d["notes"])
     assert 0.015 < meas["com_excursion_m"] < 0.06 and 0.015 < pred["com_excursion_m"] < 0.06
     assert 0.5 < meas["com_excursion_m"] / pred["com_excursion_m"] < 2.0
     # the exact 1/ρ dynamics always predict a higher cadence than the printed (2 − ρ) ones (1/ρ > 2 − ρ)

@@ -571,7 +571,8 @@ class StepAnalysis:
     roll_factor : eq. 2 per step, NaN where S_l ≤ f.
     style : walking style per step (:func:`classify_steps`).
     foot_length_m, belt_speed_m_s : inputs used.
-    n_skipped : intervals between two strikes of the same foot (a missed strike), not counted as steps.
+    n_skipped : intervals between two strikes of the same foot (a missed strike) and steps of zero or negative
+        length (standing, turning), not counted as steps.
     notes : hints for the user (e.g. steps shorter than the foot with no belt speed given).
     """
 
@@ -654,8 +655,9 @@ def analyse_steps(
     Notes
     -----
     All strikes are merged in time order; each interval between strikes of opposite feet is one step, ending at the
-    later strike. Intervals between two strikes of the same foot (a missed strike) are skipped and counted; strikes
-    with a NaN time or heel position are dropped first (so they show up as skipped intervals).
+    later strike. Intervals between two strikes of the same foot (a missed strike) are skipped and counted, and so
+    are steps of zero or negative length (standing, turning; they are not a walking style); strikes with a NaN time
+    or heel position are dropped first (so they show up as skipped intervals).
     """
     f = float(_positive(foot_length_m, "foot_length_m"))
     v = float(belt_speed_m_s)
@@ -681,18 +683,23 @@ def analyse_steps(
                                     f"got {np.sum(foot == 'left')} left and {np.sum(foot == 'right')} right strikes")
     dt = np.diff(t)[alternate]
     length = np.diff(x)[alternate] + v * dt
+    ends, leading = t[1:][alternate], foot[1:][alternate]
     if np.median(length) <= 0:
         raise InvalidParameterError(
             f"median step length {np.median(length):.3f} m is not positive: the heel positions must be along the "
             "walking direction (+x); on a treadmill give belt_speed_m_s"
         )
     notes = []
+    moving = length > 0  # a step of zero or negative length (standing, turning, stepping back) is not walking
+    if not np.all(moving):
+        notes.append(f"{int(np.sum(~moving))} step(s) of zero or negative length (standing, turning) skipped")
+        dt, length, ends, leading = dt[moving], length[moving], ends[moving], leading[moving]
     if v == 0.0 and np.median(length) <= f:
         notes.append(f"median step length {np.median(length):.3f} m is not longer than the foot ({f:.3f} m): small "
                      "broken steps, or a treadmill recording analysed without belt_speed_m_s")
     return StepAnalysis(
-        strike_time_s=t[1:][alternate],
-        leading_foot=foot[1:][alternate],
+        strike_time_s=ends,
+        leading_foot=leading,
         step_length_m=length,
         step_time_s=dt,
         cadence_steps_per_min=60.0 / dt,
@@ -701,7 +708,7 @@ def analyse_steps(
         style=classify_steps(length, f),
         foot_length_m=f,
         belt_speed_m_s=v,
-        n_skipped=int(np.sum(~alternate)),
+        n_skipped=int(np.sum(~alternate)) + int(np.sum(~moving)),
         notes=tuple(notes),
     )
 

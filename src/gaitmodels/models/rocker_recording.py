@@ -178,6 +178,9 @@ def _is_mt2(name: str) -> bool:
 #: Foot length per body height (Winter 2009, Biomechanics and Motor Control of Human Movement, Fig. 4.1, after
 #: Drillis & Contini 1966): the opt-in estimate where no foot length is measured and no toe marker gives one.
 FOOT_LENGTH_PER_HEIGHT = 0.152
+#: Relative difference between a predicted and the measured cadence or speed above which a recording's analysis
+#: says the model does not describe the walking (issue 11: flagged, never silently reported as agreement).
+MODEL_MISMATCH = 0.15
 
 
 def foot_length_from_height(height_m: float) -> Length:
@@ -622,6 +625,13 @@ def analyse_recording(
         if rho >= 2.0:
             notes.append(f"median ρ = {rho:.3f} ≥ 2: the printed (2 − ρ) dynamics give no cadence or speed; see "
                          "predicted_exact")
+        for what, model, measured, unit in (
+                ("cadence", predicted.cadence_steps_per_min, steps.mean_cadence_steps_per_min, "steps/min"),
+                ("speed", predicted.speed_m_s, steps.mean_speed_m_s, "m/s")):
+            if np.isfinite(model) and measured > 0 and abs(model / measured - 1) > MODEL_MISMATCH:
+                notes.append(f"model {what} {float(model):.3g} {unit} is {100 * abs(model / measured - 1):.0f}% from "
+                             f"the measured {measured:.3g} {unit} (more than {100 * MODEL_MISMATCH:.0f}%): the "
+                             "pendulum model does not describe this walking well")
     cycles, angle_markers, more = cycle_characteristic_points(trial, strikes)
     notes += more
     return RecordingAnalysis(
