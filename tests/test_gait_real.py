@@ -181,3 +181,38 @@ def test_right_side_is_right_in_the_lab_frame(name):
         cop_y = np.nanmedian(plate.cop[np.abs(plate.time - mid) < 0.1, 1])
         heel_y = np.nanmedian(get_marker(m, ("R" if f.foot == "right" else "L") + "HEE")[:, 1])
         assert abs(cop_y - heel_y) < 0.08
+
+
+def _with_pelvis_gap(trial, start_s, end_s):
+    """The trial with every pelvis marker missing between start_s and end_s (a real lab's occlusion)."""
+    from dataclasses import replace as _replace
+
+    from gaitmodels.trial import Markers
+
+    m = trial.markers
+    gap = (m.time >= start_s) & (m.time <= end_s)
+    pos = {n: (np.where(gap[:, None], np.nan, p) if any(k in n.upper() for k in ("ASI", "PSI", "SACR", "SACRAL"))
+               else p) for n, p in m.positions.items()}
+    return _replace(trial, markers=Markers(m.time, pos, m.rate_hz))
+
+
+def test_a_pelvis_gap_never_makes_an_overground_trial_a_treadmill():
+    # addbio walking4 is overground: with the pelvis occluded the feet still show the progression
+    import gaitmodels as gm
+
+    trial = gm.read_trial(shared_data("addbio_subject4", "walking4.trc"), mass_kg=62.6, leg_length_m=0.89)
+    trial = replace(trial, treadmill=None)  # as a source that does not say
+    gappy = _with_pelvis_gap(trial, 0.3, 0.9)
+    cycle = gm.average_cycle(gappy, com="grf")
+    assert not cycle.treadmill and cycle.belt_speed is None
+    note = next(n for n in cycle.notes if n.startswith("treadmill/overground"))
+    assert "overground" in note and "foot's marker" in note and "progresses at 1." in note
+    # gait2354 is on a treadmill: with the pelvis occluded its heel marker barely travels
+    treadmill = gm.read_trial(shared_data("opensim_gait2354", "subject01_walk1.trc"), mass_kg=72.6,
+                              leg_length_m=1.067)
+    on_belt = gm.average_cycle(_with_pelvis_gap(replace(treadmill, treadmill=None), 0.0, 3.0), com="grf")
+    assert on_belt.treadmill and any("foot's marker" in n and "progresses at" in n for n in on_belt.notes)
+    # camargo has force only: a belt plate records every stance
+    camargo = gm.read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"), mass_kg=74.8,
+                            leg_length_m=0.95)
+    assert gm.average_cycle(replace(camargo, treadmill=None)).treadmill

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
@@ -22,6 +22,7 @@ from gaitmodels.errors import InsufficientDataError, InvalidParameterError, Miss
 from gaitmodels.gait import com as com_mod
 from gaitmodels.gait.cycles import PHASES, CycleOptions, GaitCycle, GaitEvents, SteadyWindow, detect_gait_events
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
+from gaitmodels.markers import find_marker
 from gaitmodels.trial import Subject, Trial
 
 ComMethod = Literal["auto", "pelvis", "grf"]
@@ -186,8 +187,6 @@ def _single_supports(cycles: list[GaitCycle], lead: str) -> dict[str, list[tuple
 
 def estimate_belt_speed(trial: Trial, events: GaitEvents, cycles: list[GaitCycle]) -> BeltSpeed:
     """Belt speed from the stance foot's heel marker in mid single support, else from the centre of pressure."""
-    from gaitmodels.markers import find_marker
-
     ss = _single_supports(cycles, events.lead_foot)
     m = trial.markers
     if m is not None:
@@ -203,6 +202,51 @@ def estimate_belt_speed(trial: Trial, events: GaitEvents, cycles: list[GaitCycle
         f"{trial.source}: treadmill belt speed is not recorded and cannot be estimated (no heel markers, no centre "
         "of pressure); pass --belt-speed M_PER_S"
     )
+
+
+def _progression_track(trial: Trial, pelvis: Any, lead_foot: str) -> tuple[str, np.ndarray, np.ndarray] | None:
+    """(what, time, fore-aft position) of the pelvis centroid, else of the lead foot's heel or toe marker (the
+    cycles start at that foot's heel strikes, so one stride apart it is at the same place in its cycle)."""
+    if pelvis is not None:
+        ok = np.isfinite(pelvis.position[:, 0])
+        return "the pelvis centroid", pelvis.time[ok], pelvis.position[ok, 0]
+    if trial.markers is not None:
+        side = "R" if lead_foot == "right" else "L"
+        for canon in (f"{side}HEE", f"{side}TOE"):
+            name = find_marker(trial.markers, canon)
+            if name is not None:
+                x = trial.markers.positions[name][:, 0]
+                ok = np.isfinite(x)
+                if ok.sum() >= 2:
+                    return f"the {lead_foot} foot's marker {name}", trial.markers.time[ok], x[ok]
+    return None
+
+
+def _treadmill_from_progression(trial: Trial, pelvis: Any, cycles: list[GaitCycle], ev: GaitEvents,
+                                belt_speed_m_s: float | None) -> tuple[bool, str]:
+    """Treadmill or overground, when the source does not say: from the net forward speed over the window's cycles
+    of the pelvis, else (gaps) of the lead foot's marker between its own heel strikes (< 0.3 m/s: a treadmill), or,
+    without markers, from the plates (a belt records every stance, an overground plate one or two). Never from a
+    marker gap alone; refuses when nothing tells."""
+    if belt_speed_m_s is not None:
+        return True, "a belt speed was given"
+    track = _progression_track(trial, pelvis, ev.lead_foot)
+    if track is not None:
+        what, t, x = track
+        starts, ends = np.array([c.start_s for c in cycles]), np.array([c.end_s for c in cycles])
+        inside = (starts >= t[0]) & (ends <= t[-1])
+        if inside.any():
+            v = float(np.mean((np.interp(ends[inside], t, x) - np.interp(starts[inside], t, x))
+                              / (ends[inside] - starts[inside])))
+            return abs(v) < 0.3, f"{what} progresses at {v:.2f} m/s over {int(inside.sum())} cycle(s)"
+    if ev.plate_stances:
+        most = max(len(st.touchdown_s) for st in ev.plate_stances.values())
+        if most >= 3:
+            return True, f"one plate records {most} stances"
+        return False, f"each plate records at most {most} stance(s)"
+    raise MissingDataError(
+        f"{trial.source}: cannot tell a treadmill from an overground trial (no pelvis or foot marker covers the "
+        "cycles, and the plates say nothing); for a treadmill give the belt speed (--belt-speed M/S)")
 
 
 def average_cycle(
@@ -269,11 +313,9 @@ def average_cycle(
 
     treadmill = trial.treadmill
     if treadmill is None:
-        treadmill = pelvis is None or np.ptp(pelvis.position[np.isfinite(pelvis.position[:, 0]), 0]) < 0.3 * (
-            win.end_s - win.start_s
-        )
+        treadmill, evidence = _treadmill_from_progression(trial, pelvis, cycles, ev, belt_speed_m_s)
         notes.append("treadmill/overground not stated by the source: taken as "
-                     f"{'treadmill' if treadmill else 'overground'}")
+                     f"{'treadmill' if treadmill else 'overground'} ({evidence})")
     belt = None
     if treadmill:
         given = belt_speed_m_s if belt_speed_m_s is not None else trial.belt_speed_m_s
@@ -308,22 +350,24 @@ def average_cycle(
                     f"{label}: the GRF CoM needs a reference height and there are no pelvis markers: pass "
                     "--leg-length M (Python: average_cycle(..., com_height_m=H))"
                 )
-        if treadmill:
-            speed = belt.value_m_s
-        elif pelvis is not None:
-            speed = None
-        else:
-            raise MissingDataError(f"{label}: overground GRF CoM needs the walking speed from pelvis markers")
+        progression = None  # overground: the forward speed of each cycle, from the pelvis or a foot
+        if not treadmill:
+            progression = _progression_track(trial, pelvis, ev.lead_foot)
+            if progression is None:
+                raise MissingDataError(f"{label}: the overground GRF CoM needs the walking speed, from the pelvis "
+                                       "or a heel/toe marker of the lead foot, and the trial has neither")
+            notes.append(f"GRF CoM: walking speed of each cycle from {progression[0]}")
         worst = 0.0
         for c in cycles:
             # integrate over the samples bracketing the cycle, then sample the exact cycle interval
             i0 = max(int(np.searchsorted(ff.time, c.start_s)) - 1, 0)
             i1 = min(int(np.searchsorted(ff.time, c.end_s)) + 1, len(ff.time))
             sel = slice(i0, i1)
-            v = speed
-            if v is None:
-                p = _resample(pelvis.time, pelvis.position, c.start_s, c.end_s, 2)
-                v = (p[1, 0] - p[0, 0]) / c.duration_s
+            if progression is None:
+                v = belt.value_m_s
+            else:  # the same point one stride later (a foot marker at its own heel strikes): stride / duration
+                _, t_track, x_track = progression
+                v = float(np.diff(np.interp([c.start_s, c.end_s], t_track, x_track))[0] / c.duration_s)
             g = com_mod.com_from_grf(ff.time[sel], ff.total[sel], mass, mean_forward_speed_m_s=v,
                                      mean_height_m=com_height_m)
             worst = max(worst, abs(g.mean_acceleration_removed[2]))
