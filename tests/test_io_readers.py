@@ -280,3 +280,21 @@ def test_trc_header_numframes_not_a_number(tmp_path):
     p.write_text("\n".join(src))
     with pytest.raises(DataFormatError, match=r"inf\.trc: header field NumFrames='inf' is not a whole number"):
         read_trial(p)
+
+
+def test_a_lone_forces_file_with_another_name_is_paired_and_said(tmp_path):
+    src = shared_data("opensim_gait2354", "subject01_walk1.trc")
+    (tmp_path / "subject01_walk1.trc").write_bytes(src.read_bytes())
+    (tmp_path / "ground_reaction_forces.mot").write_bytes(src.with_name("subject01_walk1_grf.mot").read_bytes())
+    # an inverse-kinematics .mot beside it is not a forces file
+    (tmp_path / "ik.mot").write_text("Coordinates\nversion=1\nnRows=1\nnColumns=2\ninDegrees=yes\nendheader\n"
+                                     "time\tpelvis_tilt\n0\t1.0\n")
+    trial = read_trial(tmp_path / "subject01_walk1.trc")
+    paired = read_trial(src)
+    assert len(trial.plates) == len(paired.plates) == 2
+    np.testing.assert_array_equal(trial.plates[0].vertical, paired.plates[0].vertical)
+    assert "the only forces file beside subject01_walk1.trc" in trial.notes["partner"]
+    (tmp_path / "other_forces.mot").write_bytes(src.with_name("subject01_walk1_grf.mot").read_bytes())
+    ambiguous = read_trial(tmp_path / "subject01_walk1.trc")
+    assert not ambiguous.plates and "2 forces files beside" in ambiguous.notes["partner"]
+    assert "--forces" in ambiguous.notes["partner"]

@@ -137,6 +137,22 @@ def partner_file(path: str | Path) -> Path | None:
     return None
 
 
+_FORCE_HINT = re.compile(r"ground_force|force|_v[xyz]\b|\bF[xyz]\d*\b", re.IGNORECASE)
+
+
+def forces_files_beside(path: str | Path) -> list[Path]:
+    """Force files in the folder of a markers file whose names follow no pairing convention: ``.forces`` files
+    and ``.mot``/``.sto`` files whose header names force columns (an inverse-kinematics ``.mot`` does not)."""
+    path = Path(path)
+    found = []
+    for c in sorted(path.parent.iterdir()):
+        if c == path or not c.is_file() or c.suffix.lower() not in (".forces", ".mot", ".sto"):
+            continue
+        if c.suffix.lower() == ".forces" or _FORCE_HINT.search(_head(c).decode("latin-1")):
+            found.append(c)
+    return found
+
+
 def _subject_from_table(
     table: str | Path | Mapping[str, Subject], name: str
 ) -> tuple[Subject, dict[str, float], Path | None]:
@@ -224,6 +240,16 @@ def read_trial(
             f"forces from {force_path.name} ({'forces= argument' if forces is not None else 'naming convention'})"
             if force_path else "no forces file found (by naming convention); markers only"
         )
+        if force_path is None:
+            beside = forces_files_beside(path)
+            if len(beside) == 1:
+                force_path = beside[0]
+                notes["partner"] = (f"forces from {force_path.name}: the only forces file beside {path.name} (its "
+                                    "name follows no pairing convention; pass --forces FILE to choose another)")
+            elif beside:
+                notes["partner"] = (f"{len(beside)} forces files beside {path.name} "
+                                    f"({', '.join(b.name for b in beside[:5])}) and none named after it: markers "
+                                    "only; pass --forces FILE")
     else:
         if forces is not None:
             raise InvalidParameterError(
