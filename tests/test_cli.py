@@ -227,7 +227,8 @@ def test_every_option_a_message_names_exists():
              for m in re.finditer(r"(?<![\w-])(--[a-z][a-z0-9-]*)", f.read_text(encoding="utf-8"))}
     assert not {o: str(f) for o, f in named.items() if o not in known}
     for command in (("inspect",), ("cycles",), ("fit",), ("stiffness",), ("rollfactor",)):
-        assert {"--units", "--vertical-axis", "--forward", "--alias", "--forces"} <= per_command[command], command
+        assert {"--units", "--vertical-axis", "--forward", "--alias", "--forces", "--start",
+                "--end"} <= per_command[command], command
 
 
 def test_units_option_reaches_the_reader_of_every_command(tmp_path, capsys):
@@ -249,3 +250,23 @@ def test_units_option_reaches_the_reader_of_every_command(tmp_path, capsys):
     assert main([*args, "--units", "mm"]) == 0 and json.loads(capsys.readouterr().out)["success"]
     assert main(["rollfactor", str(p), "--units", "mm", "--foot-length", "0.26", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["roll_factor"]["median"] > 1
+
+
+def test_start_and_end_crop_the_recording_on_every_command(capsys):
+    from conftest import shared_data
+
+    import gaitmodels as gm
+    from gaitmodels.cli import main
+
+    path = str(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"))
+    assert main(["cycles", path, "--mass", "74.8", "--leg-length", "0.95", "--start", "20", "--end", "60",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    windows = out["windows"] if "windows" in out else out["events"]["windows"]
+    assert windows and all(20.0 <= w["start_s"] and w["end_s"] <= 60.0 for w in windows)
+    cropped = gm.read_trial(path, mass_kg=74.8, start_s=20, end_s=60)
+    assert cropped.plates[0].time[0] >= 20.0 and cropped.plates[0].time[-1] <= 60.0 and "crop" in cropped.notes
+    assert main(["fit", path, "--mass", "74.8", "--leg-length", "0.95", "--start", "200", "--json"]) == 2
+    assert "holds no samples" in capsys.readouterr().err
+    assert main(["rollfactor", path, "--mass", "74.8", "--start", "30", "--end", "10", "--json"]) == 2
+    assert "start < end" in capsys.readouterr().err

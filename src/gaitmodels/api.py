@@ -41,6 +41,8 @@ def read_trial(
     forces: str | Path | None = None,
     aliases: Mapping[str, Iterable[str]] | None = None,
     subjects_table: str | Path | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
     **reader_options: Any,
 ) -> Trial:
     """Read a walking recording into a lab-frame, SI :class:`~gaitmodels.trial.Trial`.
@@ -59,6 +61,8 @@ def read_trial(
         The lab's own marker names per canonical name, e.g. ``{"RASI": ["Hip_R_Front"]}``.
     subjects_table : str or Path, optional
         A subjects CSV (or the WBDS ``WBDSinfo``); the row whose key prefixes the trial name is attached.
+    start_s, end_s : float, optional
+        Keep only this part of the recording (the file's own time, s): a standing start, a turn.
     **reader_options
         ``vertical_axis``, ``units``, ``forward`` of :func:`gaitmodels.io.read_trial`.
 
@@ -73,6 +77,8 @@ def read_trial(
     from gaitmodels.io import read_trial as _read
 
     trial = _read(path, forces=forces, aliases=aliases, subjects_table=subjects_table, **reader_options)
+    if start_s is not None or end_s is not None:
+        trial = trial.cropped(start_s, end_s)
     given = {"mass_kg": mass_kg, "leg_length_m": leg_length_m, "height_m": height_m, "sex": sex,
              "foot_length_m": foot_length_m}
     given = {k: v for k, v in given.items() if v is not None}

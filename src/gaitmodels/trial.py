@@ -209,6 +209,43 @@ class Trial:
             spans.append(self.markers.time[-1] - self.markers.time[0])
         return float(max(spans, default=0.0))
 
+    def cropped(self, start_s: float | None = None, end_s: float | None = None) -> Trial:
+        """The part of the trial within [start_s, end_s] (seconds of the file's own time; either may be None).
+
+        Times are kept as in the file, so events and windows can be compared with it; the crop is a note.
+
+        Raises
+        ------
+        InvalidParameterError
+            A bound that is not a finite number, an empty interval, or one that holds no samples.
+        """
+        from dataclasses import replace
+
+        from gaitmodels.errors import InvalidParameterError
+
+        lo = -np.inf if start_s is None else float(start_s)
+        hi = np.inf if end_s is None else float(end_s)
+        if (start_s is not None and not np.isfinite(lo)) or (end_s is not None and not np.isfinite(hi)) or lo >= hi:
+            raise InvalidParameterError(f"{self.source}: crop --start {start_s} --end {end_s} s is not an interval "
+                                        "of finite times with start < end")
+        markers = None
+        if self.markers is not None:
+            keep = (self.markers.time >= lo) & (self.markers.time <= hi)
+            markers = Markers(self.markers.time[keep], {n: p[keep] for n, p in self.markers.positions.items()},
+                              self.markers.rate_hz)
+        plates = []
+        for plate in self.plates:
+            keep = (plate.time >= lo) & (plate.time <= hi)
+            plates.append(replace(plate, time=plate.time[keep], force=plate.force[keep], cop=plate.cop[keep],
+                                  free_moment=None if plate.free_moment is None else plate.free_moment[keep]))
+        counts = [len(markers)] if markers is not None else []
+        counts += [len(p.time) for p in plates]
+        if not counts or max(counts) < 2:
+            raise InvalidParameterError(f"{self.source}: the crop {start_s}–{end_s} s holds no samples (the trial "
+                                        f"spans {self.duration_s:.2f} s); check --start/--end")
+        note = f"cropped to {'start' if start_s is None else f'{lo:g} s'} – {'end' if end_s is None else f'{hi:g} s'}"
+        return replace(self, markers=markers, plates=tuple(plates), notes=dict(self.notes) | {"crop": note})
+
     def with_subject(self, subject: Subject) -> Trial:
         """A copy with another :class:`Subject` (e.g. mass from ``--mass`` or a subjects table)."""
         from dataclasses import replace

@@ -19,11 +19,13 @@ from gaitmodels.cli._common import console, print_json
 from gaitmodels.cli.gait import (
     AliasOpt,
     ComChoice,
+    EndOpt,
     ForcesOpt,
     ForwardOpt,
     JsonOpt,
     LegOpt,
     MassOpt,
+    StartOpt,
     SubjectsOpt,
     UnitsOpt,
     VerticalOpt,
@@ -133,6 +135,8 @@ def register(app: typer.Typer) -> None:
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
+        start: StartOpt = None,
+        end: EndOpt = None,
         alias: AliasOpt = None,
         json: JsonOpt = False,
     ) -> None:
@@ -149,7 +153,7 @@ def register(app: typer.Typer) -> None:
         )
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
-                           vertical_axis=vertical_axis, units=units, forward=forward)
+                           vertical_axis=vertical_axis, units=units, forward=forward, start=start, end=end)
         events = EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol.value])
         avg = average_cycle(trial, options=CycleOptions(events=events), window=window, com=com.value,
                             belt_speed_m_s=belt_speed)

@@ -50,6 +50,10 @@ ForwardOpt = Annotated[
     Optional[str],
     typer.Option("--forward", help="Source axis of the walking direction, e.g. -z (default: detected)."),
 ]
+StartOpt = Annotated[
+    Optional[float], typer.Option("--start", help="Use the recording from this time on (s, the file's time).")
+]
+EndOpt = Annotated[Optional[float], typer.Option("--end", help="Use the recording up to this time (s).")]
 
 
 def load_trial(
@@ -63,9 +67,11 @@ def load_trial(
     units: str | None = None,
     forward: str | None = None,
     alias: Sequence[str] | None = None,
+    start: float | None = None,
+    end: float | None = None,
 ) -> Trial:
-    """Read a recording, rename the markers given by ``--alias`` to their canonical names and apply subject values
-    given on the command line (each recorded as its source)."""
+    """Read a recording, crop it to ``--start``/``--end``, rename the markers given by ``--alias`` to their canonical
+    names and apply subject values given on the command line (each recorded as its source)."""
     from gaitmodels.io import read_trial
     from gaitmodels.markers import parse_alias, with_canonical_names
 
@@ -73,6 +79,8 @@ def load_trial(
     trial = read_trial(path, forces=forces, subjects_table=subjects, vertical_axis=vertical_axis, units=units,
                        forward=forward, aliases={c: [n] for c, n in mapping.items()})
     trial = with_canonical_names(trial, mapping)
+    if start is not None or end is not None:
+        trial = trial.cropped(start, end)
     given = {}
     if mass is not None:
         if not (np.isfinite(mass) and mass > 0):
@@ -145,12 +153,15 @@ def register(app: typer.Typer) -> None:
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
+        start: StartOpt = None,
+        end: EndOpt = None,
         alias: AliasOpt = None,
         json: JsonOpt = False,
     ) -> None:
         """Print what was found in a recording: markers, plates, rates, duration, detected cycles, subject."""
         info = inspect_trial(load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects,
-                                        vertical_axis=vertical_axis, units=units, forward=forward, alias=alias))
+                                        vertical_axis=vertical_axis, units=units, forward=forward, alias=alias,
+                                        start=start, end=end))
         if json:
             print_json(info)
             return
@@ -202,6 +213,8 @@ def register(app: typer.Typer) -> None:
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
+        start: StartOpt = None,
+        end: EndOpt = None,
         alias: AliasOpt = None,
         json: JsonOpt = False,
     ) -> None:
@@ -210,7 +223,8 @@ def register(app: typer.Typer) -> None:
         from gaitmodels.gait.cycles import CycleOptions, detect_gait_events
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects,
-                           vertical_axis=vertical_axis, units=units, forward=forward, alias=alias)
+                           vertical_axis=vertical_axis, units=units, forward=forward, alias=alias, start=start,
+                           end=end)
         opt = CycleOptions(min_cycles=min_cycles)
         ev = detect_gait_events(trial, opt)
         avg = average_cycle(trial, options=opt, events=ev, window=window, com=com.value, belt_speed_m_s=belt_speed,

@@ -19,7 +19,17 @@ import typer
 from rich.text import Text
 
 from gaitmodels.cli._common import console, err_console, print_json
-from gaitmodels.cli.gait import AliasOpt, ForcesOpt, ForwardOpt, MassOpt, SubjectsOpt, UnitsOpt, VerticalOpt
+from gaitmodels.cli.gait import (
+    AliasOpt,
+    EndOpt,
+    ForcesOpt,
+    ForwardOpt,
+    MassOpt,
+    StartOpt,
+    SubjectsOpt,
+    UnitsOpt,
+    VerticalOpt,
+)
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.models import rocker
 
@@ -216,6 +226,8 @@ def recording_command(
     belt_speed: float | None = None,
     double_support_fraction: float = rocker.DEFAULT_DOUBLE_SUPPORT_FRACTION,
     out: Path | None = None,
+    start: float | None = None,
+    end: float | None = None,
     **reader: str | None,
 ) -> tuple[RecordingAnalysis, dict[str, Any], list[Path]]:
     """Recording mode: read the trial (and static trial), analyse, optionally write outputs; returns the analysis,
@@ -229,7 +241,7 @@ def recording_command(
             raise InvalidParameterError(f"--foot-length {foot_length} m is outside the plausible range ({lo}, {hi}) "
                                         "m; give it in metres (e.g. 0.25, not 25)")
     trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
-                       **reader)
+                       start=start, end=end, **reader)
     static_trial = load_trial(static, alias=alias, **reader) if static is not None else None
     a = analyse_recording(trial, static=static_trial, foot_length_m=foot_length, belt_speed_m_s=belt_speed,
                           double_support_fraction=double_support_fraction)
@@ -269,6 +281,8 @@ def rollfactor_command(
     vertical_axis: VerticalOpt = None,
     units: UnitsOpt = None,
     forward: ForwardOpt = None,
+    start: StartOpt = None,
+    end: EndOpt = None,
     alias: AliasOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document.")] = False,
 ) -> None:
@@ -287,7 +301,7 @@ def rollfactor_command(
             path, forces=forces, mass=mass, subjects=subjects, alias=alias, foot_length=foot_length,
             leg_length=leg_length, static=static, belt_speed=belt_speed,
             double_support_fraction=double_support_fraction, out=out, vertical_axis=vertical_axis, units=units,
-            forward=forward)
+            forward=forward, start=start, end=end)
         if as_json:
             print_json(doc)
         else:
@@ -295,7 +309,7 @@ def rollfactor_command(
         return
     given = {"--forces": forces, "--mass": mass, "--subjects": subjects, "--static": static,
              "--belt-speed": belt_speed, "--out": out, "--alias": alias, "--vertical-axis": vertical_axis,
-             "--units": units, "--forward": forward}
+             "--units": units, "--forward": forward, "--start": start, "--end": end}
     extra = [k for k, v in given.items() if v is not None]
     if extra:
         raise InvalidParameterError(f"{', '.join(extra)} need(s) a recording PATH; the model-only mode takes "

@@ -23,11 +23,13 @@ from rich.text import Text
 from gaitmodels.cli._common import console, print_json
 from gaitmodels.cli.gait import (
     AliasOpt,
+    EndOpt,
     ForcesOpt,
     ForwardOpt,
     JsonOpt,
     LegOpt,
     MassOpt,
+    StartOpt,
     SubjectsOpt,
     UnitsOpt,
     VerticalOpt,
@@ -315,6 +317,8 @@ def register(app: typer.Typer) -> None:
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
+        start: StartOpt = None,
+        end: EndOpt = None,
         alias: AliasOpt = None,
         as_json: JsonOpt = False,
     ) -> None:
@@ -332,10 +336,11 @@ def register(app: typer.Typer) -> None:
                 )
             _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias, sex=sex,
                        window=window, paper_literal=paper_literal, table=table, out=out, as_json=as_json,
-                       vertical_axis=vertical_axis, units=units, forward=forward)  # fmt: skip
+                       vertical_axis=vertical_axis, units=units, forward=forward, start=start, end=end)  # fmt: skip
             return
         given = (("--forces", forces), ("--subjects", subjects), ("--window", window), ("--alias", alias),
-                 ("--vertical-axis", vertical_axis), ("--units", units), ("--forward", forward))
+                 ("--vertical-axis", vertical_axis), ("--units", units), ("--forward", forward),
+                 ("--start", start), ("--end", end))
         extra = [n for n, v in given if v is not None]
         if extra:
             raise InvalidParameterError(f"{', '.join(extra)} need a recording PATH (universal mode takes none)")
