@@ -178,14 +178,18 @@ def test_alias_maps_a_lab_s_own_marker_names(capsys, tmp_path):
     assert got["knee_stiffness_n_per_m"] == ref["knee_stiffness_n_per_m"]
     assert got["hip_stiffness_n_per_m"] == ref["hip_stiffness_n_per_m"]
     for bad, msg in ((["--alias", "RKNE"], "write CANONICAL=YOUR_NAME"), (["--alias", "KNEE=KneeLatRight"],
-                     "'KNEE' is not a canonical marker name"), (["--alias", "RKNE=Nope"], "no marker 'Nope'"),
-                     (["--alias", "RASI=KneeLatRight"], "already has 'r.ASIS' for RASI")):
+                     "'KNEE' is not a canonical marker name"), (["--alias", "RKNE=Nope"], "no marker 'Nope'")):
         assert main([*base[:1], str(tmp_path / "lab.trc"), *base[1:], *bad]) == 2
         assert msg in capsys.readouterr().err
     assert main(["inspect", str(tmp_path / "lab.trc"), "--json", "--alias", "RKNE=KneeLatRight"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert "RKNE" in info["markers"]["names"]
     assert info["notes"]["aliases"] == "renamed by --alias: KneeLatRight → RKNE"
+    # an alias chooses a substitute even where the file has a marker for that name: the file's is set aside
+    assert main(["inspect", str(tmp_path / "lab.trc"), "--json", "--alias", "RASI=KneeLatRight"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert "RASI" in info["markers"]["names"] and "r.ASIS (set aside by --alias)" in info["markers"]["names"]
+    assert info["notes"]["aliases"].endswith("set aside: r.ASIS")
 
 
 def test_brackets_in_names_are_printed_not_read_as_markup(capsys, tmp_path):

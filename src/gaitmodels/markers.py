@@ -165,27 +165,31 @@ def parse_alias(text: str) -> tuple[str, str]:
 def with_canonical_names(trial: Trial, mapping: Mapping[str, str]) -> Trial:
     """``trial`` with each marker named in ``mapping`` (canonical → source name, compared as :func:`normalise`
     does) renamed to its canonical name, so that every later step finds it, and a note saying so (the command
-    line's ``--alias``; unchanged for an empty ``mapping``). MissingDataError when a name is not in the file;
-    InvalidParameterError when the trial has no markers or already has another marker for that canonical name."""
+    line's ``--alias``; unchanged for an empty ``mapping``). A marker of the file that already stood for that
+    canonical name is set aside (renamed ``"<name> (set aside by --alias)"``, said in the note): the alias chooses
+    a substitute, e.g. a complete hip-joint centre for a gappy one. MissingDataError when a name is not in the
+    file; InvalidParameterError when the trial has no markers."""
     if not mapping:
         return trial
     where, markers = trial.source, trial.markers
     if markers is None:
         raise InvalidParameterError(f"{where}: --alias renames markers, and this recording has none")
     present = {normalise(n): n for n in markers.names}
-    renames = {}
+    renames, aside = {}, {}
     for canonical, name in mapping.items():
         src = present.get(normalise(name))
         if src is None:
             raise MissingDataError(f"{where}: --alias {canonical}={name}: no marker {name!r} in the file; markers "
                                    f"present: {', '.join(markers.names) or 'none'}")
-        other = find_marker(markers, canonical)
-        if other is not None and other != src:
-            raise InvalidParameterError(f"{where}: --alias {canonical}={name}: the file already has {other!r} for "
-                                        f"{canonical}; drop the alias or rename one marker")
         renames[src] = canonical
-    positions = {renames.get(n, n): p for n, p in markers.positions.items()}
+        targets = {normalise(c) for c in candidates(canonical)}
+        for other in markers.names:  # a marker that would still be found for this canonical name
+            if other != src and other not in renames and normalise(other) in targets:
+                aside[other] = f"{other} (set aside by --alias)"
+    positions = {renames.get(n, aside.get(n, n)): p for n, p in markers.positions.items()}
     note = ", ".join(f"{src} → {canonical}" for src, canonical in renames.items())
+    if aside:
+        note += "; set aside: " + ", ".join(aside)
     return replace(trial, markers=Markers(markers.time, positions, markers.rate_hz),
                    notes={**trial.notes, "aliases": f"renamed by --alias: {note}"})
 
