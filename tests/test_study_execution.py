@@ -381,6 +381,9 @@ def test_a_database_of_an_earlier_version_gains_the_style_column(tmp_path):
                   "mass_kg REAL, leg_length_m REAL, foot_length_m REAL, speed_label TEXT, speed_m_s REAL, "
                   "condition TEXT, problem TEXT)")
         c.execute("INSERT INTO trials VALUES ('t1', 'a.trc', NULL, 'S1', 70, 0.9, NULL, 'T05', 1.1, '', NULL)")
+        from gaitmodels.study.store import _SCHEMA
+
+        c.executescript(_SCHEMA)  # the other tables of an earlier study database (trials keeps its old columns)
     with StudyStore(db) as s:
         trials = s.trials_frame()
     assert list(trials.columns)[-1] == "style" and trials.loc[0, "trial_id"] == "t1"
@@ -506,3 +509,36 @@ def test_roll_factor_is_the_same_from_the_study_the_cli_and_the_api(wbds, tmp_pa
     api = gm.roll_factor(gm.average_cycle(gm.read_trial(trial, mass_kg=65, leg_length_m=0.9),
                                           belt_speed_m_s=1.04355), foot_length_m=0.22)
     assert study.roll_factor == cli["roll_factor"]["median"] == api.median_roll_factor
+
+
+def test_another_programs_database_is_refused_untouched(tmp_path, capsys):
+    from gaitmodels.cli import main
+    from gaitmodels.study.store import APPLICATION_ID
+
+    other = tmp_path / "photos.sqlite"
+    con = sqlite3.connect(other)
+    con.execute("CREATE TABLE albums (id INTEGER PRIMARY KEY, name TEXT)")
+    con.execute("INSERT INTO albums (name) VALUES ('holiday')")
+    con.commit()
+    con.close()
+    before = other.read_bytes()
+    for args in (["study", "status", "--db", str(other)], ["study", "report", "--db", str(other), "--out",
+                                                            str(tmp_path / "rep")]):
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert "another program" in err and "albums" in err and "left untouched" in err
+    with pytest.raises(DataFormatError, match="another program"):
+        StudyStore(other)
+    assert other.read_bytes() == before and not (tmp_path / "photos.sqlite-wal").exists()
+    empty = tmp_path / "empty.sqlite"
+    empty.write_bytes(b"")
+    assert main(["study", "status", "--db", str(empty)]) == 2
+    assert "exists and is empty" in capsys.readouterr().err and empty.read_bytes() == b""
+    # a study database carries its identity; one of an earlier version (no id, its meta table) is still opened
+    with StudyStore(tmp_path / "s.sqlite") as s:
+        assert s.conn.execute("PRAGMA application_id").fetchone()[0] == APPLICATION_ID
+    old = tmp_path / "old.sqlite"
+    with StudyStore(old) as s:
+        s.conn.execute("PRAGMA application_id = 0")
+    with StudyStore(old, create=False) as s:
+        assert s.conn.execute("PRAGMA application_id").fetchone()[0] == APPLICATION_ID

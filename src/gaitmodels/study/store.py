@@ -94,16 +94,50 @@ class TaskResult:
     trial_info: Mapping[str, Any] | None = None
 
 
+#: ``PRAGMA application_id`` of a gaitmodels study database ("GMST"): any other SQLite file is refused untouched.
+APPLICATION_ID = 0x474D5354
+
+
+def _check_identity(path: Path) -> None:
+    """Refuse, without changing a byte, a file that is not a gaitmodels study database: another program's SQLite
+    file, an empty file, not SQLite at all. A database of an earlier gaitmodels (no id yet, but its ``meta``,
+    ``trials`` and ``tasks`` tables) is accepted (the id is then set)."""
+    if path.stat().st_size == 0:
+        raise DataFormatError(f"{path}: the file exists and is empty, so it is not a study database; remove it or "
+                              "choose another --db")
+    try:
+        probe = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+        try:
+            app_id = probe.execute("PRAGMA application_id").fetchone()[0]
+            tables = {r[0] for r in probe.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            ours = app_id == APPLICATION_ID or (app_id == 0 and {"meta", "trials", "tasks"} <= tables)
+        finally:
+            probe.close()
+    except sqlite3.DatabaseError as exc:
+        raise DataFormatError(f"{path}: not a gaitmodels study database ({exc}); choose another --db") from exc
+    if not ours:
+        raise DataFormatError(f"{path}: an SQLite database of another program (application id {app_id}, tables "
+                              f"{', '.join(sorted(tables)[:6]) or 'none'}), not a gaitmodels study; left untouched — "
+                              "choose another --db")
+
+
 class StudyStore:
-    """A study's SQLite database (created on first use). Use as a context manager or call :meth:`close`."""
+    """A study's SQLite database (created on first use). Use as a context manager or call :meth:`close`.
+
+    The database carries its own identity (:data:`APPLICATION_ID`); any other file is refused untouched."""
 
     def __init__(self, path: str | Path, *, create: bool = True) -> None:
         self.path = Path(path)
         if not create and not self.path.is_file():
             raise DataFormatError(f"{self.path}: no study database here; run `gaitmodels study run DATA --db FILE`")
+        if self.path.exists():
+            if not self.path.is_file():
+                raise DataFormatError(f"{self.path}: not a regular file, so not a study database; choose another --db")
+            _check_identity(self.path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             self.conn = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+            self.conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
             self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.execute("PRAGMA synchronous=NORMAL")
             self.conn.executescript(_SCHEMA)
