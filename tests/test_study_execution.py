@@ -202,6 +202,13 @@ def test_sigkill_mid_study_then_resume_runs_every_task_exactly_once(wbds, tmp_pa
         before = s.tasks_frame().set_index("key")
     finished = before[before.status == "done"]
     assert 9 <= len(finished) < 48, "the study must be killed in the middle"
+    # nobody runs it now: the killed run's tasks in flight are shown as interrupted, not running
+    from gaitmodels.cli.study import _status_report
+
+    status = _status_report(db)
+    in_flight = int((before.status == "running").sum())
+    assert status["runner"] is None and status["counts"].get("interrupted", 0) == in_flight
+    assert "running" not in status["counts"] or status["counts"]["running"] == 0
 
     summary = run_study(load_definition(manifest, analyses=FAST), db, workers=0)
     assert summary.skipped == len(finished) and summary.counts["done"] == 48
@@ -542,3 +549,19 @@ def test_another_programs_database_is_refused_untouched(tmp_path, capsys):
         s.conn.execute("PRAGMA application_id = 0")
     with StudyStore(old, create=False) as s:
         assert s.conn.execute("PRAGMA application_id").fetchone()[0] == APPLICATION_ID
+
+
+def test_one_runner_per_database(wbds, tmp_path):
+    from gaitmodels.study.store import RunnerLock
+
+    manifest = _one_trial_manifest(tmp_path, wbds / "WBDS01walkT05mkr.txt")
+    db = tmp_path / "busy.sqlite"
+    with StudyStore(db) as store, RunnerLock(store.path) as lock:
+        holder = subprocess.run([sys.executable, "-c", "import sys; from gaitmodels.study.store import RunnerLock; "
+                                 "from pathlib import Path; print(RunnerLock(Path(sys.argv[1])).holder())", str(db)],
+                                capture_output=True, text=True, check=True).stdout
+        assert f"PID {os.getpid()}" in holder  # another process sees who runs it
+        with pytest.raises(InvalidParameterError, match=rf"being run by host .* PID {os.getpid()}"):
+            run_study(load_definition(manifest, analyses=("cycles",)), db, workers=0)
+    # released with its holder: the next run goes ahead
+    assert run_study(load_definition(manifest, analyses=("cycles",)), db, workers=0).counts["done"] == 1

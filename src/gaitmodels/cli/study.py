@@ -42,16 +42,20 @@ def parse_options(items: list[str]) -> dict[str, dict[str, Any]]:
 
 
 def _status_report(db: Path) -> dict[str, Any]:
-    from gaitmodels.study.store import StudyStore
+    from gaitmodels.study.store import RunnerLock, StudyStore
 
     with StudyStore(db, create=False) as store:
         tasks = store.tasks_frame()
         counts = store.status_counts()
         definition = store.meta("definition")
+        runner = RunnerLock(store.path).holder()
+    if runner is None and counts.get("running"):  # no live runner: those tasks were cut off by a killed run
+        counts = {("interrupted" if k == "running" else k): v for k, v in counts.items()}
+        tasks = tasks.assign(status=tasks["status"].replace("running", "interrupted"))
     by = tasks.groupby(["analysis", "status"]).size().unstack(fill_value=0) if len(tasks) else None
     problems = tasks[tasks["status"].isin(["failed", "unprocessable"])]
     return {
-        "db": str(db), "definition": definition, "counts": counts, "total": int(len(tasks)),
+        "db": str(db), "definition": definition, "counts": counts, "total": int(len(tasks)), "runner": runner,
         "by_analysis": {} if by is None else {a: {s: int(n) for s, n in row.items()} for a, row in by.iterrows()},
         "problems": [{"trial_id": r.trial_id, "analysis": r.analysis, "status": r.status, "reason": r.reason}
                      for r in problems.itertuples()],

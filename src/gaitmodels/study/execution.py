@@ -43,7 +43,7 @@ from gaitmodels.errors import (
     MissingDataError,
 )
 from gaitmodels.study.definition import StudyDefinition, Task, TrialSpec
-from gaitmodels.study.store import FINAL_STATUSES, StudyStore, TaskResult, pack_arrays
+from gaitmodels.study.store import FINAL_STATUSES, RunnerLock, StudyStore, TaskResult, pack_arrays
 
 __all__ = ["run_study", "run_chunk", "RunSummary", "load_trial_spec", "trial_info"]
 
@@ -283,7 +283,7 @@ def run_study(
         raise InvalidParameterError(f"--workers must be ≥ 0 (0 = in this process), got {workers}")
     tasks = definition.tasks()
     t_start = time.time()
-    with StudyStore(db) as store:
+    with StudyStore(db) as store, RunnerLock(store.path):
         store.register(definition, tasks)
         keys = set(store.to_run([t.key for t in tasks], retry_failed=retry_failed))
         todo = [t for t in tasks if t.key in keys]

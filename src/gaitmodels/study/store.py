@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import io
 import json
+import os
+import socket
 import sqlite3
 import time
 from collections.abc import Iterable, Mapping
@@ -35,9 +37,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from gaitmodels.errors import DataFormatError
+from gaitmodels.errors import DataFormatError, InvalidParameterError
 
-__all__ = ["TaskResult", "StudyStore", "FINAL_STATUSES", "STATUSES", "pack_arrays", "unpack_arrays"]
+__all__ = ["TaskResult", "StudyStore", "RunnerLock", "FINAL_STATUSES", "STATUSES", "pack_arrays",
+           "unpack_arrays"]
 
 STATUSES = ("pending", "running", "done", "failed", "unprocessable")
 FINAL_STATUSES = ("done", "failed", "unprocessable")
@@ -119,6 +122,64 @@ def _check_identity(path: Path) -> None:
         raise DataFormatError(f"{path}: an SQLite database of another program (application id {app_id}, tables "
                               f"{', '.join(sorted(tables)[:6]) or 'none'}), not a gaitmodels study; left untouched — "
                               "choose another --db")
+
+
+class RunnerLock:
+    """One runner per study database: an exclusive ``flock`` on ``<db>.lock`` that dies with its holder (a killed
+    runner releases it), holding the holder's host, PID and start time for the next runner's message."""
+
+    def __init__(self, db: Path) -> None:
+        self.path = db.with_name(db.name + ".lock")
+        self.handle: Any = None
+
+    def holder(self) -> str | None:
+        """Who runs the study now ("host PID …, since …"), or None when nobody does."""
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not on POSIX: no lock, no claim
+            return None
+        if not self.path.exists():
+            return None
+        with open(self.path, "a+", encoding="utf-8") as f:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                f.seek(0)
+                return f.read().strip() or "another process"
+            fcntl.flock(f, fcntl.LOCK_UN)
+        return None
+
+    def __enter__(self) -> RunnerLock:
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover
+            return self
+        try:
+            self.handle = open(self.path, "a+", encoding="utf-8")  # noqa: SIM115 - held until __exit__
+        except OSError as exc:
+            raise DataFormatError(f"{self.path}: cannot create the runner lock beside the database ({exc}); put "
+                                  "--db on a writable disk") from exc
+        try:
+            fcntl.flock(self.handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self.handle.seek(0)
+            who = self.handle.read().strip() or "another process"
+            self.handle.close()
+            raise InvalidParameterError(f"{self.path.with_suffix('')}: the study is being run by {who}; one runner "
+                                        "per database — wait for it to finish (or stop it) and run again") from None
+        self.handle.seek(0)
+        self.handle.truncate()
+        since = time.strftime("%Y-%m-%d %H:%M:%S")
+        self.handle.write(f"host {socket.gethostname()} PID {os.getpid()}, since {since}")
+        self.handle.flush()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.handle is not None:
+            self.handle.seek(0)
+            self.handle.truncate()
+            self.handle.close()  # closing releases the flock
+            self.handle = None
 
 
 class StudyStore:
