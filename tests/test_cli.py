@@ -274,3 +274,25 @@ def test_start_and_end_crop_the_recording_on_every_command(capsys):
     assert "holds no samples" in capsys.readouterr().err
     assert main(["rollfactor", path, "--mass", "74.8", "--start", "30", "--end", "10", "--json"]) == 2
     assert "start < end" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["stiffness", "--mass", "1e6", "--leg-length", "0.9", "--cadence", "108"], "mass_kg must be within 5–400 kg"),
+    (["fit", "{camargo}", "--mass", "1e308", "--leg-length", "0.95"], "outside the human range 5–400 kg"),
+    (["cycles", "{camargo}", "--mass", "74.8", "--leg-length", "0.95", "--belt-speed", "-1"],
+     "belt speed (--belt-speed) must be a treadmill speed in m/s"),
+    (["cycles", "{camargo}", "--mass", "74.8", "--leg-length", "0.95", "--belt-speed", "nan"], "got nan"),
+    (["cycles", "{camargo}", "--mass", "74.8", "--leg-length", "0.95", "--belt-speed", "1e6"], "0–5"),
+    (["cycles", "{camargo}", "--mass", "74.8", "--leg-length", "0.95", "--min-cycles", "-5"],
+     "min_cycles (--min-cycles) must be a whole number ≥ 1"),
+    (["cycles", "{camargo}", "--mass", "74.8", "--leg-length", "0.95", "--require", "0"], "--require"),
+])
+def test_out_of_range_numbers_are_refused_with_the_option_and_unit(args, message, capsys):
+    from conftest import shared_data
+
+    from gaitmodels.cli import main
+
+    camargo = str(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"))
+    assert main([a.format(camargo=camargo) for a in args] + ["--json"]) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err and "Traceback" not in captured.err and captured.out == ""

@@ -249,6 +249,10 @@ def _treadmill_from_progression(trial: Trial, pelvis: Any, cycles: list[GaitCycl
         "cycles, and the plates say nothing); for a treadmill give the belt speed (--belt-speed M/S)")
 
 
+MAX_BELT_SPEED_M_S = 5.0
+"""Fastest belt speed accepted [m/s] (walking and slow running; a larger value is almost surely another unit)."""
+
+
 def average_cycle(
     trial: Trial,
     *,
@@ -286,6 +290,11 @@ def average_cycle(
         Fewest cycles the average must hold (:class:`InsufficientDataError` otherwise).
     """
     opt = options or CycleOptions()
+    if isinstance(required_cycles, bool) or int(required_cycles) != required_cycles or required_cycles < 1:
+        raise InvalidParameterError(f"required_cycles (--require) must be a whole number ≥ 1, got {required_cycles!r}")
+    if belt_speed_m_s is not None and not (np.isfinite(belt_speed_m_s) and 0 < belt_speed_m_s <= MAX_BELT_SPEED_M_S):
+        raise InvalidParameterError(f"{trial.source}: the belt speed (--belt-speed) must be a treadmill speed in m/s, "
+                                    f"0–{MAX_BELT_SPEED_M_S:g}, got {belt_speed_m_s!r}")
     ev = events or detect_gait_events(trial, opt)
     if window is None:
         window = max(range(len(ev.windows)), key=lambda i: ev.windows[i].n_cycles)

@@ -23,7 +23,7 @@ import numpy as np
 
 from gaitmodels._repr import short_repr
 from gaitmodels.constants import G
-from gaitmodels.errors import InsufficientDataError, MissingDataError
+from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.events import EventOptions, Stances, detect_stances, floor_contacts
 from gaitmodels.trial import ForcePlate, Markers, Trial
 
@@ -419,6 +419,15 @@ class CycleOptions:
     min_cycles: int = 12
     window_rel_tol: float = 0.05
     lead_foot: str | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.min_cycles, bool) or int(self.min_cycles) != self.min_cycles or self.min_cycles < 1:
+            raise InvalidParameterError(
+                f"min_cycles (--min-cycles) must be a whole number ≥ 1, got {self.min_cycles!r}")
+        if not 0 < self.window_rel_tol < 1:
+            raise InvalidParameterError(f"window_rel_tol must be a fraction in (0, 1), got {self.window_rel_tol!r}")
+        if self.lead_foot not in (None, "right", "left"):
+            raise InvalidParameterError(f"lead_foot must be 'right', 'left' or None, got {self.lead_foot!r}")
 
 
 def detect_gait_events(trial: Trial, options: CycleOptions | None = None) -> GaitEvents:

@@ -40,7 +40,7 @@ from gaitmodels.constants import G
 from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
 from gaitmodels.models.zhao_table1 import TABLE1, HarmonicCoefficients, Scale
-from gaitmodels.trial import Sex
+from gaitmodels.trial import HUMAN_RANGES, Sex
 
 ArrayLike = float | np.ndarray
 Signal = np.ndarray | FourierSeries
@@ -102,10 +102,8 @@ def _check_range(name: str, value: ArrayLike, lo: float, hi: float, unit: str, h
 
 
 def _check_mass(mass_kg: ArrayLike) -> np.ndarray:
-    m = np.asarray(mass_kg, dtype=float)
-    if np.any(~np.isfinite(m) | (m <= 0)):
-        raise InvalidParameterError(f"mass_kg must be a positive body mass in kg, got {mass_kg!r}")
-    return m
+    lo, hi, unit = HUMAN_RANGES["mass_kg"]
+    return _check_range("mass_kg", mass_kg, lo, hi, unit, " (a human body mass in kg)")
 
 
 def segment_masses(mass_kg: ArrayLike, sex: Sex = "male") -> SegmentMasses:
