@@ -198,3 +198,11 @@ def test_c3d_metadata_with_markup_is_shown_escaped_in_the_trial_details(tmp_path
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in details and "&lt;img src=x onerror=alert(1)&gt;" in details
     assert "reader note: c3d_labels" in details and "RASI → &lt;img src=x onerror=alert(1)&gt;" in details
     assert "&lt;b&gt;S1&lt;/b&gt;" in details and "task stiffness-subject" in details
+
+
+def test_report_of_a_study_with_no_tasks_says_so(tmp_path):
+    with StudyStore(tmp_path / "e.sqlite"):
+        pass
+    rep = build_study_report(tmp_path / "e.sqlite", tmp_path / "out")
+    page = Path(rep["index"]).read_text(encoding="utf-8")
+    assert "No template-fit tasks in this study" in page and "<h2>All tasks</h2><p class=\"note\">None.</p>" in page

@@ -85,8 +85,10 @@ def markdown_table(df: pd.DataFrame, *, index: bool = True) -> str:
 
 
 def html_table(df: pd.DataFrame, *, index: bool = True, text_columns: tuple[str, ...] = ()) -> str:
-    """An HTML table with every header and cell escaped."""
+    """An HTML table with every header and cell escaped ("None." for an empty frame)."""
     d = df.reset_index() if index else df
+    if d.empty or not len(d.columns):
+        return '<p class="note">None.</p>'
     out = ["<table><thead><tr>", *(f"<th>{html.escape(str(c))}</th>" for c in d.columns), "</tr></thead><tbody>"]
     text_cols = set(text_columns) | {d.columns[0]}
     for row in d.itertuples(index=False):
