@@ -556,7 +556,7 @@ def test_one_runner_per_database(wbds, tmp_path):
 
     manifest = _one_trial_manifest(tmp_path, wbds / "WBDS01walkT05mkr.txt")
     db = tmp_path / "busy.sqlite"
-    with StudyStore(db) as store, RunnerLock(store.path) as lock:
+    with StudyStore(db) as store, RunnerLock(store.path):
         holder = subprocess.run([sys.executable, "-c", "import sys; from gaitmodels.study.store import RunnerLock; "
                                  "from pathlib import Path; print(RunnerLock(Path(sys.argv[1])).holder())", str(db)],
                                 capture_output=True, text=True, check=True).stdout

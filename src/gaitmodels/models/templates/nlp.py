@@ -323,7 +323,7 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
     cost = 0
     penalty = 0
     change_penalty = 0
-    times, ref, full = [], [], []
+    times, full = [], []
     obj_blocks: list[dict[str, Any]] = []
     t0 = 0
     for ph in range(4):
