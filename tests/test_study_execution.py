@@ -565,3 +565,18 @@ def test_one_runner_per_database(wbds, tmp_path):
             run_study(load_definition(manifest, analyses=("cycles",)), db, workers=0)
     # released with its holder: the next run goes ahead
     assert run_study(load_definition(manifest, analyses=("cycles",)), db, workers=0).counts["done"] == 1
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    (b"trial,subject,mass_kg,leg_m\nx.trc,S\xe9,70,0.9\n", r"line 2: not UTF-8 text \(byte 0xe9\)"),
+    (b"trial,subject,mass_kg,leg_m\nx.trc,S1,70,0.9,extra\n", r"row 2: 5 fields under a header of 4"),
+    (b"trial,subject,mass_kg,leg_m\nx.trc,S1\x00,70,0.9\n", r"line 2: a NUL byte"),
+])
+def test_hostile_manifests_are_refused_with_the_row(tmp_path, content, message):
+    manifest = tmp_path / "bad.csv"
+    manifest.write_bytes(content)
+    with pytest.raises(DataFormatError, match=rf"bad\.csv, {message}"):
+        load_definition(manifest, analyses=("cycles",)).tasks()
+    ok = tmp_path / "ok.csv"  # a trailing empty field and a short row are fine
+    ok.write_text("trial,subject,mass_kg,leg_m\nx.trc,S1,70,0.9,\ny.trc,S2\n")
+    assert [t.trial_id for t in load_definition(ok, analyses=("cycles",)).trials] == ["x", "y"]

@@ -24,11 +24,13 @@ Data sources:
 
 from __future__ import annotations
 
+import csv
 import hashlib
 import io
 import json
 import math
 import re
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -300,11 +302,25 @@ def read_manifest(path: str | Path) -> list[TrialSpec]:
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = exc.object[: exc.start].count(b"\n") + 1
+        raise DataFormatError(f"{path}, line {line}: not UTF-8 text (byte {exc.object[exc.start]:#04x}); save the "
+                              "manifest as UTF-8") from None
     except OSError as exc:
         raise DataFormatError(f"{path}: cannot read the manifest ({exc.strerror or exc})") from exc
+    if "\x00" in text:
+        line = text[: text.index("\x00")].count("\n") + 1
+        raise DataFormatError(f"{path}, line {line}: a NUL byte; a manifest is plain CSV text — re-save it")
     body = "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith("#"))
+    rows = list(csv.reader(io.StringIO(body)))
+    for n, fields in enumerate(rows[1:], start=2):  # more fields than the header (shorter rows: empty cells)
+        if rows and any(f.strip() for f in fields[len(rows[0]):]):
+            raise DataFormatError(f"{path}, row {n}: {len(fields)} fields under a header of {len(rows[0])} "
+                                  f"({', '.join(rows[0])}); quote a value that holds a comma, or fix the row")
     try:
-        df = pd.read_csv(io.StringIO(body), dtype=str, keep_default_na=False)
+        with warnings.catch_warnings():  # extra fields were checked to be empty above: pandas may drop them
+            warnings.simplefilter("ignore", pd.errors.ParserWarning)
+            df = pd.read_csv(io.StringIO(body), dtype=str, keep_default_na=False, index_col=False)
     except (ValueError, pd.errors.ParserError) as exc:
         raise DataFormatError(f"{path}: cannot parse the manifest CSV ({str(exc).splitlines()[0][:160]})") from exc
     df.columns = [str(c).strip() for c in df.columns]
