@@ -216,3 +216,18 @@ def test_a_pelvis_gap_never_makes_an_overground_trial_a_treadmill():
     camargo = gm.read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"), mass_kg=74.8,
                             leg_length_m=0.95)
     assert gm.average_cycle(replace(camargo, treadmill=None)).treadmill
+
+
+def test_average_cycle_keeps_every_cycle_on_the_normalised_time():
+    import gaitmodels as gm
+
+    cycle = gm.average_cycle(gm.read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"),
+                                           mass_kg=74.8, leg_length_m=0.95))
+    n = cycle.n_cycles
+    assert n == 38 and cycle.per_cycle["com_z_m"].shape == (n, cycle.time.size)
+    np.testing.assert_allclose(cycle.per_cycle["com_z_m"].mean(axis=0), cycle.com_z.mean, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(cycle.per_cycle["com_x_m"].std(axis=0, ddof=1), cycle.com_x.sd, atol=1e-12)
+    foot = cycle.lead_foot
+    np.testing.assert_allclose(np.nanmean(cycle.per_cycle[f"force_z_{foot}_n"], axis=0), cycle.force_z[foot].mean,
+                               atol=1e-9)
+    assert len(repr(cycle)) < 1000  # the per-cycle arrays stay out of the repr

@@ -72,6 +72,10 @@ class AverageCycle:
     treadmill : bool
     com_method : str
     notes : tuple of str
+    per_cycle : dict name → (n_cycles, n) array
+        Every cycle on the normalised time (0–100% of its own duration, the same grid as ``time``): ``com_x_m``,
+        ``com_z_m`` and ``force_z_<foot>_n`` (NaN inside stances no plate saw); the mean and SD above are over
+        these rows.
     events : GaitEvents
         The events the cycles came from (the models reuse them: no event is detected twice).
     trial : Trial
@@ -103,6 +107,7 @@ class AverageCycle:
     treadmill: bool
     com_method: str
     notes: tuple[str, ...] = field(default=())
+    per_cycle: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
     events: GaitEvents | None = field(default=None, repr=False, compare=False)
     trial: Trial | None = field(default=None, repr=False, compare=False)
 
@@ -411,6 +416,7 @@ def average_cycle(
     t_mean = float(durations.mean())
     time = np.linspace(0.0, t_mean, n_points)
 
+    per_cycle: dict[str, np.ndarray] = {}
     force_z, force_x = {}, {}
     if ev.foot_forces is not None:
         ff = ev.foot_forces
@@ -418,6 +424,7 @@ def average_cycle(
             known = np.where(ff.complete[foot][:, None], f, np.nan)  # NaN inside stances no plate saw
             st = np.array([_resample(ff.time, known, c.start_s, c.end_s, n_points) for c in cycles])
             force_z[foot], force_x[foot] = _mean_sd(st[:, :, 2]), _mean_sd(st[:, :, 0])
+            per_cycle[f"force_z_{foot}_n"] = st[:, :, 2]
             if np.isnan(force_z[foot].mean).any():
                 notes.append(f"{foot} foot force unknown over {np.isnan(force_z[foot].mean).mean():.0%} of the cycle "
                              "(a stance off the force plates): NaN there")
@@ -430,6 +437,7 @@ def average_cycle(
                 heights[name] = _mean_sd(st)
 
     cx, cz = _mean_sd(comx), _mean_sd(comz)
+    per_cycle |= {"com_x_m": comx, "com_z_m": comz}
     if treadmill:
         speed_m_s = belt.value_m_s
     else:
@@ -458,6 +466,7 @@ def average_cycle(
         treadmill=bool(treadmill),
         com_method=com,
         notes=tuple(notes),
+        per_cycle=per_cycle,
         events=ev,
         trial=trial,
     )
