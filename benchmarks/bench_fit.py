@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gaitmodels.models.templates.fit import PROTOCOL_EVENT_SMOOTHING_S, FitOptions, FitTarget, fit_template
+from gaitmodels.models.templates.fit import FitOptions, FitTarget, fit_template, protocol_cycle_options
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 CYCLES = {  # name -> (recording, mass kg, leg length m, label)
@@ -51,14 +51,11 @@ def _target(cycle: str = "opensim", protocol: str = "gaitmodels") -> tuple[FitTa
     path, mass, leg, label = CYCLES[cycle]
     if path.exists():
         from gaitmodels.gait.averaging import average_cycle
-        from gaitmodels.gait.cycles import CycleOptions
-        from gaitmodels.gait.events import EventOptions
         from gaitmodels.io import read_trial
 
         trial = read_trial(path)
         trial = trial.with_subject(replace(trial.subject, mass_kg=mass, leg_length_m=leg))
-        events = EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol])
-        return FitTarget.from_average_cycle(average_cycle(trial, options=CycleOptions(events=events))), label
+        return FitTarget.from_average_cycle(average_cycle(trial, options=protocol_cycle_options(protocol))), label
     from gaitmodels.models.templates import TemplateParams, find_periodic_gait, synthesize_recording
 
     gait = find_periodic_gait(TemplateParams(mass_kg=80.0, rest_length_m=1.0), 20.0, np.deg2rad(21.0),

@@ -12,10 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from gaitmodels.gait.averaging import average_cycle
-from gaitmodels.gait.cycles import CycleOptions
-from gaitmodels.gait.events import EventOptions
 from gaitmodels.io import read_trial
-from gaitmodels.models.templates.fit import PROTOCOL_EVENT_SMOOTHING_S, FitOptions, FitTarget, fit_variants
+from gaitmodels.models.templates.fit import FitOptions, FitTarget, fit_variants, protocol_cycle_options
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 
@@ -35,8 +33,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, trial in _trials():
         for protocol in ("gaitmodels", "kelly2024"):
-            events = EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol])
-            target = FitTarget.from_average_cycle(average_cycle(trial, options=CycleOptions(events=events)))
+            target = FitTarget.from_average_cycle(average_cycle(trial, options=protocol_cycle_options(protocol)))
             fits = {(f.model, f.stiffness): f for f in fit_variants(target, options=FitOptions(protocol=protocol))}
             for (model, stiffness), f in fits.items():
                 k0, k1 = f.stiffness_range_kn_per_m()

@@ -93,6 +93,7 @@ def test_readme_python_block_runs_as_written_and_matches_the_cli(capsys, monkeyp
     monkeypatch.chdir(Path(__file__).resolve().parents[1])
     scope: dict = {}
     exec(compile(_readme_python_block(), "README.md", "exec"), scope)  # noqa: S102 - the README's own code
+    scope["fit_templates_result"] = gm.fit_templates(scope["cycle"])
     printed = capsys.readouterr().out
     assert printed.count("eps_C") == 4 and "median roll factor" in printed and "pelvis E_pp" in printed
     # the same numbers whichever way they are asked for: the API against the CLI's JSON
@@ -101,6 +102,10 @@ def test_readme_python_block_runs_as_written_and_matches_the_cli(capsys, monkeyp
     cli = json.loads(capsys.readouterr().out)
     assert cli["eps_com"] == api_fit.eps_com and cli["eps_grf"] == api_fit.eps_grf
     assert cli["status"] == api_fit.status
+    # a varying fit does not depend on which other variants were asked for (the README fitted all four)
+    readme_v = next(f for f in scope["fit_templates_result"] if f.model == "bslip" and f.stiffness == "varying")
+    assert main(["fit", path, "--mass", "62.6", "--leg-length", "0.89", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["eps_com"] == readme_v.eps_com
     assert main(["stiffness", path, "--mass", "62.6", "--json"]) == 0
     stiff = json.loads(capsys.readouterr().out)
     assert stiff["pelvis_error_pp"]["subject"] == scope["knee_hip"].validation["subject"].e_pp

@@ -199,18 +199,15 @@ def test_unfollowable_data_is_not_a_silent_success():
 # --- real cycles -------------------------------------------------------------------------------------------------
 def _real_target(path, mass, leg=None, static=None, protocol="gaitmodels"):
     from gaitmodels.gait.averaging import average_cycle
-    from gaitmodels.gait.cycles import CycleOptions
-    from gaitmodels.gait.events import EventOptions
     from gaitmodels.io import read_trial
-    from gaitmodels.models.templates.fit import PROTOCOL_EVENT_SMOOTHING_S
+    from gaitmodels.models.templates.fit import protocol_cycle_options
 
     trial = read_trial(path)
     if static is not None:  # leg length = ASIS height in the standing trial
         st = read_trial(static)
         leg = float(np.mean([np.nanmean(st.markers.positions[n][:, 2]) for n in ("R.ASIS", "L.ASIS")]))
     trial = trial.with_subject(replace(trial.subject, mass_kg=mass, leg_length_m=leg))
-    events = EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol])  # kelly2024: the authors'
-    return FitTarget.from_average_cycle(average_cycle(trial, options=CycleOptions(events=events)))
+    return FitTarget.from_average_cycle(average_cycle(trial, options=protocol_cycle_options(protocol)))
 
 
 @pytest.fixture(scope="module")

@@ -22,8 +22,7 @@ from typing import Any
 from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import AverageCycle
 from gaitmodels.gait.cycles import CycleOptions, GaitEvents
-from gaitmodels.gait.events import EventOptions
-from gaitmodels.models.templates.fit import PROTOCOL_EVENT_SMOOTHING_S, PROTOCOLS, FitOptions, TemplateFit
+from gaitmodels.models.templates.fit import FitOptions, TemplateFit, protocol_cycle_options
 from gaitmodels.trial import Sex, Trial
 
 __all__ = ["read_trial", "detect_gait_events", "average_cycle", "fit_templates", "universal_stiffness",
@@ -89,11 +88,8 @@ def read_trial(
 
 
 def _cycle_options(protocol: str, options: CycleOptions | None) -> CycleOptions:
-    if protocol not in PROTOCOLS:
-        raise InvalidParameterError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {protocol!r}")
-    if options is not None:
-        return options
-    return CycleOptions(events=EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol]))
+    cycle = protocol_cycle_options(protocol)  # checks the protocol even when options are given
+    return cycle if options is None else options
 
 
 def detect_gait_events(trial: Trial, *, protocol: str = "gaitmodels",

@@ -142,20 +142,17 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Fit B-SLIP/VPP templates (Kelly & Wensing 2024) to the averaged cycle; print ε_C, ε_G, ε_tp."""
         from gaitmodels.gait.averaging import average_cycle
-        from gaitmodels.gait.cycles import CycleOptions
-        from gaitmodels.gait.events import EventOptions
         from gaitmodels.models.templates.fit import (
-            PROTOCOL_EVENT_SMOOTHING_S,
             FitOptions,
             FitTarget,
             fit_template,
             fit_variants,
+            protocol_cycle_options,
         )
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
                            vertical_axis=vertical_axis, units=units, forward=forward, start=start, end=end)
-        events = EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol.value])
-        avg = average_cycle(trial, options=CycleOptions(events=events), window=window, com=com.value,
+        avg = average_cycle(trial, options=protocol_cycle_options(protocol.value), window=window, com=com.value,
                             belt_speed_m_s=belt_speed)
         target = FitTarget.from_average_cycle(avg)
         options = FitOptions(protocol=protocol.value, tie_constant_stiffness=not per_leg_stiffness)

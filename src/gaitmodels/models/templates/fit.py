@@ -42,6 +42,8 @@ from scipy.optimize import brentq
 from gaitmodels._repr import short_repr
 from gaitmodels.constants import G
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
+from gaitmodels.gait.cycles import CycleOptions
+from gaitmodels.gait.events import EventOptions
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
 from gaitmodels.metrics import (
     authors_reference_times,
@@ -216,8 +218,9 @@ class FitTarget:
 
 PROTOCOLS: dict[str, dict[str, Any]] = {
     "gaitmodels": {"weighting": "absolute", "reference_times": "own", "retry_seed": "reseed",
-                   "stop_on_repeated_optimum": True, "kdot_change_penalty": 1e-5, "total_duration_tolerance_s": 0.0},
+                   "initial_guess": "data", "stop_on_repeated_optimum": True, "kdot_change_penalty": 1e-5, "total_duration_tolerance_s": 0.0},
     "kelly2024": {"weighting": "normalised", "reference_times": "element_end", "retry_seed": "previous",
+                  "initial_guess": "authors",
                   "stop_on_repeated_optimum": False, "kdot_change_penalty": 0.0, "total_duration_tolerance_s": 0.005},
 }
 """The choices that differ between the two fit protocols (docs/methods.md, "Fit protocols"); every other option
@@ -227,6 +230,14 @@ PROTOCOLS: dict[str, dict[str, Any]] = {
 #: the 300 Hz WBDS force is 20/300 s; the gaitmodels protocol detects events on the raw force with hysteresis
 #: (:mod:`gaitmodels.gait.events`). The study and the CLI build the averaged cycle with it.
 PROTOCOL_EVENT_SMOOTHING_S = {"gaitmodels": 0.0, "kelly2024": 20 / 300}
+
+
+def protocol_cycle_options(protocol: str) -> CycleOptions:
+    """The cycle options a fit protocol averages with (its GRF smoothing before the events); for the CLI, the API
+    and the benchmarks, so a cycle is averaged the same way wherever a fit is asked for."""
+    if protocol not in PROTOCOLS:
+        raise InvalidParameterError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {protocol!r}")
+    return CycleOptions(events=EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol]))
 
 
 @dataclass(frozen=True)
@@ -263,6 +274,8 @@ class FitOptions:
     reference_times : "own" (each collocation point against the human CoM at its own time) or "element_end"
         (every point of an element against the human CoM at the element's end, authors' code).
     retry_threshold, max_retries : further attempts while the objective exceeds the threshold (1e-4, 4).
+    initial_guess : "data" (ℓ0, θ_TD and k from the measured cycle's geometry, module docstring) or "authors"
+        (ℓ0 = leg length, θ_TD = 20°, k = 20 kN/m, trunk 10°).
     retry_seed : "reseed" (a converged attempt is re-seeded from the data with another stiffness guess) or
         "previous" (every retry starts from the previous solution, authors).
     stop_on_repeated_optimum : end the retries when an attempt converges to the best objective so far.
@@ -307,6 +320,7 @@ class FitOptions:
     retry_threshold: float = 1e-4
     max_retries: int = 4
     retry_seed: str | None = None
+    initial_guess: str | None = None
     stop_on_repeated_optimum: bool | None = None
     max_iter: int = 500
     tol: float = 1e-8
@@ -330,7 +344,8 @@ class FitOptions:
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
         choices = {"weighting": ("absolute", "normalised"), "reference_times": ("own", "element_end"),
-                   "retry_seed": ("reseed", "previous"), "timing_window": ("phase_type", "phase")}
+                   "retry_seed": ("reseed", "previous"), "timing_window": ("phase_type", "phase"),
+                   "initial_guess": ("data", "authors")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise InvalidParameterError(
@@ -561,9 +576,9 @@ def _rest_length_guess(target: FitTarget, model: str, options: FitOptions, phi: 
 
 def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, k_scale: float = 1.0,
                    style: str | None = None) -> np.ndarray:
-    """The data-based guess (``style="data"``, the gaitmodels protocol's first, module docstring) or the authors'
-    (``"authors"``, the kelly2024 protocol's: ℓ0 = leg length, θ_TD = 20°, k = 20 kN/m, trunk 10°); CoM position
-    and velocity from the Fourier fits in both; ``k_scale`` scales the stiffness guess."""
+    """The guess ``style`` (default ``options.initial_guess``): "data" (module docstring) or "authors" (ℓ0 = leg
+    length, θ_TD = 20°, k = 20 kN/m, trunk 10°); CoM position and velocity from the Fourier fits in both; ``k_scale``
+    scales the stiffness guess."""
     cfg = nlp.config
     model = cfg.model
     names = STATE_NAMES[model]
@@ -571,7 +586,7 @@ def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, 
     d = target.phase_durations_s
     k_lo, k_hi = options.k_min_kn_per_m, options.k_max_kn_per_m
     theta_lo, theta_hi = np.deg2rad(options.theta_min_deg), np.deg2rad(options.theta_max_deg)
-    authors = (style or ("authors" if options.protocol == "kelly2024" else "data")) == "authors"
+    authors = (style or options.initial_guess) == "authors"
     if authors:
         phi = np.deg2rad(AUTHORS_GUESS["trunk_deg"])
         ell0 = target.leg_length_m
@@ -973,7 +988,7 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
     stance_over = np.nanmax(lengths - ell0)
     state[:, nx - 2:] = k
     lb, ub, lbg, ubg = bounds
-    low_d, high_d = _duration_bounds(target, opts)
+    low_d, high_d = nlp.x.get(lb, "durations").ravel(), nlp.x.get(ub, "durations").ravel()
     checks = {
         "converged": solver_status in CONVERGED,
         "no_tension": bool(stance_over <= tol_len),
@@ -1063,9 +1078,11 @@ def fit_variants(
     variants: tuple[str, ...] = ("constant", "varying"),
     options: FitOptions | None = None,
     *,
-    warm_start: bool = True,
+    warm_start: bool = False,
 ) -> list[TemplateFit]:
-    """Fit several variants; with ``warm_start`` each varying fit is seeded from its constant twin's solution."""
+    """Fit several variants, each from its protocol's initial guess by default — as a study and a single-variant
+    ``gaitmodels fit`` do, so a variant's numbers do not depend on which others were asked for; with
+    ``warm_start`` each varying fit is seeded from its constant twin's solution instead."""
     out: list[TemplateFit] = []
     for model in models:
         twin = None
