@@ -12,9 +12,9 @@ from gaitmodels.models.templates import (
     TemplateParams,
     energy_function,
     find_periodic_gait,
-    simulate,
     synthesize_recording,
 )
+from gaitmodels.models.templates.simulate import simulate
 
 # The documented walking parameter set: Geyer et al. 2006's m = 80 kg, ℓ0 = 1 m, k = 20 kN/m, α0 = 69° from the
 # horizontal (θ_TD = 21° from the vertical), at a mean speed of 1.1 m/s.

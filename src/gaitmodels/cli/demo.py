@@ -25,7 +25,7 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
     from gaitmodels.gait.averaging import average_cycle
     from gaitmodels.io import read_trial
     from gaitmodels.models.mass_spring import universal_stiffness_profile
-    from gaitmodels.report.figures import plot_average_cycle
+    from gaitmodels.report.figures import average_cycle_figure, save
     from gaitmodels.synthetic import FOOT_LENGTH_M, SYNTHETIC_LABEL, SyntheticWalk, write_synthetic_recording
 
     out = Path(out)
@@ -42,7 +42,7 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
     df = avg.to_dataframe()
     df.to_csv(cyc_dir / f"{SYNTHETIC_LABEL}_cycle.csv", index=False)
     df.to_parquet(cyc_dir / f"{SYNTHETIC_LABEL}_cycle.parquet", index=False)
-    plot_average_cycle(avg, cyc_dir / f"{SYNTHETIC_LABEL}_cycle.png", synthetic=True)
+    save(average_cycle_figure(avg, synthetic=True), cyc_dir / f"{SYNTHETIC_LABEL}_cycle.png")
 
     # 2. Zhao et al. 2023 universal stiffness for the synthetic subject's mass, leg length and stride frequency
     profile = universal_stiffness_profile(walk.mass_kg, walk.rest_length_m, 1.0 / avg.duration_s)
@@ -68,12 +68,13 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
     rolling = analyse_recording(trial)
     roll_dir = out / "rollfactor"
     roll_dir.mkdir(parents=True, exist_ok=True)
-    write_recording_outputs(rolling, roll_dir, SYNTHETIC_LABEL)
+    write_recording_outputs(rolling, roll_dir, SYNTHETIC_LABEL, synthetic=True)
     roll = rolling.to_dict()
 
     # 4. Kelly & Wensing 2024 template fits: the four variants on the averaged cycle
-    from gaitmodels.cli.fit import SUMMARY_KEYS, plot_fit
+    from gaitmodels.cli.fit import SUMMARY_KEYS
     from gaitmodels.models.templates.fit import FitTarget, fit_variants
+    from gaitmodels.report.template_figures import fits_figure
 
     target = FitTarget.from_average_cycle(avg)
     fits = fit_variants(target)
@@ -81,7 +82,7 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
     fit_dir.mkdir(parents=True, exist_ok=True)
     for f in fits:
         f.to_dataframe().to_csv(fit_dir / f"{SYNTHETIC_LABEL}_{f.model}_{f.stiffness}.csv", index=False)
-    plot_fit(fits, target, fit_dir / f"{SYNTHETIC_LABEL}_fits.png", synthetic=True)
+    save(fits_figure(fits, synthetic=True), fit_dir / f"{SYNTHETIC_LABEL}_fits.png")
     fit_rows = [{k: f.to_dict()[k] for k in SUMMARY_KEYS} | {"reasons": list(f.reasons)} for f in fits]
 
     # 5. a whole study over a small SYNTHETIC data set in the WBDS layout: store, statistics, HTML report
@@ -99,7 +100,7 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
         "truth": {"mass_kg": walk.mass_kg, "rest_length_m": walk.rest_length_m,
                   "stiffness_kn_per_m": walk.stiffness_kn_per_m, "touchdown_angle_deg": walk.touchdown_angle_deg,
                   "speed_m_s": walk.speed_m_s},
-        "cycles": avg.summary(),
+        "cycles": avg.to_dict(),
         "stiffness_universal": stiffness_report(profile),
         "stiffness_subject": own_report,
         "roll_factor": roll,

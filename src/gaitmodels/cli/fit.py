@@ -12,8 +12,8 @@ from typing import Annotated, Optional
 
 import numpy as np
 import typer
-from rich.text import Text
 from rich.table import Table
+from rich.text import Text
 
 from gaitmodels.cli._common import console, print_json
 from gaitmodels.cli.gait import (
@@ -31,17 +31,10 @@ from gaitmodels.cli.gait import (
     VerticalOpt,
     load_trial,
 )
+from gaitmodels.models.templates.variants import MODEL_NAMES, STIFFNESS_NAMES
 
-
-class ModelChoice(str, Enum):
-    bslip = "bslip"
-    vpp = "vpp"
-    all = "all"
-
-
-class StiffnessChoice(str, Enum):
-    constant = "constant"
-    varying = "varying"
+ModelChoice = Enum("ModelChoice", {name: name for name in (*MODEL_NAMES, "all")}, type=str)
+StiffnessChoice = Enum("StiffnessChoice", {name: name for name in STIFFNESS_NAMES}, type=str)
 
 
 class ProtocolChoice(str, Enum):
@@ -53,46 +46,6 @@ SUMMARY_KEYS = ("model", "stiffness", "protocol", "status", "solver_status", "su
                 "attempts", "solve_time_s", "build_time_s", "objective", "eps_com", "eps_com_authors", "eps_grf",
                 "eps_grf_authors", "eps_grf_coverage", "eps_timing_s", "bounds_active", "stiffness_kn_per_m",
                 "rest_length_m")
-
-
-def plot_fit(fits: list, target, path: Path, *, synthetic: bool = False) -> Path:
-    """CoM (human mean ± SD, model, gait events), k(t) per leg, vertical GRF (model vs measured ± SD); PNG.
-    ``synthetic=True`` labels the figure as SYNTHETIC data (the demo)."""
-    from gaitmodels.report.figures import subplots
-
-    fig, axes = subplots(4, 1, figsize=(7, 10), sharex=True)
-    if target.com_time_s is not None:
-        t = target.com_time_s
-        trend = target.com_fourier_x.a0 + target.com_fourier_x.slope * t
-        for ax, k, off in ((axes[0], 0, trend), (axes[1], 1, 0.0)):
-            mean, sd = target.com_mean_m[:, k] - off, target.com_sd_m[:, k]
-            ax.fill_between(t, mean - sd, mean + sd, color="0.85", label="human ± SD")
-            ax.plot(t, mean, color="k", lw=1.2, label="human")
-    if target.force_z_n is not None:
-        tf = target.force_time_s
-        for k, leg in enumerate("AB"):
-            m, sd = target.force_z_n[:, k] / target.weight_n, target.force_z_sd_n[:, k] / target.weight_n
-            axes[3].fill_between(tf, m - sd, m + sd, color="0.85")
-            axes[3].plot(tf, m, color="k", lw=1.0, ls="-" if leg == "A" else "--")
-    for fit in fits:
-        line = axes[0].plot(fit.time_s, fit.com[:, 0] - (target.com_fourier_x.a0 + target.com_fourier_x.slope
-                                                         * fit.time_s), lw=1.2, label=fit.label)[0]
-        axes[1].plot(fit.time_s, fit.com[:, 1], lw=1.2, color=line.get_color())
-        for k, ls in ((0, "-"), (1, "--")):
-            axes[2].plot(fit.time_s, fit.stiffness_kn_per_m[:, k], ls=ls, color=line.get_color())
-            axes[3].plot(fit.time_s, fit.grf_z[:, k] / target.weight_n, ls=ls, color=line.get_color())
-    for ax in axes:
-        for t_event in np.cumsum(target.phase_durations_s)[:-1]:
-            ax.axvline(t_event, color="0.6", lw=0.8, ls=":")
-    axes[0].set_ylabel("CoM fore-aft − trend [m]")
-    axes[1].set_ylabel("CoM height [m]")
-    axes[2].set_ylabel("leg stiffness [kN/m]\n(A solid, B dashed)")
-    axes[3].set_ylabel("vertical GRF [BW]\n(A solid, B dashed)")
-    axes[3].set_xlabel("time since heel strike of A [s]")
-    axes[0].legend(fontsize=7, loc="best")
-    fig.suptitle(("SYNTHETIC DATA — " if synthetic else "") + target.label, fontsize=9)
-    fig.savefig(path, dpi=120)
-    return path
 
 
 def ok_cell(fit) -> Text:
@@ -149,6 +102,8 @@ def register(app: typer.Typer) -> None:
             fit_variants,
             protocol_cycle_options,
         )
+        from gaitmodels.report.figures import save
+        from gaitmodels.report.template_figures import fits_figure
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
                            vertical_axis=vertical_axis, units=units, forward=forward, start=start, end=end)
@@ -173,7 +128,7 @@ def register(app: typer.Typer) -> None:
                 row["outputs"] = [f"{stem}.csv", f"{stem}.parquet"]
                 written += row["outputs"]
             name = "all" if model == ModelChoice.all else f"{model.value}_{stiffness.value}"
-            figure = plot_fit(fits, target, out / f"{trial.name}_fit_{name}.png")
+            figure = save(fits_figure(fits, target), out / f"{trial.name}_fit_{name}.png")
             for row in rows:
                 row["figure"] = str(figure)
             written.append(str(figure))

@@ -229,16 +229,16 @@ def register(app: typer.Typer) -> None:
         ev = detect_gait_events(trial, opt)
         avg = average_cycle(trial, options=opt, events=ev, window=window, com=com.value, belt_speed_m_s=belt_speed,
                            required_cycles=require)
-        summary = avg.summary() | {"windows": [w.to_dict() for w in ev.windows]}
+        summary = avg.to_dict() | {"windows": [w.to_dict() for w in ev.windows]}
         if out is not None:
-            from gaitmodels.report.figures import plot_average_cycle
+            from gaitmodels.report.figures import average_cycle_figure, save
 
             out.mkdir(parents=True, exist_ok=True)
             df = avg.to_dataframe()
             stem = trial.name
             df.to_csv(out / f"{stem}_cycle.csv", index=False)
             df.to_parquet(out / f"{stem}_cycle.parquet", index=False)
-            plot_average_cycle(avg, out / f"{stem}_cycle.png")
+            save(average_cycle_figure(avg), out / f"{stem}_cycle.png")
             summary["outputs"] = [str(out / f"{stem}_cycle.{e}") for e in ("csv", "parquet", "png")]
         if json:
             print_json(summary)

@@ -165,52 +165,16 @@ def _print_recording(a: RecordingAnalysis, outputs: list[Path]) -> None:
         err_console.print(Text.assemble(("note:", "yellow"), f" {note}"), highlight=False)
 
 
-def write_recording_outputs(a: RecordingAnalysis, out: Path, stem: str) -> list[Path]:
-    """Write ``<stem>_rollfactor_steps.csv`` and the two figures (PNG, matplotlib Agg) into ``out``."""
-    from gaitmodels.report.figures import subplots
+def write_recording_outputs(a: RecordingAnalysis, out: Path, stem: str, *, synthetic: bool = False) -> list[Path]:
+    """Write ``<stem>_rollfactor_steps.csv`` and the two figures (PNG) into ``out``."""
+    from gaitmodels.report.figures import save
+    from gaitmodels.report.rocker_figures import parameters_figure, steps_figure
 
     out.mkdir(parents=True, exist_ok=True)
-    csv, fig1, fig2 = (out / f"{stem}_rollfactor_{n}" for n in ("steps.csv", "steps.png", "parameters.png"))
-    a.steps_dataframe().to_csv(csv, index=False)
-
-    s = a.steps
-    rho = s.roll_factor
-    k = np.arange(1, s.n_steps + 1)
-    top = max(2.6, float(np.nanmax(rho)) + 0.2) if np.isfinite(rho).any() else 2.6
-    fig, ax = subplots(figsize=(7, 4))
-    ax.axhspan(1.0, 2.0, color="C2", alpha=0.15, label="inverted-pendulum walking (1 < ρ ≤ 2, S_l ≥ 2f)")
-    ax.axhspan(2.0, top, color="C1", alpha=0.15, label="inefficient walking (ρ > 2, f < S_l < 2f)")
-    ax.plot(k, rho, "o-", color="C0", label="ρ per step")
-    broken = ~np.isfinite(rho)
-    if broken.any():
-        ax.plot(k[broken], np.full(broken.sum(), 1.02), "x", color="C3", ms=9,
-                label="small broken steps (S_l ≤ f, no ρ)")
-    if np.isfinite(a.median_roll_factor):
-        ax.axhline(a.median_roll_factor, color="k", lw=0.8, ls="--", label=f"median ρ = {a.median_roll_factor:.3f}")
-    ax.set_xlim(0.5, s.n_steps + 0.5)
-    ax.set_ylim(1.0, top)
-    ax.set_xticks(k)
-    ax.set_xlabel("step")
-    ax.set_ylabel("roll factor ρ = S_l/(S_l − f)")
-    ax.set_title(f"{stem}: roll factor per step (f = {a.foot.value_m:.3f} m)")
-    ax.legend(loc="upper right", fontsize=7)
-    fig.savefig(fig1, dpi=120)
-
-    meas = a.measured
-    fig, axes = subplots(1, 4, figsize=(11, 3.6))
-    labels = ("measured", "model 2 − ρ", "model 1/ρ")
-    for ax, (key, title, scale) in zip(axes, (("step_length_m", "step length [m]", 1),
-                                              ("cadence_steps_per_min", "cadence [steps/min]", 1),
-                                              ("speed_m_s", "speed [m/s]", 1),
-                                              ("com_excursion_m", "CoM excursion [cm]", 100))):
-        vals = [meas[key]] + [np.nan if p is None else float(getattr(p, key))
-                              for p in (a.predicted, a.predicted_exact)]
-        ax.bar(labels, [scale * v for v in vals], color=["0.4", "C0", "C9"])
-        ax.set_title(title, fontsize=9)
-        ax.tick_params(axis="x", labelrotation=30, labelsize=8)
-    fig.suptitle(f"{stem}: measured vs predicted at the median ρ = {_fmt(a.median_roll_factor, '.3f')}")
-    fig.savefig(fig2, dpi=120)
-    return [csv, fig1, fig2]
+    csv = out / f"{stem}_rollfactor_steps.csv"
+    a.to_dataframe().to_csv(csv, index=False)
+    return [csv, save(steps_figure(a, name=stem, synthetic=synthetic), out / f"{stem}_rollfactor_steps.png"),
+            save(parameters_figure(a, name=stem, synthetic=synthetic), out / f"{stem}_rollfactor_parameters.png")]
 
 
 def recording_command(

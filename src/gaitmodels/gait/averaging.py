@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from gaitmodels._repr import short_repr
+from gaitmodels._result import Plottable, jsonable
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait import com as com_mod
 from gaitmodels.gait.cycles import PHASES, CycleOptions, GaitCycle, GaitEvents, SteadyWindow, detect_gait_events
@@ -47,7 +48,7 @@ class BeltSpeed:
 
 
 @dataclass(frozen=True)
-class AverageCycle:
+class AverageCycle(Plottable):
     """A subject's averaged gait cycle (one steady-state window).
 
     Attributes
@@ -138,9 +139,9 @@ class AverageCycle:
             cols |= {f"height_{name}_m": ms.mean, f"height_{name}_sd_m": ms.sd}
         return pd.DataFrame(cols)
 
-    def summary(self) -> dict:
-        """Scalar description (the ``gaitmodels cycles --json`` payload)."""
-        return {
+    def to_dict(self) -> dict[str, Any]:
+        """Scalar description, JSON-safe (the ``gaitmodels cycles --json`` payload)."""
+        return jsonable({
             "source": str(self.source),
             "n_cycles": self.n_cycles,
             "lead_foot": self.lead_foot,
@@ -161,7 +162,7 @@ class AverageCycle:
             "subject": {k: v for k, v in vars(self.subject).items() if k != "sources"}
             | {"sources": dict(self.subject.sources)},
             "notes": list(self.notes),
-        }
+        })
 
 
 def _resample(t: np.ndarray, y: np.ndarray, t0: float, t1: float, n_points: int) -> np.ndarray:

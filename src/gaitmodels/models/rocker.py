@@ -42,6 +42,7 @@ import numpy.typing as npt
 from scipy import optimize, stats
 
 from gaitmodels._repr import short_repr
+from gaitmodels._result import Plottable, jsonable
 from gaitmodels.constants import G
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 
@@ -264,7 +265,7 @@ def com_excursion_m(
 
 
 @dataclass(frozen=True)
-class RollFactorPrediction:
+class RollFactorPrediction(Plottable):
     """Gait parameters the roll-factor model predicts (floats, or arrays of the shape of ``roll_factor``).
 
     Attributes
@@ -294,8 +295,20 @@ class RollFactorPrediction:
     dynamics: Dynamics
 
     def to_dict(self) -> dict[str, object]:
-        """Plain dict (arrays as lists) for JSON."""
-        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in asdict(self).items()}
+        """Plain dict (arrays as lists, NaN as None) for JSON."""
+        return jsonable(asdict(self))
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """One row per ρ: the predicted parameters (units in the column names) and the model parameters."""
+        import pandas as pd
+
+        cols = {k: np.atleast_1d(getattr(self, k)) for k in (
+            "roll_factor", "step_length_m", "cadence_steps_per_s", "cadence_steps_per_min", "speed_m_s",
+            "com_excursion_m", "com_excursion_exact_arc_m", "equivalent_rocker_radius_m")}
+        n = len(cols["roll_factor"])
+        return pd.DataFrame({k: np.broadcast_to(v, (n,)) for k, v in cols.items()}).assign(
+            foot_length_m=self.foot_length_m, leg_length_m=self.leg_length_m,
+            double_support_fraction=self.double_support_fraction, dynamics=self.dynamics)
 
 
 def predict(

@@ -42,17 +42,21 @@ The model lives in :mod:`gaitmodels.models.rocker`; this module only measures it
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from gaitmodels._repr import short_repr
+from gaitmodels._result import Plottable
 from gaitmodels.errors import GaitModelsError, InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import BeltSpeed
 from gaitmodels.gait.cycles import GaitEvents
 from gaitmodels.markers import find_marker, mean_position, normalise, toe_markers
 from gaitmodels.models import rocker
 from gaitmodels.trial import Markers, Trial
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 SIDES = (("left", "L"), ("right", "R"))
 COP_WINDOW_S = 0.03
@@ -457,7 +461,7 @@ def cycle_characteristic_points(
 
 
 @dataclass(frozen=True)
-class RecordingAnalysis:
+class RecordingAnalysis(Plottable):
     """Roll-factor analysis of one recording (module docstring); ``to_dict`` is the ``rollfactor PATH --json``
     document.
 
@@ -513,8 +517,8 @@ class RecordingAnalysis:
             "markers": self.angle_markers,
         }
 
-    def steps_dataframe(self):
-        """One row per step (the ``--out`` CSV)."""
+    def to_dataframe(self) -> pd.DataFrame:
+        """One row per step (the ``--out`` CSV): times, lengths [m], ρ, style, step-to-foot ratio, CoM excursion."""
         df = self.steps.to_dataframe()
         df["step_to_foot_ratio"] = self.steps.step_length_m / self.foot.value_m
         df["com_excursion_m"] = self.com_excursion_per_step_m
@@ -539,7 +543,7 @@ class RecordingAnalysis:
                             "max": float(rho.max()) if rho.size else None},
             "n_steps": s.n_steps,
             "n_skipped": s.n_skipped,
-            "steps": self.steps_dataframe().to_dict(orient="list"),
+            "steps": self.to_dataframe().to_dict(orient="list"),
             "style_shares": s.style_shares(),
             "predicted": pred(p),
             "predicted_exact": pred(self.predicted_exact),

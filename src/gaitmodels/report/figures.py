@@ -1,4 +1,4 @@
-"""Figures of averaged gait cycles (written to PNG).
+"""Figure helpers (new figures, panels, titles, saving) and the averaged-cycle figure.
 
 Every gaitmodels figure is a :class:`matplotlib.figure.Figure` made with :func:`subplots`, never through pyplot: no
 backend is selected or switched (a notebook's inline backend stays as it is) and no global figure state is kept.
@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from gaitmodels.errors import InvalidParameterError
 from gaitmodels.gait.averaging import AverageCycle
 
 
@@ -28,24 +29,54 @@ def _phase_lines(ax, avg: AverageCycle) -> None:
         ax.axvline(t, color="0.6", lw=0.8, ls="--")
 
 
-def plot_average_cycle(avg: AverageCycle, path: Path, *, title: str | None = None, synthetic: bool = False) -> Path:
-    """CoM (fore-aft detrended, vertical) and per-foot vertical GRF of an averaged cycle, mean ± SD, with events."""
-    fig, axes = subplots(3, 1, figsize=(7, 8), sharex=True)
+def panels(ax: Any, nrows: int, ncols: int = 1, *, figsize: tuple[float, float],
+           **kwargs: Any) -> tuple[Figure, np.ndarray]:
+    """The Figure and its ``nrows × ncols`` axes (flat) to draw on: new ones when ``ax`` is None, else the given
+    Axes (one, or a sequence of that many) and their Figure (``subplots`` keyword arguments apply to new ones)."""
+    n = nrows * ncols
+    if ax is None:
+        fig, axes = subplots(nrows, ncols, figsize=figsize, **kwargs)
+        return fig, np.atleast_1d(axes).ravel()
+    axes = np.atleast_1d(np.asarray(ax, dtype=object)).ravel()
+    if len(axes) != n:
+        raise InvalidParameterError(f"this figure has {n} panel(s): pass ax=None or a sequence of {n} Axes, "
+                                    f"got {len(axes)}")
+    return axes[0].figure, axes
+
+
+def title(fig: Figure, text: str, *, synthetic: bool = False, fontsize: float = 10) -> None:
+    """The figure's title, prefixed "SYNTHETIC DATA — " for the package's own synthetic recordings."""
+    fig.suptitle(("SYNTHETIC DATA — " if synthetic else "") + text, fontsize=fontsize)
+
+
+def save(fig: Figure, path: str | Path, *, dpi: int = 120) -> Path:
+    """Write ``fig`` (PNG, or the format of the suffix), creating the folder; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
+def average_cycle_figure(avg: AverageCycle, ax: Any = None, *, title_text: str | None = None,
+                         synthetic: bool = False) -> Figure:
+    """CoM (fore-aft detrended, vertical) and per-foot vertical GRF of an averaged cycle, mean ± SD, with events
+    (three panels)."""
+    fig, axes = panels(ax, 3, figsize=(7, 8), sharex=True)
     t = avg.time
     trend = avg.com_fourier_x.a0 + avg.com_fourier_x.slope * t
-    for ax, ms, fit, label in (
-        (axes[0], avg.com_x, avg.com_fourier_x(t) - trend, "CoM fore-aft − linear trend [m]"),
-        (axes[1], avg.com_z, avg.com_fourier_z(t), "CoM height [m]"),
+    for axis, ms, fit, label, off in (
+        (axes[0], avg.com_x, avg.com_fourier_x(t) - trend, "CoM fore-aft − linear trend [m]", trend),
+        (axes[1], avg.com_z, avg.com_fourier_z(t), "CoM height [m]", 0.0),
     ):
-        mean = ms.mean - (trend if ax is axes[0] else 0.0)
-        ax.fill_between(t, mean - ms.sd, mean + ms.sd, color="C0", alpha=0.25, lw=0, label="recording ± SD")
-        ax.plot(t, mean, color="C0", lw=1.5, label="recording mean")
-        ax.plot(t, fit, color="k", lw=0.8, ls=":", label="Fourier fit")
-        ax.set_ylabel(label)
-        _phase_lines(ax, avg)
+        mean = ms.mean - off
+        axis.fill_between(t, mean - ms.sd, mean + ms.sd, color="C0", alpha=0.25, lw=0, label="recording ± SD")
+        axis.plot(t, mean, color="C0", lw=1.5, label="recording mean")
+        axis.plot(t, fit, color="k", lw=0.8, ls=":", label="Fourier fit")
+        axis.set_ylabel(label)
+        _phase_lines(axis, avg)
     axes[0].legend(loc="best", fontsize=8)
+    w = avg.subject.weight_n or 1.0
     for i, (foot, ms) in enumerate(avg.force_z.items()):
-        w = avg.subject.weight_n or 1.0
         axes[2].fill_between(t, (ms.mean - ms.sd) / w, (ms.mean + ms.sd) / w, color=f"C{i + 1}", alpha=0.25, lw=0)
         label = f"{foot} foot" + (" (lead)" if foot == avg.lead_foot else "")
         axes[2].plot(t, ms.mean / w, color=f"C{i + 1}", label=label)
@@ -54,9 +85,5 @@ def plot_average_cycle(avg: AverageCycle, path: Path, *, title: str | None = Non
     if avg.force_z:
         axes[2].legend(loc="best", fontsize=8)
     _phase_lines(axes[2], avg)
-    head = title or f"{avg.source.name}: {avg.n_cycles} cycles averaged"
-    fig.suptitle(("SYNTHETIC DATA — " if synthetic else "") + head, fontsize=10)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    return path
+    title(fig, title_text or f"{avg.source.name}: {avg.n_cycles} cycles averaged", synthetic=synthetic)
+    return fig

@@ -21,15 +21,25 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
+from gaitmodels.models.templates.variants import VARIANTS as VARIANTS_DEFINED
 from gaitmodels.report.figures import subplots
-from gaitmodels.study.statistics import ALL_TRIALS, INCLUSION, METRICS, VARIANTS
+from gaitmodels.study.statistics import ALL_TRIALS, COMPARISONS, INCLUSION, METRICS, VARIANTS
 
 INCLUSION_COLOURS = {"unprocessable": "black", "failed": "tab:red", "outlier": "gold", "included": "tab:green",
                      "pending": "0.85"}  # fmt: skip
-_PANELS = ((("B-SLIP (C)", "VPP (C)"), "constant stiffness: model type"),
-           (("B-SLIP (V)", "VPP (V)"), "varying stiffness: model type"),
-           (("B-SLIP (C)", "B-SLIP (V)"), "B-SLIP: stiffness type"),
-           (("VPP (C)", "VPP (V)"), "VPP: stiffness type"))  # fmt: skip
+
+
+def _panels() -> list[tuple[tuple[str, str], str]]:
+    """The comparisons of Figs. 4/6/8, model types first (top row), then stiffness types, each with its title."""
+    by_label = {v.label: v for v in VARIANTS_DEFINED}
+    model_type, stiffness_type = [], []
+    for a, b in COMPARISONS:
+        va, vb = by_label[a], by_label[b]
+        if va.body == vb.body:
+            stiffness_type.append(((a, b), f"{va.body.label}: stiffness type"))
+        else:
+            model_type.append(((a, b), f"{va.law.name} stiffness: model type"))
+    return model_type + stiffness_type
 
 
 def _save(fig: Figure, path: Path, title: str, synthetic: bool) -> Path:
@@ -72,8 +82,12 @@ def plot_metric_by_speed(df: pd.DataFrame, comparison: pd.DataFrame, metric: str
     inc = df[df["inclusion"] == "included"]
     speeds = _speeds(df["speed_label"])
     xs = np.arange(len(speeds))
-    fig, axes = subplots(2, 2, figsize=(10, 7), sharex=True)
-    for ax, ((a, b), title) in zip(axes.ravel(), _PANELS):
+    panels = _panels()
+    rows = -(-len(panels) // 2)
+    fig, axes = subplots(rows, 2, figsize=(10, 3.5 * rows), sharex=True, squeeze=False)
+    for ax in axes.ravel()[len(panels):]:
+        ax.set_visible(False)
+    for ax, ((a, b), title) in zip(axes.ravel(), panels):
         for off, v, colour in ((-0.1, a, "tab:blue"), (0.1, b, "tab:orange")):
             g = inc[inc["variant"] == v].groupby("speed_label")[metric]
             m = g.mean().reindex(speeds).to_numpy()
@@ -91,7 +105,7 @@ def plot_metric_by_speed(df: pd.DataFrame, comparison: pd.DataFrame, metric: str
         ax.set_title(f"{title}   {note}", fontsize=9)
         ax.set_ylabel(METRICS.get(metric, metric))
         ax.legend(fontsize=8)
-    for ax in axes[1]:
+    for ax in axes[-1]:
         ax.set_xticks(xs, speeds)
         ax.set_xlabel("trial speed")
     return _save(fig, path, f"{METRICS.get(metric, metric)} by trial speed (mean ± SD)", synthetic)

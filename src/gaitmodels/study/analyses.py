@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from gaitmodels.errors import InvalidParameterError, MissingDataError
+from gaitmodels.models.templates.variants import VARIANTS
 from gaitmodels.trial import Trial
 
 __all__ = ["Analysis", "REGISTRY", "DEFAULT_ANALYSES", "FIT_VARIANTS", "register_analysis", "get_analysis",
@@ -353,12 +354,7 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
 
 
 #: analysis name → (model, stiffness, variant label of the paper)
-FIT_VARIANTS = {
-    "fit-bslip-c": ("bslip", "constant", "B-SLIP (C)"),
-    "fit-bslip-v": ("bslip", "varying", "B-SLIP (V)"),
-    "fit-vpp-c": ("vpp", "constant", "VPP (C)"),
-    "fit-vpp-v": ("vpp", "varying", "VPP (V)"),
-}
+FIT_VARIANTS = {v.analysis: (v.model, v.stiffness, v.label) for v in VARIANTS}
 
 
 def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:

@@ -42,6 +42,7 @@ import pandas as pd
 from scipy import stats
 
 from gaitmodels.errors import InvalidParameterError
+from gaitmodels.models.templates import variants as template_variants
 
 __all__ = ["METRICS", "VARIANTS", "COMPARISONS", "ALL_TRIALS", "INCLUSION", "percent_reduction", "stars",
            "flag_outliers", "inclusion_map", "paired", "wilcoxon_p", "f_test", "compare", "summary_table",
@@ -51,10 +52,9 @@ __all__ = ["METRICS", "VARIANTS", "COMPARISONS", "ALL_TRIALS", "INCLUSION", "per
 METRICS = {"eps_com": "ε_C", "eps_grf": "ε_G", "eps_timing_s": "ε_tp [s]"}
 #: The outlier rule each fit protocol uses (module docstring).
 OUTLIER_RULES = {"gaitmodels": "gaitmodels", "kelly2024": "authors"}
-VARIANTS = ("B-SLIP (C)", "B-SLIP (V)", "VPP (C)", "VPP (V)")
+VARIANTS = tuple(v.label for v in template_variants.VARIANTS)
 #: (base, variant) of the paper's four comparisons, in the order of its Table 2.
-COMPARISONS = (("B-SLIP (C)", "B-SLIP (V)"), ("VPP (C)", "VPP (V)"), ("B-SLIP (C)", "VPP (C)"),
-               ("B-SLIP (V)", "VPP (V)"))  # fmt: skip
+COMPARISONS = template_variants.comparisons()
 ALL_TRIALS = "All Trials"
 INCLUSION = ("unprocessable", "failed", "outlier", "included")
 

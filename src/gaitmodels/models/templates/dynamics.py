@@ -38,20 +38,18 @@ import numpy as np
 
 from gaitmodels.constants import G
 from gaitmodels.errors import InvalidParameterError
+from gaitmodels.models.templates.variants import BODIES, MODEL_NAMES
 
 ModelName = Literal["bslip", "vpp"]
 Support = Literal["A", "B", "AB"]
 PsiConvention = Literal["theta-phi", "theta+phi"]
 
-MODELS: tuple[str, ...] = ("bslip", "vpp")
+MODELS: tuple[str, ...] = MODEL_NAMES
 SUPPORTS: tuple[str, ...] = ("AB", "A", "B")
 LEGS: tuple[str, ...] = ("A", "B")
 
-STATE_NAMES: dict[str, tuple[str, ...]] = {
-    "bslip": ("x", "z", "xdot", "zdot", "k_A", "k_B"),
-    "vpp": ("x", "z", "phi", "xdot", "zdot", "phidot", "k_A", "k_B"),
-}
-"""State layout per model; stiffness entries in kN/m, everything else SI (m, rad, m/s, rad/s)."""
+STATE_NAMES: dict[str, tuple[str, ...]] = {b.name: b.states for b in BODIES}
+"""State layout per model (:data:`.variants.BODIES`); stiffness entries in kN/m, everything else SI."""
 
 PARAM_NAMES: tuple[str, ...] = ("mass_kg", "rest_length_m", "hip_offset_m", "vp_radius_m", "inertia_kg_m2", "g")
 """Order of the parameter vector ``par`` every CasADi function takes."""

@@ -1,12 +1,11 @@
 """Fitting the B-SLIP and VPP templates to an averaged human gait cycle (Kelly & Wensing 2024, §2.4–2.5).
 
-:class:`FitTarget` holds what the fit needs from the data (human CoM Fourier fits, cycle and phase durations, mass,
-leg length, per-foot vertical GRF for scoring); :func:`fit_template` solves the direct-collocation NLP of
-:mod:`.nlp` (one cached IPOPT solver per configuration, the data as NLP parameters) and returns a
+:func:`fit_template` solves the direct-collocation NLP of :mod:`.nlp` for one variant (:mod:`.variants`; one cached
+IPOPT solver per configuration, the data of a :class:`~.target.FitTarget` as NLP parameters) and returns a
 :class:`TemplateFit`: the optimised trajectories, k(t), model GRF, the metrics ε_C, ε_G, ε_tp of
 :mod:`gaitmodels.metrics` (SPEC_NOTES §3.3 item 11), a forward re-simulation of the optimised controls with
-:func:`~.simulate.simulate` (scipy ``solve_ivp``) and physical checks. :func:`fit_variants` runs the four
-variants, seeding each varying fit from its constant twin.
+:func:`~.simulate.simulate` (scipy ``solve_ivp``), physical checks and the active bounds (:mod:`.diagnostics`).
+:func:`fit_variants` fits several variants and returns a :class:`TemplateFits`.
 
 The formulation follows :class:`FitOptions`: its ``protocol`` ("gaitmodels", default, or "kelly2024", the authors'
 published code) fixes the choices that differ (:data:`PROTOCOLS`: weighting, reference times, retries, the total
@@ -31,7 +30,7 @@ authors' code and both protocols point by point. Details of this module:
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -40,11 +39,9 @@ import pandas as pd
 from scipy.optimize import brentq
 
 from gaitmodels._repr import short_repr
+from gaitmodels._result import Plottable
 from gaitmodels.constants import G
-from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
-from gaitmodels.gait.cycles import CycleOptions
-from gaitmodels.gait.events import EventOptions
-from gaitmodels.gait.fourier import FourierSeries, fit_fourier
+from gaitmodels.errors import InvalidParameterError
 from gaitmodels.metrics import (
     authors_reference_times,
     com_error,
@@ -53,331 +50,31 @@ from gaitmodels.metrics import (
     grf_error_authors,
     timing_error,
 )
-from gaitmodels.models.templates.dynamics import KN, STATE_NAMES, TemplateParams, leg_function
+from gaitmodels.models.templates.diagnostics import bound_diagnostics, describe_bounds
+from gaitmodels.models.templates.dynamics import KN, TemplateParams, leg_function
 from gaitmodels.models.templates.nlp import PHASES, STANCE, SUPPORT, CollocationNlp, NlpConfig, build_solver
+from gaitmodels.models.templates.options import (
+    PROTOCOL_EVENT_SMOOTHING_S,
+    PROTOCOLS,
+    FitOptions,
+    protocol_cycle_options,
+)
 from gaitmodels.models.templates.simulate import PiecewiseRate, simulate
+from gaitmodels.models.templates.target import FitTarget
+from gaitmodels.models.templates.variants import MODEL_NAMES, STIFFNESS_NAMES, TemplateBody, body, variant
 
 TRUNK_GUESS_RAD = 0.05
 AUTHORS_GUESS = {"trunk_deg": 10.0, "k_kn_per_m": 20.0, "theta_deg": 20.0}
 """The authors' initial guess (SPEC_NOTES §5), used by the kelly2024 protocol."""
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
-
-@dataclass(frozen=True)
-class FitTarget:
-    """The human data a template fit needs (one averaged gait cycle from heel strike of foot A).
-
-    Attributes
-    ----------
-    com_fourier_x : FourierSeries
-        Fore-aft CoM [m] vs time since heel strike [s]: linear + 8 harmonics (belt frame on a treadmill).
-    com_fourier_z : FourierSeries
-        Vertical CoM [m] (absolute height), 8 harmonics.
-    cycle_time_s : float
-    phase_durations_s : (4,) array (DS1, SS1, DS2, SS2) [s]
-    mass_kg, leg_length_m : float
-    speed_m_s : float
-        Mean walking speed (belt speed on a treadmill).
-    belt_speed_m_s : float or None
-    force_time_s : (m,) array or None
-        Times of the measured per-foot vertical GRF, 0 … cycle_time_s.
-    force_z_n, force_z_sd_n : (m, 2) arrays or None
-        Mean and SD of the measured vertical GRF, columns (foot A = lead foot, foot B).
-    com_time_s, com_mean_m, com_sd_m : arrays or None
-        The averaged CoM samples (n,) and (n, 2) (x, z) mean ± SD, for figures.
-    label : str
-    notes : tuple of str
-    """
-
-    __repr__ = short_repr
-
-    com_fourier_x: FourierSeries
-    com_fourier_z: FourierSeries
-    cycle_time_s: float
-    phase_durations_s: np.ndarray
-    mass_kg: float
-    leg_length_m: float
-    speed_m_s: float
-    belt_speed_m_s: float | None = None
-    force_time_s: np.ndarray | None = None
-    force_z_n: np.ndarray | None = None
-    force_z_sd_n: np.ndarray | None = None
-    com_time_s: np.ndarray | None = None
-    com_mean_m: np.ndarray | None = None
-    com_sd_m: np.ndarray | None = None
-    label: str = ""
-    notes: tuple[str, ...] = field(default=())
-
-    def __post_init__(self) -> None:
-        lab = self.label or "fit target"
-        for name, unit, flag in (("mass_kg", "kg", "--mass"), ("leg_length_m", "m", "--leg-length")):
-            value = getattr(self, name)
-            if value is None:
-                raise MissingDataError(f"{lab}: {name} is unknown; the template fit needs it (pass {flag})")
-            if not (np.isfinite(value) and value > 0):
-                raise InvalidParameterError(f"{lab}: {name} must be a positive number of {unit}, got {value!r}")
-        durations = np.asarray(self.phase_durations_s, dtype=float)
-        object.__setattr__(self, "phase_durations_s", durations)
-        if not 0.4 <= self.cycle_time_s <= 3.0:
-            raise InsufficientDataError(
-                f"{lab}: gait cycle of {self.cycle_time_s:.3f} s is outside 0.4–3 s; a template fit needs one full "
-                "walking cycle (heel strike to heel strike of the same foot)")
-        if durations.shape != (4,) or not np.all(np.isfinite(durations)):
-            raise InvalidParameterError(f"{lab}: need four finite phase durations (DS1, SS1, DS2, SS2)")
-        if durations[0] < 0.01 or durations[2] < 0.01:
-            raise InsufficientDataError(
-                f"{lab}: double support of {durations[0]:.3f}/{durations[2]:.3f} s — the walking templates need two "
-                "double-support phases (≥ 10 ms each); this cycle looks like running or mislabelled events")
-        if np.any(durations[[1, 3]] < 0.05):
-            raise InsufficientDataError(f"{lab}: single support shorter than 50 ms ({durations}); not walking")
-        if abs(durations.sum() - self.cycle_time_s) > 0.05 * self.cycle_time_s:
-            raise InvalidParameterError(
-                f"{lab}: phase durations sum to {durations.sum():.3f} s "
-                f"but the cycle lasts {self.cycle_time_s:.3f} s")
-        t = np.linspace(0.0, self.cycle_time_s, 501)
-        z_range = float(np.ptp(self.com_fourier_z(t)))
-        if z_range < 0.005 or z_range > 0.3:
-            raise InsufficientDataError(
-                f"{lab}: vertical CoM excursion {100 * z_range:.2f} cm is outside 0.5–30 cm; no walking template can "
-                "follow it (check the CoM source and units)")
-        if not 0.1 <= self.speed_m_s <= 4.0:
-            raise InsufficientDataError(
-                f"{lab}: mean walking speed {self.speed_m_s:.3f} m/s is outside 0.1–4 m/s; check the belt speed")
-
-    @property
-    def weight_n(self) -> float:
-        return self.mass_kg * G
-
-    @classmethod
-    def from_average_cycle(cls, avg: Any) -> FitTarget:
-        """From an :class:`~gaitmodels.gait.averaging.AverageCycle`; foot A = ``avg.lead_foot``.
-
-        Raises MissingDataError when the subject's mass or leg length is unknown.
-        """
-        label = str(avg.source)
-        for name, flag in (("mass_kg", "--mass"), ("leg_length_m", "--leg-length")):
-            if getattr(avg.subject, name) is None:
-                raise MissingDataError(f"{label}: subject {name} is unknown; the template fit needs it (pass {flag} "
-                                       "or a subjects table)")
-        feet = (avg.lead_foot, avg.other_foot)
-        has_force = all(f in avg.force_z for f in feet)
-        return cls(
-            com_fourier_x=avg.com_fourier_x, com_fourier_z=avg.com_fourier_z, cycle_time_s=float(avg.duration_s),
-            phase_durations_s=np.asarray(avg.phase_durations_s, float), mass_kg=float(avg.subject.mass_kg),
-            leg_length_m=float(avg.subject.leg_length_m), speed_m_s=float(avg.speed_m_s),
-            belt_speed_m_s=None if avg.belt_speed is None else avg.belt_speed.value_m_s,
-            force_time_s=avg.time if has_force else None,
-            force_z_n=np.column_stack([avg.force_z[f].mean for f in feet]) if has_force else None,
-            force_z_sd_n=np.column_stack([avg.force_z[f].sd for f in feet]) if has_force else None,
-            com_time_s=avg.time, com_mean_m=np.column_stack([avg.com_x.mean, avg.com_z.mean]),
-            com_sd_m=np.column_stack([avg.com_x.sd, avg.com_z.sd]), label=label,
-            notes=tuple(avg.notes) + ((f"foot A = {avg.lead_foot}",) if has_force else ("no per-foot force",)),
-        )
-
-    @classmethod
-    def from_recording(cls, rec: Any, *, n_points: int = 1001, leg_length_m: float | None = None) -> FitTarget:
-        """From a :class:`~.synthetic.SyntheticRecording`: fold its complete cycles (heel strikes of A in its events).
-
-        The CoM Fourier fits are least squares over every sample of the complete cycles (belt frame, linear + 8
-        harmonics fore-aft); the per-foot vertical force is resampled per cycle and averaged (mean ± SD).
-        ``leg_length_m`` defaults to the generating gait's rest length.
-        """
-        strikes = np.array([e.time_s for e in rec.events if e.leg == "A" and e.kind == "touchdown"])
-        if len(strikes) < 2:
-            raise InsufficientDataError("synthetic recording holds no complete gait cycle (two heel strikes of A)")
-        cycles, phases = [], []
-        for t0, t1 in zip(strikes[:-1], strikes[1:]):
-            inside = [e for e in rec.events if t0 < e.time_s < t1]
-            kinds = [(e.leg, e.kind) for e in inside]
-            if kinds == [("B", "liftoff"), ("B", "touchdown"), ("A", "liftoff")]:
-                marks = np.array([t0] + [e.time_s for e in inside] + [t1])
-                cycles.append((t0, t1))
-                phases.append(np.diff(marks))
-        if not cycles:
-            raise InsufficientDataError("synthetic recording: no cycle with the event order TD_A, LO_B, TD_B, LO_A")
-        period = float(np.mean([t1 - t0 for t0, t1 in cycles]))
-        start, end = cycles[0][0], cycles[-1][1]
-        sel = (rec.time_com_s >= start) & (rec.time_com_s <= end)
-        t = rec.time_com_s[sel] - start
-        x = rec.com[sel, 0] + rec.belt_speed_m_per_s * rec.time_com_s[sel]
-        fx = fit_fourier(t, x - x[0], period, 8, linear=True)
-        fz = fit_fourier(t, rec.com[sel, 1], period, 8)
-        grid = np.linspace(0.0, period, n_points)
-        forces = np.array([[np.interp(t0 + grid * (t1 - t0) / period, rec.time_force_s, rec.grf_z[:, k])
-                            for k in range(2)] for t0, t1 in cycles]).transpose(0, 2, 1)
-        sd = forces.std(axis=0, ddof=1) if len(cycles) > 1 else np.zeros_like(forces[0])
-        return cls(
-            com_fourier_x=fx, com_fourier_z=fz, cycle_time_s=period, phase_durations_s=np.mean(phases, axis=0),
-            mass_kg=rec.mass_kg, leg_length_m=rec.rest_length_m if leg_length_m is None else leg_length_m,
-            speed_m_s=float(fx.slope), belt_speed_m_s=rec.belt_speed_m_per_s or None,
-            force_time_s=grid, force_z_n=forces.mean(axis=0), force_z_sd_n=sd,
-            com_time_s=grid, com_mean_m=np.column_stack([fx(grid), fz(grid)]), com_sd_m=np.zeros((n_points, 2)),
-            label="synthetic recording", notes=(f"{len(cycles)} synthetic cycles",),
-        )
-
-
-PROTOCOLS: dict[str, dict[str, Any]] = {
-    "gaitmodels": {"weighting": "absolute", "reference_times": "own", "retry_seed": "reseed",
-                   "initial_guess": "data", "stop_on_repeated_optimum": True, "kdot_change_penalty": 1e-5, "total_duration_tolerance_s": 0.0},
-    "kelly2024": {"weighting": "normalised", "reference_times": "element_end", "retry_seed": "previous",
-                  "initial_guess": "authors",
-                  "stop_on_repeated_optimum": False, "kdot_change_penalty": 0.0, "total_duration_tolerance_s": 0.005},
-}
-"""The choices that differ between the two fit protocols (docs/methods.md, "Fit protocols"); every other option
-(bounds, constraints) is the authors' in both. A :class:`FitOptions` field left at None takes its protocol's value."""
-
-#: Moving-mean window [s] applied to the vertical GRF before the 1% BW events: the authors' ``movmean(F, 20)`` on
-#: the 300 Hz WBDS force is 20/300 s; the gaitmodels protocol detects events on the raw force with hysteresis
-#: (:mod:`gaitmodels.gait.events`). The study and the CLI build the averaged cycle with it.
-PROTOCOL_EVENT_SMOOTHING_S = {"gaitmodels": 0.0, "kelly2024": 20 / 300}
-
-
-def protocol_cycle_options(protocol: str) -> CycleOptions:
-    """The cycle options a fit protocol averages with (its GRF smoothing before the events); for the CLI, the API
-    and the benchmarks, so a cycle is averaged the same way wherever a fit is asked for."""
-    if protocol not in PROTOCOLS:
-        raise InvalidParameterError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {protocol!r}")
-    return CycleOptions(events=EventOptions(smoothing_window_s=PROTOCOL_EVENT_SMOOTHING_S[protocol]))
+# re-exported: the fit's inputs live in .target and .options, its diagnostics in .diagnostics
+__all__ = ["FitOptions", "FitTarget", "PROTOCOLS", "PROTOCOL_EVENT_SMOOTHING_S", "TemplateFit", "TemplateFits",
+           "bound_diagnostics", "describe_bounds", "fit_template", "fit_variants", "protocol_cycle_options"]
 
 
 @dataclass(frozen=True)
-class FitOptions:
-    """Settings of a template fit: the protocol, the NLP bounds and constraints, the solver.
-
-    Defaults are the authors' published formulation (Kelly & Wensing 2024 and their code, SPEC_NOTES §5) with the
-    ``"gaitmodels"`` protocol's corrected choices; ``FitOptions(protocol="kelly2024")`` reproduces the authors'
-    choices (see :data:`PROTOCOLS`). Angles in degrees, stiffness in kN/m, its rate in kN/m/s, else SI.
-
-    Attributes
-    ----------
-    protocol : {"gaitmodels", "kelly2024"}
-    n_elements, degree : Radau grid per phase (25 × 4).
-    timing_window : "phase_type" (authors: both double supports within [min(DS1, DS2) − δ, max(DS1, DS2) + δ],
-        likewise both single supports) or "phase" (each phase within its own duration ± δ).
-    duration_tolerance_s : δ (0.02 s); total_duration_tolerance_s : the four durations sum to the measured cycle
-        time within this (kelly2024: 0.005 s, the authors'; gaitmodels: 0, exactly the measured cycle time).
-    tie_constant_stiffness : constant variant: one stiffness for both legs (|k_A − k_B| ≤ tie_tolerance, authors
-        and paper); False gives each leg its own constant k (an extra option, not the paper).
-    tie_tolerance_kn_per_m : 0.001 kN/m (authors).
-    k_min_kn_per_m, k_max_kn_per_m : stiffness bounds [5, 50]; trailing_k_min_kn_per_m : the trailing leg's
-        stiffness at t = 0 (≥ 10, authors).
-    kdot_max_ds_kn_per_m_s, kdot_max_ss_kn_per_m_s : |k̇| bounds in double / single support (500 / 100, authors).
-    kdot_step_limit_kn_per_m_s : largest change of k̇ between neighbouring elements of a phase (10, authors;
-        ``inf`` removes it).
-    zdot_max_m_s : |ż| bound (0.5); zdot_start_min_m_s : ż ≤ −this at each double-support start and ≥ +this at
-        each single-support start (0.005, authors; the paper states the first sign only).
-    xdot_window_m_s, xdot_start_window_m_s : ẋ within the mean speed ± 0.5 everywhere and ± 0.2 at t = 0.
-    start_at_origin : x(0) = 0 (the human fore-aft CoM starts at 0 at heel strike).
-    theta_min_deg, theta_max_deg : touchdown angle bounds [5, 45]; rest_length_window_m : ℓ0 = leg length ± 0.4.
-    trunk_min_deg, trunk_max_deg, trunk_rate_max_deg_s : VPP trunk angle [−5, 10]° and rate ± 100°/s.
-    weighting : "absolute" (w_j = h·b_m, SPEC_NOTES §3.3 item 3) or "normalised" (b_m/N per phase, authors).
-    reference_times : "own" (each collocation point against the human CoM at its own time) or "element_end"
-        (every point of an element against the human CoM at the element's end, authors' code).
-    retry_threshold, max_retries : further attempts while the objective exceeds the threshold (1e-4, 4).
-    initial_guess : "data" (ℓ0, θ_TD and k from the measured cycle's geometry, module docstring) or "authors"
-        (ℓ0 = leg length, θ_TD = 20°, k = 20 kN/m, trunk 10°).
-    retry_seed : "reseed" (a converged attempt is re-seeded from the data with another stiffness guess) or
-        "previous" (every retry starts from the previous solution, authors).
-    stop_on_repeated_optimum : end the retries when an attempt converges to the best objective so far.
-    max_iter, tol : IPOPT settings per attempt.
-    kdot_penalty : weight of ∫k̇² dt (varying only, scaled objective); 0 = the paper.
-    kdot_change_penalty : weight of Σ(Δk̇)²/N over neighbouring elements (varying only, scaled objective;
-        gaitmodels 1e-5, kelly2024 0).
-    hip_offset_m, vp_ds_m, vp_ss_m, inertia_kg_m2 : VPP presets (Table 1).
-    resim_tolerance_m : largest CoM deviation of the forward re-simulation accepted as agreement.
-    symbolic, hessian : "SX"/"exact" (fast); "MX"/"limited-memory" reproduce a naive configuration.
-    mu_strategy, mu_oracle : IPOPT barrier update ("adaptive"/"probing"; "monotone" is IPOPT's default).
-    ipopt_options : extra IPOPT options ``(("name", value), ...)``.
-    """
-
-    protocol: str = "gaitmodels"
-    n_elements: int = 25
-    degree: int = 4
-    timing_window: str = "phase_type"
-    duration_tolerance_s: float = 0.02
-    total_duration_tolerance_s: float | None = None
-    tie_constant_stiffness: bool = True
-    tie_tolerance_kn_per_m: float = 0.001
-    k_min_kn_per_m: float = 5.0
-    k_max_kn_per_m: float = 50.0
-    trailing_k_min_kn_per_m: float = 10.0
-    kdot_max_ds_kn_per_m_s: float = 500.0
-    kdot_max_ss_kn_per_m_s: float = 100.0
-    kdot_step_limit_kn_per_m_s: float = 10.0
-    zdot_max_m_s: float = 0.5
-    zdot_start_min_m_s: float = 0.005
-    xdot_window_m_s: float = 0.5
-    xdot_start_window_m_s: float = 0.2
-    start_at_origin: bool = True
-    theta_min_deg: float = 5.0
-    theta_max_deg: float = 45.0
-    rest_length_window_m: float = 0.4
-    trunk_min_deg: float = -5.0
-    trunk_max_deg: float = 10.0
-    trunk_rate_max_deg_s: float = 100.0
-    weighting: str | None = None
-    reference_times: str | None = None
-    retry_threshold: float = 1e-4
-    max_retries: int = 4
-    retry_seed: str | None = None
-    initial_guess: str | None = None
-    stop_on_repeated_optimum: bool | None = None
-    max_iter: int = 500
-    tol: float = 1e-8
-    kdot_penalty: float = 0.0
-    kdot_change_penalty: float | None = None
-    hip_offset_m: float = 0.1
-    vp_ds_m: float = 0.0
-    vp_ss_m: float = 0.25
-    inertia_kg_m2: float = 4.58
-    resim_tolerance_m: float = 0.005
-    symbolic: str = "SX"
-    hessian: str = "exact"
-    mu_strategy: str = "adaptive"
-    mu_oracle: str = "probing"
-    ipopt_options: tuple[tuple[str, Any], ...] = ()
-
-    def __post_init__(self) -> None:
-        if self.protocol not in PROTOCOLS:
-            raise InvalidParameterError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {self.protocol!r}")
-        for name, value in PROTOCOLS[self.protocol].items():
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, value)
-        choices = {"weighting": ("absolute", "normalised"), "reference_times": ("own", "element_end"),
-                   "retry_seed": ("reseed", "previous"), "timing_window": ("phase_type", "phase"),
-                   "initial_guess": ("data", "authors")}
-        for name, allowed in choices.items():
-            if getattr(self, name) not in allowed:
-                raise InvalidParameterError(
-                    f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
-        if not 0 < self.duration_tolerance_s < 0.5 or not 0 <= self.total_duration_tolerance_s < 0.5:
-            raise InvalidParameterError("need 0 < duration_tolerance_s < 0.5 s and 0 ≤ total_duration_tolerance_s "
-                                        "< 0.5 s")
-        if self.max_retries < 0 or self.kdot_penalty < 0 or self.kdot_change_penalty < 0:
-            raise InvalidParameterError("need max_retries ≥ 0, kdot_penalty ≥ 0 and kdot_change_penalty ≥ 0")
-        if not 0 < self.k_min_kn_per_m < self.k_max_kn_per_m:
-            raise InvalidParameterError(f"need 0 < k_min_kn_per_m < k_max_kn_per_m, got {self.k_min_kn_per_m}, "
-                                        f"{self.k_max_kn_per_m}")
-        positive = ("kdot_max_ds_kn_per_m_s", "kdot_max_ss_kn_per_m_s", "kdot_step_limit_kn_per_m_s",
-                    "zdot_max_m_s", "xdot_window_m_s", "xdot_start_window_m_s", "rest_length_window_m",
-                    "trunk_rate_max_deg_s", "tie_tolerance_kn_per_m")
-        for name in positive:
-            if not getattr(self, name) > 0:
-                raise InvalidParameterError(f"{name} must be positive, got {getattr(self, name)!r}")
-        if not 0 <= self.zdot_start_min_m_s < self.zdot_max_m_s:
-            raise InvalidParameterError("need 0 ≤ zdot_start_min_m_s < zdot_max_m_s")
-        if not 0 < self.theta_min_deg < self.theta_max_deg < 90 or not self.trunk_min_deg < self.trunk_max_deg:
-            raise InvalidParameterError(
-                "need 0 < theta_min_deg < theta_max_deg < 90 and trunk_min_deg < trunk_max_deg")
-
-    def nlp_config(self, model: str, stiffness: str) -> NlpConfig:
-        return NlpConfig(model=model, stiffness=stiffness, n_elements=self.n_elements, degree=self.degree,
-                         symbolic=self.symbolic, hessian=self.hessian, max_iter=self.max_iter, tol=self.tol,
-                         mu_strategy=self.mu_strategy, mu_oracle=self.mu_oracle, ipopt_options=self.ipopt_options)
-
-
-@dataclass(frozen=True)
-class TemplateFit:
+class TemplateFit(Plottable):
     """A template fit and its whole story. Leg arrays are (n, 2) with columns (A, B); n = 4·N·d + 1 points
     (t = 0, then every collocation point; a phase's last point is its end).
 
@@ -461,7 +158,7 @@ class TemplateFit:
 
     @property
     def label(self) -> str:
-        return f"{'B-SLIP' if self.model == 'bslip' else 'VPP'} ({'C' if self.stiffness == 'constant' else 'V'})"
+        return variant(self.model, self.stiffness).label
 
     def stiffness_range_kn_per_m(self) -> tuple[float, float]:
         return float(np.nanmin(self.stiffness_kn_per_m)), float(np.nanmax(self.stiffness_kn_per_m))
@@ -510,6 +207,47 @@ class TemplateFit:
         return pd.DataFrame(cols)
 
 
+@dataclass(frozen=True)
+class TemplateFits(Plottable):
+    """The fits of several variants to one target (:func:`fit_variants`, ``gaitmodels.fit_templates``): a sequence
+    of :class:`TemplateFit`, also indexed by label (``fits["VPP (V)"]``).
+
+    ``to_dict()`` is the ``gaitmodels fit --model all --json`` list with the target; ``to_dataframe()`` stacks the
+    fits' point tables with ``model``, ``stiffness`` and ``variant`` columns; ``plot()`` draws them over the human
+    cycle.
+    """
+
+    __repr__ = short_repr
+
+    fits: tuple[TemplateFit, ...]
+    target: FitTarget = field(repr=False)
+
+    def __len__(self) -> int:
+        return len(self.fits)
+
+    def __iter__(self) -> Iterator[TemplateFit]:
+        return iter(self.fits)
+
+    def __getitem__(self, key: int | str) -> TemplateFit:
+        if isinstance(key, str):
+            for fit in self.fits:
+                if key in (fit.label, variant(fit.model, fit.stiffness).key):
+                    return fit
+            raise KeyError(f"no fit {key!r}; fits: {', '.join(f.label for f in self.fits)}")
+        return self.fits[key]
+
+    def to_dict(self) -> dict[str, Any]:
+        t = self.target
+        return {"target": {"label": t.label, "mass_kg": t.mass_kg, "leg_length_m": t.leg_length_m,
+                           "speed_m_s": t.speed_m_s, "cycle_time_s": t.cycle_time_s,
+                           "phase_durations_s": t.phase_durations_s.tolist(), "notes": list(t.notes)},
+                "fits": [f.to_dict() for f in self.fits]}
+
+    def to_dataframe(self) -> pd.DataFrame:
+        frames = [f.to_dataframe().assign(model=f.model, stiffness=f.stiffness, variant=f.label) for f in self.fits]
+        return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
 # ---------------------------------------------------------------------------------------------------------------
 def _finite_or_none(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
@@ -547,20 +285,15 @@ def _node_times(durations: np.ndarray, n_el: int, nodes: np.ndarray) -> list[np.
     return [starts[i] + durations[i] * tau for i in range(4)]
 
 
-def _hip(model: str, x: np.ndarray, z: np.ndarray, phi: np.ndarray | float, options: FitOptions):
-    if model == "bslip":
-        return x, z
-    return x - options.hip_offset_m * np.sin(phi), z - options.hip_offset_m * np.cos(phi)
-
-
-def _rest_length_guess(target: FitTarget, model: str, options: FitOptions, phi: float) -> float:
+def _rest_length_guess(target: FitTarget, model: TemplateBody, options: FitOptions, phi: float) -> float:
     """ℓ0 from the no-slip stance geometry of both legs (see the module docstring)."""
     d = target.phase_durations_s
     fx, fz = target.com_fourier_x, target.com_fourier_z
     spans = ((0.0, d[:3].sum()), (d[:2].sum(), target.cycle_time_s + d[0]))  # (TD, LO) of A and B
     guesses = []
     for t_td, t_lo in spans:
-        (x0, x1), (z0, z1) = (_hip(model, fx(np.array([t_td, t_lo])), fz(np.array([t_td, t_lo])), phi, options))
+        (x0, x1), (z0, z1) = model.hip(fx(np.array([t_td, t_lo])), fz(np.array([t_td, t_lo])), phi,
+                                       options.hip_offset_m)
         reach = x1 - x0
         top = max(z0, z1)
 
@@ -580,8 +313,8 @@ def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, 
     length, θ_TD = 20°, k = 20 kN/m, trunk 10°); CoM position and velocity from the Fourier fits in both; ``k_scale``
     scales the stiffness guess."""
     cfg = nlp.config
-    model = cfg.model
-    names = STATE_NAMES[model]
+    model = body(cfg.model)
+    names = model.states
     w = np.zeros(nlp.x.size)
     d = target.phase_durations_s
     k_lo, k_hi = options.k_min_kn_per_m, options.k_max_kn_per_m
@@ -593,7 +326,7 @@ def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, 
         k0 = float(np.clip(k_scale * AUTHORS_GUESS["k_kn_per_m"], k_lo, k_hi))
     else:
         phi = TRUNK_GUESS_RAD
-        ell0 = _rest_length_guess(target, model, options, phi if model == "vpp" else 0.0)
+        ell0 = _rest_length_guess(target, model, options, phi if model.trunk else 0.0)
         z_range = float(np.ptp(target.com_fourier_z(np.linspace(0, target.cycle_time_s, 201))))
         k0 = float(np.clip(k_scale * target.mass_kg * G / (z_range + 0.01) / KN, k_lo, k_hi))
     k0_trailing = max(k0, options.trailing_k_min_kn_per_m)
@@ -604,7 +337,7 @@ def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, 
         X = np.zeros((len(names), len(t)))
         X[names.index("x")], X[names.index("z")] = fx(t) - (fx(0.0) if options.start_at_origin else 0.0), fz(t)
         X[names.index("xdot")], X[names.index("zdot")] = fx(t, 1), fz(t, 1)
-        if model == "vpp":
+        if model.trunk:
             X[names.index("phi")] = phi
         sign = -1.0 if ph in (0, 2) else 1.0  # ż < 0 at each double-support start, > 0 at each single-support start
         zd0 = X[names.index("zdot"), 0]
@@ -614,9 +347,9 @@ def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, 
         if ph == 0:
             k[1] = k0_trailing
         nlp.x.put(w, f"K{ph}", k)
-    p_phi = phi if model == "vpp" else 0.0
+    p_phi = phi if model.trunk else 0.0
     tt = np.array([0.0, d[:2].sum(), d[0]])  # TD of A, TD of B, LO of B
-    xh, zh = _hip(model, fx(tt) - (fx(0.0) if options.start_at_origin else 0.0), fz(tt), p_phi, options)
+    xh, zh = model.hip(fx(tt) - (fx(0.0) if options.start_at_origin else 0.0), fz(tt), p_phi, options.hip_offset_m)
     if authors:
         theta = np.full(2, np.deg2rad(AUTHORS_GUESS["theta_deg"]))
     else:
@@ -653,7 +386,8 @@ def _duration_bounds(target: FitTarget, options: FitOptions) -> tuple[np.ndarray
 def _bounds(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
     """Variable bounds of one solve (FitOptions; SPEC_NOTES §5)."""
     cfg = nlp.config
-    names = STATE_NAMES[cfg.model]
+    model = body(cfg.model)
+    names = model.states
     lb, ub = np.full(nlp.x.size, -np.inf), np.full(nlp.x.size, np.inf)
     low_d, high_d = _duration_bounds(target, options)
     nlp.x.put(lb, "durations", low_d)
@@ -670,7 +404,7 @@ def _bounds(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> tupl
     trunk, rate = np.deg2rad([options.trunk_min_deg, options.trunk_max_deg]), np.deg2rad(options.trunk_rate_max_deg_s)
     zmax = options.zdot_max_m_s
     leg = target.leg_length_m  # CoM height within [L cos 30°, 2 L] (B-SLIP), [L cos 30°, 1.5 (L + r_h)] (VPP)
-    z_top = 2 * leg if cfg.model == "bslip" else 1.5 * (leg + options.hip_offset_m)
+    z_top = model.z_max_m(leg, options.hip_offset_m)
     low = {"x": x_ref.min() - 0.5, "z": leg * np.cos(np.pi / 6), "xdot": v - options.xdot_window_m_s, "zdot": -zmax,
            "phi": trunk[0], "phidot": -rate}
     high = {"x": x_ref.max() + 0.5, "z": z_top, "xdot": v + options.xdot_window_m_s, "zdot": zmax, "phi": trunk[1],
@@ -693,7 +427,7 @@ def _bounds(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> tupl
                 lo[mech.index("x"), 0] = hi[mech.index("x"), 0] = 0.0
         nlp.x.put(lb, f"X{ph}", lo)
         nlp.x.put(ub, f"X{ph}", hi)
-        if cfg.stiffness == "varying":
+        if cfg.variant.law.rate_control:
             bound = options.kdot_max_ds_kn_per_m_s if SUPPORT[ph] == "AB" else options.kdot_max_ss_kn_per_m_s
             nlp.x.put(lb, f"U{ph}", -bound)
             nlp.x.put(ub, f"U{ph}", bound)
@@ -709,7 +443,7 @@ def _constraint_bounds(nlp: CollocationNlp, target: FitTarget, options: FitOptio
     rows = nlp.g_blocks
     lbg[rows["duration_sum"]] = target.cycle_time_s - options.total_duration_tolerance_s
     ubg[rows["duration_sum"]] = target.cycle_time_s + options.total_duration_tolerance_s
-    if nlp.config.stiffness == "constant" and options.tie_constant_stiffness:
+    if not nlp.config.variant.law.rate_control and options.tie_constant_stiffness:
         lbg[rows["k_tie"]], ubg[rows["k_tie"]] = -options.tie_tolerance_kn_per_m, options.tie_tolerance_kn_per_m
     if "kdot_step" in rows:
         lbg[rows["kdot_step"]] = -options.kdot_step_limit_kn_per_m_s
@@ -819,7 +553,7 @@ def _convert_solution(fit: TemplateFit, nlp: CollocationNlp) -> np.ndarray:
         k = fit.state[cols][:, [-2 + leg for leg in STANCE[ph]]].T
         k[:, 0] = np.where(np.isfinite(k[:, 0]), k[:, 0], k[:, 1])  # a touching-down leg: NaN at the phase start
         k = k[:, ::cfg.degree]  # at the element boundaries
-        nlp.x.put(w, f"K{ph}", k if cfg.stiffness == "varying" else np.nanmean(k, axis=1, keepdims=True))
+        nlp.x.put(w, f"K{ph}", k if cfg.variant.law.rate_control else np.nanmean(k, axis=1, keepdims=True))
     return w
 
 
@@ -827,105 +561,15 @@ def _phase_start(fit: TemplateFit, ph: int) -> int:
     return 0 if ph == 0 else int(np.flatnonzero(fit.phase_index == ph - 1)[-1])
 
 
-def _at_bound(value: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """Entries on their lower or upper bound, within 1e-5 of the bound range (IPOPT's interior-point optimum sits
-    within ~1e-8 of an active bound; an inactive one is far from it at this scale)."""
-    value, low, high = (np.broadcast_to(np.asarray(a, float), np.shape(value)) for a in (value, low, high))
-    span = np.where(np.isfinite(high - low), high - low, 1.0)
-    tol = 1e-5 * np.maximum(span, 1e-3)
-    on = (np.isfinite(low) & (value <= low + tol)) | (np.isfinite(high) & (value >= high - tol))
-    return on & ~(low == high)  # a fixed value (an equality) is not a bound the optimum chose
-
-
-def bound_diagnostics(nlp: CollocationNlp, w: np.ndarray, g: np.ndarray,
-                      bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> dict[str, Any]:
-    """Which bounds and limits a solution sits on.
-
-    Returns
-    -------
-    dict
-        ``k_floor_fraction``, ``k_ceiling_fraction``: share of the stance legs' element-boundary stiffness values
-        at the lower / upper stiffness bound; ``trailing_k_at_floor``: the trailing leg's stiffness at t = 0 on its
-        own floor (10 kN/m, authors; for the tied constant variant, the one stiffness);
-        ``kdot_bound_fraction``: share of elements whose k̇ is at its bound;
-        ``kdot_step_limit_fraction``: share of neighbouring-element pairs whose k̇ change is at its limit (0 for
-        the constant variant); ``timing_at_bound``: the phases (``"DS1"`` …) whose duration, or ``"total"`` when
-        the duration sum, is on a bound; ``zdot_at_bound``, ``xdot_at_bound``, ``trunk_at_bound`` (angle or rate,
-        VPP), ``rest_length_at_bound``, ``touchdown_angle_at_bound``: booleans; ``any``: any of these.
-    """
-    lb, ub, lbg, ubg = bounds
-    cfg = nlp.config
-    names = STATE_NAMES[cfg.model][:-2]
-
-    def block(name: str) -> np.ndarray:
-        return _at_bound(nlp.x.get(w, name), nlp.x.get(lb, name), nlp.x.get(ub, name))
-
-    k_vals = np.concatenate([nlp.x.get(w, f"K{ph}").ravel() for ph in range(4)])
-    k_low = np.concatenate([nlp.x.get(lb, f"K{ph}").ravel() for ph in range(4)])
-    k_high = np.concatenate([nlp.x.get(ub, f"K{ph}").ravel() for ph in range(4)])
-    floor, ceiling = k_low.min(), k_high.max()  # the stiffness bounds (the trailing leg's t = 0 floor is above)
-    k_floor = _at_bound(k_vals, floor, np.inf)
-    k_ceiling = _at_bound(k_vals, -np.inf, ceiling)
-    trailing_lb = nlp.x.get(lb, "K0")[1, 0]
-    trailing = bool(trailing_lb > floor and _at_bound(nlp.x.get(w, "K0")[1, 0], trailing_lb, np.inf))
-    states = [block(f"X{ph}") for ph in range(4)]
-    out: dict[str, Any] = {
-        "k_floor_fraction": float(k_floor.mean()) if k_vals.size else 0.0,
-        "k_ceiling_fraction": float(k_ceiling.mean()) if k_vals.size else 0.0,
-        "trailing_k_at_floor": trailing,
-        "kdot_bound_fraction": 0.0,
-        "kdot_step_limit_fraction": 0.0,
-    }
-    if cfg.stiffness == "varying":
-        out["kdot_bound_fraction"] = float(np.concatenate([block(f"U{ph}").ravel() for ph in range(4)]).mean())
-        rows = nlp.g_blocks["kdot_step"]
-        out["kdot_step_limit_fraction"] = float(_at_bound(g[rows], lbg[rows], ubg[rows]).mean())
-    timing = [PHASES[i] for i in np.flatnonzero(block("durations").ravel())]
-    rows = nlp.g_blocks["duration_sum"]
-    if _at_bound(g[rows], lbg[rows], ubg[rows]).any():
-        timing.append("total")
-    out["timing_at_bound"] = timing
-    out["zdot_at_bound"] = bool(any(s[names.index("zdot")].any() for s in states))
-    out["xdot_at_bound"] = bool(any(s[names.index("xdot")].any() for s in states))
-    out["trunk_at_bound"] = bool(cfg.model == "vpp" and any(
-        s[names.index("phi")].any() or s[names.index("phidot")].any() for s in states))
-    out["rest_length_at_bound"] = bool(block("rest_length").any())
-    out["touchdown_angle_at_bound"] = bool(block("theta_td").any())
-    flags = ("trailing_k_at_floor", "zdot_at_bound", "xdot_at_bound", "trunk_at_bound", "rest_length_at_bound",
-             "touchdown_angle_at_bound")
-    out["any"] = bool(out["k_floor_fraction"] or out["k_ceiling_fraction"] or out["kdot_bound_fraction"]
-                      or out["kdot_step_limit_fraction"] or timing or any(out[k] for k in flags))
-    return out
-
-
-def describe_bounds(active: Mapping[str, Any]) -> str:
-    """One line naming the active bounds of :func:`bound_diagnostics` (empty when none)."""
-    parts = []
-    for key, text in (("k_floor_fraction", "k at its floor"), ("k_ceiling_fraction", "k at its ceiling"),
-                      ("kdot_bound_fraction", "k̇ at its bound"),
-                      ("kdot_step_limit_fraction", "k̇ change at its limit")):
-        if active.get(key):
-            parts.append(f"{text} ({100 * active[key]:.0f}%)")
-    if active.get("trailing_k_at_floor"):
-        parts.append("trailing leg's initial k at its floor")
-    if active.get("timing_at_bound"):
-        parts.append("duration of " + ", ".join(active["timing_at_bound"]) + " on its bound")
-    for key, text in (("zdot_at_bound", "ż"), ("xdot_at_bound", "ẋ"), ("trunk_at_bound", "trunk angle/rate"),
-                      ("rest_length_at_bound", "ℓ0"), ("touchdown_angle_at_bound", "touchdown angle")):
-        if active.get(key):
-            parts.append(f"{text} on its bound")
-    return "; ".join(parts)
-
-
 def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tuple, attempts: list, build_s: float,
             p: np.ndarray, bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> TemplateFit:
     cfg = nlp.config
-    model, names = cfg.model, STATE_NAMES[cfg.model]
+    model, names = cfg.model, body(cfg.model).states
     nx, n_col = len(names), cfg.n_points + 1
     w, solver_status, _, _, cost, g = best
     X = [np.asarray(v) for v in nlp.states(w)]
-    U = [nlp.x.get(w, f"U{ph}") if cfg.stiffness == "varying" else np.zeros((len(STANCE[ph]), cfg.n_elements))
-         for ph in range(4)]
+    U = [nlp.x.get(w, f"U{ph}") if cfg.variant.law.rate_control else
+         np.zeros((len(STANCE[ph]), cfg.n_elements)) for ph in range(4)]
     durations = nlp.x.get(w, "durations").ravel()
     ell0 = float(nlp.x.get(w, "rest_length")[0, 0])
     theta = nlp.x.get(w, "theta_td").ravel()
@@ -1029,7 +673,7 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
         solve_time_s=sum(a[3] for a in attempts), objective=cost, time_s=times, phase_index=phase_index,
         state=state, com=com, human_com=human, stiffness_kn_per_m=k, stiffness_rate_kn_per_m_s=kdot,
         grf_x=grf_x, grf_z=grf_z, leg_length=lengths,
-        trunk_angle_rad=state[:, names.index("phi")] if model == "vpp" else None,
+        trunk_angle_rad=state[:, names.index("phi")] if body(model).trunk else None,
         phase_durations_s=durations, human_phase_durations_s=target.phase_durations_s.copy(),
         touchdown_angles_rad=theta, feet_m=feet, rest_length_m=ell0, leg_length_m=target.leg_length_m,
         mass_kg=target.mass_kg, eps_com=eps_c, eps_com_authors=eps_c_authors, eps_grf=eps_g,
@@ -1043,7 +687,8 @@ def _resimulate(model: str, cfg: NlpConfig, opts: FitOptions, params: TemplatePa
                 durations: np.ndarray, theta: np.ndarray, feet: np.ndarray, times: np.ndarray,
                 com: np.ndarray) -> tuple[str, float, np.ndarray]:
     """Integrate the optimised controls forward with :func:`~.simulate.simulate` from the optimised start."""
-    names = STATE_NAMES[model]
+    model_body = body(model)
+    names = model_body.states
     starts = np.concatenate([[0.0], np.cumsum(durations)])
     breaks = np.concatenate([starts[ph] + durations[ph] * np.arange(cfg.n_elements) / cfg.n_elements
                              for ph in range(4)] + [[starts[-1]]])
@@ -1053,7 +698,8 @@ def _resimulate(model: str, cfg: NlpConfig, opts: FitOptions, params: TemplatePa
             rates[ph * cfg.n_elements:(ph + 1) * cfg.n_elements, leg] = U[ph][row]
     end = X[3][:, -1]
     ell0 = params.rest_length_m
-    z_end = float(_hip(model, end[0], end[1], end[names.index("phi")] if model == "vpp" else 0.0, opts)[1])
+    z_end = float(model_body.hip(end[0], end[1], end[names.index("phi")] if model_body.trunk else 0.0,
+                                 opts.hip_offset_m)[1])
     theta_end = float(np.arccos(min(z_end / ell0, np.cos(1e-3)))) if z_end < ell0 else float(theta[0])
     start = X[0][:, 0]
     # the touching-down leg sits at ℓ0 to solver precision: give the simulator ℓ0 ≥ the start lengths
@@ -1061,7 +707,7 @@ def _resimulate(model: str, cfg: NlpConfig, opts: FitOptions, params: TemplatePa
     sim_params = replace(params, rest_length_m=max(ell0, float(np.max(np.asarray(legs0[1])))))
     try:
         sim = simulate(model, start, [feet[1], feet[0]], sim_params, touchdown_angle_rad=[theta[1], theta_end],
-                       stiffness_rate=PiecewiseRate(breaks, rates) if cfg.stiffness == "varying" else None,
+                       stiffness_rate=PiecewiseRate(breaks, rates) if cfg.variant.law.rate_control else None,
                        touchdown_stiffness_kn_per_m=[float(X[2][names.index("k_B"), 0]), float(start[-2])],
                        n_phases=4, samples_per_phase=2, method="LSODA", rtol=1e-8, atol=1e-10)
     except Exception as exc:  # noqa: BLE001 - report any integration failure as a failed check
@@ -1074,22 +720,22 @@ def _resimulate(model: str, cfg: NlpConfig, opts: FitOptions, params: TemplatePa
 
 def fit_variants(
     target: FitTarget,
-    models: tuple[str, ...] = ("bslip", "vpp"),
-    variants: tuple[str, ...] = ("constant", "varying"),
+    models: tuple[str, ...] = MODEL_NAMES,
+    stiffness: tuple[str, ...] = STIFFNESS_NAMES,
     options: FitOptions | None = None,
     *,
     warm_start: bool = False,
-) -> list[TemplateFit]:
-    """Fit several variants, each from its protocol's initial guess by default — as a study and a single-variant
-    ``gaitmodels fit`` do, so a variant's numbers do not depend on which others were asked for; with
-    ``warm_start`` each varying fit is seeded from its constant twin's solution instead."""
+) -> TemplateFits:
+    """Fit several variants (every model × stiffness law asked for), each from its protocol's initial guess by
+    default — as a study and a single-variant ``gaitmodels fit`` do, so a variant's numbers do not depend on which
+    others were asked for; with ``warm_start`` each varying fit is seeded from its constant twin's solution."""
     out: list[TemplateFit] = []
     for model in models:
         twin = None
-        for variant in variants:
-            seed = twin if (warm_start and variant == "varying" and twin is not None) else None
-            fit = fit_template(target, model, variant, options, initial=seed)
-            if variant == "constant" and fit.checks["converged"]:
+        for law in stiffness:
+            rate = variant(model, law).law.rate_control
+            fit = fit_template(target, model, law, options, initial=twin if (warm_start and rate) else None)
+            if not rate and fit.checks["converged"]:
                 twin = fit
             out.append(fit)
-    return out
+    return TemplateFits(tuple(out), target)

@@ -45,7 +45,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any, Literal
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -53,14 +53,12 @@ import numpy as np
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.models.templates.collocation import radau_scheme
 from gaitmodels.models.templates.dynamics import (
-    STATE_NAMES,
     dynamics_function,
     hip_position,
     leg_function,
     state_size,
 )
-
-StiffnessVariant = Literal["constant", "varying"]
+from gaitmodels.models.templates.variants import TemplateVariant, variant
 
 PHASES: tuple[str, ...] = ("DS1", "SS1", "DS2", "SS2")
 SUPPORT: tuple[str, ...] = ("AB", "A", "AB", "B")
@@ -104,10 +102,7 @@ class NlpConfig:
     objective_derivatives: str = "explicit"
 
     def __post_init__(self) -> None:
-        if self.model not in STATE_NAMES:
-            raise InvalidParameterError(f"model must be 'bslip' or 'vpp', got {self.model!r}")
-        if self.stiffness not in ("constant", "varying"):
-            raise InvalidParameterError(f"stiffness must be 'constant' or 'varying', got {self.stiffness!r}")
+        variant(self.model, self.stiffness)  # a known body and stiffness law
         if not (1 <= self.n_elements <= 200 and 1 <= self.degree <= 9):
             raise InvalidParameterError(
                 f"collocation grid needs 1–200 elements and 1–9 points, got {self.n_elements} × {self.degree}")
@@ -120,6 +115,10 @@ class NlpConfig:
     @property
     def n_points(self) -> int:
         return self.n_elements * self.degree
+
+    @property
+    def variant(self) -> TemplateVariant:
+        return variant(self.model, self.stiffness)
 
 
 def param_layout(n_harmonics: int) -> tuple[tuple[str, int], ...]:
@@ -271,7 +270,7 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
     n_mech = nx - 2  # every state but the two stiffnesses
     scheme = radau_scheme(d)
     D, b = scheme.derivative, scheme.weights
-    varying = config.stiffness == "varying"
+    varying = config.variant.law.rate_control
 
     xl = _Layout()
     xl.add("durations", 4)
