@@ -247,3 +247,145 @@ def test_cli_recording_errors(capsys):
     assert "sex must be" in capsys.readouterr().err
     assert main(["stiffness", "--mass", "70", "--leg-length", "0.9", "--cadence", "108", "--window", "1"]) == 2
     assert "need a recording PATH" in capsys.readouterr().err
+
+
+# --- issue 15: pelvis error budget, symmetry="measured", what the numbers mean, results and figures ----------------
+
+
+@pytest.fixture(scope="module")
+def addbio_measured(addbio_trial):
+    return recording_stiffness(addbio_trial, symmetry="measured")
+
+
+BUDGET_ROWS = ["harmonic_truncation", "half_cycle_fill", "left_right_symmetry", "body_weight_vs_mean_vgrf",
+               "segment_mass_model"]
+
+
+@pytest.mark.parametrize("name", ["addbio", "bmc", "addbio_measured"])
+def test_pelvis_error_budget_rows_add_up_to_the_observed_error(name, request):
+    from gaitmodels.models.mass_spring_recording import BUDGET_TOLERANCE
+
+    res = request.getfixturevalue(name)
+    bud = res.pelvis_error_budget
+    assert [r.assumption for r in bud.rows] == BUDGET_ROWS
+    # the two ends are the independently computed validations: the subject model and the measured average
+    assert bud.baseline_e_pp == pytest.approx(res.validation["subject"].e_pp, abs=1e-12)
+    assert bud.floor_e_pp == pytest.approx(res.validation["measured_average"].e_pp, abs=1e-12)
+    assert sum(r.delta_e_pp for r in bud.rows) + bud.floor_e_pp == pytest.approx(bud.baseline_e_pp,
+                                                                                 abs=BUDGET_TOLERANCE)
+    assert bud.rows[-1].e_pp == bud.floor_e_pp and bud.rows[-1].alone_e_pp == bud.floor_e_pp
+    # six harmonics are not what limits the pelvis: 50 change E_pp by less than 0.005
+    assert abs(bud.rows[0].delta_e_pp) < 5e-3
+    assert bud.to_dataframe().shape == (5, 6)
+
+
+def test_budget_finds_why_the_subject_pelvis_oscillates_once_per_stride(addbio, bmc):
+    # addbio: the left stance no plate saw, filled from the right foot T/2 earlier (eq. 11), costs 0.157 of the
+    # 0.223: the double supports differ (0.147 vs 0.115 of the cycle), so the donor's longer unloading adds impulse
+    row = {r.assumption: r for r in addbio.pelvis_error_budget.rows}
+    assert addbio.pelvis_error_budget.largest.assumption == "half_cycle_fill"
+    assert row["half_cycle_fill"].delta_e_pp == pytest.approx(0.157, abs=5e-3)
+    assert row["half_cycle_fill"].alone_e_pp == pytest.approx(0.065, abs=5e-3)
+    from gaitmodels.models.mass_spring_recording import left_right_asymmetry
+
+    asym = left_right_asymmetry(addbio)
+    assert asym["double_support_cycle_fraction"]["after_left_heel_strike"] == pytest.approx(0.147, abs=2e-3)
+    assert asym["double_support_cycle_fraction"]["after_right_heel_strike"] == pytest.approx(0.115, abs=2e-3)
+    # bmc walk1: no stance off the plates; the measured VGRF of the two steps differs (1.064 vs 0.995 BW mean): its
+    # first harmonic (31.5 N after balancing) is 8× what the measured pelvis and segments need (3.9 N) — a body
+    # cannot gain 0.35 m/s of vertical speed per step, so the force data, not the model code, keeps E_pp high
+    b = {r.assumption: r for r in bmc.pelvis_error_budget.rows}
+    assert bmc.pelvis_error_budget.largest.assumption == "segment_mass_model"
+    assert b["half_cycle_fill"].delta_e_pp == 0.0 and "no stance off the plates" in b["half_cycle_fill"].detail
+    assert "1.064, 0.995 body weights" in b["body_weight_vs_mean_vgrf"].detail
+    assert "31.5 N against 3.9 N" in b["segment_mass_model"].detail
+    bmc_asym = left_right_asymmetry(bmc)
+    assert bmc_asym["step_mean_vgrf_bw"]["left_step"] - bmc_asym["step_mean_vgrf_bw"]["right_step"] > 0.05
+    # imposing the paper's symmetry (eqs. 9, 11) cancels the odd harmonics of ΣF, hence of the Newton pelvis
+    assert "would give E_pp 0.071" in b["left_right_symmetry"].detail
+    assert any(n.startswith("WARNING: the subject's own signals predict the pelvis worse") for n in bmc.notes)
+    assert any("oscillates once per stride" in n for n in bmc.notes)
+
+
+def test_measured_symmetry_meets_the_target_on_addbio_and_leaves_paper_unchanged(addbio, addbio_measured, bmc):
+    assert addbio.symmetry == "paper" and addbio.validation["subject"].e_pp == pytest.approx(0.223, abs=5e-3)
+    assert addbio_measured.validation["subject"].e_pp == pytest.approx(0.065, abs=5e-3)
+    assert addbio_measured.validation["subject"].e_pp <= 0.10
+    assert addbio_measured.validation["universal"].e_pp == addbio.validation["universal"].e_pp
+    assert any("124/1000 samples of a stance no plate saw taken from the same foot one stride away" in n
+               for n in addbio_measured.notes)
+    assert not any("oscillates once per stride" in n for n in addbio_measured.notes)
+    # the fill is the left foot's own force one stride later: it ends at the left toe-off of the trial's events
+    s = addbio_measured.signals.cycle_fraction
+    vl = addbio_measured.profile.vgrf_left_n
+    lto = addbio_measured.signals.event_fractions["left_toe_off"]
+    assert vl[(s > lto + 0.01) & (s < 0.95)].max() < 20.0  # swing: no force
+    assert vl[(s > 0.52) & (s < lto - 0.03)].min() > 100.0  # the filled pre-swing carries load
+    assert np.mean(vl) / (ADDBIO_MASS_KG * 9.81) == pytest.approx(0.488, abs=5e-3)
+    assert addbio.vgrf_mean_bw["left"] == pytest.approx(0.502, abs=5e-3)  # paper's fill: the donor's longer unload
+
+
+def test_measured_symmetry_array_level_refuses_what_it_would_have_to_guess():
+    from gaitmodels.errors import InvalidParameterError
+    from gaitmodels.models.mass_spring import subject_stiffness_profile, universal_stiffness_profile
+
+    uni = universal_stiffness_profile(70.0, 0.9, 0.9, n_points=200)
+    vl = uni.vgrf_left_n.copy()
+    vl[10:20] = np.nan
+    kw = {"thigh_left_z_m": uni.thigh_left_z_m, "shank_left_z_m": uni.shank_left_z_m, "mass_kg": 70.0,
+          "cycle_period_s": 1 / 0.9, "thigh_right_z_m": uni.thigh_right_z_m, "shank_right_z_m": uni.shank_right_z_m,
+          "vgrf_right_n": uni.vgrf_right_n}
+    with pytest.raises(MissingDataError, match=r"vgrf_left: 10/200 samples NaN.*symmetry='paper'"):
+        subject_stiffness_profile(vgrf_left_n=vl, symmetry="measured", **kw)
+    ok = subject_stiffness_profile(vgrf_left_n=uni.vgrf_left_n, symmetry="measured", **kw)
+    assert ok.options.symmetry == "measured"
+    np.testing.assert_allclose(ok.pelvis_z_m, uni.pelvis_z_m, atol=1e-9)  # same physics when nothing is missing
+    with pytest.raises(InvalidParameterError, match="symmetry must be 'paper'"):
+        subject_stiffness_profile(vgrf_left_n=vl, symmetry="mirror", **kw)
+
+
+def test_results_to_dict_dataframe_and_figures(addbio_measured):
+    from matplotlib.figure import Figure
+
+    from gaitmodels.report.stiffness_figures import recording_figures, stiffness_figure
+
+    doc = addbio_measured.to_dict()
+    text = json.dumps(doc, allow_nan=True)  # plain JSON types only
+    assert json.loads(text)["pelvis_error_budget"]["largest"] == "segment_mass_model"
+    assert doc["symmetry"] == "measured" and "k < 0" in doc["stiffness_meaning"]
+    assert set(doc["negative_fraction"]) == {"knee_left", "knee_right", "hip_left", "hip_right"}
+    json.dumps(addbio_measured.profile.to_dict(), allow_nan=True)
+    df = addbio_measured.to_dataframe()
+    assert {"gait_cycle_pct", "knee_left_n_per_m", "universal_knee_left_n_per_m", "vgrf_left_n",
+            "universal_pelvis_z_m"} <= set(df.columns)
+    assert df["gait_cycle_pct"].iloc[-1] == pytest.approx(99.9)
+    figs = recording_figures(addbio_measured)
+    assert set(figs) == {"knee_stiffness", "hip_stiffness", "pelvis", "harmonic_fits", "pelvis_strides"}
+    assert all(isinstance(f, Figure) for f in figs.values())
+    knee = figs["knee_stiffness"].axes
+    assert "subject" in knee[0].get_title() and "trial's own events" in knee[0].get_title()
+    assert "%" in knee[2].get_xlabel()
+    # the shading starts at the trial's own right toe-off (14.7 %), not Perry's 12 %
+    spans = [p.get_x() + p.get_width() for p in knee[0].patches]
+    assert any(abs(x - 100 * addbio_measured.signals.event_fractions["right_toe_off"]) < 1e-6 for x in spans)
+    uni = stiffness_figure(addbio_measured.universal, "hip")
+    assert "universal" in uni.axes[0].get_title()
+
+
+def test_cli_symmetry_measured_json_budget(capsys):
+    path = shared_data("addbio_subject4", "walking4.trc")
+    assert main(["stiffness", str(path), "--mass", str(ADDBIO_MASS_KG), "--symmetry", "measured", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["symmetry"] == "measured"
+    assert doc["pelvis_error_pp"]["subject"] == pytest.approx(0.065, abs=5e-3)
+    bud = doc["pelvis_error_budget"]
+    assert [r["assumption"] for r in bud["rows"]] == BUDGET_ROWS
+    assert bud["sum_of_rows_plus_floor"] == pytest.approx(bud["baseline_e_pp"], abs=bud["tolerance"])
+    lft, rgt = (doc["hip_stiffness_n_per_m"][side]["median"] for side in ("left", "right"))
+    assert doc["left_right_asymmetry"]["hip_median_n_per_m"]["symmetry_index"] == pytest.approx(
+        2 * (lft - rgt) / (abs(lft) + abs(rgt)))
+    assert main(["stiffness", str(path), "--mass", "62.6", "--symmetry", "mirror"]) == 2
+    assert "symmetry must be 'paper'" in capsys.readouterr().err
+    assert main(["stiffness", "--mass", "70", "--leg-length", "0.9", "--cadence", "108", "--symmetry",
+                 "measured"]) == 2
+    assert "needs a recording PATH" in capsys.readouterr().err

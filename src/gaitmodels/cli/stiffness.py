@@ -15,7 +15,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Optional
 
-import numpy as np
 import pandas as pd
 import typer
 from rich.text import Text
@@ -37,8 +36,8 @@ from gaitmodels.cli.gait import (
 )
 from gaitmodels.errors import DataFormatError, InvalidParameterError, MissingDataError
 from gaitmodels.models.mass_spring import (
-    PERRY_PHASES,
     StiffnessProfile,
+    check_symmetry,
     pelvis_validation,
     stride_frequency_from_cadence,
     universal_stiffness_profile,
@@ -79,25 +78,14 @@ def stiffness_report(profile: StiffnessProfile, initial_contact: tuple[float, fl
     }
 
 
-def _shade_phases(ax: Any, initial_contact: float) -> None:
-    """Shade double support (initial contact + loading response, pre-swing) and mark swing, Perry boundaries."""
-    spans = [
-        (PERRY_PHASES["initial_contact"][0], PERRY_PHASES["loading_response"][1], "tab:blue", 0.15),
-        (*PERRY_PHASES["pre_swing"], "tab:blue", 0.15),
-        (PERRY_PHASES["initial_swing"][0], 1.0, "tab:purple", 0.07),
-    ]
-    for lo, hi, color, alpha in spans:
-        a, b = (lo + initial_contact) % 1.0, (hi + initial_contact) % 1.0
-        for x0, x1 in ([(a, 1.0), (0.0, b)] if b <= a else [(a, b)]):  # split where it wraps the cycle end
-            ax.axvspan(x0, x1, color=color, alpha=alpha, lw=0)
-
-
 def recording_report(res: RecordingStiffness) -> dict[str, Any]:
     """The JSON document of the recording mode: the subject's profile report plus fits, harmonics and validation.
 
     ``pelvis_error_pp``/``_rmse_pp``/``_paper`` map ``"universal"``, ``"subject"`` and ``"measured_average"`` (the
     averaged measured pelvis itself, the floor set by stride-to-stride variability) to the error over the strides.
     """
+    from gaitmodels.models.mass_spring_recording import STIFFNESS_MEANING, left_right_asymmetry
+
     doc = stiffness_report(res.profile, res.initial_contact)
     val = res.validation
     doc |= {
@@ -118,6 +106,12 @@ def recording_report(res: RecordingStiffness) -> dict[str, Any]:
         "harmonics": {leg: {sig: {"amplitudes": c.amplitudes, "phases_rad": c.phases, "scale": c.scale}
                             for sig, c in table.items()} for leg, table in res.coefficients.items()},
         "vgrf_mean_bw": dict(res.vgrf_mean_bw),
+        "symmetry": res.symmetry,
+        "events_cycle_fraction": dict(res.signals.event_fractions),
+        "pelvis_error_budget": None if res.pelvis_error_budget is None else res.pelvis_error_budget.to_dict(),
+        "left_right_asymmetry": left_right_asymmetry(res),
+        "negative_fraction": res.profile.negative_fraction(),
+        "stiffness_meaning": STIFFNESS_MEANING,
         "universal": {
             "knee_stiffness_n_per_m": res.universal.summary()["knee"],
             "hip_stiffness_n_per_m": res.universal.summary()["hip"],
@@ -140,85 +134,26 @@ def harmonics_dataframe(res: RecordingStiffness) -> pd.DataFrame:
 
 
 def write_recording_figures(res: RecordingStiffness, out_dir: Path) -> list[Path]:
-    """Measured averaged signals vs their harmonic fits, and the pelvis over the strides (measured vs models)."""
-    from gaitmodels.report.figures import subplots
+    """Save the measured averaged signals vs their harmonic fits and the pelvis over the strides
+    (:mod:`gaitmodels.report.stiffness_figures`)."""
+    from gaitmodels.report.figures import save
+    from gaitmodels.report.stiffness_figures import harmonic_fits_figure, pelvis_strides_figure
 
-    s = res.signals.cycle_fraction
-    t = s * res.signals.duration_s
-    fig, axes = subplots(3, 2, figsize=(10, 9), sharex=True)
-    panels = [["pelvis"], ["vgrf_left", "vgrf_right"], ["thigh_left", "thigh_right"], ["knee_left", "knee_right"],
-              ["shank_left", "shank_right"], ["ankle_left", "ankle_right"]]  # fmt: skip
-    for ax, keys in zip(axes.ravel(), panels):
-        for key, color in zip(keys, ("tab:blue", "tab:orange")):
-            y = res.signals.signals[key]
-            off = 0.0 if key.startswith("vgrf") else float(np.nanmean(y))
-            ax.plot(s, y - off, color=color, lw=2, alpha=0.5, label=f"{key} measured")
-            ax.plot(s, res.fits[key](t) - off, color=color, lw=1, ls="--", label=f"fit R²={res.fit_r2[key]:.3f}")
-        ax.set_ylabel("VGRF [N]" if keys[0].startswith("vgrf") else "vertical displacement [m]")
-        ax.legend(fontsize=7, loc="best")
-    for ax in axes[-1]:
-        ax.set_xlabel("cycle fraction t/T (left heel strike at 0)")
-    fig.suptitle(f"Averaged signals vs {res.fits['pelvis'].n_harmonics}-harmonic fits (eqs. 6–7)")
-    paths = [out_dir / "harmonic_fits.png"]
-    fig.savefig(paths[0], dpi=120)
+    paths = [save(harmonic_fits_figure(res), out_dir / "harmonic_fits.png")]
     if res.strides is not None:
-        st = res.strides
-        fig, ax = subplots(figsize=(9, 3.8))
-        ax.plot(st.time_s, st.measured_z_m, "k.", ms=3, label="measured (pelvis markers)")
-        for name in ("universal", "subject"):
-            label = f"model, {name} (E_pp {res.validation[name].e_pp:.3f})"
-            ax.plot(st.time_s, st.model_z_m[name], lw=1.2, label=label)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("pelvis vertical displacement [m]")
-        ax.legend(fontsize=8)
-        paths.append(out_dir / "pelvis_strides.png")
-        fig.savefig(paths[-1], dpi=120)
+        paths.append(save(pelvis_strides_figure(res), out_dir / "pelvis_strides.png"))
     return paths
 
 
 def write_figures(
-    profile: StiffnessProfile, out_dir: Path, initial_contact: tuple[float, float] = (0.0, 0.5)
+    profile: StiffnessProfile, out_dir: Path, events: Mapping[str, float] | None = None
 ) -> list[Path]:
-    """Figures in the style of Zhao et al. Figs 8–10 (knee, hip with VGRF; pelvis model vs reference).
+    """Save the Zhao Figs 8–10 style figures (knee, hip with VGRF; pelvis model vs reference) of ``profile``;
+    ``events``: the trial's own event fractions for the phase shading (default the universal convention)."""
+    from gaitmodels.report.figures import save
+    from gaitmodels.report.stiffness_figures import profile_figures
 
-    ``initial_contact`` = (left, right) heel-strike cycle fractions for the phase shading.
-    """
-    from gaitmodels.report.figures import subplots
-
-    s = profile.cycle_fraction
-    written = []
-    for joint in ("knee", "hip"):
-        fig, axes = subplots(3, 1, figsize=(8, 8), sharex=True)
-        for ax, side, ic in zip(axes[:2], ("left", "right"), initial_contact):
-            _shade_phases(ax, ic)
-            k = profile.stiffness(joint, side)
-            ax.plot(s, np.ma.filled(k.astype(float), np.nan), color="k", lw=1)
-            for pole in profile.pole_locations_cycle_fraction.get(f"{joint}_{side}", []):
-                ax.axvline(pole, color="tab:red", ls="--", lw=0.8)
-            ax.set_yscale("symlog", linthresh=1e3)
-            ax.set_yticks([-1e5, -1e4, -1e3, 0, 1e3, 1e4, 1e5])  # one label per decade: no overlap near zero
-            ax.set_ylabel(f"{side} {joint} k [N/m]")
-        axes[2].plot(s, profile.vgrf_left_n, label="left")
-        axes[2].plot(s, profile.vgrf_right_n, label="right")
-        axes[2].set_ylabel("VGRF [N]")
-        axes[2].set_xlabel("cycle fraction t/T (left heel strike at 0)")
-        axes[2].legend(loc="upper left")
-        axes[0].set_title(f"Vertical {joint} stiffness (red dashed: poles; shaded: double support, swing)")
-        path = out_dir / f"{joint}_stiffness.png"
-        fig.savefig(path, dpi=120)
-        written.append(path)
-    t = np.arange(1, 351) / 100.0
-    fig, ax = subplots(figsize=(8, 3.5))
-    ax.plot(t, profile.pelvis_at(t), label=f"model ({profile.options.pelvis_method})")
-    if profile.reference_pelvis_z_m is not None:
-        ax.plot(t, profile.pelvis_at(t, reference=True), label="reference (Table 1 / measured)")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("pelvis vertical displacement [m]")
-    ax.legend()
-    path = out_dir / "pelvis.png"
-    fig.savefig(path, dpi=120)
-    written.append(path)
-    return written
+    return [save(fig, out_dir / f"{name}.png") for name, fig in profile_figures(profile, events).items()]
 
 
 def _print_summaries(report: dict[str, Any]) -> None:
@@ -249,20 +184,20 @@ def read_table(path: Path) -> Mapping[str, HarmonicCoefficients]:
 def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_length: float | None,
                subjects: Path | None, alias: list[str] | None, sex: str | None, window: int | None,
                paper_literal: bool, table: Mapping[str, HarmonicCoefficients], out: Path | None,
-               as_json: bool, **reader: str | None) -> None:  # fmt: skip
+               as_json: bool, symmetry: str = "paper", **reader: str | None) -> None:  # fmt: skip
     from gaitmodels.models.mass_spring_recording import recording_stiffness
 
     trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
                        **reader)
     res = recording_stiffness(trial, window=window, sex=sex, paper_literal=paper_literal,  # type: ignore[arg-type]
-                              table=table)
+                              table=table, symmetry=symmetry)  # type: ignore[arg-type]
     report = recording_report(res)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         csv, hcsv = out / f"{trial.name}_stiffness_profile.csv", out / f"{trial.name}_harmonics.csv"
-        res.profile.to_dataframe().to_csv(csv, index=False)
+        res.to_dataframe().to_csv(csv, index=False)
         harmonics_dataframe(res).to_csv(hcsv, index=False)
-        report["files"] = [csv, hcsv, *write_figures(res.profile, out, res.initial_contact),
+        report["files"] = [csv, hcsv, *write_figures(res.profile, out, res.signals.event_fractions or None),
                            *write_recording_figures(res, out)]  # fmt: skip
     if as_json:
         print_json(report)
@@ -279,6 +214,13 @@ def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_lengt
             f"RMSE/p-p {report['pelvis_error_rmse_pp'][name]:.3f}, "
             f"eq. 13 literal {report['pelvis_error_paper'][name]:.3f}"
         )
+    bud = res.pelvis_error_budget
+    if bud is not None:
+        console.print(f"pelvis error budget (subject model, symmetry={res.symmetry}): E_pp {bud.baseline_e_pp:.3f}")
+        for row in bud.rows:
+            console.print(f"  {row.assumption:26s} removed → E_pp {row.e_pp:.3f} (costs {row.delta_e_pp:+.3f}, "
+                          f"alone {row.alone_e_pp:.3f}): {row.detail}", highlight=False)
+        console.print(f"  floor (measured average vs its strides) {bud.floor_e_pp:.3f}")
     for n in res.notes:
         console.print(f"note: {n}", highlight=False)
     for f in report.get("files", []):
@@ -308,6 +250,10 @@ def register(app: typer.Typer) -> None:
         paper_literal: Annotated[
             bool, typer.Option("--paper-literal", help="Printed eqs. 4 and 12 (no VGRF offset, y used as x).")
         ] = False,
+        symmetry: Annotated[
+            str, typer.Option("--symmetry", help="paper (a stance no plate saw = the other foot half a cycle "
+                                                 "later, eq. 11) or measured (the same foot one stride away).")
+        ] = "paper",
         table_csv: Annotated[
             Optional[Path],
             typer.Option("--table", help="Coefficient table CSV replacing Table 1 (e.g. a study's "
@@ -336,8 +282,13 @@ def register(app: typer.Typer) -> None:
                 )
             _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias, sex=sex,
                        window=window, paper_literal=paper_literal, table=table, out=out, as_json=as_json,
-                       vertical_axis=vertical_axis, units=units, forward=forward, start=start, end=end)  # fmt: skip
+                       symmetry=symmetry, vertical_axis=vertical_axis, units=units, forward=forward, start=start,
+                       end=end)  # fmt: skip
             return
+        if symmetry != "paper":
+            check_symmetry(symmetry)
+            raise InvalidParameterError("--symmetry measured needs a recording PATH: Table 1 has one leg, the other "
+                                        "is its half-cycle shift (eqs. 9 and 11)")
         given = (("--forces", forces), ("--subjects", subjects), ("--window", window), ("--alias", alias),
                  ("--vertical-axis", vertical_axis), ("--units", units), ("--forward", forward),
                  ("--start", start), ("--end", end))

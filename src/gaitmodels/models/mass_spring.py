@@ -46,6 +46,8 @@ ArrayLike = float | np.ndarray
 Signal = np.ndarray | FourierSeries
 PelvisMethod = Literal["newton", "paper_eq4_literal"]
 VgrfNegative = Literal["keep", "clip", "stance_mask"]
+Symmetry = Literal["paper", "measured"]
+SYMMETRIES = ("paper", "measured")
 
 # --- segment masses (de Leva 1996 as used by the paper, SPEC_NOTES §1.2) -----------------------------------------
 
@@ -465,6 +467,16 @@ def summarize_stiffness(
     return StiffnessSummary(median=_masked_median(stiffness), **vals)
 
 
+def check_symmetry(symmetry: str) -> Symmetry:
+    """``symmetry`` must be ``"paper"`` (eqs. 9, 11: the other leg half a cycle later) or ``"measured"``."""
+    if symmetry not in SYMMETRIES:
+        raise InvalidParameterError(
+            f"symmetry must be 'paper' (the other leg as the T/2 shift, eqs. 9 and 11) or 'measured' (each leg "
+            f"from its own signals), got {symmetry!r}"
+        )
+    return symmetry  # type: ignore[return-value]
+
+
 @dataclass(frozen=True)
 class StiffnessOptions:
     """Model options (see :func:`universal_stiffness_profile`); ``None`` fields resolve from ``paper_literal``."""
@@ -475,8 +487,12 @@ class StiffnessOptions:
     vgrf_phase_offset: float = 0.0
     vgrf_negative: VgrfNegative = "keep"
     pole_tolerance_m: float = 1e-3
+    symmetry: Symmetry = "paper"
+    """``"paper"``: the other leg / a stance no plate saw by the half-cycle shift (eqs. 9, 11); ``"measured"``: each
+    leg from its own signals only (subject data)."""
 
     def resolved(self) -> StiffnessOptions:
+        check_symmetry(self.symmetry)
         if self.pelvis_method not in (None, "newton", "paper_eq4_literal"):
             raise InvalidParameterError(
                 f"pelvis_method must be 'newton' or 'paper_eq4_literal', got {self.pelvis_method!r}"
@@ -576,6 +592,41 @@ class StiffnessProfile:
             raise InvalidParameterError("pelvis_at needs a 1-D profile (and a reference pelvis when reference=True)")
         s = np.asarray(t_s, dtype=float) * float(self.stride_frequency_hz)
         return np.interp(s % 1.0, self.cycle_fraction, y, period=1.0)
+
+    def negative_fraction(self) -> dict[str, float]:
+        """Fraction of the unmasked cycle where each stiffness is negative (``"knee_left"`` …; 1-D profiles)."""
+        out = {}
+        for j in ("knee", "hip"):
+            for sd in ("left", "right"):
+                k = np.ma.masked_invalid(self.stiffness(j, sd))
+                n = int(k.count())
+                out[f"{j}_{sd}"] = float((k < 0).sum() / n) if n else float("nan")
+        return out
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-safe summary (1-D profiles): source, inputs with units in the keys, options, segment masses,
+        per-leg summaries [N/m], poles (cycle fractions), negative fractions, net force, notes, fit R²."""
+        from dataclasses import asdict
+
+        if self.time_s.ndim != 1:
+            raise InvalidParameterError("to_dict needs a 1-D profile; index the batch first")
+        summ = self.summary()
+        return {
+            "source": self.source,
+            "inputs": {"mass_kg": float(self.masses.total_kg), "sex": self.masses.sex,
+                       "leg_length_m": None if self.leg_length_m is None else float(self.leg_length_m),
+                       "stride_frequency_hz": float(self.stride_frequency_hz)},
+            "options": asdict(self.options),
+            "segment_masses_kg": {k: v for k, v in asdict(self.masses).items() if k != "sex"},
+            **{f"{j}_stiffness_n_per_m": {sd: {w: float(v) for w, v in asdict(summ[j][sd]).items()}
+                                         for sd in ("left", "right")} for j in ("knee", "hip")},
+            "pole_locations_cycle_fraction": {k: [float(x) for x in v]
+                                              for k, v in self.pole_locations_cycle_fraction.items()},
+            "negative_fraction": self.negative_fraction(),
+            "net_force_mean_n": float(self.net_force_mean_n),
+            "notes": list(self.notes),
+            "fit_r2": {k: float(v) for k, v in self.fit_r2.items()},
+        }  # fmt: skip
 
     def to_dataframe(self) -> pd.DataFrame:
         """One row per cycle sample; masked stiffness as NaN plus boolean ``*_masked`` columns (1-D profiles)."""
@@ -793,6 +844,7 @@ def subject_stiffness_profile(
     paper_literal: bool = False,
     pelvis_method: PelvisMethod | None = None,
     pole_tolerance_m: float = 1e-3,
+    symmetry: Symmetry = "paper",
 ) -> StiffnessProfile:
     """Knee/hip stiffness from a subject's own averaged cycle (the array-level entry of the recording path).
 
@@ -816,18 +868,21 @@ def subject_stiffness_profile(
         Measured pelvis (reference for validation; mean removed).
     n_points : int, optional
         Grid size when every signal is a FourierSeries (default 1000); otherwise the arrays' length.
+    symmetry : {"paper", "measured"}
+        ``"paper"`` (default): a missing right signal or force sample comes from the other leg half a cycle later
+        (eqs. 9, 11). ``"measured"``: each leg from its own signals only; a missing one is an error.
 
     Raises
     ------
     MissingDataError
-        No left force and no right force.
+        No left force and no right force; with ``symmetry="measured"`` any missing right signal or force sample.
     InvalidParameterError
         Bad mass/period/grid, arrays of different lengths, an odd grid where a half-cycle fill is needed.
     """
     _check_mass(mass_kg)
     if not (np.isfinite(cycle_period_s) and cycle_period_s > 0):
         raise InvalidParameterError(f"cycle_period_s must be a positive duration in s, got {cycle_period_s!r}")
-    opts = StiffnessOptions(paper_literal, pelvis_method, None, 0.0, "keep", pole_tolerance_m).resolved()
+    opts = StiffnessOptions(paper_literal, pelvis_method, None, 0.0, "keep", pole_tolerance_m, symmetry).resolved()
     signals = {"thigh_left": thigh_left_z_m, "shank_left": shank_left_z_m, "thigh_right": thigh_right_z_m,
                "shank_right": shank_right_z_m, "vgrf_left": vgrf_left_n, "vgrf_right": vgrf_right_n,
                "pelvis": pelvis_z_m}  # fmt: skip
@@ -845,13 +900,15 @@ def subject_stiffness_profile(
             fits[key], r2_val = _as_series(key, signals[key], t, cycle_period_s, n_harmonics)
             if np.isfinite(r2_val):
                 r2[key] = r2_val
+    if symmetry == "measured":
+        _require_measured(signals, n)
     for seg in ("thigh", "shank"):
         if f"{seg}_right" not in fits:
             fits[f"{seg}_right"] = contralateral(fits[f"{seg}_left"])
             notes.append(f"{seg}_right filled from {seg}_left by the half-cycle shift (eq. 9)")
     z = {k: fs(t) - fs.a0 for k, fs in fits.items() if k != "pelvis"}
     zdd = {k: fs(t, 2) for k, fs in fits.items() if k != "pelvis"}
-    vgrf = _subject_vgrf(vgrf_left_n, vgrf_right_n, t, n, notes)
+    vgrf = fill_vgrf_half_cycle(vgrf_left_n, vgrf_right_n, t, n, notes)
     ref = fits["pelvis"](t) - fits["pelvis"].a0 if "pelvis" in fits else None
     return _assemble(
         s=s, f=1.0 / cycle_period_s, masses=segment_masses(mass_kg, sex), z=z, zdd=zdd, vgrf=vgrf, opts=opts,
@@ -859,7 +916,22 @@ def subject_stiffness_profile(
     )  # fmt: skip
 
 
-def _subject_vgrf(
+def _require_measured(signals: Mapping[str, Signal | None], n: int) -> None:
+    """``symmetry="measured"``: every leg signal and every force sample must be the subject's own."""
+    absent = [k for k in ("thigh_right", "shank_right", "vgrf_left", "vgrf_right") if signals[k] is None]
+    gaps = {k: int((~np.isfinite(np.asarray(v, dtype=float))).sum()) for k, v in signals.items()
+            if k.startswith("vgrf") and v is not None and not isinstance(v, FourierSeries)}
+    gaps = {k: g for k, g in gaps.items() if g}
+    if absent or gaps:
+        what = [f"{k} not given" for k in absent] + [f"{k}: {g}/{n} samples NaN" for k, g in gaps.items()]
+        raise MissingDataError(
+            f"symmetry='measured' takes each leg from its own signals, but {'; '.join(what)}; give the measured "
+            "signal (a recording fills a stance no plate saw from the same foot one stride away) or use "
+            "symmetry='paper' (half-cycle shift, eqs. 9 and 11)"
+        )
+
+
+def fill_vgrf_half_cycle(
     left: Signal | None, right: Signal | None, t: np.ndarray, n: int, notes: list[str]
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-foot VGRF on the grid, NaN gaps or a missing foot filled by the half-cycle symmetry (eq. 11)."""

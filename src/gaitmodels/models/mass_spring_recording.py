@@ -38,11 +38,12 @@ trochanter height; noted).
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Literal
 
 import numpy as np
+import pandas as pd
 
 from gaitmodels._repr import short_repr
 from gaitmodels.constants import G
@@ -56,8 +57,12 @@ from gaitmodels.models.mass_spring import (
     PelvisErrors,
     StiffnessProfile,
     StiffnessSummary,
+    Symmetry,
+    check_symmetry,
     cohort_table,
+    contralateral,
     cycle_grid,
+    fill_vgrf_half_cycle,
     pelvis_errors,
     r_squared,
     subject_stiffness_profile,
@@ -194,6 +199,9 @@ class RecordingSignals:
     markers_used : mapping
         Role → source marker name(s).
     notes : tuple of str
+    event_fractions : mapping
+        The trial's own mean events as cycle fractions from the left heel strike: ``left_heel_strike`` (0),
+        ``right_toe_off``, ``right_heel_strike``, ``left_toe_off``.
     """
 
     __repr__ = short_repr
@@ -208,6 +216,7 @@ class RecordingSignals:
     sex: Sex
     markers_used: Mapping[str, str]
     notes: tuple[str, ...] = ()
+    event_fractions: Mapping[str, float] = field(default_factory=dict)
 
 
 def _event_fractions(avg: AverageCycle) -> np.ndarray:
@@ -327,6 +336,10 @@ def recording_signals(
         notes.append(f"cycle rotated to start at the left heel strike ({k}/{n} samples; the average starts at the "
                      f"{avg.lead_foot} heel strike)")  # fmt: skip
     signals = {key: np.roll(v, -k) for key, v in raw.items()}
+    # TD_A, LO_B, TD_B, LO_A of the average, moved to the frame that starts at the left heel strike
+    a, b = avg.lead_foot, avg.other_foot
+    events = {f"{a}_heel_strike": ev[0], f"{b}_toe_off": ev[1], f"{b}_heel_strike": ev[2], f"{a}_toe_off": ev[3]}
+    events = {name: float((v - k / n) % 1.0) for name, v in events.items()}
     used = {"pelvis": "pelvis-marker centroid (averaged CoM)"}
     for side, lm in legs.items():
         for role in _ROLES:
@@ -337,7 +350,46 @@ def recording_signals(
         cycle_fraction=cycle_grid(n), duration_s=float(avg.duration_s), signals=MappingProxyType(signals),
         right_initial_contact=right_ic, left_shift=left_shift, mass_kg=float(mass), leg_length_m=float(leg_length_m),
         sex=sex, markers_used=MappingProxyType(used), notes=tuple(notes),
+        event_fractions=MappingProxyType(dict(sorted(events.items(), key=lambda kv: kv[1]))),
     )  # fmt: skip
+
+
+def own_stride_vgrf(
+    avg: AverageCycle, events: GaitEvents, rs: RecordingSignals
+) -> tuple[dict[str, np.ndarray], dict[str, int]]:
+    """Per-foot VGRF of ``rs`` with each unknown sample (a stance no plate saw) taken from the **same** foot one
+    stride later, else one stride earlier, at the same cycle fraction (the trial's own measurement, no left/right
+    symmetry); samples no stride covers stay NaN. Returns the arrays and the number of samples filled per foot."""
+    ff = events.foot_forces
+    n = rs.cycle_fraction.size
+    k = int(round(rs.left_shift * n)) % n
+    out, filled = {}, {}
+    for foot in SIDES:
+        y = np.asarray(rs.signals[f"vgrf_{foot}"], dtype=float).copy()
+        gap = ~np.isfinite(y)
+        if gap.any() and ff is not None and foot in ff.force:
+            known = np.where(ff.complete[foot], ff.force[foot][:, 2], np.nan)
+            rows = []
+            for i in avg.window.cycle_indices:
+                c = events.cycles[i]
+                g = np.roll(np.linspace(c.start_s, c.end_s, n + 1)[:n], -k)  # same rotation as the signals
+                row = np.full(n, np.nan)
+                for shift in (c.duration_s, -c.duration_s):
+                    todo = gap & ~np.isfinite(row)
+                    row[todo] = np.interp(g[todo] + shift, ff.time, known, left=np.nan, right=np.nan)
+                rows.append(row)
+            y[gap] = _nanmean0(np.array(rows))[gap]
+        filled[foot] = int((gap & np.isfinite(y)).sum())
+        out[foot] = y
+    return out, filled
+
+
+def _nanmean0(stack: np.ndarray) -> np.ndarray:
+    """Mean over axis 0 ignoring NaN; NaN where every row is NaN (without the all-NaN warning)."""
+    ok = np.isfinite(stack)
+    cnt = ok.sum(axis=0)
+    tot = np.where(ok, stack, 0.0).sum(axis=0)
+    return np.where(cnt > 0, tot / np.maximum(cnt, 1), np.nan)
 
 
 # --- validation over the strides -----------------------------------------------------------------------------------
@@ -390,6 +442,218 @@ def stride_pelvis(
     return StridePelvis(time, zm - zm.mean(), frac, MappingProxyType(model))
 
 
+# --- pelvis error budget -------------------------------------------------------------------------------------------
+
+BUDGET_TOLERANCE = 1e-9
+"""The budget's rows telescope: baseline E_pp = Σ delta_e_pp + floor_e_pp to this tolerance (test)."""
+
+FULL_HARMONICS = 50
+"""'No truncation' in the budget: 50 harmonics (≈ 45 Hz for a 1.1 s stride; markers carry nothing above)."""
+
+
+@dataclass(frozen=True)
+class BudgetRow:
+    """One assumption of the subject model and what removing it does to the pelvis E_pp over the strides.
+
+    ``e_pp`` = error with this and every row above removed (cumulative); ``delta_e_pp`` = the E_pp of the row above
+    minus ``e_pp`` (what the assumption costs, > 0 = it made the error larger); ``alone_e_pp`` = error with only
+    this assumption removed from the baseline; ``detail`` = the numbers behind it.
+    """
+
+    assumption: str
+    removed_by: str
+    e_pp: float
+    delta_e_pp: float
+    alone_e_pp: float
+    detail: str
+
+
+@dataclass(frozen=True)
+class PelvisErrorBudget:
+    """Pelvis error E_pp of the subject model with its assumptions removed in turn (issue 15).
+
+    ``baseline_e_pp`` (the result's ``validation["subject"]``) = Σ ``delta_e_pp`` + ``floor_e_pp`` within
+    :data:`BUDGET_TOLERANCE`; the floor is the averaged measured pelvis against its own strides
+    (``validation["measured_average"]``: stride-to-stride variability, no model left).
+    """
+
+    baseline_e_pp: float
+    rows: tuple[BudgetRow, ...]
+    floor_e_pp: float
+    tolerance: float = BUDGET_TOLERANCE
+
+    @property
+    def largest(self) -> BudgetRow:
+        """The row that costs the most."""
+        return max(self.rows, key=lambda r: r.delta_e_pp)
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-safe: baseline, rows (as dicts), floor, the sum check and the tolerance."""
+        from dataclasses import asdict
+
+        total = sum(r.delta_e_pp for r in self.rows) + self.floor_e_pp
+        return {"baseline_e_pp": self.baseline_e_pp, "rows": [asdict(r) for r in self.rows],
+                "floor_e_pp": self.floor_e_pp, "sum_of_rows_plus_floor": total, "tolerance": self.tolerance,
+                "largest": self.largest.assumption}  # fmt: skip
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """One row per assumption (E_pp columns dimensionless, fraction of the measured peak-to-peak)."""
+        from dataclasses import asdict
+
+        return pd.DataFrame([asdict(r) for r in self.rows])
+
+
+def _step_masks(s: np.ndarray, right_ic: float) -> tuple[np.ndarray, np.ndarray]:
+    first = s < right_ic
+    return first, ~first
+
+
+def _budget(
+    trial: Trial, events: GaitEvents, avg: AverageCycle, rs: RecordingSignals, strides: StridePelvis,
+    vgrf: Mapping[str, np.ndarray], *, n_harmonics: int, symmetry: Symmetry, paper_literal: bool, eps_m: float,
+) -> PelvisErrorBudget:
+    """Remove, in turn: harmonic truncation, the half-cycle fill, the left/right symmetry, body weight vs the
+    measured VGRF, the segment-mass model (Newton pelvis) — see :class:`PelvisErrorBudget`."""
+    s, T, sig = rs.cycle_fraction, rs.duration_s, rs.signals
+    t, n = s * T, s.size
+    weight = rs.mass_kg * G
+    keys = ("thigh_left", "shank_left", "thigh_right", "shank_right")
+
+    def e_pp(z: np.ndarray) -> float:
+        return pelvis_errors(strides.measured_z_m, np.interp(strides.cycle_fraction, s, z, period=1.0), eps_m).e_pp
+
+    def model(nh: int, forces: tuple[np.ndarray, np.ndarray], symmetric: bool = False) -> float:
+        fits = {k: fit_fourier(t, sig[k], T, nh) for k in keys}
+        left, right = forces
+        if symmetric:
+            fits["thigh_right"], fits["shank_right"] = contralateral(fits["thigh_left"]), contralateral(
+                fits["shank_left"])
+            right = np.roll(left, n // 2)
+        prof = subject_stiffness_profile(
+            thigh_left_z_m=fits["thigh_left"], shank_left_z_m=fits["shank_left"], thigh_right_z_m=fits["thigh_right"],
+            shank_right_z_m=fits["shank_right"], vgrf_left_n=left, vgrf_right_n=right, mass_kg=rs.mass_kg,
+            cycle_period_s=T, sex=rs.sex, n_harmonics=nh, paper_literal=paper_literal,
+        )  # fmt: skip
+        return e_pp(prof.pelvis_z_m)
+
+    base_f = (vgrf["left"], vgrf["right"])
+    gaps = {f: int((~np.isfinite(sig[f"vgrf_{f}"])).sum()) for f in SIDES}
+    if symmetry == "paper" and any(gaps.values()):
+        own, n_own = own_stride_vgrf(avg, events, rs)
+        scratch: list[str] = []
+        own_f = fill_vgrf_half_cycle(own["left"], own["right"], t, n, scratch)
+        fill_detail = (f"stance no plate saw: {gaps['left']} (left) / {gaps['right']} (right) of {n} samples; "
+                       f"{n_own['left'] + n_own['right']} taken from the same foot one stride away"
+                       + ("; the rest still by the half-cycle shift" if scratch else ""))  # fmt: skip
+    else:
+        own_f = base_f
+        fill_detail = ("no stance off the plates" if not any(gaps.values())
+                       else "already removed (symmetry='measured': the same foot one stride away)")
+    full = min(FULL_HARMONICS, n // 2 - 1)
+    first, second = _step_masks(s, rs.right_initial_contact)
+
+    def balanced(forces: tuple[np.ndarray, np.ndarray]) -> tuple[tuple[np.ndarray, np.ndarray], list[float]]:
+        tot = forces[0] + forces[1]
+        means = [float(np.mean(tot[m]) / weight) for m in (first, second)]
+        c = np.where(first, 1.0 / means[0], 1.0 / means[1])
+        return (forces[0] * c, forces[1] * c), means
+
+    bal_f, step_means = balanced(own_f)
+    base = model(n_harmonics, base_f)
+    cumulative = [
+        ("harmonic_truncation", f"{n_harmonics} → {full} harmonics for the segment displacements",
+         model(full, base_f), f"displacement fits with {n_harmonics} harmonics (eqs. 6–8)"),
+        ("half_cycle_fill", "the same foot's own force one stride away (eq. 11 not used)",
+         model(full, own_f), fill_detail),
+    ]
+    sym_e = model(n_harmonics, base_f, symmetric=True)
+    sym_detail = (f"the subject model already uses both legs' own displacements; imposing eqs. 9/11 (right = left "
+                  f"half a cycle later, displacements and force) would give E_pp {sym_e:.3f}")
+    cumulative.append(("left_right_symmetry", "each leg's own measured displacements (eq. 9 not used)",
+                       cumulative[-1][2], sym_detail))
+    bw_detail = (f"mean ΣF per step (left heel strike → right, right → left): {step_means[0]:.3f}, "
+                 f"{step_means[1]:.3f} body weights (M = {rs.mass_kg:.1f} kg); a steady step needs 1 (a 1% excess "
+                 f"over a step is a vertical velocity change of {0.01 * G * T / 2:.3f} m/s)")
+    cumulative.append(("body_weight_vs_mean_vgrf", "each step's force scaled to a mean of M g", model(full, bal_f),
+                       bw_detail))
+    floor = e_pp(sig["pelvis"] - np.mean(sig["pelvis"]))
+    h1 = _first_harmonic_n(bal_f[0] + bal_f[1], n)
+    h1_kin = _first_harmonic_n(_implied_force(rs, t, T, n_harmonics), n)
+    mm = 1e3 * abs(h1 - h1_kin) / (_hat(rs) * (2 * np.pi / T) ** 2)
+    seg_detail = (f"first harmonic of ΣF {h1:.1f} N against {h1_kin:.1f} N implied by the measured pelvis and "
+                  f"segments (M g + Σ m z̈); the Newton pelvis turns the difference into {mm:.1f} mm once per "
+                  "stride (upper bound)")
+    cumulative.append(("segment_mass_model", "the measured (averaged) pelvis instead of the Newton pelvis", floor,
+                       seg_detail))
+    alone = {
+        "harmonic_truncation": cumulative[0][2],
+        "half_cycle_fill": model(n_harmonics, own_f),
+        "left_right_symmetry": base,
+        "body_weight_vs_mean_vgrf": model(n_harmonics, balanced(base_f)[0]),
+        "segment_mass_model": floor,
+    }
+    rows, before = [], base
+    for name, how, after, detail in cumulative:
+        rows.append(BudgetRow(name, how, float(after), float(before - after), float(alone[name]), detail))
+        before = after
+    return PelvisErrorBudget(float(base), tuple(rows), float(floor))
+
+
+def _first_harmonic_n(y: np.ndarray, n: int) -> float:
+    """Amplitude [units of y] of the first harmonic of a periodic signal on the grid."""
+    return float(2.0 * np.abs(np.fft.rfft(y)[1]) / n)
+
+
+def _hat(rs: RecordingSignals) -> float:
+    from gaitmodels.models.mass_spring import segment_masses
+
+    return float(segment_masses(rs.mass_kg, rs.sex).hat_kg)
+
+
+def _implied_force(rs: RecordingSignals, t: np.ndarray, T: float, nh: int) -> np.ndarray:
+    """M g + m z̈_pelvis + m_t Σ z̈_t + m_s Σ z̈_s [N]: the total VGRF the measured kinematics require (z up)."""
+    from gaitmodels.models.mass_spring import segment_masses
+
+    m = segment_masses(rs.mass_kg, rs.sex)
+    acc = {k: fit_fourier(t, rs.signals[k], T, nh)(t, 2) for k in ("pelvis", "thigh_left", "thigh_right",
+                                                                   "shank_left", "shank_right")}  # fmt: skip
+    return (rs.mass_kg * G + m.hat_kg * acc["pelvis"] + m.thigh_kg * (acc["thigh_left"] + acc["thigh_right"])
+            + m.shank_kg * (acc["shank_left"] + acc["shank_right"]))  # fmt: skip
+
+
+def left_right_asymmetry(res: RecordingStiffness) -> dict[str, object]:
+    """Left/right asymmetry as numbers: per joint the medians [N/m], their difference and the symmetry index
+    SI = 2 (L − R) / (|L| + |R|) (0 symmetric, ±2 opposite signs); mean VGRF per foot [BW]; double-support
+    durations after each heel strike [fraction of the cycle]; per-step mean ΣF [BW]."""
+    out: dict[str, object] = {}
+    for joint, sides in res.summary().items():
+        lft, rgt = float(sides["left"].median), float(sides["right"].median)
+        den = abs(lft) + abs(rgt)
+        out[f"{joint}_median_n_per_m"] = {"left": lft, "right": rgt, "left_minus_right": lft - rgt,
+                                          "symmetry_index": 2 * (lft - rgt) / den if den else float("nan")}
+    ev = res.signals.event_fractions
+    if ev:
+        out["double_support_cycle_fraction"] = {"after_left_heel_strike": ev["right_toe_off"],
+                                                "after_right_heel_strike": ev["left_toe_off"]
+                                                - ev["right_heel_strike"]}  # fmt: skip
+    out["vgrf_mean_bw"] = dict(res.vgrf_mean_bw)
+    p, s = res.profile, res.profile.cycle_fraction
+    tot = (p.vgrf_left_n + p.vgrf_right_n) / (res.signals.mass_kg * G)
+    first, second = _step_masks(s, res.signals.right_initial_contact)
+    out["step_mean_vgrf_bw"] = {"left_step": float(tot[first].mean()), "right_step": float(tot[second].mean())}
+    return out
+
+
+STIFFNESS_MEANING = (
+    "k = spring force / spring length of a zero-rest-length spring on zero-mean displacements (eqs. 3, 5): the "
+    "static preload (body weight on the leg) has no displacement to divide, so k is a force/displacement ratio, not "
+    "a material stiffness. k < 0: the joint's vertical force and the separation of its two masses have opposite "
+    "signs (the segments approach while the joint pushes them apart, or the reverse); the model then needs a spring "
+    "that pushes when compressed, i.e. the joint is doing work (muscles), not storing it. A sign change through a "
+    "pole (±inf) is where the two masses pass the same height (spring length 0), not a change of tissue."
+)
+
+
 # --- the whole recording analysis ----------------------------------------------------------------------------------
 
 
@@ -435,6 +699,47 @@ class RecordingStiffness:
     notes: tuple[str, ...] = ()
     n_cycles: int = 0
     source: str = ""
+    symmetry: Symmetry = "paper"
+    pelvis_error_budget: PelvisErrorBudget | None = None
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-safe document: the subject profile's :meth:`StiffnessProfile.to_dict`, the recording's inputs,
+        pelvis errors (E_pp, RMSE/p-p, eq. 13 literal) per model, fit R², harmonics, the error budget, left/right
+        asymmetry, the meaning of the stiffness values and the notes."""
+        from dataclasses import asdict
+
+        doc = self.profile.to_dict()
+        rs = self.signals
+        doc |= {
+            "source": self.source,
+            "symmetry": self.symmetry,
+            "inputs": doc["inputs"] | {"cycle_duration_s": rs.duration_s, "cycles_averaged": self.n_cycles,
+                                       "right_initial_contact_cycle_fraction": rs.right_initial_contact},
+            "events_cycle_fraction": dict(rs.event_fractions),
+            "markers_used": dict(rs.markers_used),
+            "pelvis_errors": {k: asdict(v) for k, v in self.validation.items()},
+            "harmonics": {leg: {sig: {"amplitudes": [float(a) for a in c.amplitudes],
+                                      "phases_rad": [float(a) for a in c.phases], "scale": c.scale}
+                                for sig, c in table.items()} for leg, table in self.coefficients.items()},
+            "vgrf_mean_bw": dict(self.vgrf_mean_bw),
+            "pelvis_error_budget": None if self.pelvis_error_budget is None else self.pelvis_error_budget.to_dict(),
+            "left_right_asymmetry": left_right_asymmetry(self),
+            "stiffness_meaning": STIFFNESS_MEANING,
+            "notes": list(self.notes),
+        }  # fmt: skip
+        doc["fit_r2"] = {k: float(v) for k, v in self.fit_r2.items()}
+        return doc
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """The subject profile per cycle sample (:meth:`StiffnessProfile.to_dataframe`, units in the column
+        names) with the universal profile's stiffness and pelvis beside it (``universal_*`` columns) and the
+        cycle in percent (``gait_cycle_pct``)."""
+        df = self.profile.to_dataframe()
+        uni = self.universal.to_dataframe()
+        keep = [c for c in uni.columns if c.endswith("_n_per_m") or c == "pelvis_z_m"]
+        df = df.join(uni[keep].add_prefix("universal_"))
+        df.insert(2, "gait_cycle_pct", 100.0 * df["cycle_fraction"])
+        return df
 
     @property
     def initial_contact(self) -> tuple[float, float]:
@@ -488,6 +793,8 @@ def recording_stiffness(
     eps_m: float = 1e-4,
     table: Mapping[str, HarmonicCoefficients] = TABLE1,
     cycle: AverageCycle | None = None,
+    symmetry: Symmetry = "paper",
+    budget: bool = True,
 ) -> RecordingStiffness:
     """Subject's own stiffness, harmonics and pelvis validation from a recording (issue 4 items 4–5).
 
@@ -497,6 +804,11 @@ def recording_stiffness(
     half-cycle fill) and :func:`universal_stiffness_profile` (``table``, default Table 1, at the subject's M, l,
     f = 1/T) → the model pelvis of each against the measured pelvis over the window's strides
     (:func:`pelvis_errors`: E_pp primary, RMSE/p-p, eq. 13 literal guarded at ``eps_m``).
+
+    ``symmetry``: ``"paper"`` (default, reproduction) fills a stance no plate saw from the other foot half a cycle
+    later (eq. 11); ``"measured"`` takes it from the same foot one stride away (:func:`own_stride_vgrf`; samples no
+    stride covers fall back to the half-cycle shift, said in the notes). Both legs' displacements are always the
+    measured ones. ``budget``: compute the :class:`PelvisErrorBudget` (default True).
 
     ``cycle``: an averaged cycle of ``trial`` with the pelvis CoM (:func:`~gaitmodels.gait.averaging.average_cycle`
     with ``com="pelvis"``) to use as it is — its events and window — instead of detecting and averaging again.
@@ -523,18 +835,34 @@ def recording_stiffness(
         ev = cycle.events if cycle is not None and cycle.events is not None else detect_gait_events(trial, options)
         window = cycle.window_index if cycle is not None and window is None else window
         avg = average_cycle(trial, options=options, events=ev, window=window, com="pelvis")
+    check_symmetry(symmetry)
     rs = recording_signals(avg, sex=sex, leg_length_m=leg_length_m, shank_com=shank_com, aliases=aliases)
     sig, s, T = rs.signals, rs.cycle_fraction, rs.duration_s
     t = s * T
     fits = {k: fit_fourier(t, y, T, n_harmonics) for k, y in sig.items() if not k.startswith("vgrf")}
     r2 = {k: r_squared(sig[k], fs(t)) for k, fs in fits.items()}
     disp = {k: fs for k, fs in fits.items() if k != "pelvis"}
+    forces = (sig["vgrf_left"], sig["vgrf_right"])
+    pre_notes: list[str] = []
+    if symmetry == "measured":
+        own, n_own = own_stride_vgrf(avg, ev, rs)
+        for foot, k in n_own.items():
+            if k:
+                pre_notes.append(f"vgrf_{foot}: {k}/{s.size} samples of a stance no plate saw taken from the same "
+                                 "foot one stride away (symmetry='measured')")  # fmt: skip
+        fallback: list[str] = []
+        forces = fill_vgrf_half_cycle(own["left"], own["right"], t, s.size, fallback)
+        pre_notes += [f"{n} — FALLBACK: no stride of the same foot covers these samples" for n in fallback]
     profile = subject_stiffness_profile(
         thigh_left_z_m=disp["thigh_left"], shank_left_z_m=disp["shank_left"], thigh_right_z_m=disp["thigh_right"],
-        shank_right_z_m=disp["shank_right"], vgrf_left_n=sig["vgrf_left"], vgrf_right_n=sig["vgrf_right"],
+        shank_right_z_m=disp["shank_right"], vgrf_left_n=forces[0], vgrf_right_n=forces[1],
         pelvis_z_m=fits["pelvis"], mass_kg=rs.mass_kg, cycle_period_s=T, sex=rs.sex, leg_length_m=rs.leg_length_m,
-        n_harmonics=n_harmonics, paper_literal=paper_literal,
+        n_harmonics=n_harmonics, paper_literal=paper_literal, symmetry=symmetry,
     )  # fmt: skip
+    if pre_notes:
+        from dataclasses import replace as _replace
+
+        profile = _replace(profile, notes=(*pre_notes, *profile.notes))
     weight = rs.mass_kg * G
     vgrf_mean = {}
     for side in SIDES:
@@ -555,12 +883,41 @@ def recording_stiffness(
     notes = [*rs.notes, *profile.notes, *(f"cycles: {n}" for n in avg.notes)]
     notes.append(f"pelvis validation over {strides.time_s.size} samples of {avg.window.n_cycles} stride(s) "
                  f"({strides.time_s[-1] - strides.time_s[0]:.2f} s); the paper uses 3.5 s at 100 Hz")  # fmt: skip
+    bud = None
+    if budget:
+        vg = {"left": profile.vgrf_left_n, "right": profile.vgrf_right_n}
+        bud = _budget(trial, ev, avg, rs, strides, vg, n_harmonics=n_harmonics, symmetry=symmetry,
+                      paper_literal=paper_literal, eps_m=eps_m)  # fmt: skip
+    notes += _meaning_notes(validation, bud, profile)
     return RecordingStiffness(
         signals=rs, profile=profile, universal=universal, fits=MappingProxyType(fits), fit_r2=MappingProxyType(r2),
         coefficients=MappingProxyType(_coefficients(fits, rs.right_initial_contact, rs.leg_length_m, weight)),
         vgrf_mean_bw=MappingProxyType(vgrf_mean), strides=strides, validation=MappingProxyType(validation),
-        notes=tuple(notes), n_cycles=avg.n_cycles, source=where,
+        notes=tuple(notes), n_cycles=avg.n_cycles, source=where, symmetry=symmetry, pelvis_error_budget=bud,
     )  # fmt: skip
+
+
+def _meaning_notes(
+    validation: Mapping[str, PelvisErrors], bud: PelvisErrorBudget | None, profile: StiffnessProfile
+) -> list[str]:
+    """What the numbers mean: the subject model worse than the universal one, once-per-stride pelvis, sign."""
+    out = []
+    sub, uni = validation["subject"].e_pp, validation["universal"].e_pp
+    if sub > uni:
+        why = "" if bud is None else (f"; the largest row of pelvis_error_budget is {bud.largest.assumption} "
+                                      f"({bud.largest.delta_e_pp:+.3f}: {bud.largest.detail})")
+        out.append(f"WARNING: the subject's own signals predict the pelvis worse than the universal equations "
+                   f"(E_pp {sub:.3f} vs {uni:.3f}){why}")  # fmt: skip
+    amp = 2e3 * np.abs(np.fft.rfft(profile.pelvis_z_m)[1:3]) / profile.pelvis_z_m.size  # mm
+    if amp[0] > 0.5 * amp[1]:
+        out.append(f"WARNING: the subject model's pelvis oscillates once per stride (first harmonic {amp[0]:.1f} mm "
+                   f"against a second of {amp[1]:.1f} mm; a walking pelvis rises twice per stride): the double "
+                   "integration turns an imbalance of the two steps' VGRF into it, see pelvis_error_budget")
+    neg = {k: v for k, v in profile.negative_fraction().items() if v > 0}
+    if neg:
+        out.append("negative stiffness over " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in neg.items())
+                   + " of the unmasked cycle: see stiffness_meaning (not a material stiffness)")
+    return out
 
 
 def recording_cohort_table(
@@ -580,12 +937,16 @@ def recording_cohort_table(
 
 
 __all__ = [
+    "BudgetRow",
     "LegMarkers",
+    "PelvisErrorBudget",
     "RecordingSignals",
     "RecordingStiffness",
     "StridePelvis",
+    "left_right_asymmetry",
     "leg_length_from_markers",
     "leg_markers",
+    "own_stride_vgrf",
     "recording_cohort_table",
     "recording_signals",
     "recording_stiffness",
