@@ -37,3 +37,8 @@ class FitFailedError(GaitModelsError):
 
 class DownloadError(GaitModelsError):
     """A data-set download failed (network, size or checksum mismatch, unsafe archive)."""
+
+
+class OutputError(GaitModelsError):
+    """An output folder, file or the study database cannot be written: a file in the way, a missing or read-only
+    folder, no permission, a full disk. The message names the path, the cause and the fix."""

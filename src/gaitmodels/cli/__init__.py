@@ -9,8 +9,9 @@ from __future__ import annotations
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import err_console
+from gaitmodels.cli._common import err_console, guard_output_options
 from gaitmodels.errors import GaitModelsError
+from gaitmodels.io.files import os_failure
 
 app = typer.Typer(
     name="gaitmodels",
@@ -39,8 +40,10 @@ from gaitmodels.cli import fit as _fit; _fit.register(app)  # noqa: E402, E702
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the process exit status (0 success, 2 a gaitmodels error, click's codes otherwise)."""
     try:
-        app(args=argv, prog_name="gaitmodels", standalone_mode=False)
-    except GaitModelsError as exc:
+        command = guard_output_options(typer.main.get_command(app))
+        command.main(args=argv, prog_name="gaitmodels", standalone_mode=False)
+    except (GaitModelsError, OSError) as exc:
+        exc = os_failure(exc, action="read or write") if isinstance(exc, OSError) else exc  # unguarded I/O
         # the message names files and markers: plain text (a '[' in a name must not be read as markup)
         err_console.print(Text.assemble(("error:", "bold red"), f" {exc}"), highlight=False, soft_wrap=True)
         return 2

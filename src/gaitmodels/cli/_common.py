@@ -1,16 +1,15 @@
-"""Helpers shared by the command modules: consoles and JSON output."""
+"""Helpers shared by the command modules: consoles, JSON output, the early check of ``--out`` folders."""
 
 from __future__ import annotations
 
 import json
-import math
 import sys
-from dataclasses import asdict, is_dataclass
-from pathlib import Path
 from typing import Any
 
-import numpy as np
 from rich.console import Console
+
+from gaitmodels._result import jsonable as to_jsonable
+from gaitmodels.io.files import check_output_dir
 
 # Piped output (files, CI logs) gets a width that fits the tables; a terminal keeps its own width. Markup is off:
 # file names, marker labels and messages are printed as they are (a "[" in them is text); styles come from
@@ -19,26 +18,31 @@ console = Console(width=None if sys.stdout.isatty() else 120, markup=False)
 err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 120, markup=False)
 
 
-def to_jsonable(obj: Any) -> Any:
-    """Convert numpy scalars/arrays, dataclasses, paths and non-finite floats (→ None) into plain JSON values."""
-    if is_dataclass(obj) and not isinstance(obj, type):
-        return to_jsonable(asdict(obj))
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
 def print_json(obj: Any) -> None:
     """Print ``obj`` as one JSON document on stdout (no rich markup, so it can be piped to ``jq``)."""
     print(json.dumps(to_jsonable(obj), indent=2, allow_nan=False))
+
+
+def guard_output_options(command: Any) -> Any:
+    """Give every ``--out`` option of a click command tree a parse-time check (:func:`check_output_dir`): a file
+    in the way, a read-only disk or a folder without write permission fails before the work starts, not after a
+    fit. Returns ``command``."""
+    stack = [command]
+    while stack:
+        cmd = stack.pop()
+        stack.extend(getattr(cmd, "commands", {}).values())
+        for param in cmd.params:
+            if "--out" in getattr(param, "opts", ()) and not getattr(param, "_gm_guarded", False):
+                param.callback = _checked(param.callback)
+                param._gm_guarded = True
+    return command
+
+
+def _checked(previous: Any) -> Any:
+    def callback(ctx: Any, param: Any, value: Any) -> Any:
+        value = previous(ctx, param, value) if previous is not None else value
+        if value is not None:
+            check_output_dir(value, option="--out")
+        return value
+
+    return callback

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from gaitmodels.errors import DataFormatError, UnitsError
+from gaitmodels.io.files import check_columns, check_input_file
 
 #: Length unit name (lower case) → metres per unit.
 LENGTH_UNITS: dict[str, float] = {
@@ -56,8 +57,10 @@ class RawRecording:
     treadmill: bool | None = None  # when the format states it (WBDS walkT/walkO)
 
 
-def read_text(path: Path) -> str:
-    """The whole file as text (UTF-8, undecodable bytes replaced); DataFormatError if empty or unreadable."""
+def read_text(path: Path, *, what: str = "recording") -> str:
+    """The whole file as text (UTF-8, undecodable bytes replaced); DataFormatError if empty, unreadable, not a
+    regular file or over the size limit (:func:`~gaitmodels.io.files.check_input_file`, before reading)."""
+    check_input_file(path, what=what)
     try:
         data = path.read_bytes()
     except OSError as exc:
@@ -83,8 +86,11 @@ def numeric_table(text: str, *, path: Path, what: str, sep: str = "\t", header: 
     """Parse a delimited numeric table (C parser, float64; ``NaN`` and empty cells → NaN, ``-0`` → -0.0).
 
     Trailing all-empty columns (trailing tabs) are dropped. A last row shorter than the others means the file was
-    cut off → DataFormatError.
+    cut off → DataFormatError. A first line wider than :attr:`~gaitmodels.io.files.Limits.max_columns` is refused
+    before parsing.
     """
+    first = text.lstrip("\n").split("\n", 1)[0]
+    check_columns(first.count(sep) + 1, path=path, where=f"the first {what} line")
     try:
         df = pd.read_csv(
             io.StringIO(text), sep=sep, header=0 if header else None, engine="c", dtype=np.float64,

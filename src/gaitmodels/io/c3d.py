@@ -21,6 +21,7 @@ import numpy as np
 
 from gaitmodels.errors import DataFormatError
 from gaitmodels.io._text import RawMarkers, RawPlate, RawRecording, length_scale
+from gaitmodels.io.files import check_input_file, limits
 
 __all__ = ["read_c3d", "is_c3d"]
 
@@ -223,6 +224,7 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> RawRecording:
         Overrides ``POINT:UNITS`` for the markers.
     """
     path = Path(path)
+    check_input_file(path, what="C3D")
     try:
         raw = path.read_bytes()
     except OSError as exc:

@@ -29,6 +29,7 @@ from gaitmodels.io._text import (
     read_text,
     time_and_rate,
 )
+from gaitmodels.io.files import check_columns
 from gaitmodels.io.trc import LAB_TO_OPENSIM
 from gaitmodels.trial import ForcePlate
 
@@ -91,6 +92,7 @@ def read_mot(path: str | Path, *, units: str | None = None) -> RawRecording:
             k, _, v = ln.partition("=")
             header[k.strip().lower()] = v.strip().strip("\t").strip()
     check_delimiter([lines[end + 1]], path=path, fmt=".mot")
+    check_columns(lines[end + 1].count("\t") + 1, path=path, where="the column-name row")
     columns = [c.strip() for c in lines[end + 1].split("\t")]
     while columns and not columns[-1]:
         columns.pop()

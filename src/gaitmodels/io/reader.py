@@ -28,6 +28,7 @@ from pathlib import Path
 from gaitmodels.errors import DataFormatError, InvalidParameterError, MissingDataError
 from gaitmodels.io._text import RawRecording
 from gaitmodels.io.c3d import is_c3d, read_c3d
+from gaitmodels.io.files import check_input_file
 from gaitmodels.io.forces import read_forces
 from gaitmodels.io.frame import to_lab
 from gaitmodels.io.mot import read_mot
@@ -88,8 +89,7 @@ def _sniff(head: bytes) -> str | None:
 def detect_format(path: str | Path) -> str:
     """Format key of :data:`FORMATS` for ``path`` (extension, then content); DataFormatError when unknown."""
     path = Path(path)
-    if not path.is_file():
-        raise DataFormatError(f"{path}: no such file; check the path")
+    check_input_file(path)
     head = _head(path)
     if not head.strip():
         raise DataFormatError(f"{path}: the file is empty; re-export the recording")

@@ -31,6 +31,7 @@ from gaitmodels.io._text import (
     read_text,
     time_and_rate,
 )
+from gaitmodels.io.files import check_columns
 from gaitmodels.trial import Markers
 
 __all__ = ["read_trc", "write_trc", "LAB_TO_OPENSIM"]
@@ -82,6 +83,7 @@ def read_trc(path: str | Path, *, units: str | None = None) -> RawRecording:
     if units and unit_field and units.lower() != unit_field.lower():
         notes["marker_units"] += f"; the header said {unit_field}"
 
+    check_columns(lines[3].count("\t") + 1, path=path, where="the marker-name line")
     name_tokens = lines[3].split("\t")
     if len(name_tokens) < 3 or name_tokens[0].strip().lower() not in ("frame#", "frame"):
         raise DataFormatError(f"{path}: line 4 must be 'Frame#<tab>Time<tab>marker names...'; the header is damaged")

@@ -46,6 +46,7 @@ from gaitmodels.io._text import (
     numeric_table,
     read_text,
 )
+from gaitmodels.io.files import check_columns, check_input_file
 from gaitmodels.trial import ForcePlate, Markers, Subject
 
 __all__ = [
@@ -160,6 +161,7 @@ def read_wbds_forces(path: str | Path, *, units: str | None = None) -> RawRecord
 def _subjects_frame(path: Path) -> pd.DataFrame:
     """The subjects table as one row per subject (``subject`` column), from either layout (module docstring)."""
     if path.suffix.lower() in (".xlsx", ".xls"):
+        check_input_file(path, what="subjects table")
         try:
             df = pd.read_excel(path, na_values=["--"])
         except Exception as exc:  # noqa: BLE001 - openpyxl raises many types on a bad file
@@ -168,8 +170,9 @@ def _subjects_frame(path: Path) -> pd.DataFrame:
                 f"{path}: cannot read the spreadsheet ({msg}); save it as CSV and pass that"
             ) from exc
     else:
-        text = read_text(path)
+        text = read_text(path, what="subjects table")
         body = "\n".join(ln for ln in text.split("\n") if not ln.lstrip().startswith("#"))
+        check_columns(body.lstrip("\n").split("\n", 1)[0].count(",") + 1, path=path, where="the header")
         check_delimiter([body.lstrip("\n").split("\n", 1)[0]], path=path, sep=",", fmt="subjects CSV")
         try:
             df = pd.read_csv(io.StringIO(body), engine="c", na_values=["--"])

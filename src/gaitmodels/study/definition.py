@@ -39,6 +39,7 @@ from typing import Any
 import pandas as pd
 
 from gaitmodels.errors import DataFormatError, InvalidParameterError, MissingDataError
+from gaitmodels.io.files import check_columns, check_input_file
 
 __all__ = ["TrialSpec", "Task", "StudyDefinition", "discover_wbds", "read_manifest", "load_definition", "file_digest"]
 
@@ -300,6 +301,7 @@ def _aliases(row: pd.Series, path: Path, line: int) -> tuple[tuple[str, str], ..
 def read_manifest(path: str | Path) -> list[TrialSpec]:
     """Trials listed in a manifest CSV (columns in the module docstring)."""
     path = Path(path)
+    check_input_file(path, what="manifest")
     try:
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -312,6 +314,7 @@ def read_manifest(path: str | Path) -> list[TrialSpec]:
         line = text[: text.index("\x00")].count("\n") + 1
         raise DataFormatError(f"{path}, line {line}: a NUL byte; a manifest is plain CSV text — re-save it")
     body = "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith("#"))
+    check_columns(body.lstrip("\n").split("\n", 1)[0].count(",") + 1, path=path, where="the manifest header")
     rows = list(csv.reader(io.StringIO(body)))
     for n, fields in enumerate(rows[1:], start=2):  # more fields than the header (shorter rows: empty cells)
         if rows and any(f.strip() for f in fields[len(rows[0]):]):

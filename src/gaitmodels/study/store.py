@@ -23,12 +23,14 @@ at any time.
 
 from __future__ import annotations
 
+import errno
 import io
 import json
 import os
 import socket
 import sqlite3
 import time
+import urllib.parse
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +39,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from gaitmodels.errors import DataFormatError, InvalidParameterError
+from gaitmodels.errors import DataFormatError, InvalidParameterError, OutputError
+from gaitmodels.io.files import make_output_dir, os_failure, unwritable_reason
 
 __all__ = ["TaskResult", "StudyStore", "RunnerLock", "FINAL_STATUSES", "STATUSES", "pack_arrays",
            "unpack_arrays"]
@@ -97,8 +100,46 @@ class TaskResult:
     trial_info: Mapping[str, Any] | None = None
 
 
+_SQLITE_CAUSE = {  # sqlite3 error code → cause and fix, for the database on a full, read-only or failing disk
+    13: "the disk is full; free space or move --db elsewhere (every result written so far is kept)",
+    8: "the database or its folder is read-only; copy it to a writable disk or fix the permissions",
+    14: "the database (or its -wal/-shm file beside it) cannot be opened for writing; choose a writable folder "
+        "for --db",
+    10: "a disk I/O error; check the disk, or move --db elsewhere",
+    5: "the database is locked by another process; wait for it and run again",
+}
+
+
+def db_failure(exc: sqlite3.Error, path: Path, *, action: str) -> Exception:
+    """An sqlite3 error on the study database as a gaitmodels error naming the file, the cause and the fix: a
+    full, read-only or failing disk → OutputError, a damaged file → DataFormatError."""
+    code = getattr(exc, "sqlite_errorcode", 0) & 0xFF
+    if isinstance(exc, sqlite3.OperationalError) and unwritable_reason(path.absolute().parent) == errno.ENOSPC:
+        code = 13  # e.g. "disk I/O error" when not even the WAL index fits: the cause is the full disk
+    if code in _SQLITE_CAUSE:
+        return OutputError(f"--db {path}: cannot {action}: {_SQLITE_CAUSE[code]} (sqlite: {exc})")
+    return DataFormatError(f"--db {path}: cannot {action}: not a readable gaitmodels study database ({exc})")
+
+
 #: ``PRAGMA application_id`` of a gaitmodels study database ("GMST"): any other SQLite file is refused untouched.
 APPLICATION_ID = 0x474D5354
+
+
+def _uri(path: Path, query: str) -> str:
+    """SQLite URI of ``path`` (quoted: a '?', '#' or '%' in a file name is part of the name)."""
+    return f"file:{urllib.parse.quote(str(path.absolute()))}?{query}"
+
+
+def _connect_read_only(path: Path) -> sqlite3.Connection:
+    """A read-only connection; on a read-only medium, where the WAL index (-shm) cannot be made, an immutable one."""
+    try:
+        conn = sqlite3.connect(_uri(path, "mode=ro"), uri=True)
+        conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+        return conn
+    except sqlite3.OperationalError:
+        if unwritable_reason(path.parent) is None:
+            raise
+        return sqlite3.connect(_uri(path, "immutable=1"), uri=True)
 
 
 def _check_identity(path: Path) -> None:
@@ -109,13 +150,15 @@ def _check_identity(path: Path) -> None:
         raise DataFormatError(f"{path}: the file exists and is empty, so it is not a study database; remove it or "
                               "choose another --db")
     try:
-        probe = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+        probe = _connect_read_only(path)
         try:
             app_id = probe.execute("PRAGMA application_id").fetchone()[0]
             tables = {r[0] for r in probe.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
             ours = app_id == APPLICATION_ID or (app_id == 0 and {"meta", "trials", "tasks"} <= tables)
         finally:
             probe.close()
+    except sqlite3.OperationalError as exc:  # a full or failing disk, not the file's content
+        raise db_failure(exc, path, action="open the study database") from exc
     except sqlite3.DatabaseError as exc:
         raise DataFormatError(f"{path}: not a gaitmodels study database ({exc}); choose another --db") from exc
     if not ours:
@@ -140,7 +183,7 @@ class RunnerLock:
             return None
         if not self.path.exists():
             return None
-        with open(self.path, "a+", encoding="utf-8") as f:
+        with open(self.path, encoding="utf-8") as f:  # read-only: works on a read-only disk too
             try:
                 fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
@@ -185,7 +228,9 @@ class RunnerLock:
 class StudyStore:
     """A study's SQLite database (created on first use). Use as a context manager or call :meth:`close`.
 
-    The database carries its own identity (:data:`APPLICATION_ID`); any other file is refused untouched."""
+    The database carries its own identity (:data:`APPLICATION_ID`); any other file is refused untouched. With
+    ``create=False`` (status, report, export) a database on a read-only disk or without write permission is
+    opened read-only (``readonly`` is then True); a full or read-only disk when writing is an OutputError."""
 
     def __init__(self, path: str | Path, *, create: bool = True) -> None:
         self.path = Path(path)
@@ -195,7 +240,19 @@ class StudyStore:
             if not self.path.is_file():
                 raise DataFormatError(f"{self.path}: not a regular file, so not a study database; choose another --db")
             _check_identity(self.path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise os_failure(exc, path=self.path, action="create the folder of the study database",
+                             option="--db") from exc
+        self.readonly = False
+        if not create and (unwritable_reason(self.path.parent) is not None or not os.access(self.path, os.W_OK)):
+            self.readonly = True
+            try:
+                self.conn = _connect_read_only(self.path)
+            except sqlite3.DatabaseError as exc:
+                raise db_failure(exc, self.path, action="open the study database read-only") from exc
+            return
         try:
             self.conn = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
             self.conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
@@ -205,7 +262,15 @@ class StudyStore:
             if "style" not in {r[1] for r in self.conn.execute("PRAGMA table_info(trials)")}:  # older databases
                 self.conn.execute("ALTER TABLE trials ADD COLUMN style TEXT")
         except sqlite3.DatabaseError as exc:
-            raise DataFormatError(f"{self.path}: not a gaitmodels study database ({exc})") from exc
+            if hasattr(self, "conn"):
+                self.conn.close()
+            if not create and isinstance(exc, sqlite3.OperationalError):  # e.g. a full disk: read what is there
+                try:
+                    self.conn, self.readonly = _connect_read_only(self.path), True
+                    return
+                except sqlite3.Error:
+                    pass
+            raise db_failure(exc, self.path, action="open the study database") from exc
 
     def __enter__(self) -> StudyStore:
         return self
@@ -217,7 +282,7 @@ class StudyStore:
         self.conn.close()
 
     def _tx(self) -> _Transaction:
-        return _Transaction(self.conn)
+        return _Transaction(self.conn, self.path)
 
     # --- definition ---
     def register(self, definition: Any, tasks: Iterable[Any]) -> None:
@@ -349,32 +414,45 @@ class StudyStore:
 
     def export(self, out_dir: str | Path, formats: Iterable[str] = ("parquet", "csv")) -> list[Path]:
         """Write ``tasks``, ``metrics`` (wide) and ``solver`` tables as Parquet and/or CSV; returns the paths."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+        formats = list(formats)
+        bad = [f for f in formats if f not in ("parquet", "csv")]
+        if bad or not formats:
+            raise InvalidParameterError(f"--format {','.join(formats)!r}: unknown export format "
+                                        f"{', '.join(bad) or '(none)'}; use parquet, csv or parquet,csv")
+        out = make_output_dir(out_dir)
         written = []
         for name, df in (("tasks", self.tasks_frame()), ("metrics", self.metrics_frame()),
                          ("solver", self.solver_frame())):  # fmt: skip
             for fmt in formats:
                 p = out / f"{name}.{fmt}"
-                if fmt == "parquet":
-                    df.to_parquet(p, index=False)
-                elif fmt == "csv":
-                    df.to_csv(p, index=False)
-                else:
-                    raise DataFormatError(f"unknown export format {fmt!r}; use parquet or csv")
+                try:
+                    df.to_parquet(p, index=False) if fmt == "parquet" else df.to_csv(p, index=False)
+                except OSError as exc:
+                    raise os_failure(exc, path=p, action=f"write the {name} table") from exc
                 written.append(p)
         return written
 
 
 class _Transaction:
-    """``BEGIN IMMEDIATE`` … ``COMMIT`` (``ROLLBACK`` on error) on an autocommit connection."""
+    """``BEGIN IMMEDIATE`` … ``COMMIT`` (``ROLLBACK`` on error) on an autocommit connection; a full, read-only or
+    failing disk becomes :func:`db_failure`'s error (the transaction rolled back, earlier results intact)."""
 
-    def __init__(self, conn: sqlite3.Connection) -> None:
-        self.conn = conn
+    def __init__(self, conn: sqlite3.Connection, path: Path) -> None:
+        self.conn, self.path = conn, path
 
     def __enter__(self) -> sqlite3.Connection:
-        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            self.conn.execute("BEGIN IMMEDIATE")
+        except sqlite3.Error as exc:
+            raise db_failure(exc, self.path, action="write to the study database") from exc
         return self.conn
 
-    def __exit__(self, exc_type: object, *exc: object) -> None:
-        self.conn.execute("COMMIT" if exc_type is None else "ROLLBACK")
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        try:
+            self.conn.execute("COMMIT" if exc_type is None else "ROLLBACK")
+        except sqlite3.Error as err:
+            if self.conn.in_transaction:
+                self.conn.execute("ROLLBACK")
+            raise db_failure(err, self.path, action="write to the study database") from err
+        if isinstance(exc, sqlite3.Error):
+            raise db_failure(exc, self.path, action="write to the study database") from exc
