@@ -389,3 +389,22 @@ def test_cli_symmetry_measured_json_budget(capsys):
     assert main(["stiffness", "--mass", "70", "--leg-length", "0.9", "--cadence", "108", "--symmetry",
                  "measured"]) == 2
     assert "needs a recording PATH" in capsys.readouterr().err
+
+
+def test_stiffness_results_follow_the_result_protocol(addbio_measured):
+    from matplotlib.figure import Figure
+
+    from gaitmodels._result import Result
+    from gaitmodels.errors import InvalidParameterError
+
+    for res in (addbio_measured, addbio_measured.profile, addbio_measured.universal):
+        assert isinstance(res, Result)
+        assert len(repr(res)) < 1000
+        json.dumps(res.to_dict(), allow_nan=False)  # strict JSON: NaN became None
+    fig = addbio_measured.plot(kind="hip")
+    assert isinstance(fig, Figure) and "hip" in fig.axes[0].get_title() and "subject" in fig.axes[0].get_title()
+    assert "pelvis" in addbio_measured.universal.plot(kind="pelvis").axes[0].get_title().lower()
+    strides = addbio_measured.plot(kind="pelvis_strides").axes[0]
+    assert len(strides.lines) == 3  # measured, universal, subject
+    with pytest.raises(InvalidParameterError, match="kind must be one of"):
+        addbio_measured.profile.plot(kind="harmonic_fits")

@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 
 from gaitmodels._repr import short_repr
+from gaitmodels._result import Plottable, jsonable
 from gaitmodels.constants import G
 from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
@@ -508,7 +509,7 @@ class StiffnessOptions:
 
 
 @dataclass(frozen=True)
-class StiffnessProfile:
+class StiffnessProfile(Plottable):
     """Knee and hip vertical stiffness of both legs over one gait cycle (arrays: batch dims ..., cycle last).
 
     Displacements are in the frame of the inputs (z-up, or the Table-1 "y used as x" frame with
@@ -604,14 +605,14 @@ class StiffnessProfile:
         return out
 
     def to_dict(self) -> dict[str, object]:
-        """JSON-safe summary (1-D profiles): source, inputs with units in the keys, options, segment masses,
-        per-leg summaries [N/m], poles (cycle fractions), negative fractions, net force, notes, fit R²."""
+        """JSON-safe summary (1-D profiles; NaN → None): source, inputs with units in the keys, options, segment
+        masses, per-leg summaries [N/m], poles (cycle fractions), negative fractions, net force, notes, fit R²."""
         from dataclasses import asdict
 
         if self.time_s.ndim != 1:
             raise InvalidParameterError("to_dict needs a 1-D profile; index the batch first")
         summ = self.summary()
-        return {
+        return jsonable({
             "source": self.source,
             "inputs": {"mass_kg": float(self.masses.total_kg), "sex": self.masses.sex,
                        "leg_length_m": None if self.leg_length_m is None else float(self.leg_length_m),
@@ -626,7 +627,7 @@ class StiffnessProfile:
             "net_force_mean_n": float(self.net_force_mean_n),
             "notes": list(self.notes),
             "fit_r2": {k: float(v) for k, v in self.fit_r2.items()},
-        }  # fmt: skip
+        })  # fmt: skip
 
     def to_dataframe(self) -> pd.DataFrame:
         """One row per cycle sample; masked stiffness as NaN plus boolean ``*_masked`` columns (1-D profiles)."""

@@ -46,6 +46,7 @@ import numpy as np
 import pandas as pd
 
 from gaitmodels._repr import short_repr
+from gaitmodels._result import Plottable, jsonable
 from gaitmodels.constants import G
 from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import AverageCycle, average_cycle
@@ -658,7 +659,7 @@ STIFFNESS_MEANING = (
 
 
 @dataclass(frozen=True)
-class RecordingStiffness:
+class RecordingStiffness(Plottable):
     """The Zhao et al. analysis of one recording.
 
     Attributes
@@ -703,7 +704,7 @@ class RecordingStiffness:
     pelvis_error_budget: PelvisErrorBudget | None = None
 
     def to_dict(self) -> dict[str, object]:
-        """JSON-safe document: the subject profile's :meth:`StiffnessProfile.to_dict`, the recording's inputs,
+        """JSON-safe document (NaN → None): the subject profile's :meth:`StiffnessProfile.to_dict`, the recording's inputs,
         pelvis errors (E_pp, RMSE/p-p, eq. 13 literal) per model, fit R², harmonics, the error budget, left/right
         asymmetry, the meaning of the stiffness values and the notes."""
         from dataclasses import asdict
@@ -728,7 +729,7 @@ class RecordingStiffness:
             "notes": list(self.notes),
         }  # fmt: skip
         doc["fit_r2"] = {k: float(v) for k, v in self.fit_r2.items()}
-        return doc
+        return jsonable(doc)
 
     def to_dataframe(self) -> pd.DataFrame:
         """The subject profile per cycle sample (:meth:`StiffnessProfile.to_dataframe`, units in the column

@@ -16,10 +16,12 @@ from matplotlib.figure import Figure
 
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.gait.averaging import AverageCycle
+from gaitmodels.models.mass_spring import StiffnessProfile
+from gaitmodels.models.mass_spring_recording import RecordingStiffness
 from gaitmodels.models.rocker import RollFactorPrediction
 from gaitmodels.models.rocker_recording import RecordingAnalysis
 from gaitmodels.models.templates.fit import TemplateFit, TemplateFits
-from gaitmodels.report import rocker_figures, template_figures
+from gaitmodels.report import rocker_figures, stiffness_figures, template_figures
 from gaitmodels.report.figures import average_cycle_figure
 
 
@@ -56,3 +58,15 @@ def _(result: RecordingAnalysis, ax: Any = None, *, kind: str = "steps", **kwarg
 @plot.register
 def _(result: RollFactorPrediction, ax: Any = None, **kwargs: Any) -> Figure:
     return rocker_figures.prediction_figure(result, ax, **kwargs)
+
+
+@plot.register
+def _(result: StiffnessProfile, ax: Any = None, **kwargs: Any) -> Figure:
+    """``kind="knee"`` (default), ``"hip"`` or ``"pelvis"``; ``events`` (cycle fractions) for the shading."""
+    return stiffness_figures.profile_figure(result, ax, **kwargs)
+
+
+@plot.register
+def _(result: RecordingStiffness, ax: Any = None, **kwargs: Any) -> Figure:
+    """``kind="knee"`` (default), ``"hip"``, ``"pelvis"``, ``"harmonic_fits"`` or ``"pelvis_strides"``."""
+    return stiffness_figures.recording_figure(result, ax, **kwargs)

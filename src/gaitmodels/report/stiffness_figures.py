@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from gaitmodels.errors import InvalidParameterError
 from gaitmodels.models.mass_spring import PERRY_PHASES, StiffnessProfile
 from gaitmodels.report.figures import panels
 
@@ -151,5 +152,35 @@ def recording_figures(res: RecordingStiffness) -> dict[str, Figure]:
             "harmonic_fits": harmonic_fits_figure(res), "pelvis_strides": pelvis_strides_figure(res)}  # fmt: skip
 
 
-__all__ = ["PERRY_EVENTS", "harmonic_fits_figure", "pelvis_figure", "pelvis_strides_figure", "profile_figures",
-           "recording_figures", "shade_phases", "source_label", "stiffness_figure"]
+PROFILE_KINDS = ("knee", "hip", "pelvis")
+RECORDING_KINDS = (*PROFILE_KINDS, "harmonic_fits", "pelvis_strides")
+
+
+def _check_kind(kind: str, kinds: tuple[str, ...]) -> None:
+    if kind not in kinds:
+        raise InvalidParameterError(f"kind must be one of {', '.join(kinds)}, got {kind!r}")
+
+
+def profile_figure(profile: StiffnessProfile, ax: Any = None, *, kind: str = "knee",
+                   events: Mapping[str, float] | None = None) -> Figure:
+    """One figure of a profile (``StiffnessProfile.plot``): ``kind`` in :data:`PROFILE_KINDS`."""
+    _check_kind(kind, PROFILE_KINDS)
+    if kind == "pelvis":
+        return pelvis_figure(profile, ax)
+    return stiffness_figure(profile, kind, ax, events=events)
+
+
+def recording_figure(res: RecordingStiffness, ax: Any = None, *, kind: str = "knee") -> Figure:
+    """One figure of a recording analysis (``RecordingStiffness.plot``): ``kind`` in :data:`RECORDING_KINDS`;
+    the stiffness figures are the subject's profile shaded from the trial's own events."""
+    _check_kind(kind, RECORDING_KINDS)
+    if kind == "harmonic_fits":
+        return harmonic_fits_figure(res, ax)
+    if kind == "pelvis_strides":
+        return pelvis_strides_figure(res, ax)
+    return profile_figure(res.profile, ax, kind=kind, events=res.signals.event_fractions or None)
+
+
+__all__ = ["PERRY_EVENTS", "PROFILE_KINDS", "RECORDING_KINDS", "harmonic_fits_figure", "pelvis_figure",
+           "pelvis_strides_figure", "profile_figure", "profile_figures", "recording_figure", "recording_figures",
+           "shade_phases", "source_label", "stiffness_figure"]
