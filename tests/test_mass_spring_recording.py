@@ -408,3 +408,27 @@ def test_stiffness_results_follow_the_result_protocol(addbio_measured):
     assert len(strides.lines) == 3  # measured, universal, subject
     with pytest.raises(InvalidParameterError, match="kind must be one of"):
         addbio_measured.profile.plot(kind="harmonic_fits")
+
+
+def test_study_option_symmetry_measured_and_two_leg_cohort_table(addbio_trial, addbio_measured):
+    import pandas as pd
+
+    from gaitmodels.errors import InvalidParameterError
+    from gaitmodels.study import statistics as st
+    from gaitmodels.study.analyses import resolve_options, subject_harmonics, subject_stiffness_analysis
+
+    with pytest.raises(InvalidParameterError, match="symmetry must be 'paper'"):
+        resolve_options("stiffness-subject", {"symmetry": "mirror"})
+    out = subject_stiffness_analysis(addbio_trial, resolve_options("stiffness-subject", {"symmetry": "measured"}))
+    assert out["e_pp_subject"] == pytest.approx(addbio_measured.validation["subject"].e_pp, rel=1e-12)
+    assert out["budget_half_cycle_fill_delta_e_pp"] == 0.0  # measured: nothing left to remove there
+    table = subject_harmonics(out["arrays"])
+    assert {"thigh", "thigh:right"} <= set(table)
+    np.testing.assert_allclose(table["vgrf:right"].amplitudes, addbio_measured.table("right")["vgrf"].amplitudes)
+    trials = pd.DataFrame({"subject_id": ["A"], "speed_label": ["T05"]})
+    cohort = st.stiffness_cohort_table(trials, [table])
+    right = cohort[(cohort.leg == "right") & (cohort.speed_label == st.ALL_TRIALS)].set_index(["signal", "harmonic"])
+    np.testing.assert_allclose(right.loc["shank"].amplitude, addbio_measured.table("right")["shank"].amplitudes)
+    # a paper-mode task stores the left leg only: its cohort table has no right rows
+    paper = {k: v for k, v in table.items() if ":" not in k}
+    assert set(st.stiffness_cohort_table(trials, [paper]).leg) == {"left"}

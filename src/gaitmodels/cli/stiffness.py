@@ -178,6 +178,8 @@ def read_table(path: Path) -> Mapping[str, HarmonicCoefficients]:
         raise DataFormatError(f"{path}: cannot read the coefficient table ({msg}); check the path") from exc
     if "speed_label" in df.columns:  # a study's stiffness_cohort_table.csv: its all-trials table
         df = df[df["speed_label"] == ALL_TRIALS]
+    if "leg" in df.columns:  # the universal equations take one leg (the other is its half-cycle shift, eq. 9)
+        df = df[df["leg"] == "left"]
     return table_from_frame(df, source=str(path))
 
 

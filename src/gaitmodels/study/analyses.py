@@ -207,10 +207,19 @@ def stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, An
 
 
 SUBJECT_STIFFNESS_DEFAULTS: dict[str, Any] = {"min_cycles": 12, "window_rel_tol": 0.05, "window": None, "sex": None,
-                                              "n_harmonics": 6, "shank_com": "shank_foot", "paper_literal": False}
+                                              "n_harmonics": 6, "shank_com": "shank_foot", "paper_literal": False,
+                                              "symmetry": "paper"}
 
 
-@register_analysis("stiffness-subject", defaults=SUBJECT_STIFFNESS_DEFAULTS, version="2",
+def _normalise_subject_stiffness(options: dict[str, Any]) -> dict[str, Any]:
+    from gaitmodels.models.mass_spring import check_symmetry
+
+    check_symmetry(options["symmetry"])
+    return options
+
+
+@register_analysis("stiffness-subject", defaults=SUBJECT_STIFFNESS_DEFAULTS, version="3",
+                   normalise=_normalise_subject_stiffness,
                    description="Zhao 2023 subject's own knee/hip stiffness from joint markers + per-foot force, "
                                "pelvis validation")
 def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
@@ -226,7 +235,9 @@ def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict
     (eq. 7; :func:`subject_harmonics` reads them back), from which the study report builds the cohort's Table 1.
     Options: ``min_cycles``/``window_rel_tol``/``window`` (steady window), ``sex``
     (None = the subject's, else de Leva male, noted), ``n_harmonics`` 6, ``shank_com`` "shank_foot",
-    ``paper_literal`` False.
+    ``paper_literal`` False, ``symmetry`` "paper" (or "measured": a stance no plate saw from the same foot one
+    stride away, and both legs in the cohort table; issue 15). Metrics also hold the pelvis error budget
+    (``budget_<assumption>_delta_e_pp``).
     A trial without the joint/pelvis markers or per-foot force is unprocessable with the message listing them.
     """
     from gaitmodels.gait.cycles import CycleOptions
@@ -236,6 +247,7 @@ def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict
         trial, window=options["window"], sex=options["sex"], n_harmonics=int(options["n_harmonics"]),
         shank_com=options["shank_com"], paper_literal=bool(options["paper_literal"]),
         options=CycleOptions(min_cycles=int(options["min_cycles"]), window_rel_tol=float(options["window_rel_tol"])),
+        symmetry=options["symmetry"],
     )  # fmt: skip
     out: dict[str, Any] = {f"{joint}_{side}_median_n_per_m": float(summ.median)
                            for joint, sides in res.summary().items() for side, summ in sides.items()}
@@ -248,18 +260,26 @@ def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict
                         for j in ("knee", "hip") for sd in ("left", "right")}}  # fmt: skip
     out["arrays"] |= {f"harmonics_{leg}_{sig}_{q}": v for leg, table in res.coefficients.items()
                       for sig, c in table.items() for q, v in (("amplitude", c.amplitudes), ("phase_rad", c.phases))}
+    if res.pelvis_error_budget is not None:
+        out |= {f"budget_{r.assumption}_delta_e_pp": r.delta_e_pp for r in res.pelvis_error_budget.rows}
+    out["arrays"]["symmetry_measured"] = np.array([float(res.symmetry == "measured")])
     out["notes"] = list(res.notes)
     return out
 
 
 def subject_harmonics(arrays: Mapping[str, np.ndarray], leg: str = "left") -> dict[str, Any]:
     """A ``stiffness-subject`` task's coefficient table of one leg (signal → HarmonicCoefficients, the scales of
-    Table 1) from its stored arrays; empty when the task stored none (an older version of the analysis)."""
+    Table 1) from its stored arrays; empty when the task stored none (an older version of the analysis). A task run
+    with ``symmetry="measured"`` adds the other leg's own harmonics under ``"<signal>:<other leg>"`` keys (the
+    cohort table's ``leg`` column)."""
     from gaitmodels.models.zhao_table1 import TABLE1, HarmonicCoefficients
 
-    return {sig: HarmonicCoefficients(arrays[f"harmonics_{leg}_{sig}_amplitude"],
-                                      arrays[f"harmonics_{leg}_{sig}_phase_rad"], ref.scale)
-            for sig, ref in TABLE1.items() if f"harmonics_{leg}_{sig}_amplitude" in arrays}  # fmt: skip
+    other = "right" if leg == "left" else "left"
+    legs = [(leg, "")] + ([(other, f":{other}")] if float(arrays.get("symmetry_measured", [0.0])[0]) else [])
+    return {sig + suffix: HarmonicCoefficients(arrays[f"harmonics_{lg}_{sig}_amplitude"],
+                                               arrays[f"harmonics_{lg}_{sig}_phase_rad"], ref.scale)
+            for lg, suffix in legs for sig, ref in TABLE1.items()
+            if f"harmonics_{lg}_{sig}_amplitude" in arrays}  # fmt: skip
 
 
 def _normalise_rollfactor(options: dict[str, Any]) -> dict[str, Any]:

@@ -327,7 +327,7 @@ def style_recognition(df: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-_COHORT_COLUMNS = ["speed_label", "n_subjects", "signal", "harmonic", "amplitude", "phase_rad", "scale",
+_COHORT_COLUMNS = ["speed_label", "n_subjects", "leg", "signal", "harmonic", "amplitude", "phase_rad", "scale",
                    "paper_amplitude", "paper_phase_rad"]
 
 
@@ -336,8 +336,9 @@ def stiffness_cohort_table(trials: pd.DataFrame, tables: Sequence[Mapping[str, o
     ``i`` of ``trials`` (columns ``subject_id``, ``speed_label``). Per speed label and over all trials, each
     subject's trials are averaged first (so every subject counts once), then the subjects
     (:func:`~gaitmodels.models.mass_spring.cohort_table`: mean amplitude, circular-mean phase). Rows: ``speed_label``,
-    ``n_subjects``, then :func:`~gaitmodels.models.zhao_table1.table_to_frame`'s columns and the paper's Table 1
-    values ``paper_amplitude``, ``paper_phase_rad`` (NaN beyond its harmonics)."""
+    ``n_subjects``, ``leg`` ("left"; also "right" when every table holds ``"<signal>:right"`` entries, the
+    ``symmetry="measured"`` tasks), then :func:`~gaitmodels.models.zhao_table1.table_to_frame`'s columns and the
+    paper's Table 1 values ``paper_amplitude``, ``paper_phase_rad`` (NaN beyond its harmonics)."""
     from gaitmodels.models.mass_spring import cohort_table
     from gaitmodels.models.zhao_table1 import TABLE1, table_to_frame
 
@@ -354,7 +355,9 @@ def stiffness_cohort_table(trials: pd.DataFrame, tables: Sequence[Mapping[str, o
         for i in positions:
             by_subject.setdefault(subjects[i], []).append(tables[i])
         cohort = cohort_table([cohort_table(t) for t in by_subject.values()])
-        in_order = {k: cohort[k] for k in TABLE1 if k in cohort}  # Table 1's order
-        f = table_to_frame(in_order).merge(paper, on=["signal", "harmonic", "scale"], how="left")
-        frames.append(f.assign(speed_label=label, n_subjects=len(by_subject)))
+        for leg, suffix in (("left", ""), ("right", ":right")):  # ":right": symmetry="measured" tasks (each leg)
+            in_order = {k: cohort[k + suffix] for k in TABLE1 if k + suffix in cohort}  # Table 1's order
+            if in_order:
+                f = table_to_frame(in_order).merge(paper, on=["signal", "harmonic", "scale"], how="left")
+                frames.append(f.assign(speed_label=label, n_subjects=len(by_subject), leg=leg))
     return pd.concat(frames, ignore_index=True)[_COHORT_COLUMNS]
