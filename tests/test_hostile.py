@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import resource
 import shutil
 import sqlite3
@@ -249,3 +250,22 @@ def test_a_limit_given_as_nonsense_is_refused_with_the_variable(monkeypatch):
         monkeypatch.setenv("GAITMODELS_MAX_COLUMNS", value)
         with pytest.raises(InvalidParameterError, match=rf"GAITMODELS_MAX_COLUMNS='{value}' must be a positive"):
             read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"))
+
+
+@pytest.mark.parametrize("name", ["<script>alert(1)</script>.trc", "[x](javascript:alert(1)).trc",
+                                  "![t](http://example.org/t.png)", "a*b*_c_ `code` &amp; |p| ~~s~~ \\n #1",
+                                  "<img src=x onerror=alert(1)>", "walk\nsecond line.trc"])
+def test_markdown_tables_show_file_names_as_written(name):
+    import html as html_module
+
+    import pandas as pd
+    from markdown_it import MarkdownIt
+
+    from gaitmodels.report.study_report import markdown_table
+
+    md = markdown_table(pd.DataFrame({"trial": [name], "speed_m_s": [1.25]}), index=False)
+    rendered = MarkdownIt("commonmark", {"html": True}).enable("table").render(md)
+    cells = [html_module.unescape(c) for c in re.findall(r"<td>(.*?)</td>", rendered, flags=re.DOTALL)]
+    # one row, the name shown exactly (line breaks folded), no tag, link or image made of it; the number unescaped
+    assert cells == [name.replace("\n", " "), "1.25"]
+    assert not any(tag in rendered for tag in ("<script", "<img", "<a ", "<em>", "<code>", "<del>", "<strong>"))

@@ -26,6 +26,7 @@ from __future__ import annotations
 import base64
 import html
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -74,11 +75,21 @@ def _text(v: Any) -> str:
     return str(v)
 
 
+_MD_SPECIAL = re.compile(r"([\\`*_\[\]<>&|!~#])")
+
+
+def _md(v: Any) -> str:
+    """A cell as Markdown text: every character that could start markup (emphasis, code, links, images, inline
+    HTML, entities, table pipes) backslash-escaped, line breaks folded, so a file name shows as written."""
+    text = _text(v).replace("\r", " ").replace("\n", " ")
+    return _MD_SPECIAL.sub(r"\\\1", text) if isinstance(v, str) or not isinstance(v, (int, float)) else text
+
+
 def markdown_table(df: pd.DataFrame, *, index: bool = True) -> str:
-    """A GitHub-flavoured Markdown table (``|`` in cells escaped)."""
+    """A GitHub-flavoured Markdown table; text cells and headers escaped (:func:`_md`), numbers as they are."""
     d = df.reset_index() if index else df
-    esc = [[_text(v).replace("|", "\\|").replace("\n", " ") for v in row] for row in d.itertuples(index=False)]
-    head = [str(c).replace("|", "\\|") for c in d.columns]
+    esc = [[_md(v) for v in row] for row in d.itertuples(index=False)]
+    head = [_md(str(c)) for c in d.columns]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(r) + " |" for r in esc]
     return "\n".join(lines) + "\n"
