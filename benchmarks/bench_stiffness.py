@@ -3,6 +3,8 @@
 One vectorised call of :func:`universal_stiffness_profile` (numpy broadcasting over a (10000, 1000) batch × cycle
 grid) versus a naive Python loop of per-combination calls over a subset, scaled to 10,000 in the same run.
 Run: ``/work/venv/bin/python benchmarks/bench_stiffness.py [n_combinations] [n_points] [loop_subset] [chunk]``.
+Then the recording path on ``addbio_subject4/walking4`` (../shared/data): :func:`recording_stiffness` without and
+with the pelvis error budget (issue 15), both symmetries.
 A single (10000, 1000) batch allocates ~80 MB per temporary (page-fault bound, ~2.6 GB peak); chunks of a few hundred
 combinations are ~4× faster with the same code.
 """
@@ -47,5 +49,31 @@ def main(n: int = 10_000, n_points: int = 1000, subset: int = 200, chunk: int = 
           f"   (knee_left masked fraction {masked:.4f})")
 
 
+def recording(repeat: int = 3) -> None:
+    """Seconds per :func:`recording_stiffness` call on a real recording (best of ``repeat``), budget off/on."""
+    from pathlib import Path
+
+    from gaitmodels.cli.gait import load_trial
+    from gaitmodels.models.mass_spring_recording import recording_stiffness
+
+    path = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "addbio_subject4" / "walking4.trc"
+    if not path.exists():
+        print(f"recording benchmark skipped: {path} not found")
+        return
+    trial = load_trial(path, mass=62.6)
+    recording_stiffness(trial)  # warm-up (imports, caches)
+    for symmetry in ("paper", "measured"):
+        for budget in (False, True):
+            best = min(_timed(recording_stiffness, trial, symmetry=symmetry, budget=budget) for _ in range(repeat))
+            print(f"  recording_stiffness symmetry={symmetry:8s} budget={budget!s:5s}: {best:6.2f} s")
+
+
+def _timed(func, *args, **kwargs) -> float:  # noqa: ANN001
+    t0 = time.perf_counter()
+    func(*args, **kwargs)
+    return time.perf_counter() - t0
+
+
 if __name__ == "__main__":
     main(*(int(a) for a in sys.argv[1:]))
+    recording()
