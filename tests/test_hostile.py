@@ -269,3 +269,33 @@ def test_markdown_tables_show_file_names_as_written(name):
     # one row, the name shown exactly (line breaks folded), no tag, link or image made of it; the number unescaped
     assert cells == [name.replace("\n", " "), "1.25"]
     assert not any(tag in rendered for tag in ("<script", "<img", "<a ", "<em>", "<code>", "<del>", "<strong>"))
+
+
+def _flipped_c3d(tmp_path: Path) -> Path:
+    """c3d.org's Gait.c3d with ONE parameter byte changed (offset 4011: 2 → 15), which passes the structural checks
+    and makes ezc3d allocate without bound (8 GB and more than 60 s before this cap)."""
+    data = bytearray(shared_data("c3d_gait", "Gait.c3d").read_bytes())
+    assert data[4011] == 2
+    data[4011] = 15
+    path = tmp_path / "flipped.c3d"
+    path.write_bytes(data)
+    return path
+
+
+def test_a_corrupt_c3d_fails_in_seconds_under_the_memory_cap(tmp_path, monkeypatch):
+    path = _flipped_c3d(tmp_path)
+    monkeypatch.setenv("GAITMODELS_C3D_MEMORY_MB", "256")
+    t0 = time.perf_counter()
+    with pytest.raises(DataFormatError, match=r"flipped\.c3d: reading this C3D file needed more than 256 MB, so "
+                                              r"its header or parameters are corrupt .* GAITMODELS_C3D_MEMORY_MB"):
+        read_trial(path)
+    assert time.perf_counter() - t0 < 10.0
+    # the same cap reads the intact file (33 markers, 2 plates); the wall-clock limit is the user's too
+    intact = read_trial(shared_data("c3d_gait", "Gait.c3d"))
+    assert len(intact.markers.names) == 33 and len(intact.plates) == 2
+    monkeypatch.setenv("GAITMODELS_C3D_MEMORY_MB", "100000")
+    monkeypatch.setenv("GAITMODELS_C3D_TIMEOUT_S", "0.5")
+    t0 = time.perf_counter()
+    with pytest.raises(DataFormatError, match=r"did not finish reading within 0\.5 s.* GAITMODELS_C3D_TIMEOUT_S"):
+        read_trial(path)
+    assert time.perf_counter() - t0 < 5.0

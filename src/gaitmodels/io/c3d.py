@@ -7,9 +7,11 @@ are renamed to their ``POINT:DESCRIPTIONS``
 entry when that is unique, else ``<label>_2``; the rename is noted. Force platforms: force [N], centre of pressure
 and the moment ``Tz`` (free moment vector) as ezc3d computes them in the lab frame, in the file's units.
 
-ezc3d can hang or crash on corrupt files, so it runs in a child process (a crash or hang becomes a
-DataFormatError), and the header and the parameter-section chain are validated in Python
-first (:func:`_validate`); anything inconsistent is a :class:`~gaitmodels.errors.DataFormatError`.
+ezc3d can hang, crash or allocate without bound on corrupt files, so it runs in a child process with a memory
+cap (``RLIMIT_AS``: what the child has at start plus ``GAITMODELS_C3D_MEMORY_MB``, default 1024) and a wall-clock
+limit (``GAITMODELS_C3D_TIMEOUT_S``, default 60 s); a crash, a hang or the cap becomes a DataFormatError. The
+header and the parameter-section chain are validated in Python first (:func:`_validate`); anything inconsistent is
+a :class:`~gaitmodels.errors.DataFormatError`.
 """
 
 from __future__ import annotations
@@ -114,18 +116,35 @@ def _validate(path: Path, data: bytes) -> None:
                   "than the file holds")
 
 
-_TIMEOUT_S = 60.0
-
-
-def _ezc3d_child(path: str, conn) -> None:  # pragma: no cover - runs in the child process
-    """Read with ezc3d and send plain arrays and strings back (ezc3d objects do not pickle)."""
+def _cap_memory(extra_bytes: int) -> None:  # pragma: no cover - runs in the child process
+    """Limit this process's address space to what it has now plus ``extra_bytes`` (``RLIMIT_AS``; Linux)."""
     try:
+        import resource
+
+        with open("/proc/self/statm", encoding="ascii") as fh:
+            now = int(fh.read().split()[0]) * resource.getpagesize()
+        resource.setrlimit(resource.RLIMIT_AS, (now + extra_bytes, now + extra_bytes))
+    except (ImportError, OSError, ValueError):  # no /proc or no RLIMIT_AS: the wall-clock limit still holds
+        pass
+
+
+def _out_of_memory(exc: BaseException) -> bool:
+    """Python's MemoryError or C++'s std::bad_alloc as ezc3d's binding passes it on."""
+    return isinstance(exc, MemoryError) or "bad_alloc" in str(exc)
+
+
+def _ezc3d_child(path: str, conn, memory_bytes: int) -> None:  # pragma: no cover - runs in the child process
+    """Read with ezc3d under a memory cap and send plain arrays and strings back (ezc3d objects do not pickle)."""
+    try:
+        _cap_memory(memory_bytes)
         import ezc3d
 
         note = ""
         try:
             c = ezc3d.c3d(path, extract_forceplat_data=True)
         except Exception as exc:  # noqa: BLE001 - the C++ binding raises many types
+            if _out_of_memory(exc):
+                raise
             c = ezc3d.c3d(path)
             note = f"force platforms could not be extracted ({exc}); markers only"
         point = {k: {"value": v["value"]} for k, v in c["parameters"]["POINT"].items()
@@ -144,37 +163,47 @@ def _ezc3d_child(path: str, conn) -> None:  # pragma: no cover - runs in the chi
             "residuals": np.asarray(c["data"]["meta_points"]["residuals"]),
         }))
     except Exception as exc:  # noqa: BLE001
-        conn.send(("error", str(exc)))
+        conn.send(("memory", "") if _out_of_memory(exc) else ("error", str(exc)))
     finally:
         conn.close()
 
 
 def _read_isolated(path: Path) -> dict:
-    """Run ezc3d in a child process: on some corrupt files it segfaults or hangs, which must not take the
-    caller (or a whole study) down with it. A crash or a hang becomes a :class:`DataFormatError`."""
+    """Run ezc3d in a child process with a memory cap and a wall-clock limit (:func:`~gaitmodels.io.files.limits`:
+    ``GAITMODELS_C3D_MEMORY_MB``, ``GAITMODELS_C3D_TIMEOUT_S``): on some corrupt files it allocates without bound,
+    segfaults or hangs, which must not take the caller (or a whole study) down with it. Each becomes a
+    :class:`DataFormatError` within the limits."""
     import multiprocessing as mp
     import sys
 
+    lim = limits()
+    memory_mb, timeout_s = lim.c3d_memory_bytes / 2**20, lim.c3d_timeout_s
+    raise_it = ("if the file is right (a long or high-rate recording), raise GAITMODELS_C3D_MEMORY_MB "
+                f"(now {memory_mb:.0f} MB)")
     ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
     receiver, sender = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_ezc3d_child, args=(str(path), sender), daemon=True)
+    proc = ctx.Process(target=_ezc3d_child, args=(str(path), sender, lim.c3d_memory_bytes), daemon=True)
     proc.start()
     sender.close()
     try:
-        if not receiver.poll(_TIMEOUT_S):
-            raise DataFormatError(f"{path}: ezc3d did not finish reading within {_TIMEOUT_S:.0f} s; the C3D file "
-                                  "is probably corrupt — re-export it")
+        if not receiver.poll(timeout_s):
+            raise DataFormatError(f"{path}: ezc3d did not finish reading within {timeout_s:g} s; the C3D file is "
+                                  "probably corrupt — re-export it (if it is right and very large, raise "
+                                  "GAITMODELS_C3D_TIMEOUT_S)")
         try:
             status, payload = receiver.recv()
         except EOFError:
             proc.join(5)
             raise DataFormatError(f"{path}: ezc3d crashed reading this C3D file (exit code {proc.exitcode}); the "
-                                  "file is corrupt — re-export it") from None
+                                  f"file is corrupt — re-export it; {raise_it}") from None
     finally:
         receiver.close()
         if proc.is_alive():
             proc.kill()
         proc.join(5)
+    if status == "memory":
+        raise DataFormatError(f"{path}: reading this C3D file needed more than {memory_mb:.0f} MB, so its header or "
+                              f"parameters are corrupt — re-export it; {raise_it}")
     if status != "ok":
         raise DataFormatError(f"{path}: ezc3d cannot read this C3D file ({payload}); it is corrupt")
     return payload
