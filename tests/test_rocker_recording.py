@@ -168,7 +168,7 @@ def test_force_route_without_heel_markers_matches_markers():
 
 def test_missing_heel_markers_and_no_force():
     trial = replace(_read(GAIT2354), plates=())
-    with pytest.raises(MissingDataError, match="heel markers on both feet.*RHEE and LHEE"):
+    with pytest.raises(MissingDataError, match=r"need heel markers \(RHEE and LHEE or an alias\).*--alias RHEE="):
         analyse_recording(_without(trial, "heel"))
 
 

@@ -284,7 +284,8 @@ def test_failed_fit_is_recorded_with_its_solver_status_and_the_study_carries_on(
 
 def test_subject_stiffness_and_roll_factor_with_lengths_from_the_markers(wbds, tmp_path):
     from gaitmodels.models.mass_spring_recording import recording_stiffness
-    from gaitmodels.models.rocker_recording import leg_length
+    from gaitmodels.gait.averaging import average_cycle
+    from gaitmodels.gait.kinematics import leg_length
     from gaitmodels.study.execution import load_trial_spec
 
     src, grf = wbds / "WBDS01walkT05mkr.txt", wbds / "WBDS01walkT05grf.txt"
@@ -348,7 +349,8 @@ def test_subject_stiffness_and_roll_factor_with_lengths_from_the_markers(wbds, t
     r2 = w.loc[("noknee", "rollfactor")]
     assert r2.status == "done" and r2.leg_length_from_markers == 1 and roll.leg_length_from_markers == 0
     assert np.isnan(r2.cp_Kmax2_deg) and any("characteristic points" in n for n in notes[r2.key])  # no knee
-    assert r2.leg_length_used_m == pytest.approx(leg_length(load_trial_spec(d.trials[1])).value_m)
+    no_knee = load_trial_spec(d.trials[1])  # the one leg length of the gait layer, on the study's averaged cycle
+    assert r2.leg_length_used_m == pytest.approx(leg_length(no_knee.subject, cycle=average_cycle(no_knee)).value_m)
     # what the reader found is stored per trial
     assert "R.Knee" not in info["noknee"]["markers"] and info["full"]["notes"]["format"] == "wbds_mkr"
     assert info["full"]["subject"]["mass_kg"] == 65.0 and info["full"]["belt_speed_m_s"] == 1.04355

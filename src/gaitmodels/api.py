@@ -246,7 +246,8 @@ def roll_factor(cycle: AverageCycle, **kwargs: Any) -> Any:
     Parameters
     ----------
     cycle : AverageCycle
-        Its trial's heel strikes give the steps; its belt speed (treadmill) is used.
+        Its events give the heel strikes (every step of the trial), its treadmill decision and belt speed the belt
+        frame, its hip-marker heights the leg length when the subject's is unknown.
     **kwargs
         ``foot_length_m``, ``static`` (a standing trial), ``double_support_fraction`` of
         :func:`gaitmodels.models.rocker_recording.analyse_recording`.
@@ -262,9 +263,7 @@ def roll_factor(cycle: AverageCycle, **kwargs: Any) -> Any:
     """
     from gaitmodels.models.rocker_recording import analyse_recording
 
-    if cycle.belt_speed is not None:
-        kwargs.setdefault("belt_speed_m_s", cycle.belt_speed.value_m_s)
-    return analyse_recording(_trial_of(cycle), **kwargs)
+    return analyse_recording(_trial_of(cycle), cycle=cycle, **kwargs)
 
 
 def rocker_model(*, foot_length_m: float, leg_length_m: float, step_length_m: float | None = None,

@@ -32,8 +32,11 @@ import numpy as np
 from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.trial import Markers, Trial
 
-__all__ = ["DEFAULT_ALIASES", "find_marker", "get_marker", "merge_aliases", "normalise", "toe_markers",
+__all__ = ["DEFAULT_ALIASES", "SIDE_PREFIX", "find_marker", "get_marker", "merge_aliases", "normalise", "toe_markers",
            "mean_position", "parse_alias", "with_canonical_names"]
+
+#: The side names every layer uses, and the prefix of their canonical marker names (``LHEE``, ``RHEE``).
+SIDE_PREFIX: Mapping[str, str] = MappingProxyType({"left": "L", "right": "R"})
 
 
 def _left(right: Sequence[str]) -> tuple[str, ...]:

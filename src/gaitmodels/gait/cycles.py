@@ -126,6 +126,9 @@ class GaitEvents:
     body_weight_n: float | None
     plate_stances: dict[str, Stances] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    kinematic_footfalls: tuple[Footfall, ...] = ()
+    """The marker-based footfalls (heel marker's lowest point after swing, :func:`kinematic_footfalls`), found
+    whenever both heel markers are present, also on a trial with plates (the roll factor's heel strikes)."""
 
     def foot_footfalls(self, foot: str) -> list[Footfall]:
         return [f for f in self.footfalls if f.foot == foot]
@@ -430,11 +433,14 @@ class CycleOptions:
             raise InvalidParameterError(f"lead_foot must be 'right', 'left' or None, got {self.lead_foot!r}")
 
 
-def detect_gait_events(trial: Trial, options: CycleOptions | None = None) -> GaitEvents:
+def detect_gait_events(trial: Trial, options: CycleOptions | None = None, *,
+                       require_cycle: bool = True) -> GaitEvents:
     """Footfalls, per-foot force, cycles and steady-state windows of one trial.
 
     With fewer complete cycles than ``min_cycles`` (short overground trials), the single window holds all the
-    cycles found and a note says so; the caller decides whether that is enough.
+    cycles found and a note says so; the caller decides whether that is enough. Without a complete cycle it raises
+    InsufficientDataError, unless ``require_cycle`` is False (the footfalls alone serve, e.g. the roll factor's heel
+    strikes): then no cycle and no window, with a note.
     """
     opt = options or CycleOptions()
     notes: list[str] = []
@@ -455,7 +461,7 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None) -> Gai
         notes += more
         footfalls = _add_off_plate_footfalls(kin, footfalls, foot_forces, notes)
     elif trial.markers is not None:
-        footfalls = kinematic_footfalls(trial.markers, where=str(trial.source))
+        footfalls = kin = kinematic_footfalls(trial.markers, where=str(trial.source))
         notes.append("no force plates: events from heel (touchdown) and toe (liftoff) markers")
     else:
         raise MissingDataError(f"{trial.source}: neither force plates nor markers — nothing to find gait events in")
@@ -463,6 +469,9 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None) -> Gai
     by_foot = {f: build_cycles(footfalls, f) for f in FEET}
     lead = opt.lead_foot or max(FEET, key=lambda f: (len(by_foot[f]), f == "right"))
     cycles = by_foot[lead]
+    if not cycles and not require_cycle:
+        notes.append(f"no complete gait cycle in {len(footfalls)} footfalls: footfalls only")
+        return GaitEvents(lead, tuple(footfalls), (), (), foot_forces, bw, stances, tuple(notes), tuple(kin))
     if not cycles:
         raise InsufficientDataError(
             f"{trial.source}: no complete gait cycle (heel strike to heel strike of one foot with both double "
@@ -477,7 +486,8 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None) -> Gai
         notes.append(
             f"fewer than {opt.min_cycles} consecutive steady cycles: one window holds all {len(cycles)} cycles"
         )
-    return GaitEvents(lead, tuple(footfalls), tuple(cycles), tuple(windows), foot_forces, bw, stances, tuple(notes))
+    return GaitEvents(lead, tuple(footfalls), tuple(cycles), tuple(windows), foot_forces, bw, stances, tuple(notes),
+                      tuple(kin))
 
 
 def mass_from_force(events: GaitEvents) -> tuple[float, int] | None:

@@ -3,33 +3,27 @@
 The model lives in :mod:`gaitmodels.models.rocker`; this module only measures its inputs and comparison values on a
 :class:`~gaitmodels.trial.Trial` (it reads no files: a static trial is passed as a Trial too).
 
-* **Heel strikes** (paper §3.3, SPEC_NOTES §2.3 item 6): where the heel marker reaches its lowest point after swing
-  (:func:`~gaitmodels.gait.events.floor_contacts` arrivals), heel position = the heel marker's x at that instant.
-  Without heel markers: force touchdowns (1 % body weight, :func:`~gaitmodels.gait.cycles.detect_gait_events`) with
-  the heel position taken as the median centre of pressure over the first 30 ms of the stance (the COP starts under
-  the heel); the body mass for the threshold is estimated from the force when unknown (noted).
+* **Heel strikes** and **leg length** L (needed only for the predictions) are the gait layer's
+  (:mod:`gaitmodels.gait.kinematics`): the heel marker's lowest point after swing among the events of the averaged
+  cycle (else of the trial, detected once), heel position = the heel marker's x there; without heel markers, force
+  touchdowns with the heel position from the centre of pressure. L: the subject's, else a static trial's markers,
+  else the averaged cycle's hip-marker height at mid single support (the length the stiffness model uses). Without
+  any, the predictions are omitted with a note (never a guessed L).
 * **Step length** (:func:`rocker.analyse_steps`): heel-to-heel distance along x between consecutive strikes of
   opposite feet (half the heel-to-heel stride); on a treadmill plus belt speed × step time (the distance in the belt
-  frame). The belt speed is the one given, else the recorded one, else estimated like
-  :func:`~gaitmodels.gait.averaging.average_cycle` does (stance heel marker in mid single support, else COP), and
-  reported.
+  frame). The belt speed is the one given, else the averaged cycle's (its treadmill decision, recorded or estimated
+  belt speed), else the recorded one, else estimated from the events as
+  :func:`~gaitmodels.gait.averaging.average_cycle` does, and reported.
 * **Foot length** f, first found of: given; ``Subject.foot_length_m``; a static trial (horizontal heel-to-toe marker
   distance, median over frames, mean of both feet); the walking trial itself (3-D heel-to-toe distance, invariant to
   foot tilt). The toe marker is the toe tip where the marker set has one; the 2nd-metatarsal-head substitute (MT2,
   BMC/WBDS sets) underestimates f by ~3–5 cm and so overestimates ρ — a note says so.
-* **Leg length** L (needed only for the predictions), first found of: ``Subject.leg_length_m`` (file, table or
-  ``--leg-length``); from markers of the static trial, else of the walking trial: hip-joint-centre height (HJC
-  marker), else greater-trochanter height (GTR), else the ASIS-to-medial-malleolus distance (lateral malleolus if no
-  medial marker; a clinical "true leg length", ≈ hip-centre height because the ASIS–hip-centre and malleolus–floor
-  offsets nearly cancel). Heights are above the lab floor z = 0. Static trial: median over frames; walking trial:
-  95th percentile over frames (mid-stance / heel strike, when the leg is nearly straight). Both feet averaged. With
-  none of these, the predictions are omitted with a note (never a guessed L).
 * **Measured values** beside the predictions for the trial's median ρ: step length = median per-step step length;
   cadence = 60 × steps / their total time (the paper's counting definition); speed = total step length / total
   time (belt frame on a treadmill); CoM vertical excursion = median over steps of the peak-to-peak height of the
   pelvis-marker centroid (:func:`~gaitmodels.gait.com.pelvis_centroid`) between the heel strikes that bound the step
   (the model's Δh is the rise from double support to mid-stance, once per step); without pelvis markers, the range of
-  the averaged cycle's CoM height (:func:`~gaitmodels.gait.averaging.average_cycle`, GRF integration).
+  the averaged cycle's CoM height (GRF integration), when a cycle is given.
 * **Joint angles** (:func:`rocker.sagittal_joint_angles`) per gait cycle (heel strike to the next of the same foot
   with exactly one strike of the other foot between), resampled to 101 points, then
   :func:`rocker.characteristic_points`. Joint centres: hip = HJC marker, else the GTR marker (substitute: lateral
@@ -41,7 +35,7 @@ The model lives in :mod:`gaitmodels.models.rocker`; this module only measures it
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -49,42 +43,18 @@ import numpy as np
 from gaitmodels._repr import short_repr
 from gaitmodels._result import Plottable
 from gaitmodels.errors import GaitModelsError, InsufficientDataError, InvalidParameterError, MissingDataError
-from gaitmodels.gait.averaging import BeltSpeed
+from gaitmodels.gait.averaging import AverageCycle, BeltSpeed
 from gaitmodels.gait.cycles import GaitEvents
-from gaitmodels.markers import find_marker, mean_position, normalise, toe_markers
+from gaitmodels.gait.kinematics import HeelStrikes, Length, heel_strikes, leg_length
+from gaitmodels.markers import SIDE_PREFIX, find_marker, mean_position, normalise, toe_markers
 from gaitmodels.models import rocker
 from gaitmodels.trial import Markers, Trial
 
 if TYPE_CHECKING:
     import pandas as pd
 
-SIDES = (("left", "L"), ("right", "R"))
-COP_WINDOW_S = 0.03
-"""Force route: the heel position is the median COP x over the first 30 ms of a stance."""
-WALKING_HEIGHT_PERCENTILE = 95.0
-"""Leg length from a walking trial: this percentile of the hip-marker height (the straight-leg instants)."""
+SIDES = tuple(SIDE_PREFIX.items())  # (("left", "L"), ("right", "R"))
 N_CYCLE_POINTS = 101
-
-
-@dataclass(frozen=True)
-class Length:
-    """A length used by the analysis [m] and where it came from (markers named), per side when measured."""
-
-    value_m: float
-    source: str
-    per_side_m: dict[str, float] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class HeelStrikes:
-    """Heel-strike times [s] and heel x [m] per foot ("left"/"right"), how they were found, and the force events
-    when they came from force (reused for the belt speed)."""
-
-    times_s: dict[str, np.ndarray]
-    heel_x_m: dict[str, np.ndarray]
-    source: str
-    events: GaitEvents | None = None
-    notes: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -100,75 +70,9 @@ class CycleCharacteristicPoints:
         return {"foot": self.foot, "start_s": self.start_s, "end_s": self.end_s, **self.points.to_dict()}
 
 
-# --- heel strikes ------------------------------------------------------------------------------------------------
-
-
 def _marker_pair(m: Markers | None, canon: str) -> dict[str, str | None]:
     """Source names of the left/right marker ``L<canon>``/``R<canon>`` (None where absent)."""
     return {side: (find_marker(m, p + canon) if m is not None else None) for side, p in SIDES}
-
-
-def heel_strikes(trial: Trial) -> HeelStrikes:
-    """Heel strikes per foot from the heel markers (lowest point), else from force (see the module docstring).
-
-    Raises
-    ------
-    MissingDataError
-        Neither heel markers on both feet nor force plates.
-    """
-    from gaitmodels.gait.events import floor_contacts
-
-    m = trial.markers
-    names = _marker_pair(m, "HEE")
-    usable = {s: n for s, n in names.items() if n is not None and np.isfinite(m.positions[n][:, 2]).sum() >= 5}
-    if m is not None and len(usable) == 2:
-        times, xs = {}, {}
-        for side, name in usable.items():
-            pos = m.positions[name]
-            t, _ = floor_contacts(m.time, pos[:, 2])
-            ok = np.isfinite(pos[:, 0])
-            times[side], xs[side] = t, np.interp(t, m.time[ok], pos[ok, 0])
-        return HeelStrikes(times, xs, f"heel markers {usable['right']}, {usable['left']}: lowest point after swing")
-    if trial.plates:
-        return _force_strikes(trial, names)
-    present = ", ".join(m.names) if m is not None else "no markers"
-    raise MissingDataError(
-        f"{trial.source}: the roll-factor analysis needs heel strikes — heel markers on both feet (RHEE and LHEE or "
-        f"an alias; found right {names['right']}, left {names['left']}) or force plates (none). Markers present: "
-        f"{present}. Map your heel-marker names with --alias RHEE=NAME --alias LHEE=NAME (Python: aliases=) or give "
-        "the forces file (--forces)"
-    )
-
-
-def _force_strikes(trial: Trial, heel_names: dict[str, str | None]) -> HeelStrikes:
-    from gaitmodels.gait.cycles import detect_gait_events, estimate_mass
-
-    notes = [f"no heel markers on both feet (right {heel_names['right']}, left {heel_names['left']}): heel strikes "
-             f"from force touchdowns, heel position = median COP over the first {1000 * COP_WINDOW_S:.0f} ms"]
-    if trial.subject.mass_kg is None:
-        est = estimate_mass(trial)
-        if est is None:
-            raise MissingDataError(f"{trial.source}: body mass unknown (needed for the 1% body-weight touchdown "
-                                   "threshold) and not estimable from the force; pass --mass KG")
-        sources = dict(trial.subject.sources) | {"mass_kg": "estimated from mean vertical GRF"}
-        trial = trial.with_subject(replace(trial.subject, mass_kg=est[0], sources=sources))
-        notes.append(f"body mass {est[0]:.1f} kg estimated from the force (touchdown threshold only)")
-    ev = detect_gait_events(trial)
-    plates = {p.name: p for p in trial.plates}
-    times: dict[str, list[float]] = {"left": [], "right": []}
-    xs: dict[str, list[float]] = {"left": [], "right": []}
-    for f in ev.footfalls:
-        plate = plates.get(f.source)
-        if plate is None or not np.isfinite(f.touchdown_s):
-            continue
-        sel = (plate.time >= f.touchdown_s) & (plate.time <= f.touchdown_s + COP_WINDOW_S)
-        x = plate.cop[sel, 0]
-        if np.isfinite(x).any():
-            times[f.foot].append(f.touchdown_s)
-            xs[f.foot].append(float(np.nanmedian(x)))
-    return HeelStrikes({k: np.array(v) for k, v in times.items()}, {k: np.array(v) for k, v in xs.items()},
-                       "force touchdowns (1% body weight), heel position from the centre of pressure", ev,
-                       tuple(notes))
 
 
 # --- foot and leg length -----------------------------------------------------------------------------------------
@@ -248,96 +152,74 @@ def foot_length(trial: Trial, *, static: Trial | None = None, given_m: float | N
     )
 
 
-def _leg_from_markers(tr: Trial, standing: bool) -> Length | None:
-    m = tr.markers
-    if m is None:
-        return None
-    kind = "static trial" if standing else "walking trial"
-
-    def stat(values: np.ndarray) -> float:
-        v = values[np.isfinite(values)]
-        if v.size == 0:
-            return float("nan")
-        return float(np.median(v) if standing else np.percentile(v, WALKING_HEIGHT_PERCENTILE))
-
-    how = "median over frames" if standing else f"{WALKING_HEIGHT_PERCENTILE:g}th percentile over frames"
-    for canon, what in (("HJC", "hip-joint-centre height"), ("GTR", "greater-trochanter marker height")):
-        names = _marker_pair(m, canon)
-        per = {s: stat(m.positions[n][:, 2]) for s, n in names.items() if n}
-        per = {s: v for s, v in per.items() if np.isfinite(v)}
-        if per:
-            return Length(float(np.mean(list(per.values()))),
-                          f"{kind} {tr.source.name}: {what} above the floor "
-                          f"({', '.join(n for n in names.values() if n)}"
-                          f"), {how}", per)
-    asis = _marker_pair(m, "ASI")
-    per, used = {}, []
-    for side, p in SIDES:
-        mal = find_marker(m, p + "MED") or find_marker(m, p + "ANK")
-        if asis[side] and mal:
-            per[side] = stat(np.linalg.norm(m.positions[asis[side]] - m.positions[mal], axis=1))
-            used.append(f"{asis[side]}–{mal}")
-    per = {s: v for s, v in per.items() if np.isfinite(v)}
-    if per:
-        return Length(float(np.mean(list(per.values()))),
-                      f"{kind} {tr.source.name}: ASIS-to-malleolus distance ({', '.join(used)}), {how}", per)
-    return None
-
-
-def leg_length(trial: Trial, *, static: Trial | None = None) -> Length | None:
-    """Leg length L: the subject's, else derived from markers (module docstring), else None."""
-    s = trial.subject
-    if s.leg_length_m is not None:
-        return Length(float(s.leg_length_m), f"subject ({s.sources.get('leg_length_m', 'recording')})")
-    for tr, standing in ((static, True), (trial, False)):
-        if tr is not None:
-            est = _leg_from_markers(tr, standing)
-            if est is not None:
-                return est
-    return None
-
-
-# --- belt speed, CoM excursion -------------------------------------------------------------------------------------
-
-
-def belt_speed(
-    trial: Trial, strikes: HeelStrikes, given_m_s: float | None = None
-) -> tuple[BeltSpeed | None, list[str]]:
-    """Belt speed for a treadmill trial (given, recorded, else estimated as average_cycle does); None overground."""
-    from gaitmodels.gait.averaging import estimate_belt_speed
-    from gaitmodels.gait.cycles import detect_gait_events
+def own_cycle(trial: Trial, belt_speed_m_s: float | None = None) -> tuple[AverageCycle | None, GaitEvents, list[str]]:
+    """The averaged cycle and events of a trial analysed on its own (no cycle given), detected once with the gait
+    layer: :func:`~gaitmodels.gait.averaging.average_cycle` of the trial; without a body mass (the force's 1%
+    threshold needs it) of its markers alone, which the roll factor needs no force for; when no cycle can be
+    averaged, the events alone. Returns (cycle or None, events, notes)."""
+    from gaitmodels.gait.averaging import average_cycle
+    from gaitmodels.gait.cycles import detect_gait_events, estimate_mass
 
     notes: list[str] = []
+    used = trial
+    if trial.plates and trial.subject.mass_kg is None:
+        if all(_marker_pair(trial.markers, "HEE").values()):
+            used = replace(trial, plates=())
+            notes.append("body mass unknown: events and averaged cycle from the markers alone (the force's 1% "
+                         "body-weight threshold needs the mass; pass --mass to use the force)")
+        else:
+            est = estimate_mass(trial)
+            if est is None:
+                raise MissingDataError(f"{trial.source}: body mass unknown (needed for the 1% body-weight touchdown "
+                                       "threshold) and not estimable from the force; pass --mass KG")
+            sources = dict(trial.subject.sources) | {"mass_kg": "estimated from mean vertical GRF"}
+            used = trial.with_subject(replace(trial.subject, mass_kg=est[0], sources=sources))
+            notes.append(f"body mass {est[0]:.1f} kg estimated from the force (touchdown threshold only)")
+    try:
+        cycle = average_cycle(used, belt_speed_m_s=belt_speed_m_s)
+    except GaitModelsError as exc:
+        notes.append(f"no averaged cycle ({exc}): heel strikes from the trial's events alone; the leg length only "
+                     "from the subject or a static trial")
+        return None, detect_gait_events(used, require_cycle=False), notes
+    return cycle, cycle.events, notes
+
+
+def belt_speed(trial: Trial, events: GaitEvents, cycle: AverageCycle | None,
+               given_m_s: float | None = None) -> tuple[BeltSpeed | None, list[str]]:
+    """Belt speed of a treadmill trial: given, else the averaged cycle's (its treadmill decision and estimate), else
+    recorded, else estimated from the events as :func:`~gaitmodels.gait.averaging.average_cycle` does; None
+    overground."""
+    from gaitmodels.gait.averaging import estimate_belt_speed
+
+    notes: list[str] = []
+    treadmill = cycle.treadmill if cycle is not None else trial.treadmill
     if given_m_s is not None:
-        if trial.treadmill is False:
+        if treadmill is False:
             notes.append("the recording looks overground, but a belt speed was given: analysed as treadmill walking")
         return BeltSpeed(float(given_m_s), "given"), notes
-    if trial.treadmill is None:
+    if cycle is not None:
+        return cycle.belt_speed if cycle.treadmill else None, notes
+    if treadmill is None:
         notes.append("treadmill/overground not stated by the source: analysed as overground (pass --belt-speed "
                      "for a treadmill)")
         return None, notes
-    if not trial.treadmill:
+    if not treadmill:
         return None, notes
     if trial.belt_speed_m_s is not None:
         return BeltSpeed(float(trial.belt_speed_m_s), "recorded"), notes
-    if strikes.events is not None:
-        used, ev = trial, strikes.events
-    else:  # heel-marker route: the same kinematic events, without the plates (no mass needed)
-        used = replace(trial, plates=())
-        try:
-            ev = detect_gait_events(used)
-        except GaitModelsError as exc:
-            raise MissingDataError(f"{trial.source}: treadmill belt speed not recorded and not estimable ({exc}); "
-                                   "pass --belt-speed M_PER_S") from exc
-    belt = estimate_belt_speed(used, ev, list(ev.cycles))
+    try:
+        belt = estimate_belt_speed(trial, events, list(events.cycles))
+    except GaitModelsError as exc:
+        raise MissingDataError(f"{trial.source}: treadmill belt speed not recorded and not estimable ({exc}); "
+                               "pass --belt-speed M_PER_S") from exc
     notes.append(f"belt speed {belt.value_m_s:.3f} m/s estimated from {belt.source} in mid single support")
     return belt, notes
 
 
-def step_com_excursions(trial: Trial, steps: rocker.StepAnalysis) -> tuple[np.ndarray, str | None, list[str]]:
+def step_com_excursions(trial: Trial, steps: rocker.StepAnalysis,
+                        cycle: AverageCycle | None = None) -> tuple[np.ndarray, str | None, list[str]]:
     """Per-step CoM vertical excursion [m] (pelvis centroid peak-to-peak between the step's heel strikes), else the
     averaged cycle's CoM height range for every step. Returns (values, method or None, notes)."""
-    from gaitmodels.gait.averaging import average_cycle
     from gaitmodels.gait.com import pelvis_centroid
 
     out = np.full(steps.n_steps, np.nan)
@@ -355,13 +237,11 @@ def step_com_excursions(trial: Trial, steps: rocker.StepAnalysis) -> tuple[np.nd
             return out, f"pelvis centroid ({pc.method}: {', '.join(pc.markers_used)}), peak-to-peak per step", []
     else:
         reason = "no markers"
-    try:
-        avg = average_cycle(trial)
-    except GaitModelsError as exc:
-        return out, None, [f"CoM excursion not measured: pelvis-marker CoM unavailable ({reason}); averaged cycle "
-                           f"unavailable ({exc})"]
-    out[:] = np.ptp(avg.com_z.mean)
-    return out, f"range of the averaged cycle's CoM height ({avg.com_method}, {avg.n_cycles} cycles)", [
+    if cycle is None:
+        return out, None, [f"CoM excursion not measured: pelvis-marker CoM unavailable ({reason}) and no averaged "
+                           "cycle"]
+    out[:] = np.ptp(cycle.com_z.mean)
+    return out, f"range of the averaged cycle's CoM height ({cycle.com_method}, {cycle.n_cycles} cycles)", [
         f"pelvis-marker CoM unavailable ({reason})"]
 
 
@@ -568,6 +448,7 @@ class RecordingAnalysis(Plottable):
 def analyse_recording(
     trial: Trial,
     *,
+    cycle: AverageCycle | None = None,
     static: Trial | None = None,
     foot_length_m: float | None = None,
     belt_speed_m_s: float | None = None,
@@ -579,6 +460,11 @@ def analyse_recording(
     ----------
     trial : Trial
         The walking recording (leg length, if known, in ``trial.subject``).
+    cycle : AverageCycle, optional
+        The trial's averaged cycle (:func:`~gaitmodels.gait.averaging.average_cycle`): its events give the heel
+        strikes, its treadmill decision and belt speed the belt frame, its heights the leg length, its CoM the
+        excursion when no pelvis markers are present — nothing is detected twice. Without it, the trial's own is
+        averaged once here (:func:`own_cycle`).
     static : Trial, optional
         A standing trial of the same subject (foot and leg length from its markers).
     foot_length_m : float, optional
@@ -597,13 +483,25 @@ def analyse_recording(
     """
     if belt_speed_m_s is not None and not (np.isfinite(belt_speed_m_s) and 0 <= belt_speed_m_s < 5):
         raise InvalidParameterError(f"belt speed must be in m/s (0–5), got {belt_speed_m_s}")
-    strikes = heel_strikes(trial)
+    if cycle is not None and cycle.events is not None:
+        events, notes = cycle.events, []
+    else:
+        cycle, events, notes = own_cycle(trial, belt_speed_m_s)
+    strikes = heel_strikes(trial, events)
+    if strikes is None:
+        names = _marker_pair(trial.markers, "HEE")
+        present = ", ".join(trial.markers.names) if trial.markers is not None else "no markers"
+        raise MissingDataError(
+            f"{trial.source}: the roll-factor analysis needs heel strikes — heel markers on both feet (RHEE and LHEE "
+            f"or an alias; found right {names['right']}, left {names['left']}) or force plates with a centre of "
+            f"pressure. Markers present: {present}. Map your heel-marker names with --alias RHEE=NAME --alias "
+            "LHEE=NAME (Python: aliases=) or give the forces file (--forces)")
     foot = foot_length(trial, static=static, given_m=foot_length_m)
-    notes = list(strikes.notes)
+    notes += strikes.notes
     if not 0.15 <= foot.value_m <= 0.35:
         notes.append(f"foot length {foot.value_m:.3f} m is outside the usual 0.15–0.35 m: check the markers "
                      "or give --foot-length")
-    belt, more = belt_speed(trial, strikes, belt_speed_m_s)
+    belt, more = belt_speed(trial, events, cycle, belt_speed_m_s)
     notes += more
     try:
         steps = rocker.analyse_steps(strikes.times_s["left"], strikes.heel_x_m["left"], strikes.times_s["right"],
@@ -612,14 +510,15 @@ def analyse_recording(
     except (InsufficientDataError, InvalidParameterError) as exc:
         raise type(exc)(f"{trial.source}: {exc} (heel strikes from {strikes.source})") from exc
     notes += steps.notes
-    excursions, com_method, more = step_com_excursions(trial, steps)
+    excursions, com_method, more = step_com_excursions(trial, steps, cycle)
     notes += more
-    leg = leg_length(trial, static=static)
+    leg = leg_length(trial.subject, cycle=cycle, trial=trial, events=events, static=static)
     rho = steps.median_roll_factor
     predicted = predicted_exact = None
     if leg is None:
-        notes.append("leg length unknown and not derivable (no HJC, GTR or ASIS + malleolus markers): no model "
-                     "predictions; pass --leg-length M or --static PATH")
+        notes.append("leg length unknown and not derivable (no HJC, GTR or ASIS + malleolus markers"
+                     + ("" if cycle is not None else ", and no averaged cycle to measure them on")
+                     + "): no model predictions; pass --leg-length M or --static PATH")
     elif not np.isfinite(rho):
         notes.append("no step longer than the foot: no roll factor, so no model predictions")
     else:

@@ -290,7 +290,7 @@ def _normalise_rollfactor(options: dict[str, Any]) -> dict[str, Any]:
 
 
 @register_analysis("rollfactor", defaults=CYCLE_DEFAULTS | {"dynamics": "printed", "foot_length_from_height": False},
-                   version="4", normalise=_normalise_rollfactor,
+                   version="5", normalise=_normalise_rollfactor,
                    description="Xiang 2023 roll factor from the measured step length and the foot length, "
                                "joint-angle characteristic points")
 def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
@@ -334,9 +334,10 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
             length, source = rocker_recording.foot_length_from_height(s.height_m), "height"
         foot = length.value_m
         notes.append(f"foot length {foot:.4f} m {length.source if source == 'height' else 'from ' + length.source}")
+    avg = average_cycle_cached(trial, options)
     rec = None
     try:  # the step-by-step analysis of the CLI's `rollfactor PATH` (the same numbers whichever way asked)
-        rec = analyse_recording(trial, foot_length_m=foot, belt_speed_m_s=trial.belt_speed_m_s)
+        rec = analyse_recording(trial, cycle=avg, foot_length_m=foot)
     except GaitModelsError as exc:
         if leg is None:  # needed for the leg length: a data error makes the task unprocessable
             raise
@@ -350,7 +351,6 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
     cp = rec.characteristic_points_deg() if rec is not None else None
     if rec is not None and cp is None:
         notes += [n for n in rec.notes if "characteristic points" in n] or ["no joint-angle characteristic points"]
-    avg = average_cycle_cached(trial, options)
     mean_step = avg.speed_m_s * avg.duration_s / 2
     rho_mean = float(rocker.roll_factor(mean_step, foot, invalid="nan"))
     if rec is not None and np.isfinite(rec.median_roll_factor):
