@@ -299,3 +299,25 @@ def test_a_corrupt_c3d_fails_in_seconds_under_the_memory_cap(tmp_path, monkeypat
     with pytest.raises(DataFormatError, match=r"did not finish reading within 0\.5 s.* GAITMODELS_C3D_TIMEOUT_S"):
         read_trial(path)
     assert time.perf_counter() - t0 < 5.0
+
+
+_RECORDINGS = [("camargo_treadmill/treadmill_01_01_grf.mot", ["--mass", "74.8", "--leg-length", "0.95"]),
+               ("opensim_gait2354/subject01_walk1.trc", ["--mass", "72.6"]), ("bmc_walk/walk1.trc", []),
+               ("bmc_walk/walk2.trc", ["--mass", "70"]), ("addbio_subject4/walking1.trc", ["--mass", "62.6"]),
+               ("addbio_subject4/walking4.trc", ["--mass", "62.6"]), ("c3d_gait/Gait.c3d", ["--mass", "70"]),
+               ("gatk_vgrf/example_vertical_grf.csv", ["--mass", "70"]),
+               ("wbds_format/WBDS01walkT05mkr_head.txt", ["--mass", "70"])]
+
+
+@pytest.mark.parametrize(("rel", "extra"), _RECORDINGS, ids=[r for r, _ in _RECORDINGS])
+def test_no_numpy_runtime_warning_on_the_shared_recordings(rel, extra, capsys):
+    """``python -W error::RuntimeWarning``: inspect and cycles on every shared recording end in a result or a
+    clear error (exit 0 or 2), never a warning (an empty slice, 0/0) leaking to stderr."""
+    import warnings
+
+    rec = str(shared_data(*rel.split("/")))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        codes = [main(["inspect", rec, "--json", *extra]), main(["cycles", rec, "--json", *extra])]
+    err = capsys.readouterr().err
+    assert codes[0] == 0 and codes[1] in (0, 2) and "Warning" not in err and "Traceback" not in err
