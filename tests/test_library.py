@@ -122,3 +122,33 @@ def test_public_api_is_documented_and_its_examples_run():
         assert name in gm.__doc__ and "Examples" in func.__doc__ and "Parameters" in func.__doc__, name
     result = doctest.testmod(api, extraglobs={"gm": gm}, optionflags=doctest.ELLIPSIS)
     assert result.failed == 0 and result.attempted >= 2
+
+
+def test_quickstart_notebook_runs_as_written(monkeypatch):
+    # docs/quickstart.ipynb: every code cell, in order, in one namespace, from docs/ (as Jupyter runs it)
+    import json
+    from pathlib import Path
+
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    from conftest import shared_data
+
+    shared_data("addbio_subject4", "walking4.trc")  # fails under CI when the recording is absent
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    cells = [c for c in json.loads((docs / "quickstart.ipynb").read_text(encoding="utf-8"))["cells"]
+             if c["cell_type"] == "code"]
+    assert len(cells) >= 8 and all(not c["outputs"] for c in cells)  # committed without outputs
+    monkeypatch.chdir(docs)
+    backend = matplotlib.get_backend()
+    scope: dict = {}
+    shown = []
+    for cell in cells:
+        *body, last = "".join(cell["source"]).rstrip().split("\n")
+        exec(compile("\n".join(body), "quickstart.ipynb", "exec"), scope)  # noqa: S102 - the notebook's own code
+        shown.append(eval(compile(last, "quickstart.ipynb", "eval"), scope)  # the cell's displayed value
+                     if not last.startswith((" ", "print(", "for ", "import ")) else None)
+    figures = [v for v in shown if isinstance(v, Figure)]
+    assert len(figures) >= 5 and matplotlib.get_backend() == backend
+    assert len(scope["fits"]) == 4 and all(f.checks["converged"] for f in scope["fits"])
+    assert 1.2 < scope["rolling"].median_roll_factor < 2.0 and scope["cycle"].n_cycles >= 1
