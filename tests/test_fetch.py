@@ -14,6 +14,7 @@ import socket
 import tarfile
 import threading
 import time
+import urllib.parse
 import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -61,6 +62,10 @@ class Server:
     ignore_range: bool = False
     stall_s: float = 0.0
     """Seconds to wait after the headers of a file response before sending the body."""
+    trickle_s: float = 0.0
+    """Seconds between the single bytes of a file body (a server sending 1 byte every ``trickle_s``)."""
+    redirect_to: str | None = None
+    """Answer every file GET with a 302 to this URL."""
     log: list[tuple[str, str | None]] = field(default_factory=list)
 
     def article(self) -> dict:
@@ -98,6 +103,12 @@ def _handler(state: Server) -> type[BaseHTTPRequestHandler]:
             self.wfile.flush()
             if code != 404 and self.path.startswith("/files/") and state.stall_s:
                 time.sleep(state.stall_s)
+            if code != 404 and self.path.startswith("/files/") and state.trickle_s:
+                for i in range(len(body)):
+                    self.wfile.write(body[i : i + 1])
+                    self.wfile.flush()
+                    time.sleep(state.trickle_s)
+                return
             self.wfile.write(body[: len(body) // 2] if cut else body)
             self.wfile.flush()
             if cut:
@@ -109,7 +120,9 @@ def _handler(state: Server) -> type[BaseHTTPRequestHandler]:
             state.log.append((self.path, rng))
             if self.path == f"/articles/{ARTICLE}":
                 return self._send(200, json.dumps(state.article()).encode(), {"Content-Type": "application/json"})
-            name = self.path.removeprefix("/files/")
+            if state.redirect_to and self.path.startswith("/files/"):
+                return self._send(302, b"", {"Location": state.redirect_to})
+            name = urllib.parse.unquote(self.path.removeprefix("/files/"))
             if name not in state.files:
                 return self._send(404, b"not found")
             data = state.files[name]
@@ -440,3 +453,134 @@ def test_crc_error_in_member_is_a_download_error_and_leaves_no_temp_file(tmp_pat
     with pytest.raises(DownloadError, match=r"crc\.zip: corrupt archive.*rerun"):
         F.safe_extract(archive, tmp_path)
     assert not list(tmp_path.rglob("*.extracting")) and not (tmp_path / "WBDSascii" / "b.txt").exists()
+
+
+# --- hostile servers and archives (issue 12) -------------------------------------------------------------------
+
+
+def test_file_and_ftp_urls_are_refused_and_nothing_is_copied(server: Server, tmp_path: Path) -> None:
+    secret = tmp_path / "secret.txt"
+    secret.write_text("local data")
+    server.article = lambda: {"files": [{"name": "WBDSinfo.csv", "size": 10, "download_url": secret.as_uri(),
+                                         "computed_md5": ""}]}  # type: ignore[method-assign]
+    with pytest.raises(DownloadError, match=r"download URL of 'WBDSinfo\.csv' 'file:///.*' is not an http\(s\) URL"):
+        _fetch(server, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(DownloadError, match=r"figshare API base 'file:///tmp' is not an http\(s\) URL.*--api"):
+        F.fetch("fukuchi", tmp_path / "out", api="file:///tmp", show_progress=False)
+    # a redirect may not leave http(s) either (urllib itself follows one to ftp://)
+    server.article = lambda: Server.article(server)  # type: ignore[method-assign]
+    server.redirect_to = "ftp://127.0.0.1/WBDSinfo.csv"
+    with pytest.raises(DownloadError, match=r"redirect from .*/files/WBDSinfo\.csv to 'ftp://127.*' is not an http"):
+        _fetch(server, tmp_path / "out", only=["WBDSinfo*"])
+    assert not (tmp_path / "out" / "WBDSinfo.csv").exists()
+
+
+def test_metadata_over_the_cap_is_refused_unread(server: Server, tmp_path: Path) -> None:
+    pad = " " * (F.MAX_METADATA_BYTES + 1)
+    server.article = lambda: json.loads("{}") | {"files": [], "pad": pad}  # type: ignore[method-assign]
+    t0 = time.perf_counter()
+    with pytest.raises(DownloadError, match=r"article metadata is larger than 16 MB"):
+        _fetch(server, tmp_path)
+    assert time.perf_counter() - t0 < 5
+
+
+def test_a_server_sending_one_byte_at_a_time_meets_the_total_time_limit(server: Server, tmp_path: Path,
+                                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    server.trickle_s = 0.02  # each read arrives well inside the 5 s socket timeout: only the total limit stops it
+    t0 = time.perf_counter()
+    code = main(["data", "fetch", "fukuchi", str(tmp_path), "--api", server.base, "--only", "WBDSinfo*",
+                 "--max-time", "0.5", "--json"])
+    err = capsys.readouterr().err
+    assert code == 2 and "WBDSinfo.csv: download from" in err and "longer than its 0.5 s limit" in err
+    assert "--max-time" in err and time.perf_counter() - t0 < 3
+    part = tmp_path / "WBDSinfo.csv.part"
+    assert 0 < part.stat().st_size < len(INFO)  # kept for the resume
+    server.trickle_s = 0.0
+    assert _fetch(server, tmp_path, only=["WBDSinfo*"]).files[0].status == "resumed"
+    assert (tmp_path / "WBDSinfo.csv").read_text() == INFO
+    for bad in ("nan", "0", "-1", "inf"):
+        assert main(["data", "fetch", "fukuchi", str(tmp_path), "--api", server.base, "--max-time", bad]) == 2
+        assert "--max-time must be a finite number of seconds > 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("size", "why"), [(-5, "not a whole number of bytes from 0"), (12.5, "not a whole"),
+                                           (1e400, "not a whole"), (2**62, "not a whole number of bytes from 0"),
+                                           ("many", "not a whole"), (None, "not a number of bytes"),
+                                           (True, "not a number of bytes")])
+def test_article_sizes_that_are_not_byte_counts_are_refused(server: Server, tmp_path: Path, size: object,
+                                                            why: str) -> None:
+    doc = Server.article(server)
+    doc["files"][0]["size"] = size
+    body = json.dumps(doc).replace("Infinity", "1e400")
+    server.article = lambda: json.loads(body.replace("1e400", "1" + "0" * 400)) if size == 1e400 else json.loads(
+        body)  # type: ignore[method-assign]
+    with pytest.raises(DownloadError, match=rf"file 'WBDSinfo\.csv' has size .* {why}"):
+        _fetch(server, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_non_ascii_file_name_downloads_under_its_name(server: Server, tmp_path: Path) -> None:
+    name = "WBDSinfo_Müller_señal_測定.csv"
+    server.files = {name: INFO.encode()}
+    s = _fetch(server, tmp_path)
+    assert [f.status for f in s.files] == ["downloaded"] and (tmp_path / name).read_text() == INFO
+    assert s.subject_info == (tmp_path / name,)
+    assert server.file_gets()[0][0] == "/files/" + urllib.parse.quote(name)  # sent percent-encoded
+
+
+@pytest.mark.parametrize("name", ["WBDS\nrm -rf ~.csv", "a\x1b[31mred.csv", "x" * 256 + ".csv", "\u202egpj.csv"])
+def test_names_that_cannot_be_written_safely_are_refused(server: Server, tmp_path: Path, name: str) -> None:
+    server.files = {name: b"x"}
+    why = r"(control or invisible formatting characters|longer than 255 bytes)"
+    with pytest.raises(DownloadError, match=why + "; refusing"):
+        _fetch(server, tmp_path / "out")
+    archive = tmp_path / "names.zip"
+    archive.write_bytes(_zip({"ok.txt": b"ok", f"WBDSascii/{name}": b"x"}))
+    (tmp_path / "dest").mkdir()
+    with pytest.raises(DownloadError, match=r"cannot be written safely; nothing was extracted"):
+        F.safe_extract(archive, tmp_path / "dest")
+    assert list((tmp_path / "dest").iterdir()) == []
+
+
+def test_a_zip_bomb_is_refused_before_a_byte_is_written(tmp_path: Path) -> None:
+    archive = tmp_path / "WBDSascii.zip"
+    archive.write_bytes(_zip({"WBDSascii/WBDS01walkT05mkr.txt": MKR.encode(),
+                              "WBDSascii/zeros.txt": bytes(64 * 2**20)}))  # 64 MiB of zeros in ~64 KiB
+    assert archive.stat().st_size < 200_000
+    dest = tmp_path / "dest"
+    dest.mkdir()
+    with pytest.raises(DownloadError, match=r"'WBDSascii/zeros\.txt' unpacks 67,108,864 bytes from .*more than "
+                                            r"200 : 1, a zip bomb.*nothing was extracted"):
+        F.safe_extract(archive, dest)
+    assert list(dest.rglob("*")) == []
+    tgz = tmp_path / "bomb.tar.gz"
+    tgz.write_bytes(_tar([("zeros.bin", bytes(8 * 2**20), tarfile.REGTYPE)]))
+    with pytest.raises(DownloadError, match=r"bomb\.tar\.gz: unpacks 8,388,608 bytes .* an archive bomb"):
+        F.safe_extract(tgz, dest)
+    assert list(dest.rglob("*")) == []
+
+
+def test_an_archive_larger_than_the_free_space_is_refused_on_a_real_small_disk(tmp_path: Path) -> None:
+    """A 1 MiB tmpfs in a user + mount namespace (``unshare -Urm``, no root needed; skipped where unavailable)."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    if shutil.which("unshare") is None or subprocess.run(["unshare", "-Urm", "true"], capture_output=True,
+                                                         check=False).returncode != 0:
+        pytest.skip("no unprivileged user + mount namespace: a small real disk cannot be made here")
+    archive = tmp_path / "WBDSascii.zip"
+    archive.write_bytes(_zip({"WBDSascii/WBDS01walkT05mkr.txt": os.urandom(3 * 2**20)}))  # incompressible
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    code = ("import sys; from pathlib import Path; from gaitmodels.io.fetch import safe_extract\n"
+            "try:\n    safe_extract(Path(sys.argv[1]), Path(sys.argv[2]))\nexcept Exception as e:\n    print(e)\n"
+            "print(sorted(p.name for p in Path(sys.argv[2]).rglob('*')))")
+    r = subprocess.run(["unshare", "-Urm", "sh", "-c", f'mount -t tmpfs -o size=1m tmpfs {disk} && '
+                        f'"$0" -c "$1" {archive} {disk}', sys.executable, code],
+                       capture_output=True, text=True, timeout=60, check=False)
+    message, listing = r.stdout.strip().splitlines()
+    assert "extracting needs 3 MB (+64 MB to spare) but" in message and "MB free" in message
+    assert "nothing was extracted" in message and listing == "[]"

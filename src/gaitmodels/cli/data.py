@@ -9,7 +9,7 @@ import typer
 from rich.text import Text
 
 from gaitmodels.cli._common import console, err_console, print_json
-from gaitmodels.io.fetch import API_ENV_VAR, DATASETS, DEFAULT_TIMEOUT_S, FetchSummary, fetch
+from gaitmodels.io.fetch import API_ENV_VAR, DATASETS, DEFAULT_MAX_TIME_S, DEFAULT_TIMEOUT_S, FetchSummary, fetch
 
 data_app = typer.Typer(help="Public data sets: download and unpack.", no_args_is_help=True)
 
@@ -54,12 +54,15 @@ def fetch_command(
     timeout: Annotated[
         float, typer.Option("--timeout", help="Network timeout per connect/read, s.")
     ] = DEFAULT_TIMEOUT_S,
+    max_time: Annotated[
+        float, typer.Option("--max-time", help="Wall-clock limit of the whole fetch, s (partial files resume).")
+    ] = DEFAULT_MAX_TIME_S,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON document.")] = False,
 ) -> None:
     """Download a data set from figshare with progress, resume, size/MD5 checks and safe extraction."""
     summary = fetch(
         dataset, directory, only=only or (), extract=not no_extract, api=api, timeout_s=timeout,
-        show_progress=not as_json, console=err_console,
+        show_progress=not as_json, console=err_console, max_time_s=max_time,
     )
     if as_json:
         print_json(summary)

@@ -16,9 +16,18 @@ How it works (standard library only: :mod:`urllib`, :mod:`hashlib`, :mod:`zipfil
    nothing fails at once with a :class:`~gaitmodels.errors.DownloadError` (offline). A complete file whose size
    and MD5 already match is skipped.
 3. Zip and tar archives are checked before anything is written: absolute paths, ``..`` components, drive letters,
-   symlinks, hard links and device files are refused (nothing is extracted from such an archive). Members already
+   symlinks, hard links, device files and names that cannot be written safely (control characters, a component
+   over 255 bytes) are refused, and so are members over :data:`MAX_MEMBER_BYTES`, a zip member compressed more
+   than :data:`MAX_COMPRESSION_RATIO` : 1 (a zip bomb), and an archive that would not fit the free space of the
+   target (nothing is extracted from such an archive). Members already
    present with the right size are not written again, so extraction is idempotent. An archive whose members share
    one top-level folder is extracted into DIR; otherwise into ``DIR/<archive name without suffix>``.
+
+Hostile servers: only ``http``/``https`` URLs are followed (API base, download URLs and redirects; a ``file://``
+or ``ftp://`` URL is refused), the article metadata may be at most :data:`MAX_METADATA_BYTES`, its file sizes must
+be whole numbers of bytes from 0 to :data:`MAX_FILE_BYTES`, and the whole fetch has a wall-clock limit
+(``max_time_s``, ``--max-time``) besides the per-read timeout, so a server sending one byte a second cannot hold it
+for ever (a ``.part`` file cut off by the limit resumes on the next run).
 """
 
 from __future__ import annotations
@@ -27,12 +36,16 @@ import fnmatch
 import hashlib
 import http.client
 import json
+import math
 import os
 import shlex
 import shutil
 import stat
 import tarfile
+import time
+import unicodedata
 import urllib.error
+import urllib.parse
 import urllib.request
 import zipfile
 import zlib
@@ -51,6 +64,12 @@ API_ENV_VAR = "GAITMODELS_FIGSHARE_API"
 DEFAULT_TIMEOUT_S = 30.0
 CHUNK_BYTES = 1 << 20
 USER_AGENT = "gaitmodels-fetch/0.1 (python urllib)"
+DEFAULT_MAX_TIME_S = 6 * 3600.0
+MAX_METADATA_BYTES = 16 * 2**20
+MAX_FILE_BYTES = 2**40
+MAX_MEMBER_BYTES = 16 * 2**30
+MAX_COMPRESSION_RATIO = 200.0
+"""Largest uncompressed : compressed size of a zip member over 1 MiB (text compresses ~5-10 : 1; zeros 1000 : 1)."""
 ARCHIVE_SUFFIXES = (".zip", ".tar", ".tar.gz", ".tgz", ".tar.bz2", ".tbz2", ".tar.xz", ".txz")
 
 
@@ -159,33 +178,112 @@ def _offline_error(what: str, url: str, reason: object) -> DownloadError:
     )
 
 
+def _web_url(url: object, what: str) -> str:
+    """``url`` if it is an http(s) URL with a host (non-ASCII path characters percent-encoded); DownloadError
+    otherwise (``file://`` would copy a local file into the target, ``ftp://`` and others are not figshare)."""
+    text = str(url)
+    parts = urllib.parse.urlsplit(text)
+    if parts.scheme.lower() not in ("http", "https") or not parts.netloc:
+        raise DownloadError(f"{what} {text!r} is not an http(s) URL; only http:// and https:// are fetched "
+                            f"(check --api / ${API_ENV_VAR}, or the article's metadata)")
+    try:
+        parts.netloc.encode("ascii")
+    except UnicodeEncodeError:
+        raise DownloadError(f"{what} {text!r}: the host name is not ASCII; give it in its IDNA (xn--) form") from None
+    quote = "/%:@!$&'()*+,;=-._~"
+    return urllib.parse.urlunsplit(parts._replace(path=urllib.parse.quote(parts.path, safe=quote),
+                                                  query=urllib.parse.quote(parts.query, safe=quote + "?")))
+
+
+class _WebRedirects(urllib.request.HTTPRedirectHandler):
+    """Follow redirects to http(s) URLs only."""
+
+    def redirect_request(self, req, fp, code, msg, headers, newurl):  # type: ignore[no-untyped-def]
+        _web_url(newurl, f"redirect from {req.full_url} to")
+        return super().redirect_request(req, fp, code, msg, headers, newurl)
+
+
+_OPENER = urllib.request.build_opener(_WebRedirects)
+
+
 def _request(url: str, timeout_s: float, headers: dict[str, str] | None = None) -> http.client.HTTPResponse:
-    req = urllib.request.Request(url, headers={"User-Agent": USER_AGENT, **(headers or {})})
-    return urllib.request.urlopen(req, timeout=timeout_s)  # noqa: S310 (URL is http(s) from the API or the user)
+    req = urllib.request.Request(_web_url(url, "URL"), headers={"User-Agent": USER_AGENT, **(headers or {})})
+    return _OPENER.open(req, timeout=timeout_s)
+
+
+def _deadline_error(what: str, max_time_s: float) -> DownloadError:
+    return DownloadError(f"{what}: the fetch took longer than its {max_time_s:g} s limit (a server this slow may be "
+                         "stalling on purpose); partial files (*.part) are kept — rerun to resume, or raise "
+                         "--max-time")
+
+
+def _read_capped(resp: Any, url: str, deadline: float, max_time_s: float) -> bytes:
+    """The body of the metadata response: at most :data:`MAX_METADATA_BYTES`, read before ``deadline``."""
+    body = bytearray()
+    while chunk := resp.read1(CHUNK_BYTES):
+        body += chunk
+        if len(body) > MAX_METADATA_BYTES:
+            raise DownloadError(f"{url}: the article metadata is larger than {MAX_METADATA_BYTES // 2**20} MB, "
+                                f"which no figshare article is; check --api / ${API_ENV_VAR}")
+        if time.monotonic() > deadline:
+            raise _deadline_error(f"{url} (article metadata)", max_time_s)
+    return bytes(body)
+
+
+def _size(value: object, name: object, url: str) -> int:
+    """A file size from the metadata: a whole number of bytes, 0 to :data:`MAX_FILE_BYTES`."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise DownloadError(f"{url}: file {name!r} has size {value!r}, not a number of bytes")
+    try:
+        size = int(value)
+    except (ValueError, OverflowError):
+        size = -1
+    if size < 0 or size > MAX_FILE_BYTES or (isinstance(value, float) and size != value):
+        raise DownloadError(f"{url}: file {name!r} has size {value!r}, not a whole number of bytes from 0 to "
+                            f"{MAX_FILE_BYTES // 2**40} TB; the article metadata is corrupt")
+    return size
+
+
+def _unwritable(component: str) -> str | None:
+    """Why one path component cannot be written safely on common file systems, or None: control characters (a
+    newline or an escape sequence in a name fools terminals and scripts), more than 255 bytes in UTF-8."""
+    if any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") for ch in component):
+        return "holds control or invisible formatting characters"
+    if len(component.encode("utf-8", "surrogatepass")) > 255:
+        return "is longer than 255 bytes"
+    return None
 
 
 def _safe_name(name: object, source: str) -> str:
-    """A remote file name used as a local file name: one path component, no traversal."""
+    """A remote file name used as a local file name: one path component, no traversal, writable (non-ASCII
+    letters are fine)."""
     if not isinstance(name, str) or not name or name in (".", "..") or "/" in name or "\\" in name or "\0" in name:
         raise DownloadError(
             f"{source}: file name {name!r} is not a plain file name (empty, or contains a path separator or '..'); "
             "refusing to write it. Report this to the data set's maintainers."
         )
-    return name
+    why = _unwritable(name)
+    if why:
+        raise DownloadError(f"{source}: file name {name!r} {why}; refusing to write it. Report this to the data "
+                            "set's maintainers.")
+    return unicodedata.normalize("NFC", name)
 
 
-def list_files(article_id: int, api: str | None = None, timeout_s: float = DEFAULT_TIMEOUT_S) -> list[RemoteFile]:
+def list_files(article_id: int, api: str | None = None, timeout_s: float = DEFAULT_TIMEOUT_S, *,
+               max_time_s: float = DEFAULT_MAX_TIME_S) -> list[RemoteFile]:
     """Files of a public figshare article, from ``GET {api}/articles/{article_id}`` (its ``files`` list).
 
     Raises
     ------
     DownloadError
-        No connection, HTTP error, or a response that is not the figshare article JSON.
+        Not an http(s) API, no connection, HTTP error, a response over :data:`MAX_METADATA_BYTES` or slower than
+        ``max_time_s``, or one that is not the figshare article JSON (sizes negative or not whole, names unsafe).
     """
-    url = f"{resolve_api(api)}/articles/{article_id}"
+    url = f"{_web_url(resolve_api(api), 'figshare API base').rstrip('/')}/articles/{article_id}"
+    deadline = time.monotonic() + max_time_s
     try:
         with _request(url, timeout_s) as resp:
-            body = resp.read()
+            body = _read_capped(resp, url, deadline, max_time_s)
     except urllib.error.HTTPError as exc:
         raise DownloadError(
             f"figshare API {url} answered HTTP {exc.code} {exc.reason}; check the article id and the API base "
@@ -209,14 +307,14 @@ def list_files(article_id: int, api: str | None = None, timeout_s: float = DEFAU
             files.append(
                 RemoteFile(
                     name=_safe_name(entry["name"], url),
-                    size=int(entry["size"]),
-                    url=str(entry["download_url"]),
+                    size=_size(entry["size"], entry["name"], url),
+                    url=_web_url(entry["download_url"], f"{url}: download URL of {entry['name']!r}"),
                     md5=str(md5).lower() if md5 else None,
                 )
             )
     except DownloadError:
         raise
-    except (ValueError, TypeError, KeyError, AttributeError) as exc:
+    except (ValueError, TypeError, KeyError, AttributeError, RecursionError) as exc:
         raise DownloadError(
             f"{url}: not a figshare article document (expected JSON with a 'files' list of objects with name, size, "
             f"download_url; problem: {exc!r}). Check --api / ${API_ENV_VAR}."
@@ -278,8 +376,10 @@ def _range_start(content_range: str | None) -> int | None:
         return None
 
 
-def _transfer_once(rf: RemoteFile, part: Path, timeout_s: float, advance: ProgressHook) -> int:
-    """One HTTP request appending to ``part`` (resumed with Range when it has bytes); returns bytes received."""
+def _transfer_once(rf: RemoteFile, part: Path, timeout_s: float, advance: ProgressHook,
+                   deadline: tuple[float, float] = (float("inf"), float("inf"))) -> int:
+    """One HTTP request appending to ``part`` (resumed with Range when it has bytes); returns bytes received.
+    ``deadline``: (monotonic time, the limit in s for the message) after which the transfer stops."""
     offset = part.stat().st_size if part.exists() else 0
     if offset > rf.size:  # longer than the file can be: not ours
         advance(-rf.size)
@@ -295,7 +395,7 @@ def _transfer_once(rf: RemoteFile, part: Path, timeout_s: float, advance: Progre
                 return 0
             advance(-offset)
             part.unlink()
-            return _transfer_once(rf, part, timeout_s, advance)
+            return _transfer_once(rf, part, timeout_s, advance, deadline)
         raise DownloadError(
             f"{rf.name}: download from {rf.url} failed with HTTP {exc.code} {exc.reason}; rerun later "
             "(partial data in the .part file resumes)."
@@ -309,7 +409,9 @@ def _transfer_once(rf: RemoteFile, part: Path, timeout_s: float, advance: Progre
             offset = 0
         try:
             with part.open("ab" if resumed else "wb") as fh:
-                for chunk in iter(lambda: resp.read(CHUNK_BYTES), b""):
+                for chunk in iter(lambda: resp.read1(CHUNK_BYTES), b""):  # read1: one recv, so the clock is seen
+                    if time.monotonic() > deadline[0]:
+                        raise _deadline_error(f"{rf.name}: download from {rf.url}", deadline[1])
                     if offset + received + len(chunk) > rf.size:
                         fh.close()
                         part.unlink()
@@ -333,10 +435,12 @@ def download_file(
     timeout_s: float = DEFAULT_TIMEOUT_S,
     retries: int = 3,
     advance: ProgressHook | None = None,
+    deadline: tuple[float, float] = (float("inf"), float("inf")),
 ) -> FileResult:
     """Download ``rf`` into ``directory`` with resume, size and MD5 checks; skip it if already complete.
 
-    A transfer that breaks after receiving bytes is resumed up to ``retries`` times in this call.
+    A transfer that breaks after receiving bytes is resumed up to ``retries`` times in this call; none goes on
+    after ``deadline`` (monotonic time, the limit in s for the message).
 
     Raises
     ------
@@ -357,7 +461,7 @@ def download_file(
     attempt = 0
     while True:
         try:
-            received += _transfer_once(rf, part, timeout_s, advance)
+            received += _transfer_once(rf, part, timeout_s, advance, deadline)
         except _Interrupted as exc:
             have = part.stat().st_size if part.exists() else 0
             if not exc.progressed:
@@ -414,7 +518,24 @@ def _member_parts(archive: Path, name: str) -> tuple[str, ...]:
             f"{archive}: member {name!r} would be written outside the target folder (absolute path, drive letter "
             "or '..'); nothing was extracted from this archive. The archive is unsafe: do not extract it by hand."
         )
+    for p in parts:
+        why = _unwritable(p)
+        if why:
+            raise DownloadError(f"{archive}: member {name!r}: the name {why}, so it cannot be written safely; "
+                                "nothing was extracted from this archive.")
     return parts
+
+
+def _check_size(archive: Path, name: str, size: int, packed: int | None) -> None:
+    """Refuse a member over :data:`MAX_MEMBER_BYTES` or (zip) compressed more than :data:`MAX_COMPRESSION_RATIO`."""
+    if size > MAX_MEMBER_BYTES:
+        raise DownloadError(f"{archive}: member {name!r} unpacks to {size / 2**30:.1f} GB, more than the "
+                            f"{MAX_MEMBER_BYTES / 2**30:.0f} GB limit of one file; nothing was extracted from this "
+                            "archive.")
+    if packed is not None and size > 2**20 and size > MAX_COMPRESSION_RATIO * max(packed, 1):
+        raise DownloadError(f"{archive}: member {name!r} unpacks {size:,} bytes from {packed:,} (more than "
+                            f"{MAX_COMPRESSION_RATIO:.0f} : 1, a zip bomb, not a recording); nothing was extracted "
+                            "from this archive.")
 
 
 @dataclass(frozen=True)
@@ -433,7 +554,9 @@ def _zip_members(archive: Path, zf: zipfile.ZipFile) -> Iterator[_Member]:
                 f"{archive}: member {info.filename!r} is a symbolic link; links are refused (they can point outside "
                 "the target folder). Nothing was extracted from this archive."
             )
-        yield _Member(_member_parts(archive, info.filename), info.is_dir(), info.file_size, lambda i=info: zf.open(i))
+        parts = _member_parts(archive, info.filename)
+        _check_size(archive, info.filename, info.file_size, info.compress_size)
+        yield _Member(parts, info.is_dir(), info.file_size, lambda i=info: zf.open(i))
 
 
 def _tar_members(archive: Path, tf: tarfile.TarFile) -> Iterator[_Member]:
@@ -443,13 +566,29 @@ def _tar_members(archive: Path, tf: tarfile.TarFile) -> Iterator[_Member]:
                 f"{archive}: member {info.name!r} is a link or special file; only regular files and folders are "
                 "accepted. Nothing was extracted from this archive."
             )
-        yield _Member(_member_parts(archive, info.name), info.isdir(), info.size, lambda i=info: tf.extractfile(i))
+        parts = _member_parts(archive, info.name)
+        _check_size(archive, info.name, info.size, None)
+        yield _Member(parts, info.isdir(), info.size, lambda i=info: tf.extractfile(i))
 
 
 def _extract_members(archive: Path, members: list[_Member], directory: Path) -> ExtractResult:
     tops = {m.parts[0] for m in members if m.parts}
     single_top = len(tops) == 1 and all(len(m.parts) > 1 or m.is_dir for m in members if m.parts)
     root = directory if single_top else directory / _archive_stem(archive)
+    todo = [m for m in members if m.parts and not m.is_dir]
+    need = sum(m.size for m in todo
+               if not ((t := root.joinpath(*m.parts)).is_file() and t.stat().st_size == m.size))
+    if archive.suffix.lower() != ".zip" and need > 2**20 and need > MAX_COMPRESSION_RATIO * archive.stat().st_size:
+        raise DownloadError(f"{archive}: unpacks {need:,} bytes from {archive.stat().st_size:,} (more than "
+                            f"{MAX_COMPRESSION_RATIO:.0f} : 1, an archive bomb); nothing was extracted from it.")
+    probe = root
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    free = shutil.disk_usage(probe).free
+    if need + 64 * 2**20 > free:
+        raise DownloadError(f"{archive}: extracting needs {need / 2**20:,.0f} MB (+64 MB to spare) but {probe} has "
+                            f"{free / 2**20:,.0f} MB free; free space (or extract elsewhere), then rerun — nothing "
+                            "was extracted.")
     written = 0
     for m in members:
         if not m.parts:
@@ -539,6 +678,7 @@ def fetch(
     retries: int = 3,
     show_progress: bool = True,
     console: Console | None = None,
+    max_time_s: float = DEFAULT_MAX_TIME_S,
 ) -> FetchSummary:
     """Download (and extract) a data set into ``directory``; see the module docstring for the procedure.
 
@@ -560,15 +700,20 @@ def fetch(
         Resume attempts per file after a transfer breaks off mid-way.
     show_progress
         Show a rich progress bar per file (bytes, speed) on ``console`` (default: a stderr console).
+    max_time_s
+        Wall-clock limit of the whole fetch (metadata and downloads), seconds; partial files resume on a rerun.
     """
-    if timeout_s <= 0:
-        raise InvalidParameterError(f"timeout must be > 0 s, got {timeout_s}")
+    if not (math.isfinite(timeout_s) and timeout_s > 0):
+        raise InvalidParameterError(f"--timeout must be a finite number of seconds > 0, got {timeout_s}")
+    if not (math.isfinite(max_time_s) and max_time_s > 0):
+        raise InvalidParameterError(f"--max-time must be a finite number of seconds > 0, got {max_time_s}")
     if retries < 0:
         raise InvalidParameterError(f"retries must be >= 0, got {retries}")
     spec = dataset_spec(dataset)
     base = resolve_api(api)
     directory = Path(directory)
-    selected = select_files(list_files(spec.article_id, base, timeout_s), only)
+    deadline = (time.monotonic() + max_time_s, max_time_s)
+    selected = select_files(list_files(spec.article_id, base, timeout_s, max_time_s=max_time_s), only)
     results: list[FileResult] = []
     progress = Progress(
         TextColumn("{task.description}"), BarColumn(), DownloadColumn(), TransferSpeedColumn(),
@@ -578,7 +723,7 @@ def fetch(
         for rf in selected:
             task = progress.add_task(rf.name, total=rf.size)
             result = download_file(
-                rf, directory, timeout_s=timeout_s, retries=retries,
+                rf, directory, timeout_s=timeout_s, retries=retries, deadline=deadline,
                 advance=lambda n, t=task: progress.advance(t, n),
             )
             progress.update(task, completed=rf.size)
