@@ -154,6 +154,8 @@ def _check_forces(plates: tuple[RawPlate, ...], vertical: tuple[int, float], pat
     if not loaded:
         return
     f = np.vstack([p.force[m] for p, m in loaded])
+    if f.shape[0] == 0:  # loaded plates without a single loaded sample: nothing to check (no mean of nothing)
+        return
     horizontal_known = np.isfinite(f).all(axis=1)
     if horizontal_known.sum() >= 5:
         size = _nanmedian(np.abs(f[horizontal_known]), axis=0)
