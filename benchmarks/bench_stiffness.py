@@ -54,7 +54,7 @@ def recording(repeat: int = 3) -> None:
     from pathlib import Path
 
     from gaitmodels.cli.gait import load_trial
-    from gaitmodels.models.mass_spring_recording import recording_stiffness
+    from gaitmodels.models.mass_spring.recording import recording_stiffness
 
     path = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "addbio_subject4" / "walking4.trc"
     if not path.exists():

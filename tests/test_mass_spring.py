@@ -27,7 +27,7 @@ from gaitmodels.models.mass_spring import (
     universal_stiffness_profile,
     universal_vgrf,
 )
-from gaitmodels.models.zhao_table1 import TABLE1
+from gaitmodels.models.mass_spring.table1 import TABLE1
 
 L, F, M = 0.9, 0.9, 70.0
 IDX = [0, 100, 250, 400, 500, 600, 750, 900]  # t/T = 0, .1, .25, .4, .5, .6, .75, .9 on the 1000-point grid
@@ -407,7 +407,7 @@ def test_coefficient_table_csv_round_trip_and_cli_table(tmp_path, capsys):
     import pandas as pd
 
     from gaitmodels.cli import main
-    from gaitmodels.models.zhao_table1 import table_from_frame, table_to_frame
+    from gaitmodels.models.mass_spring.table1 import table_from_frame, table_to_frame
 
     frame = table_to_frame(TABLE1)
     assert len(frame) == 2 + 3 + 3 + 4 + 4 + 6 and set(frame.scale) == {"leg_length", "body_weight"}

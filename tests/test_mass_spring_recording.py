@@ -14,7 +14,7 @@ from gaitmodels.cli.gait import load_trial
 from gaitmodels.errors import MissingDataError
 from gaitmodels.gait.cycles import estimate_mass
 from gaitmodels.models.mass_spring import DE_LEVA_1996, universal_stiffness_profile
-from gaitmodels.models.mass_spring_recording import recording_cohort_table, recording_stiffness
+from gaitmodels.models.mass_spring.recording import recording_cohort_table, recording_stiffness
 from gaitmodels.trial import Markers
 
 ADDBIO_MASS_KG = 62.6  # data README: addbio_subject4 62.6 kg, 1.68 m body height (not leg length)
@@ -263,7 +263,7 @@ BUDGET_ROWS = ["harmonic_truncation", "half_cycle_fill", "left_right_symmetry", 
 
 @pytest.mark.parametrize("name", ["addbio", "bmc", "addbio_measured"])
 def test_pelvis_error_budget_rows_add_up_to_the_observed_error(name, request):
-    from gaitmodels.models.mass_spring_recording import BUDGET_TOLERANCE
+    from gaitmodels.models.mass_spring.recording import BUDGET_TOLERANCE
 
     res = request.getfixturevalue(name)
     bud = res.pelvis_error_budget
@@ -286,7 +286,7 @@ def test_budget_finds_why_the_subject_pelvis_oscillates_once_per_stride(addbio, 
     assert addbio.pelvis_error_budget.largest.assumption == "half_cycle_fill"
     assert row["half_cycle_fill"].delta_e_pp == pytest.approx(0.157, abs=5e-3)
     assert row["half_cycle_fill"].alone_e_pp == pytest.approx(0.065, abs=5e-3)
-    from gaitmodels.models.mass_spring_recording import left_right_asymmetry
+    from gaitmodels.models.mass_spring.recording import left_right_asymmetry
 
     asym = left_right_asymmetry(addbio)
     assert asym["double_support_cycle_fraction"]["after_left_heel_strike"] == pytest.approx(0.147, abs=2e-3)

@@ -1,4 +1,4 @@
-"""Roll factor from recordings (gaitmodels.models.rocker_recording) and ``gaitmodels rollfactor PATH``.
+"""Roll factor from recordings (gaitmodels.models.rocker.recording) and ``gaitmodels rollfactor PATH``.
 
 Real recordings with heel markers (../shared/data): bmc_walk walk1/walk2 and addbio_subject4 walking1/2/4
 (overground), opensim_gait2354 subject01_walk1 (treadmill, belt speed not recorded) with subject01_static.trc.
@@ -18,7 +18,7 @@ from gaitmodels.cli import main
 from gaitmodels.errors import MissingDataError
 from gaitmodels.io import read_trial
 from gaitmodels.models import rocker
-from gaitmodels.models.rocker_recording import analyse_recording
+from gaitmodels.models.rocker.recording import analyse_recording
 from gaitmodels.trial import Markers
 
 OVERGROUND = [("bmc_walk", "walk1.trc"), ("bmc_walk", "walk2.trc"), ("addbio_subject4", "walking1.trc"),

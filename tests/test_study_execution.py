@@ -283,7 +283,7 @@ def test_failed_fit_is_recorded_with_its_solver_status_and_the_study_carries_on(
 
 
 def test_subject_stiffness_and_roll_factor_with_lengths_from_the_markers(wbds, tmp_path):
-    from gaitmodels.models.mass_spring_recording import recording_stiffness
+    from gaitmodels.models.mass_spring.recording import recording_stiffness
     from gaitmodels.gait.averaging import average_cycle
     from gaitmodels.gait.kinematics import leg_length
     from gaitmodels.study.execution import load_trial_spec

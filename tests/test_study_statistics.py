@@ -155,7 +155,7 @@ def test_roll_factor_regressions_match_scipy_and_skip_thin_points():
 
 
 def test_stiffness_cohort_table_averages_each_subject_first():
-    from gaitmodels.models.zhao_table1 import TABLE1, HarmonicCoefficients
+    from gaitmodels.models.mass_spring.table1 import TABLE1, HarmonicCoefficients
 
     def table(k):  # Table 1 with every amplitude × k and every phase + 0.1·k
         return {s: HarmonicCoefficients(c.amplitudes * k, c.phases + 0.1 * k, c.scale) for s, c in TABLE1.items()}

@@ -223,7 +223,7 @@ def vertical_stiffness(cycle: AverageCycle, **kwargs: Any) -> Any:
     cycle : AverageCycle
     **kwargs
         ``n_harmonics``, ``shank_com``, ``paper_literal``, ``sex``, ``leg_length_m`` … of
-        :func:`gaitmodels.models.mass_spring_recording.recording_stiffness`.
+        :func:`gaitmodels.models.mass_spring.recording.recording_stiffness`.
 
     Returns
     -------
@@ -235,7 +235,7 @@ def vertical_stiffness(cycle: AverageCycle, **kwargs: Any) -> Any:
     >>> result = gm.vertical_stiffness(cycle)          # doctest: +SKIP
     >>> result.validation["subject"].e_pp              # doctest: +SKIP
     """
-    from gaitmodels.models.mass_spring_recording import recording_stiffness
+    from gaitmodels.models.mass_spring.recording import recording_stiffness
 
     return recording_stiffness(_trial_of(cycle), cycle=cycle, **kwargs)
 
@@ -250,7 +250,7 @@ def roll_factor(cycle: AverageCycle, **kwargs: Any) -> Any:
         frame, its hip-marker heights the leg length when the subject's is unknown.
     **kwargs
         ``foot_length_m``, ``static`` (a standing trial), ``double_support_fraction`` of
-        :func:`gaitmodels.models.rocker_recording.analyse_recording`.
+        :func:`gaitmodels.models.rocker.recording.analyse_recording`.
 
     Returns
     -------
@@ -261,7 +261,7 @@ def roll_factor(cycle: AverageCycle, **kwargs: Any) -> Any:
     >>> rolling = gm.roll_factor(cycle, foot_length_m=0.26)  # doctest: +SKIP
     >>> rolling.median_roll_factor                           # doctest: +SKIP
     """
-    from gaitmodels.models.rocker_recording import analyse_recording
+    from gaitmodels.models.rocker.recording import analyse_recording
 
     return analyse_recording(_trial_of(cycle), cycle=cycle, **kwargs)
 

@@ -53,7 +53,7 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
 
     # 2b. ... and the subject's own stiffness profiles from the synthetic leg markers and per-foot force
     from gaitmodels.cli.stiffness import harmonics_dataframe, recording_report, write_recording_figures
-    from gaitmodels.models.mass_spring_recording import recording_stiffness
+    from gaitmodels.models.mass_spring.recording import recording_stiffness
 
     own = recording_stiffness(trial)
     own.profile.to_dataframe().to_csv(stiff_dir / "stiffness_subject.csv", index=False)
@@ -63,7 +63,7 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
 
     # 3. Xiang et al. 2023 roll factor step by step from the heel markers (foot length from heel/toe markers)
     from gaitmodels.cli.rollfactor import write_recording_outputs
-    from gaitmodels.models.rocker_recording import analyse_recording
+    from gaitmodels.models.rocker.recording import analyse_recording
 
     rolling = analyse_recording(trial)
     roll_dir = out / "rollfactor"

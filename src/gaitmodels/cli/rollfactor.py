@@ -5,7 +5,7 @@ Two modes in one command:
 * model only: ``gaitmodels rollfactor --step-length M --foot-length M --leg-length M [--json]``;
 * a recording: ``gaitmodels rollfactor PATH [--forces F] [--foot-length M] [--leg-length M] [--static PATH]
   [--belt-speed M_S] [--out DIR] [--json]`` — step-by-step ρ, walking styles, measured vs predicted gait parameters
-  and joint-angle characteristic points (:mod:`gaitmodels.models.rocker_recording`); ``--out`` writes the per-step
+  and joint-angle characteristic points (:mod:`gaitmodels.models.rocker.recording`); ``--out`` writes the per-step
   CSV and two PNG figures (ρ per step with the style bands; predicted vs measured gait parameters).
 """
 
@@ -34,7 +34,7 @@ from gaitmodels.errors import InvalidParameterError
 from gaitmodels.models import rocker
 
 if TYPE_CHECKING:
-    from gaitmodels.models.rocker_recording import RecordingAnalysis
+    from gaitmodels.models.rocker.recording import RecordingAnalysis
 
 # Plausible ranges [m], to catch centimetres passed as metres before the model turns them into nonsense.
 _RANGES_M = {"--step-length": (0.0, 3.0), "--foot-length": (0.05, 0.5), "--leg-length": (0.2, 1.6)}
@@ -197,7 +197,7 @@ def recording_command(
     """Recording mode: read the trial (and static trial), analyse, optionally write outputs; returns the analysis,
     its JSON document and the files written."""
     from gaitmodels.cli.gait import load_trial
-    from gaitmodels.models.rocker_recording import analyse_recording
+    from gaitmodels.models.rocker.recording import analyse_recording
 
     if foot_length is not None:
         lo, hi = _RANGES_M["--foot-length"]

@@ -5,7 +5,7 @@ Two modes in one command:
 * universal equations (Table 1) from ``--mass --leg-length --cadence``;
 * a recording ``PATH`` (markers with joint and pelvis markers + per-foot force): the subject's own stiffness,
   harmonics and R² of the fits, and the pelvis of the model (universal and subject coefficients) against the measured
-  pelvis over the strides (:mod:`gaitmodels.models.mass_spring_recording`). Mass and leg length come from the
+  pelvis over the strides (:mod:`gaitmodels.models.mass_spring.recording`). Mass and leg length come from the
   recording's subject unless given; the stride frequency comes from the cycles.
 """
 
@@ -42,10 +42,10 @@ from gaitmodels.models.mass_spring import (
     stride_frequency_from_cadence,
     universal_stiffness_profile,
 )
-from gaitmodels.models.zhao_table1 import TABLE1, HarmonicCoefficients, table_from_frame
+from gaitmodels.models.mass_spring.table1 import TABLE1, HarmonicCoefficients, table_from_frame
 
 if TYPE_CHECKING:
-    from gaitmodels.models.mass_spring_recording import RecordingStiffness
+    from gaitmodels.models.mass_spring.recording import RecordingStiffness
 
 
 def stiffness_report(profile: StiffnessProfile, initial_contact: tuple[float, float] = (0.0, 0.5)) -> dict[str, Any]:
@@ -84,7 +84,7 @@ def recording_report(res: RecordingStiffness) -> dict[str, Any]:
     ``pelvis_error_pp``/``_rmse_pp``/``_paper`` map ``"universal"``, ``"subject"`` and ``"measured_average"`` (the
     averaged measured pelvis itself, the floor set by stride-to-stride variability) to the error over the strides.
     """
-    from gaitmodels.models.mass_spring_recording import STIFFNESS_MEANING, left_right_asymmetry
+    from gaitmodels.models.mass_spring.recording import STIFFNESS_MEANING, left_right_asymmetry
 
     doc = stiffness_report(res.profile, res.initial_contact)
     val = res.validation
@@ -187,7 +187,7 @@ def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_lengt
                subjects: Path | None, alias: list[str] | None, sex: str | None, window: int | None,
                paper_literal: bool, table: Mapping[str, HarmonicCoefficients], out: Path | None,
                as_json: bool, symmetry: str = "paper", **reader: str | None) -> None:  # fmt: skip
-    from gaitmodels.models.mass_spring_recording import recording_stiffness
+    from gaitmodels.models.mass_spring.recording import recording_stiffness
 
     trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
                        **reader)

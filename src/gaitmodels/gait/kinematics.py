@@ -1,5 +1,5 @@
-"""Kinematics the models share, measured once in the gait layer: heel strikes with the heel's position, and the leg
-length from markers.
+"""Kinematics the models share, measured once in the gait layer: heel strikes with the heel's position, the leg
+length from markers, and the markers that give each leg's joint centres.
 
 * **Heel strikes** (Xiang et al. 2023 §3.3; SPEC_NOTES §2.3 item 6): the heel marker's lowest point after swing —
   the kinematic touchdowns :func:`~gaitmodels.gait.cycles.detect_gait_events` finds whenever both heel markers are
@@ -14,16 +14,21 @@ length from markers.
   of the averaged cycle's window (or of the whole trial's events). Both legs averaged; heights above the floor
   z = 0. The stiffness model (Zhao et al. 2023) and the roll-factor model use this one length.
   None when nothing gives it (the models then ask for it; never a guessed length).
+* **Joint centres** (:class:`LegMarkers`): hip = HJC marker, else the greater-trochanter marker (a skin marker over
+  the trochanter, ~at hip-centre height); knee = midpoint of the lateral and medial knee markers, else the lateral
+  one; ankle = midpoint of the malleoli, else the lateral malleolus; foot = heel → toe marker (the midpoint of the
+  1st and 5th metatarsal heads where there is no toe marker). Thigh/shank cluster markers are not used.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gaitmodels.markers import SIDE_PREFIX, find_marker
+from gaitmodels.markers import SIDE_PREFIX, find_marker, toe_markers
 from gaitmodels.trial import Markers, Subject, Trial
 
 if TYPE_CHECKING:
@@ -53,7 +58,82 @@ class HeelStrikes:
     notes: tuple[str, ...] = ()
 
 
-def _marker_pair(m: Markers | None, canon: str) -> dict[str, str | None]:
+#: The marker roles of :class:`LegMarkers`, in order.
+LEG_MARKER_ROLES = ("hip", "knee_lateral", "knee_medial", "ankle_lateral", "ankle_medial", "heel", "toe", "toe_mt5")
+
+
+@dataclass(frozen=True)
+class LegMarkers:
+    """Source names of the markers that give one leg's joint centres (None where not used / absent)."""
+
+    hip: str
+    knee_lateral: str
+    knee_medial: str | None
+    ankle_lateral: str
+    ankle_medial: str | None
+    heel: str | None
+    toe: str | None
+    hip_is_trochanter: bool
+    toe_mt5: str | None = None
+    """Set when the metatarsal heads stand for the toe: ``toe`` is then MT1 and the toe point their midpoint."""
+
+    def centres(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """``hip``, ``knee``, ``ankle`` (joint centres), ``lateral_malleolus``, and ``heel``, ``toe`` when used,
+        from ``values`` (marker name → positions (n, 3) per frame, or heights (n,) of an averaged cycle)."""
+
+        def mid(a: str, b: str | None) -> np.ndarray:
+            return values[a] if b is None else 0.5 * (values[a] + values[b])
+
+        out = {"hip": values[self.hip], "knee": mid(self.knee_lateral, self.knee_medial),
+               "ankle": mid(self.ankle_lateral, self.ankle_medial), "lateral_malleolus": values[self.ankle_lateral]}
+        if self.heel is not None and self.toe is not None:
+            out |= {"heel": values[self.heel], "toe": mid(self.toe, self.toe_mt5)}
+        return out
+
+    def describe(self) -> dict[str, str]:
+        """Joint → the markers that give it, in words (for the JSON and the notes)."""
+        out = {"hip": self.hip + (" (greater trochanter as hip-centre substitute)" if self.hip_is_trochanter else ""),
+               "knee": (f"midpoint {self.knee_lateral}/{self.knee_medial}" if self.knee_medial else
+                        f"{self.knee_lateral} (single marker)"),
+               "ankle": (f"midpoint {self.ankle_lateral}/{self.ankle_medial}" if self.ankle_medial else
+                         f"{self.ankle_lateral} (single marker)")}
+        if self.heel is not None and self.toe is not None:
+            out["heel"] = self.heel
+            out["toe"] = (self.toe if self.toe_mt5 is None else
+                          f"midpoint of {self.toe} and {self.toe_mt5} (metatarsal heads for the toe)")
+        return out
+
+
+def leg_markers(
+    names: Markers | Iterable[str],
+    side: str,
+    *,
+    foot: bool = True,
+    aliases: Mapping[str, Iterable[str]] | None = None,
+) -> tuple[LegMarkers | None, list[str]]:
+    """The markers of one leg's joint centres (module docstring), with the foot's heel and toe when ``foot``; and
+    the canonical names that are missing. Returns ``(None, missing)`` when a required marker is absent."""
+    p = SIDE_PREFIX[side]
+    got = {c: find_marker(names, p + c, aliases) for c in ("HJC", "GTR", "KNE", "KNM", "ANK", "MED", "HEE")}
+    toe = toe_markers(names, p, aliases)
+    missing = []
+    if got["HJC"] is None and got["GTR"] is None:
+        missing.append(f"{p}HJC (or {p}GTR)")
+    missing += [p + c for c in ("KNE", "ANK") if got[c] is None]
+    if foot and got["HEE"] is None:
+        missing.append(p + "HEE")
+    if foot and not toe:
+        missing.append(f"{p}TOE (or {p}MT1+{p}MT5)")
+    if missing:
+        return None, missing
+    return LegMarkers(
+        hip=got["HJC"] or got["GTR"], knee_lateral=got["KNE"], knee_medial=got["KNM"], ankle_lateral=got["ANK"],
+        ankle_medial=got["MED"], heel=got["HEE"] if foot else None, toe=toe[0] if foot else None,
+        hip_is_trochanter=got["HJC"] is None, toe_mt5=toe[1] if foot and len(toe) == 2 else None,
+    ), []  # fmt: skip
+
+
+def marker_pair(m: Markers | None, canon: str) -> dict[str, str | None]:
     """Source names of the left/right marker ``L<canon>``/``R<canon>`` (None where absent)."""
     return {side: (find_marker(m, p + canon) if m is not None else None) for side, p in SIDE_PREFIX.items()}
 
@@ -62,7 +142,7 @@ def heel_strikes(trial: Trial, events: GaitEvents) -> HeelStrikes | None:
     """Heel strikes per foot from ``events`` (module docstring); None when the events have neither kinematic
     touchdowns of both heels nor force touchdowns with a centre of pressure."""
     m = trial.markers
-    names = _marker_pair(m, "HEE")
+    names = marker_pair(m, "HEE")
     kin = [f for f in events.kinematic_footfalls if np.isfinite(f.touchdown_s)]
     if m is not None and all(names.values()) and {f.foot for f in kin} == {"left", "right"}:
         times, xs = {}, {}
@@ -119,7 +199,7 @@ def _from_static(tr: Trial) -> Length | None:
         return float(np.median(v)) if v.size else float("nan")
 
     for canon, what in (("HJC", "hip-joint-centre height"), ("GTR", "greater-trochanter marker height")):
-        names = _marker_pair(m, canon)
+        names = marker_pair(m, canon)
         per = {s: median(m.positions[n][:, 2]) for s, n in names.items() if n}
         per = {s: v for s, v in per.items() if np.isfinite(v)}
         if per:
@@ -156,7 +236,7 @@ def _from_walking(trial: Trial, events: GaitEvents, window: tuple[float, float] 
 
     how = f"median over {n}+ single supports per leg"
     for canon, what in (("HJC", "hip-joint-centre height"), ("GTR", "greater-trochanter marker height")):
-        names = _marker_pair(m, canon)
+        names = marker_pair(m, canon)
         per = {side: at_mid(side, m.positions[name][:, 2]) for side, name in names.items() if name}
         per = {k: v for k, v in per.items() if np.isfinite(v)}
         if per:

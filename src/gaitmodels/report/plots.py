@@ -17,9 +17,9 @@ from matplotlib.figure import Figure
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.gait.averaging import AverageCycle
 from gaitmodels.models.mass_spring import StiffnessProfile
-from gaitmodels.models.mass_spring_recording import RecordingStiffness
+from gaitmodels.models.mass_spring.recording import RecordingStiffness
 from gaitmodels.models.rocker import RollFactorPrediction
-from gaitmodels.models.rocker_recording import RecordingAnalysis
+from gaitmodels.models.rocker.recording import RecordingAnalysis
 from gaitmodels.models.templates.fit import TemplateFit, TemplateFits
 from gaitmodels.report import rocker_figures, stiffness_figures, template_figures
 from gaitmodels.report.figures import average_cycle_figure

@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from gaitmodels.models.rocker import RollFactorPrediction
-from gaitmodels.models.rocker_recording import RecordingAnalysis
+from gaitmodels.models.rocker.recording import RecordingAnalysis
 from gaitmodels.report.figures import panels, title
 
 #: (attribute, axis title, scale) of the four predicted gait parameters (eqs. 7–11)

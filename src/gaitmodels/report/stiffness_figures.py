@@ -1,7 +1,7 @@
 """Figures of the Zhao, Cao & Liao 2023 vertical-stiffness results (knee/hip stiffness, pelvis, harmonic fits).
 
 Every function takes a result (:class:`~gaitmodels.models.mass_spring.StiffnessProfile` or
-:class:`~gaitmodels.models.mass_spring_recording.RecordingStiffness`) and optional axes and **returns** a
+:class:`~gaitmodels.models.mass_spring.recording.RecordingStiffness`) and optional axes and **returns** a
 :class:`matplotlib.figure.Figure` made with :func:`gaitmodels.report.figures.subplots` (never pyplot, the backend is
 not touched); saving is the caller's. Titles name the source of the curves (universal equations / the subject's own
 signals / measured); x is in % of the gait cycle from the left heel strike; the phase shading comes from the
@@ -22,7 +22,7 @@ from gaitmodels.models.mass_spring import PERRY_PHASES, StiffnessProfile
 from gaitmodels.report.figures import panels
 
 if TYPE_CHECKING:
-    from gaitmodels.models.mass_spring_recording import RecordingStiffness
+    from gaitmodels.models.mass_spring.recording import RecordingStiffness
 
 PERRY_EVENTS: Mapping[str, float] = {
     "left_heel_strike": 0.0,

@@ -21,7 +21,7 @@ Built-in analyses (defaults documented in each function):
 ``cycles``            averaged gait cycle (durations, phases, duty factor, speed, CoM range) + CoM/GRF arrays
 ``stiffness``         Zhao et al. 2023 universal knee/hip stiffness for the subject's mass, leg length and the
                       measured stride frequency (median and Perry-window medians per joint and leg)
-``stiffness-subject`` Zhao et al. 2023 subject-level path (:func:`~gaitmodels.models.mass_spring_recording.
+``stiffness-subject`` Zhao et al. 2023 subject-level path (:func:`~gaitmodels.models.mass_spring.recording.
                       recording_stiffness`): the subject's own knee/hip stiffness from its joint markers and
                       per-foot force, pelvis validation E_pp of the universal and subject models, fit R²
 ``rollfactor``        Xiang et al. 2023 roll factor ρ from the measured step length and the foot length (from
@@ -131,7 +131,6 @@ def average_cycle_cached(trial: Trial, options: Mapping[str, Any]) -> Any:
 
     from gaitmodels.gait.averaging import average_cycle
     from gaitmodels.gait.cycles import CycleOptions
-
     from gaitmodels.gait.events import EventOptions
 
     cyc = {k: options.get(k, v) for k, v in CYCLE_DEFAULTS.items()}
@@ -218,12 +217,12 @@ def _normalise_subject_stiffness(options: dict[str, Any]) -> dict[str, Any]:
     return options
 
 
-@register_analysis("stiffness-subject", defaults=SUBJECT_STIFFNESS_DEFAULTS, version="3",
+@register_analysis("stiffness-subject", defaults=SUBJECT_STIFFNESS_DEFAULTS, version="4",
                    normalise=_normalise_subject_stiffness,
                    description="Zhao 2023 subject's own knee/hip stiffness from joint markers + per-foot force, "
                                "pelvis validation")
 def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
-    """The subject-level path of Zhao et al. 2023 (:func:`~gaitmodels.models.mass_spring_recording.
+    """The subject-level path of Zhao et al. 2023 (:func:`~gaitmodels.models.mass_spring.recording.
     recording_stiffness`, eqs. 3–7 and 13 with the SPEC_NOTES §1 corrections applied there): harmonic fits of the
     averaged joint-marker segment heights (pelvis-marker CoM), the subject's own knee/hip stiffness and the pelvis
     of the universal (Table 1) and subject models against the measured pelvis over the strides.
@@ -241,7 +240,7 @@ def subject_stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict
     A trial without the joint/pelvis markers or per-foot force is unprocessable with the message listing them.
     """
     from gaitmodels.gait.cycles import CycleOptions
-    from gaitmodels.models.mass_spring_recording import recording_stiffness
+    from gaitmodels.models.mass_spring.recording import recording_stiffness
 
     res = recording_stiffness(
         trial, window=options["window"], sex=options["sex"], n_harmonics=int(options["n_harmonics"]),
@@ -272,7 +271,7 @@ def subject_harmonics(arrays: Mapping[str, np.ndarray], leg: str = "left") -> di
     Table 1) from its stored arrays; empty when the task stored none (an older version of the analysis). A task run
     with ``symmetry="measured"`` adds the other leg's own harmonics under ``"<signal>:<other leg>"`` keys (the
     cohort table's ``leg`` column)."""
-    from gaitmodels.models.zhao_table1 import TABLE1, HarmonicCoefficients
+    from gaitmodels.models.mass_spring.table1 import TABLE1, HarmonicCoefficients
 
     other = "right" if leg == "left" else "left"
     legs = [(leg, "")] + ([(other, f":{other}")] if float(arrays.get("symmetry_measured", [0.0])[0]) else [])
@@ -295,7 +294,7 @@ def _normalise_rollfactor(options: dict[str, Any]) -> dict[str, Any]:
                                "joint-angle characteristic points")
 def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
     """ρ = S_l/(S_l − f) (Xiang et al. 2023 eq. 2): ``roll_factor`` is the median of the per-step ρ of
-    :func:`~gaitmodels.models.rocker_recording.analyse_recording` (the number ``gaitmodels rollfactor PATH`` and
+    :func:`~gaitmodels.models.rocker.recording.analyse_recording` (the number ``gaitmodels rollfactor PATH`` and
     ``gaitmodels.roll_factor`` give; ``step_length_m`` the median step), or, without per-step heel strikes, the ρ of
     the mean step (``roll_factor_per_step`` = 0 then); ``roll_factor_mean_step`` is always the ρ of S_l = speed ×
     cycle time / 2 (the mean step in the belt frame); model cadence and speed for ρ (eqs. 9–10, ``dynamics``
@@ -305,18 +304,19 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
     which the report scores against the manifest's ``style`` labels (Table 1).
 
     f and the leg length come from the subject (subjects table / manifest). Where one is unknown it is derived from
-    the markers by :func:`~gaitmodels.models.rocker_recording.analyse_recording` (f: heel-to-toe marker distance;
+    the markers by :func:`~gaitmodels.models.rocker.recording.analyse_recording` (f: heel-to-toe marker distance;
     leg: hip-marker height, see that module), the source kept in the task notes and the metrics
     ``foot_length_from_markers`` / ``leg_length_from_markers`` = 1 (the values used: ``foot_length_used_m``,
     ``leg_length_used_m``); with no markers to derive it from the task is unprocessable with that module's message,
     unless ``foot_length_from_height`` (default False) allows the anthropometric estimate 0.152 × body height
-    (:func:`~gaitmodels.models.rocker_recording.foot_length_from_height`; metric ``foot_length_from_height`` = 1) —
+    (:func:`~gaitmodels.models.rocker.recording.foot_length_from_height`; metric ``foot_length_from_height`` = 1) —
     for data sets such as WBDS, whose marker set has no toe marker and which give the height but no foot length.
     Characteristic points that cannot be found (no joint markers) are left out with a note.
     """
     from gaitmodels.errors import GaitModelsError
-    from gaitmodels.models import rocker, rocker_recording
-    from gaitmodels.models.rocker_recording import analyse_recording
+    from gaitmodels.models import rocker
+    from gaitmodels.models.rocker import recording as rocker_recording
+    from gaitmodels.models.rocker.recording import analyse_recording
 
     s = trial.subject
     foot, leg, notes = s.foot_length_m, s.leg_length_m, []

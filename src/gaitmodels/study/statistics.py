@@ -337,10 +337,10 @@ def stiffness_cohort_table(trials: pd.DataFrame, tables: Sequence[Mapping[str, o
     subject's trials are averaged first (so every subject counts once), then the subjects
     (:func:`~gaitmodels.models.mass_spring.cohort_table`: mean amplitude, circular-mean phase). Rows: ``speed_label``,
     ``n_subjects``, ``leg`` ("left"; also "right" when every table holds ``"<signal>:right"`` entries, the
-    ``symmetry="measured"`` tasks), then :func:`~gaitmodels.models.zhao_table1.table_to_frame`'s columns and the
+    ``symmetry="measured"`` tasks), then :func:`~gaitmodels.models.mass_spring.table1.table_to_frame`'s columns and the
     paper's Table 1 values ``paper_amplitude``, ``paper_phase_rad`` (NaN beyond its harmonics)."""
     from gaitmodels.models.mass_spring import cohort_table
-    from gaitmodels.models.zhao_table1 import TABLE1, table_to_frame
+    from gaitmodels.models.mass_spring.table1 import TABLE1, table_to_frame
 
     if len(trials) != len(tables):
         raise InvalidParameterError(f"{len(trials)} trials but {len(tables)} coefficient tables")

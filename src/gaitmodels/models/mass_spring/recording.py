@@ -52,7 +52,8 @@ from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import AverageCycle, average_cycle
 from gaitmodels.gait.cycles import CycleOptions, GaitEvents, detect_gait_events
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
-from gaitmodels.markers import find_marker, normalise, toe_markers
+from gaitmodels.gait.kinematics import LEG_MARKER_ROLES, LegMarkers, leg_length, leg_markers
+from gaitmodels.markers import SIDE_PREFIX, find_marker, normalise
 from gaitmodels.models.mass_spring import (
     DE_LEVA_1996,
     PelvisErrors,
@@ -69,67 +70,16 @@ from gaitmodels.models.mass_spring import (
     subject_stiffness_profile,
     universal_stiffness_profile,
 )
-from gaitmodels.models.zhao_table1 import TABLE1, HarmonicCoefficients
+from gaitmodels.models.mass_spring.table1 import TABLE1, HarmonicCoefficients
 from gaitmodels.trial import Markers, Sex, Trial
 
 ShankCom = Literal["shank_foot", "shank"]
-SIDES = ("left", "right")
+SIDES = tuple(SIDE_PREFIX)  # ("left", "right")
 LEG_SIGNALS = ("thigh", "knee", "shank", "ankle", "vgrf")
-_PREFIX = {"left": "L", "right": "R"}
-_ROLES = ("hip", "knee_lateral", "knee_medial", "ankle_lateral", "ankle_medial", "heel", "toe", "toe_mt5")
 _MT2 = {normalise(n) for n in ("RMT2", "R.MT2", "R_2meta", "LMT2", "L.MT2", "L_2meta")}
 
 
 # --- markers -----------------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class LegMarkers:
-    """Source names of the markers used for one leg (None where not used / absent)."""
-
-    hip: str
-    knee_lateral: str
-    knee_medial: str | None
-    ankle_lateral: str
-    ankle_medial: str | None
-    heel: str | None
-    toe: str | None
-    hip_is_trochanter: bool
-    toe_mt5: str | None = None
-    """Set when the metatarsal heads stand for the toe: ``toe`` is then MT1 and the toe point their midpoint."""
-
-
-def leg_markers(
-    names: Markers | Iterable[str],
-    side: str,
-    *,
-    shank_com: ShankCom = "shank_foot",
-    aliases: Mapping[str, Iterable[str]] | None = None,
-) -> tuple[LegMarkers | None, list[str]]:
-    """The markers of one leg for the segment centres of mass, and the canonical names that are missing.
-
-    Returns ``(None, missing)`` when a required marker is absent (see the module docstring for the choice).
-    """
-    p = _PREFIX[side]
-    got = {c: find_marker(names, p + c, aliases) for c in ("HJC", "GTR", "KNE", "KNM", "ANK", "MED", "HEE")}
-    toe = toe_markers(names, p, aliases)
-    got["TOE"] = toe[0] if toe else None
-    missing = []
-    if got["HJC"] is None and got["GTR"] is None:
-        missing.append(f"{p}HJC (or {p}GTR)")
-    missing += [p + c for c in ("KNE", "ANK") if got[c] is None]
-    if shank_com == "shank_foot" and got["HEE"] is None:
-        missing.append(p + "HEE")
-    if shank_com == "shank_foot" and not toe:
-        missing.append(f"{p}TOE (or {p}MT1+{p}MT5)")
-    if missing:
-        return None, missing
-    foot = shank_com == "shank_foot"
-    return LegMarkers(
-        hip=got["HJC"] or got["GTR"], knee_lateral=got["KNE"], knee_medial=got["KNM"], ankle_lateral=got["ANK"],
-        ankle_medial=got["MED"], heel=got["HEE"] if foot else None, toe=got["TOE"] if foot else None,
-        hip_is_trochanter=got["HJC"] is None, toe_mt5=toe[1] if foot and len(toe) == 2 else None,
-    ), []  # fmt: skip
 
 
 def _require_leg_markers(
@@ -137,7 +87,7 @@ def _require_leg_markers(
 ) -> dict[str, LegMarkers]:
     out, missing = {}, []
     for side in SIDES:
-        lm, miss = leg_markers(names, side, shank_com=shank_com, aliases=aliases)
+        lm, miss = leg_markers(names, side, foot=shank_com == "shank_foot", aliases=aliases)
         missing += miss
         if lm is not None:
             out[side] = lm
@@ -160,20 +110,17 @@ def _require_leg_markers(
 
 
 def _segment_z(h: Mapping[str, np.ndarray], lm: LegMarkers, sex: Sex, shank_com: ShankCom) -> dict[str, np.ndarray]:
-    """Vertical positions [m] of the hip, knee, ankle and the thigh and shank(+foot) centres of mass."""
+    """Vertical positions [m] of the hip, knee, ankle and the thigh and shank(+foot) centres of mass (de Leva 1996
+    fractions along hip → knee, knee → lateral malleolus, heel → toe)."""
     dl = DE_LEVA_1996[sex]
-    hip = h[lm.hip]
-    knee = h[lm.knee_lateral] if lm.knee_medial is None else 0.5 * (h[lm.knee_lateral] + h[lm.knee_medial])
-    lmal = h[lm.ankle_lateral]
-    ankle = lmal if lm.ankle_medial is None else 0.5 * (lmal + h[lm.ankle_medial])
-    thigh = hip + dl["thigh"][1] * (knee - hip)
-    shank = knee + dl["shank"][1] * (lmal - knee)
+    c = lm.centres(h)
+    thigh = c["hip"] + dl["thigh"][1] * (c["knee"] - c["hip"])
+    shank = c["knee"] + dl["shank"][1] * (c["lateral_malleolus"] - c["knee"])
     if shank_com == "shank_foot":
-        toe = h[lm.toe] if lm.toe_mt5 is None else 0.5 * (h[lm.toe] + h[lm.toe_mt5])
-        foot = h[lm.heel] + dl["foot"][1] * (toe - h[lm.heel])
+        foot = c["heel"] + dl["foot"][1] * (c["toe"] - c["heel"])
         ms, mf = dl["shank"][0], dl["foot"][0]
         shank = (ms * shank + mf * foot) / (ms + mf)
-    return {"hip": hip, "thigh": thigh, "knee": knee, "shank": shank, "ankle": ankle}
+    return {"hip": c["hip"], "thigh": thigh, "knee": c["knee"], "shank": shank, "ankle": c["ankle"]}
 
 
 # --- the averaged cycle as model signals ---------------------------------------------------------------------------
@@ -226,17 +173,6 @@ def _event_fractions(avg: AverageCycle) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(ph) / ph.sum()])
 
 
-def leg_length_from_markers(avg: AverageCycle, hips: Mapping[str, str]) -> float:
-    """Mean height [m] of each leg's hip marker (HJC or GTR) at its mid single support, over both legs.
-
-    Lab z = 0 is the floor. Mid single support of foot A (the lead foot) is the middle of SS1, of foot B of SS2.
-    """
-    ev = _event_fractions(avg)
-    mid = {avg.lead_foot: 0.5 * (ev[1] + ev[2]), avg.other_foot: 0.5 * (ev[3] + ev[4])}
-    s = avg.cycle_fraction
-    return float(np.mean([np.interp(mid[side], s, avg.heights[hips[side]].mean) for side in SIDES]))
-
-
 def recording_signals(
     avg: AverageCycle,
     *,
@@ -256,7 +192,7 @@ def recording_signals(
         de Leva fractions; default the subject's, else male (noted).
     mass_kg, leg_length_m : float, optional
         Default the subject's; the leg length is otherwise derived from the markers
-        (:func:`leg_length_from_markers`, noted).
+        (:func:`gaitmodels.gait.kinematics.leg_length`, noted).
     shank_com : {"shank_foot", "shank"}
         Shank signal = CoM of shank + foot (default, the paper's shank mass) or of the shank alone.
     aliases : mapping, optional
@@ -293,7 +229,7 @@ def recording_signals(
         if subj.sex is None:
             notes.append("sex not given: de Leva male fractions used (pass --sex female to change)")
     for side, lm in legs.items():
-        p = _PREFIX[side]
+        p = SIDE_PREFIX[side]
         if lm.hip_is_trochanter:
             notes.append(f"{p}HJC absent: greater trochanter {lm.hip} stands for the hip joint centre")
         if lm.knee_medial is None:
@@ -304,15 +240,16 @@ def recording_signals(
         elif lm.toe is not None and normalise(lm.toe) in _MT2:
             notes.append(f"{p}TOE absent: foot CoM from heel to the 2nd metatarsal head {lm.toe} (not the toe tip)")
     if leg_length_m is None:
-        leg_length_m = subj.leg_length_m
-        if leg_length_m is None:
-            leg_length_m = leg_length_from_markers(avg, {s: legs[s].hip for s in SIDES})
-            kind = "greater trochanter" if legs["left"].hip_is_trochanter else "hip joint centre"
-            notes.append(f"leg length {leg_length_m:.3f} m derived from the {kind} height above the floor "
-                         "(lab z = 0) at mid single support, mean of both legs")  # fmt: skip
+        length = leg_length(subj, cycle=avg)  # the gait layer's one rule, as the roll factor's
+        if length is None:
+            raise MissingDataError(f"{where}: leg length unknown and not derivable from the markers; pass "
+                                   "--leg-length M")
+        leg_length_m = length.value_m
+        if subj.leg_length_m is None:
+            notes.append(f"leg length {leg_length_m:.3f} m derived from the {length.source}")
 
     n = avg.time.size - 1  # drop the endpoint: periodic grid k/n
-    used_names = {getattr(lm, r) for lm in legs.values() for r in _ROLES} - {None}
+    used_names = {getattr(lm, r) for lm in legs.values() for r in LEG_MARKER_ROLES} - {None}
     drift = {k: abs(float(v.mean[-1] - v.mean[0])) for k, v in avg.heights.items() if k in used_names}
     drift["pelvis"] = abs(float(avg.com_z.mean[-1] - avg.com_z.mean[0]))
     worst = max(drift, key=drift.get)
@@ -343,7 +280,7 @@ def recording_signals(
     events = {name: float((v - k / n) % 1.0) for name, v in events.items()}
     used = {"pelvis": "pelvis-marker centroid (averaged CoM)"}
     for side, lm in legs.items():
-        for role in _ROLES:
+        for role in LEG_MARKER_ROLES:
             name = getattr(lm, role)
             if name is not None:
                 used[f"{role}_{side}"] = name
@@ -704,8 +641,8 @@ class RecordingStiffness(Plottable):
     pelvis_error_budget: PelvisErrorBudget | None = None
 
     def to_dict(self) -> dict[str, object]:
-        """JSON-safe document (NaN → None): the subject profile's :meth:`StiffnessProfile.to_dict`, the recording's inputs,
-        pelvis errors (E_pp, RMSE/p-p, eq. 13 literal) per model, fit R², harmonics, the error budget, left/right
+        """JSON-safe document (NaN → None): the subject profile's :meth:`StiffnessProfile.to_dict`, the recording's
+        inputs, pelvis errors (E_pp, RMSE/p-p, eq. 13 literal) per model, fit R², harmonics, the error budget, left/right
         asymmetry, the meaning of the stiffness values and the notes."""
         from dataclasses import asdict
 
@@ -945,7 +882,6 @@ __all__ = [
     "RecordingStiffness",
     "StridePelvis",
     "left_right_asymmetry",
-    "leg_length_from_markers",
     "leg_markers",
     "own_stride_vgrf",
     "recording_cohort_table",

@@ -45,8 +45,8 @@ from gaitmodels._result import Plottable
 from gaitmodels.errors import GaitModelsError, InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import AverageCycle, BeltSpeed
 from gaitmodels.gait.cycles import GaitEvents
-from gaitmodels.gait.kinematics import HeelStrikes, Length, heel_strikes, leg_length
-from gaitmodels.markers import SIDE_PREFIX, find_marker, mean_position, normalise, toe_markers
+from gaitmodels.gait.kinematics import HeelStrikes, Length, heel_strikes, leg_length, leg_markers, marker_pair
+from gaitmodels.markers import SIDE_PREFIX, find_marker, normalise, toe_markers
 from gaitmodels.models import rocker
 from gaitmodels.trial import Markers, Trial
 
@@ -68,11 +68,6 @@ class CycleCharacteristicPoints:
 
     def to_dict(self) -> dict[str, Any]:
         return {"foot": self.foot, "start_s": self.start_s, "end_s": self.end_s, **self.points.to_dict()}
-
-
-def _marker_pair(m: Markers | None, canon: str) -> dict[str, str | None]:
-    """Source names of the left/right marker ``L<canon>``/``R<canon>`` (None where absent)."""
-    return {side: (find_marker(m, p + canon) if m is not None else None) for side, p in SIDES}
 
 
 # --- foot and leg length -----------------------------------------------------------------------------------------
@@ -119,7 +114,7 @@ def foot_length(trial: Trial, *, static: Trial | None = None, given_m: float | N
     for tr, kind, distance in ((static, "static trial", "horizontal"), (trial, "walking trial", "3d")):
         if tr is None:
             continue
-        heels, toes = _marker_pair(tr.markers, "HEE"), _marker_pair(tr.markers, "TOE")
+        heels, toes = marker_pair(tr.markers, "HEE"), marker_pair(tr.markers, "TOE")
         per_side, used = {}, []
         for side, _ in SIDES:
             if heels[side] and toes[side]:
@@ -163,7 +158,7 @@ def own_cycle(trial: Trial, belt_speed_m_s: float | None = None) -> tuple[Averag
     notes: list[str] = []
     used = trial
     if trial.plates and trial.subject.mass_kg is None:
-        if all(_marker_pair(trial.markers, "HEE").values()):
+        if all(marker_pair(trial.markers, "HEE").values()):
             used = replace(trial, plates=())
             notes.append("body mass unknown: events and averaged cycle from the markers alone (the force's 1% "
                          "body-weight threshold needs the mass; pass --mass to use the force)")
@@ -248,48 +243,12 @@ def step_com_excursions(trial: Trial, steps: rocker.StepAnalysis,
 # --- joint angles --------------------------------------------------------------------------------------------------
 
 
-def _centre(m: Markers, p: str, lateral: str, medial: str) -> tuple[np.ndarray | None, str]:
-    a, b = find_marker(m, p + lateral), find_marker(m, p + medial)
-    if a and b:
-        return 0.5 * (m.positions[a] + m.positions[b]), f"midpoint {a}/{b}"
-    if a or b:
-        return m.positions[a or b], f"{a or b} (single marker)"
-    return None, ""
-
-
 def _mid(m: Markers, canon: str) -> tuple[np.ndarray | None, str]:
-    names = _marker_pair(m, canon)
+    names = marker_pair(m, canon)
     if all(names.values()):
         mid = 0.5 * (m.positions[names["left"]] + m.positions[names["right"]])
         return mid, f"mid {names['right']}/{names['left']}"
     return None, ""
-
-
-def _leg_segments(m: Markers, p: str) -> tuple[dict[str, np.ndarray], dict[str, str], list[str]]:
-    pts, desc, missing = {}, {}, []
-    hip = find_marker(m, p + "HJC")
-    if hip:
-        pts["hip"], desc["hip"] = m.positions[hip], hip
-    elif gtr := find_marker(m, p + "GTR"):
-        pts["hip"], desc["hip"] = m.positions[gtr], f"{gtr} (greater trochanter as hip-centre substitute)"
-    else:
-        missing.append(f"{p}HJC/{p}GTR")
-    for joint, lat, med in (("knee", "KNE", "KNM"), ("ankle", "ANK", "MED")):
-        arr, d = _centre(m, p, lat, med)
-        if arr is None:
-            missing.append(f"{p}{lat}")
-        else:
-            pts[joint], desc[joint] = arr, d
-    if heel := find_marker(m, p + "HEE"):
-        pts["heel"], desc["heel"] = m.positions[heel], heel
-    else:
-        missing.append(p + "HEE")
-    if toe := toe_markers(m, p):
-        pts["toe"] = mean_position(m, toe)
-        desc["toe"] = toe[0] if len(toe) == 1 else f"midpoint of {' and '.join(toe)} (metatarsal heads for the toe)"
-    else:
-        missing.append(f"{p}TOE (or {p}MT1+{p}MT5)")
-    return pts, desc, missing
 
 
 def cycle_characteristic_points(
@@ -306,10 +265,11 @@ def cycle_characteristic_points(
     pelvis = asis is not None and psis is not None
     cycles, used, notes = [], {}, []
     for side, p in SIDES:
-        pts, desc, missing = _leg_segments(m, p)
-        if missing:
+        legs, missing = leg_markers(m, side)
+        if legs is None:
             notes.append(f"{side} joint-angle characteristic points omitted: markers missing ({', '.join(missing)})")
             continue
+        pts, desc = legs.centres(m.positions), legs.describe()
         ang = rocker.sagittal_joint_angles(pts["hip"], pts["knee"], pts["ankle"], pts["heel"], pts["toe"],
                                            asis=asis if pelvis else None, psis=psis if pelvis else None)
         desc["pelvis"] = f"{p_desc} → {a_desc}" if pelvis else "level (no pelvis markers)"
@@ -489,7 +449,7 @@ def analyse_recording(
         cycle, events, notes = own_cycle(trial, belt_speed_m_s)
     strikes = heel_strikes(trial, events)
     if strikes is None:
-        names = _marker_pair(trial.markers, "HEE")
+        names = marker_pair(trial.markers, "HEE")
         present = ", ".join(trial.markers.names) if trial.markers is not None else "no markers"
         raise MissingDataError(
             f"{trial.source}: the roll-factor analysis needs heel strikes — heel markers on both feet (RHEE and LHEE "
