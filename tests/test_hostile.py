@@ -321,3 +321,27 @@ def test_no_numpy_runtime_warning_on_the_shared_recordings(rel, extra, capsys):
         codes = [main(["inspect", rec, "--json", *extra]), main(["cycles", rec, "--json", *extra])]
     err = capsys.readouterr().err
     assert codes[0] == 0 and codes[1] in (0, 2) and "Warning" not in err and "Traceback" not in err
+
+
+def test_pool_workers_die_with_a_killed_runner(wbds, tmp_path):
+    """SIGKILL of `study run` (the runner alone, not its process group): no worker is alive 10 s later."""
+    import psutil
+
+    db = tmp_path / "killed.sqlite"
+    proc = subprocess.Popen([*GM, "study", "run", str(wbds), "--db", str(db), "--workers", "2", "--analyses",
+                             "fit-bslip-c", "--no-progress"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    runner = psutil.Process(proc.pid)
+    deadline = time.monotonic() + 60
+    workers: list = []
+    while time.monotonic() < deadline and len(workers) < 2:  # the pool's workers (not the resource tracker)
+        time.sleep(0.1)
+        workers = [c for c in runner.children(recursive=True) if "resource_tracker" not in " ".join(c.cmdline())]
+    time.sleep(2.0)  # the workers are now importing or fitting
+    family = runner.children(recursive=True)
+    assert len(workers) >= 2, "the pool did not start"
+    proc.kill()
+    proc.wait()
+    _, alive = psutil.wait_procs(family, timeout=10)
+    for p in alive:  # clean up before failing
+        p.kill()
+    assert alive == [], f"{len(alive)} of {len(family)} processes of the killed run still alive after 10 s"

@@ -5,7 +5,8 @@ averaged cycle computed once (:func:`~gaitmodels.study.analyses.average_cycle_ca
 each task still has its own result, status and timings. Template-fit solvers are built once per worker process and
 reused (module-level cache in :mod:`gaitmodels.models.templates.fit`). Results are written by the calling process
 only (single writer, one transaction per task) as they arrive, so a kill loses at most the chunks in flight and a
-rerun skips every finished task.
+rerun skips every finished task. Pool workers die with their runner, even when it is SIGKILLed
+(:func:`_die_with_parent`: ``PR_SET_PDEATHSIG`` on Linux, a parent-PID poll everywhere).
 
 Dask: ``run_study(defn, db, scheduler="tcp://host:8786")`` or ``client=`` / a cluster object. On an HPC system,
 start the workers with dask-jobqueue and pass the cluster::
@@ -171,6 +172,30 @@ def run_chunk(tasks: Sequence[Task]) -> list[TaskResult]:
     return results
 
 
+def _die_with_parent(parent_pid: int) -> None:
+    """Pool-worker initializer: end this worker when the runner that started it dies, even by SIGKILL (which runs
+    no clean-up): ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` on Linux, and on every system a daemon thread that polls the
+    parent PID once a second (a dead parent makes the worker an orphan with another parent)."""
+    import signal
+
+    if os.name == "posix" and os.uname().sysname == "Linux":
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no libc prctl: the poll below still holds
+            pass
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(1.0)
+        os._exit(1)
+
+    if os.getppid() != parent_pid:  # the runner died while this worker started
+        os._exit(1)
+    threading.Thread(target=watch, name="gaitmodels-parent-watch", daemon=True).start()
+
+
 def _chunks(tasks: Sequence[Task]) -> list[list[Task]]:
     by_trial: dict[str, list[Task]] = {}
     for t in tasks:
@@ -210,7 +235,8 @@ def _pool_loop(todo: list[list[Task]], on_submit: Callable[[list[Task]], None], 
                ctx: Any) -> Iterator[list[TaskResult]]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_die_with_parent,
+                             initargs=(os.getpid(),)) as ex:
         running = set()
         while todo or running:
             while todo and len(running) < 2 * workers:

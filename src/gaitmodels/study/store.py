@@ -238,7 +238,8 @@ class StudyStore:
             raise DataFormatError(f"{self.path}: no study database here; run `gaitmodels study run DATA --db FILE`")
         if self.path.exists():
             if not self.path.is_file():
-                raise DataFormatError(f"{self.path}: not a regular file, so not a study database; choose another --db")
+                raise DataFormatError(f"{self.path}: not a regular file, so not a study database; choose "
+                                      "another --db")
             _check_identity(self.path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
