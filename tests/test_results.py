@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from conftest import shared_data
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "gaitmodels"
-UNIT = re.compile(r"_(m|n|s|m_s|kg|rad|deg|hz|kn_per_m|kn_per_m_s|n_per_m|steps_per_s|steps_per_min|fraction)$")
+UNIT = re.compile(r"_(m|n|s|m_s|kg|rad|deg|hz|kn_per_m|kn_per_m_s|n_per_m|steps_per_s|steps_per_min|fraction|pct)$")
 DIMENSIONLESS = {"cycle_fraction", "roll_factor", "phase", "model", "stiffness", "variant", "style", "step",
                  "side", "foot", "dynamics", "double_support_fraction", "step_to_foot_ratio", "index"}
 
@@ -30,11 +30,15 @@ def results():
     fits = gm.fit_templates(cycle, models=("bslip",), options=FitOptions(max_retries=0))
     rolling = gm.roll_factor(cycle)
     prediction = gm.rocker_model(foot_length_m=0.26, leg_length_m=0.95, roll_factor=np.array([1.3, 1.5, 1.8]))
-    return {"cycle": cycle, "fit": fits[0], "fits": fits, "rolling": rolling, "prediction": prediction}
+    universal = gm.universal_stiffness(mass_kg=72.6, leg_length_m=1.067, cadence_steps_per_min=120 / cycle.duration_s)
+    walk = gm.read_trial(shared_data("addbio_subject4", "walking4.trc"), mass_kg=62.6, leg_length_m=0.89)
+    own = gm.vertical_stiffness(gm.average_cycle(walk))  # gait2354 has no hip/knee markers while walking
+    return {"cycle": cycle, "fit": fits[0], "fits": fits, "rolling": rolling, "prediction": prediction,
+            "universal": universal, "own": own}
 
 
 @pytest.mark.parametrize("name, panels", [("cycle", 3), ("fit", 4), ("fits", 4), ("rolling", 1),
-                                          ("prediction", 4)])
+                                          ("prediction", 4), ("universal", 3), ("own", 3)])
 def test_every_result_has_the_protocol(results, name, panels):
     from gaitmodels._result import Result
 
@@ -46,7 +50,8 @@ def test_every_result_has_the_protocol(results, name, panels):
     df = r.to_dataframe()
     assert isinstance(df, pd.DataFrame) and len(df) > 0
     for col in df.columns:  # tidy, the unit in every numeric column's name
-        if pd.api.types.is_numeric_dtype(df[col]) and col not in DIMENSIONLESS:
+        if pd.api.types.is_numeric_dtype(df[col]) and not pd.api.types.is_bool_dtype(df[col]) \
+                and col not in DIMENSIONLESS:
             assert UNIT.search(col) or col.endswith("_sd_m") or col.startswith("steps_"), (name, col)
     fig = r.plot()
     assert isinstance(fig, Figure) and len([a for a in fig.axes if a.get_visible()]) == panels
