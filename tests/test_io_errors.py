@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import re
 from pathlib import Path
 
 import pytest
@@ -229,3 +230,31 @@ def test_fuzz_subject_tables_raise_only_package_errors(layout, tmp_path_factory)
 def _write(path, data: bytes):
     path.write_bytes(data)
     return path
+
+
+@pytest.mark.parametrize("count", ["9" * 10_000, "５１", "²"])
+def test_header_counts_that_are_no_numbers_are_ignored_not_a_traceback(count, tmp_path):
+    # found by the fuzz long run (tests/test_fuzz.py): int() of a 10^4-digit or non-ASCII "digit" count raised
+    lines = shared_data("addbio_subject4", "walking1.trc").read_text().split("\n")
+    lines[2] = lines[2].replace("\t51\t", f"\t{count}\t", 1)
+    path = tmp_path / "walking1.trc"
+    path.write_text("\n".join(lines))
+    rec = read_trc(path)
+    assert len(rec.markers.positions) == 51 and "trc_header" not in rec.notes
+    text = shared_data("addbio_subject4", "walking1_grf.mot").read_text()
+    mot = tmp_path / "w_grf.mot"
+    mot.write_text(re.sub(r"nRows=\d+", f"nRows={count}", text))
+    assert len(read_mot(mot).plates) == 2
+
+
+def test_a_force_no_walking_can_have_is_refused_with_the_plate(tmp_path):
+    # found by the fuzz long run: a 1e308 N sample overflowed numpy's std while the walking direction was detected
+    lines = shared_data("bmc_walk", "walk2.forces").read_text().split("\n")
+    cells = lines[300].split("\t")
+    cells[3] = "1e308"  # FZ1 of sample 296
+    lines[300] = "\t".join(cells)
+    path = tmp_path / "walk2.forces"
+    path.write_text("\n".join(lines))
+    with pytest.raises(UnitsError, match=r"walk2\.forces: plate 1 holds a force of 1e\+308 N, beyond any walking "
+                                         r"force \(1e\+06 N\)"):
+        read_trial(path)

@@ -134,6 +134,14 @@ def time_and_rate(time: np.ndarray, *, path: Path, column: str) -> tuple[np.ndar
     return time, float((time.size - 1) / (time[-1] - time[0]))
 
 
+def header_count(text: str | None) -> int | None:
+    """A header count field (``NumMarkers``, ``nRows``, ...) as an int when it is plain ASCII digits of a sane length
+    (a 10⁴-digit or a superscript "digit" is no count), else None."""
+    if text is None or not (text.isascii() and text.isdigit()) or len(text) > 18:
+        return None
+    return int(text)
+
+
 def header_fields(keys_line: str, values_line: str) -> dict[str, str]:
     """Two header lines (names, values) → {name: value}, matched by name: fields are separated by any run of
     whitespace (one tab, runs of tabs as Cortex/EVaRT write, spaces), since neither names nor values hold blanks."""

@@ -16,7 +16,15 @@ from pathlib import Path
 import numpy as np
 
 from gaitmodels.errors import DataFormatError
-from gaitmodels.io._text import RawPlate, RawRecording, check_delimiter, length_scale, numeric_table, read_text
+from gaitmodels.io._text import (
+    RawPlate,
+    RawRecording,
+    check_delimiter,
+    header_count,
+    length_scale,
+    numeric_table,
+    read_text,
+)
 
 __all__ = ["read_forces"]
 
@@ -59,7 +67,7 @@ def read_forces(path: str | Path, *, units: str | None = None) -> RawRecording:
     if data.shape[1] < len(columns):
         data = np.hstack([data, np.full((data.shape[0], len(columns) - data.shape[1]), np.nan)])
     expected = header.get("numberofsamples")
-    if expected is not None and expected.isdigit() and data.shape[0] < int(expected):
+    if (n_expected := header_count(expected)) is not None and data.shape[0] < n_expected:
         raise DataFormatError(
             f"{path}: header field NumberOfSamples says {expected} but the file holds {data.shape[0]} rows; the file "
             "was cut off"
@@ -91,6 +99,6 @@ def read_forces(path: str | Path, *, units: str | None = None) -> RawRecording:
         raise DataFormatError(f"{path}: no FX<k> FY<k> FZ<k> columns in the #Sample row")
     n_plates = header.get("numberofforceplates")
     notes = {"force_units": f"N; COP {units or 'mm'}; MZ N·{units or 'mm'} taken as the free moment about Y"}
-    if n_plates is not None and n_plates.isdigit() and int(n_plates) != len(plates):
+    if header_count(n_plates) not in (None, len(plates)):
         notes["forces_header"] = f"NumberOfForcePlates={n_plates} but {len(plates)} plates in the columns"
     return RawRecording(plates=tuple(plates), notes=notes)

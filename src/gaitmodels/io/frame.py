@@ -148,7 +148,16 @@ def _loaded(plates: tuple[RawPlate, ...], idx: int, sign: float) -> list[tuple[R
     return out
 
 
+#: No walking force reaches this (a 400 kg subject landing at 10 g is 4·10⁴ N): larger values are corrupt.
+MAX_FORCE_N = 1e6
+
+
 def _check_forces(plates: tuple[RawPlate, ...], vertical: tuple[int, float], path: Path) -> None:
+    for p in plates:
+        f = np.abs(p.force[np.isfinite(p.force)])
+        if f.size and f.max() > MAX_FORCE_N:
+            raise UnitsError(f"{path}: {p.name} holds a force of {f.max():.4g} N, beyond any walking force "
+                             f"({MAX_FORCE_N:.0e} N); the file is corrupt or not in N — check the force columns")
     idx, sign = vertical
     loaded = _loaded(plates, idx, sign)
     if not loaded:

@@ -24,6 +24,7 @@ from gaitmodels.io._text import (
     RawPlate,
     RawRecording,
     check_delimiter,
+    header_count,
     length_scale,
     numeric_table,
     read_text,
@@ -110,7 +111,7 @@ def read_mot(path: str | Path, *, units: str | None = None) -> RawRecording:
     if data.shape[1] < len(columns):
         data = np.hstack([data, np.full((data.shape[0], len(columns) - data.shape[1]), np.nan)])
     n_rows = header.get("nrows")
-    if n_rows is not None and n_rows.isdigit() and data.shape[0] < int(n_rows):
+    if (n_expected := header_count(n_rows)) is not None and data.shape[0] < n_expected:
         raise DataFormatError(
             f"{path}: header field nRows says {n_rows} rows but the file holds {data.shape[0]}; the file was cut off"
         )

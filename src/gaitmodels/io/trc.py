@@ -25,6 +25,7 @@ from gaitmodels.io._text import (
     RawMarkers,
     RawRecording,
     check_delimiter,
+    header_count,
     header_fields,
     length_scale,
     numeric_table,
@@ -119,7 +120,7 @@ def read_trc(path: str | Path, *, units: str | None = None) -> RawRecording:
                 "was cut off — re-export it"
             )
     n_markers = _field(fields, "NumMarkers")
-    if n_markers is not None and n_markers.isdigit() and int(n_markers) != len(names):
+    if header_count(n_markers) not in (None, len(names)):
         notes["trc_header"] = f"NumMarkers={n_markers} but {len(names)} names in the header; used the names"
     time, rate_from_time = time_and_rate(data[:, 1], path=path, column="Time")
     rate_field = _field(fields, "DataRate")
