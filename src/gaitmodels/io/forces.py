@@ -16,15 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from gaitmodels.errors import DataFormatError
-from gaitmodels.io._text import (
-    RawPlate,
-    RawRecording,
-    check_delimiter,
-    header_count,
-    length_scale,
-    numeric_table,
-    read_text,
-)
+from gaitmodels.io._text import RawPlate, RawRecording, check_delimiter, header_count, length_scale
+from gaitmodels.io._text import numeric_table, read_text
 
 __all__ = ["read_forces"]
 
