@@ -29,7 +29,8 @@ def test_cycles_json_on_camargo_lists_windows(capsys, tmp_path):
                 "com_vertical_range_m", "windows"):
         assert key in d
     assert len(d["phase_durations_s"]) == 4 and len(d["windows"]) == 4
-    assert set(d["windows"][0]) == {"start_s", "end_s", "cycles", "mean_stride_time_s", "sd_stride_time_s"}
+    assert set(d["windows"][0]) == {"start_s", "end_s", "cycles", "mean_stride_time_s", "sd_stride_time_s", "pass"}
+    assert d["windows"][0]["pass"] is None and d["passes"] == []  # a treadmill has no overground pass
     assert d["n_cycles"] == max(w["cycles"] for w in d["windows"])
     for suffix in ("csv", "parquet", "png"):
         assert (tmp_path / f"treadmill_01_01_grf_cycle.{suffix}").stat().st_size > 0

@@ -206,7 +206,8 @@ def test_a_pelvis_gap_never_makes_an_overground_trial_a_treadmill():
     cycle = gm.average_cycle(gappy, com="grf")
     assert not cycle.treadmill and cycle.belt_speed is None
     note = next(n for n in cycle.notes if n.startswith("treadmill/overground"))
-    assert "overground" in note and "foot's marker" in note and "progresses at 1." in note
+    # the walking speed through the gap comes from the feet: the window lies in a straight pass at 1.2 m/s
+    assert "taken as overground" in note and "straight pass 0" in note and "1.20 m/s (from the feet)" in note
     # gait2354 is on a treadmill: with the pelvis occluded its heel marker barely travels
     treadmill = gm.read_trial(shared_data("opensim_gait2354", "subject01_walk1.trc"), mass_kg=72.6,
                               leg_length_m=1.067)

@@ -135,6 +135,7 @@ def inspect_trial(trial: Trial) -> dict:
             "footfalls": {f: len(ev.foot_footfalls(f)) for f in ("right", "left")},
             "cycles": len(ev.cycles),
             "windows": [w.to_dict() for w in ev.windows],
+            "passes": [p.to_dict() for p in ev.passes],
             "notes": list(ev.notes),
         }
     except GaitModelsError as exc:
@@ -186,9 +187,13 @@ def register(app: typer.Typer) -> None:
             t.add_row("events", Text(ev["error"], style="yellow"))
         else:
             t.add_row("events", f"{ev['cycles']} cycles (lead foot {ev['lead_foot']}), footfalls {ev['footfalls']}")
+            for i, p in enumerate(ev["passes"]):
+                t.add_row(f"pass {i}", f"{p['start_s']:.1f}–{p['end_s']:.1f} s, heading {p['heading_deg']:.0f}°, "
+                          f"{p['speed_m_s']:.2f} m/s (from the {p['velocity_from']})")
             for i, w in enumerate(ev["windows"]):
                 t.add_row(f"window {i}", f"{w['start_s']:.1f}–{w['end_s']:.1f} s, {w['cycles']} cycles, "
-                          f"stride {w['mean_stride_time_s']:.3f} ± {w['sd_stride_time_s']:.3f} s")
+                          f"stride {w['mean_stride_time_s']:.3f} ± {w['sd_stride_time_s']:.3f} s"
+                          + ("" if w["pass"] is None else f", pass {w['pass']}"))
         for k, v in info["notes"].items():
             t.add_row(Text(k), Text(v))
         console.print(t)
@@ -201,7 +206,8 @@ def register(app: typer.Typer) -> None:
         leg_length: LegOpt = None,
         subjects: SubjectsOpt = None,
         window: Annotated[
-            Optional[int], typer.Option("--window", help="Steady window index (default: longest).")
+            Optional[int], typer.Option("--window", help="Steady window index (default: the longest; overground, "
+                                                 "each window lies in one straight pass, see --json → windows).")
         ] = None,
         com: Annotated[ComChoice, typer.Option("--com", help="CoM method.")] = ComChoice.auto,
         belt_speed: Annotated[
@@ -229,7 +235,8 @@ def register(app: typer.Typer) -> None:
         ev = detect_gait_events(trial, opt)
         avg = average_cycle(trial, options=opt, events=ev, window=window, com=com.value, belt_speed_m_s=belt_speed,
                            required_cycles=require)
-        summary = avg.to_dict() | {"windows": [w.to_dict() for w in ev.windows]}
+        summary = avg.to_dict() | {"windows": [w.to_dict() for w in ev.windows],
+                                   "passes": [p.to_dict() for p in ev.passes]}
         if out is not None:
             from gaitmodels.report.figures import average_cycle_figure, save
 
@@ -244,7 +251,8 @@ def register(app: typer.Typer) -> None:
             print_json(summary)
             return
         t = Table(title=f"{path.name}: averaged cycle", show_header=False)
-        t.add_row("cycles averaged", f"{avg.n_cycles} (window {avg.window_index} of {len(ev.windows)})")
+        t.add_row("cycles averaged", f"{avg.n_cycles} (window {avg.window_index} of {len(ev.windows)}"
+                  + (f", pass {avg.window.pass_index} of {len(ev.passes)}" if ev.passes else "") + ")")
         t.add_row("cycle duration", f"{avg.duration_s:.3f} ± {avg.duration_sd_s:.3f} s")
         t.add_row("phases DS1/SS1/DS2/SS2", " / ".join(f"{d:.3f}" for d in avg.phase_durations_s) + " s")
         t.add_row("duty factor", f"{avg.duty_factor:.3f}")

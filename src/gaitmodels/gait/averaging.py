@@ -73,6 +73,9 @@ class AverageCycle(Plottable):
     treadmill : bool
     com_method : str
     notes : tuple of str
+    marker_cycles : dict marker → int
+        Cycles each marker's height was averaged over: those where it is seen over the whole cycle (a gap leaves
+        the cycle out of that marker's average only; a marker seen in fewer than half the cycles has no height).
     per_cycle : dict name → (n_cycles, n) array
         Every cycle on the normalised time (0–100% of its own duration, the same grid as ``time``): ``com_x_m``,
         ``com_z_m`` and ``force_z_<foot>_n`` (NaN inside stances no plate saw); the mean and SD above are over
@@ -109,6 +112,7 @@ class AverageCycle(Plottable):
     com_method: str
     notes: tuple[str, ...] = field(default=())
     per_cycle: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
+    marker_cycles: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
     events: GaitEvents | None = field(default=None, repr=False, compare=False)
     trial: Trial | None = field(default=None, repr=False, compare=False)
 
@@ -159,6 +163,9 @@ class AverageCycle(Plottable):
             "com_method": self.com_method,
             "com_vertical_range_m": float(np.ptp(self.com_z.mean)),
             "window_index": self.window_index,
+            "pass": None if self.events is None or self.window.pass_index is None
+            else self.events.passes[self.window.pass_index].to_dict() | {"index": self.window.pass_index},
+            "marker_cycles": dict(self.marker_cycles),
             "subject": {k: v for k, v in vars(self.subject).items() if k != "sources"}
             | {"sources": dict(self.subject.sources)},
             "notes": list(self.notes),
@@ -210,18 +217,22 @@ def estimate_belt_speed(trial: Trial, events: GaitEvents, cycles: list[GaitCycle
     )
 
 
-def _progression_track(trial: Trial, pelvis: Any, lead_foot: str) -> tuple[str, np.ndarray, np.ndarray] | None:
+def _progression_track(trial: Trial, pelvis: Any, lead_foot: str, direction: np.ndarray | None = None
+                       ) -> tuple[str, np.ndarray, np.ndarray] | None:
     """(what, time, fore-aft position) of the pelvis centroid, else of the lead foot's heel or toe marker (the
-    cycles start at that foot's heel strikes, so one stride apart it is at the same place in its cycle)."""
+    cycles start at that foot's heel strikes, so one stride apart it is at the same place in its cycle). Fore-aft
+    is along ``direction`` (the pass's heading; default lab +x)."""
+    u = np.array([1.0, 0.0]) if direction is None else direction
     if pelvis is not None:
-        ok = np.isfinite(pelvis.position[:, 0])
-        return "the pelvis centroid", pelvis.time[ok], pelvis.position[ok, 0]
+        x = pelvis.position[:, :2] @ u
+        ok = np.isfinite(x)
+        return "the pelvis centroid", pelvis.time[ok], x[ok]
     if trial.markers is not None:
         side = "R" if lead_foot == "right" else "L"
         for canon in (f"{side}HEE", f"{side}TOE"):
             name = find_marker(trial.markers, canon)
             if name is not None:
-                x = trial.markers.positions[name][:, 0]
+                x = trial.markers.positions[name][:, :2] @ u
                 ok = np.isfinite(x)
                 if ok.sum() >= 2:
                     return f"the {lead_foot} foot's marker {name}", trial.markers.time[ok], x[ok]
@@ -229,13 +240,17 @@ def _progression_track(trial: Trial, pelvis: Any, lead_foot: str) -> tuple[str, 
 
 
 def _treadmill_from_progression(trial: Trial, pelvis: Any, cycles: list[GaitCycle], ev: GaitEvents,
-                                belt_speed_m_s: float | None) -> tuple[bool, str]:
-    """Treadmill or overground, when the source does not say: from the net forward speed over the window's cycles
-    of the pelvis, else (gaps) of the lead foot's marker between its own heel strikes (< 0.3 m/s: a treadmill), or,
-    without markers, from the plates (a belt records every stance, an overground plate one or two). Never from a
-    marker gap alone; refuses when nothing tells."""
+                                belt_speed_m_s: float | None, win: SteadyWindow) -> tuple[bool, str]:
+    """Treadmill or overground, when the source does not say: overground when the window lies in a straight pass
+    (walking ≥ 0.3 m/s); else from the net forward speed over the window's cycles of the pelvis, else (gaps) of the
+    lead foot's marker between its own heel strikes (< 0.3 m/s: a treadmill), or, without markers, from the plates
+    (a belt records every stance, an overground plate one or two). Never from a marker gap alone, nor from a
+    heading reversal (a pass back is another pass); refuses when nothing tells."""
     if belt_speed_m_s is not None:
         return True, "a belt speed was given"
+    if win.pass_index is not None:
+        p = ev.passes[win.pass_index]
+        return False, f"the window lies in straight pass {win.pass_index}, {p.describe()} (from the {p.source})"
     track = _progression_track(trial, pelvis, ev.lead_foot)
     if track is not None:
         what, t, x = track
@@ -253,6 +268,32 @@ def _treadmill_from_progression(trial: Trial, pelvis: Any, cycles: list[GaitCycl
     raise MissingDataError(
         f"{trial.source}: cannot tell a treadmill from an overground trial (no pelvis or foot marker covers the "
         "cycles, and the plates say nothing); for a treadmill give the belt speed (--belt-speed M/S)")
+
+
+def _marker_heights(trial: Trial, cycles: list[GaitCycle], n_points: int, notes: list[str]
+                    ) -> tuple[dict[str, MeanSd], dict[str, int]]:
+    """Each marker's height, averaged over the cycles where it is seen throughout (at least half the cycles, at
+    least one); the cycles used per marker; notes naming the markers with gaps."""
+    heights: dict[str, MeanSd] = {}
+    counts: dict[str, int] = {}
+    if trial.markers is None:
+        return heights, counts
+    m, n, need = trial.markers, len(cycles), max(1, (len(cycles) + 1) // 2)
+    too_few = []
+    for name, p in m.positions.items():
+        st = np.array([_resample(m.time, p[:, 2], c.start_s, c.end_s, n_points) for c in cycles])
+        seen = np.isfinite(st).all(axis=1)
+        if seen.sum() >= need:
+            heights[name], counts[name] = _mean_sd(st[seen]), int(seen.sum())
+        elif np.isfinite(st).any():
+            too_few.append(f"{name} {int(seen.sum())}/{n}")
+    partial = [f"{k} {c}/{n}" for k, c in counts.items() if c < n]
+    if partial:
+        notes.append("marker heights with gaps, averaged over the cycles that see them whole: " + ", ".join(partial))
+    if too_few:
+        notes.append(f"marker heights left out (seen whole in fewer than {need} of {n} cycles): "
+                     + ", ".join(too_few))
+    return heights, counts
 
 
 MAX_BELT_SPEED_M_S = 5.0
@@ -297,9 +338,11 @@ def average_cycle(
     """
     opt = options or CycleOptions()
     if isinstance(required_cycles, bool) or int(required_cycles) != required_cycles or required_cycles < 1:
-        raise InvalidParameterError(f"required_cycles (--require) must be a whole number ≥ 1, got {required_cycles!r}")
+        raise InvalidParameterError(
+            f"required_cycles (--require) must be a whole number ≥ 1, got {required_cycles!r}")
     if belt_speed_m_s is not None and not (np.isfinite(belt_speed_m_s) and 0 < belt_speed_m_s <= MAX_BELT_SPEED_M_S):
-        raise InvalidParameterError(f"{trial.source}: the belt speed (--belt-speed) must be a treadmill speed in m/s, "
+        raise InvalidParameterError(f"{trial.source}: the belt speed (--belt-speed) must be a treadmill speed in m/s,"
+                                    " "
                                     f"0–{MAX_BELT_SPEED_M_S:g}, got {belt_speed_m_s!r}")
     ev = events or detect_gait_events(trial, opt)
     if window is None:
@@ -313,6 +356,10 @@ def average_cycle(
     cycles = [ev.cycles[i] for i in win.cycle_indices]
     notes = list(ev.notes)
     label = str(trial.source)
+    u = ev.direction(win)  # fore-aft: the heading of the window's pass (lab +x without passes)
+    if len(ev.passes) > 1:
+        notes.append(f"averaged: window {window} in pass {win.pass_index} ({ev.passes[win.pass_index].describe()})"
+                     f" of {len(ev.passes)} passes; others: --window (`gaitmodels cycles --json` → windows, passes)")
 
     if com == "auto":
         com = "pelvis" if trial.markers is not None else "grf"
@@ -328,7 +375,7 @@ def average_cycle(
 
     treadmill = trial.treadmill
     if treadmill is None:
-        treadmill, evidence = _treadmill_from_progression(trial, pelvis, cycles, ev, belt_speed_m_s)
+        treadmill, evidence = _treadmill_from_progression(trial, pelvis, cycles, ev, belt_speed_m_s, win)
         notes.append("treadmill/overground not stated by the source: taken as "
                      f"{'treadmill' if treadmill else 'overground'} ({evidence})")
     belt = None
@@ -346,7 +393,7 @@ def average_cycle(
         for c in cycles:
             p = _resample(pelvis.time, pelvis.position, c.start_s, c.end_s, n_points)
             rel_t = np.linspace(0.0, c.duration_s, n_points)
-            comx.append(p[:, 0] - p[0, 0] + (belt.value_m_s * rel_t if belt else 0.0))
+            comx.append((p[:, :2] - p[0, :2]) @ u + (belt.value_m_s * rel_t if belt else 0.0))
             comz.append(p[:, 2])
     elif com == "grf":
         mass = com_mod.require_mass(trial.subject.mass_kg, label)
@@ -362,12 +409,13 @@ def average_cycle(
                 notes.append("GRF CoM: mean height set to the leg length (no markers; the fits optimise ℓ0)")
             else:
                 raise MissingDataError(
-                    f"{label}: the GRF CoM needs a reference height and there are no pelvis markers: pass "
+                    f"{label}: the GRF CoM needs a reference height and there are no usable pelvis markers (absent, "
+                    "or a gap longer than 0.1 s): pass "
                     "--leg-length M (Python: average_cycle(..., com_height_m=H))"
                 )
         progression = None  # overground: the forward speed of each cycle, from the pelvis or a foot
         if not treadmill:
-            progression = _progression_track(trial, pelvis, ev.lead_foot)
+            progression = _progression_track(trial, pelvis, ev.lead_foot, u)
             if progression is None:
                 raise MissingDataError(f"{label}: the overground GRF CoM needs the walking speed, from the pelvis "
                                        "or a heel/toe marker of the lead foot, and the trial has neither")
@@ -424,18 +472,12 @@ def average_cycle(
         for foot, f in ff.force.items():
             known = np.where(ff.complete[foot][:, None], f, np.nan)  # NaN inside stances no plate saw
             st = np.array([_resample(ff.time, known, c.start_s, c.end_s, n_points) for c in cycles])
-            force_z[foot], force_x[foot] = _mean_sd(st[:, :, 2]), _mean_sd(st[:, :, 0])
+            force_z[foot], force_x[foot] = _mean_sd(st[:, :, 2]), _mean_sd(st[:, :, :2] @ u)
             per_cycle[f"force_z_{foot}_n"] = st[:, :, 2]
             if np.isnan(force_z[foot].mean).any():
                 notes.append(f"{foot} foot force unknown over {np.isnan(force_z[foot].mean).mean():.0%} of the cycle "
                              "(a stance off the force plates): NaN there")
-    heights = {}
-    if trial.markers is not None:
-        m = trial.markers
-        for name, p in m.positions.items():
-            st = np.array([_resample(m.time, p[:, 2], c.start_s, c.end_s, n_points) for c in cycles])
-            if np.isfinite(st).all():
-                heights[name] = _mean_sd(st)
+    heights, marker_cycles = _marker_heights(trial, cycles, n_points, notes)
 
     cx, cz = _mean_sd(comx), _mean_sd(comz)
     per_cycle |= {"com_x_m": comx, "com_z_m": comz}
@@ -460,6 +502,7 @@ def average_cycle(
         force_z=force_z,
         force_x=force_x,
         heights=heights,
+        marker_cycles=marker_cycles,
         com_fourier_x=fit_fourier(time, cx.mean, t_mean, 8, linear=True),
         com_fourier_z=fit_fourier(time, cz.mean, t_mean, 8),
         speed_m_s=float(speed_m_s),

@@ -11,13 +11,17 @@
 * **Cycles.** Heel strike to heel strike of the lead foot (default: the foot with more complete cycles, right on a
   tie), with the four phases of Kelly & Wensing 2024 (SPEC_NOTES §3.3 item 6): DS1 = TD_A→LO_B, SS1 = LO_B→TD_B,
   DS2 = TD_B→LO_A, SS2 = LO_A→TD_A'.
+* **Straight passes.** On an overground trial with markers, only cycles inside one straight pass
+  (:mod:`gaitmodels.gait.passes`: walking ≥ 0.3 m/s at a steady heading) are kept; cycles that reach into standing
+  or a turn are left out and counted. Fore-aft is then the pass's heading (a pass back is not a negative speed).
 * **Steady-state windows.** Consecutive cycles whose stride time stays within ``rel_tol`` of the running window
-  median form a window; windows with fewer than ``min_cycles`` cycles (speed transitions) are dropped.
+  median form a window; windows with fewer than ``min_cycles`` cycles (speed transitions) are dropped. Windows are
+  found within each pass, so none spans a turn or standing.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -25,6 +29,7 @@ from gaitmodels._repr import short_repr
 from gaitmodels.constants import G
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.events import EventOptions, Stances, detect_stances, floor_contacts
+from gaitmodels.gait.passes import Pass, detect_passes, heading_per_frame
 from gaitmodels.trial import ForcePlate, Markers, Trial
 
 FEET = ("right", "left")
@@ -97,18 +102,22 @@ class SteadyWindow:
     cycle_indices: tuple[int, ...]
     mean_stride_s: float
     sd_stride_s: float
+    pass_index: int | None = None
+    """Index into :attr:`GaitEvents.passes` of the straight pass holding the window (None: no passes, e.g. a
+    treadmill)."""
 
     @property
     def n_cycles(self) -> int:
         return len(self.cycle_indices)
 
-    def to_dict(self) -> dict[str, float | int]:
+    def to_dict(self) -> dict[str, float | int | None]:
         return {
             "start_s": self.start_s,
             "end_s": self.end_s,
             "cycles": self.n_cycles,
             "mean_stride_time_s": self.mean_stride_s,
             "sd_stride_time_s": self.sd_stride_s,
+            "pass": self.pass_index,
         }
 
 
@@ -129,6 +138,14 @@ class GaitEvents:
     kinematic_footfalls: tuple[Footfall, ...] = ()
     """The marker-based footfalls (heel marker's lowest point after swing, :func:`kinematic_footfalls`), found
     whenever both heel markers are present, also on a trial with plates (the roll factor's heel strikes)."""
+    passes: tuple[Pass, ...] = ()
+    """The straight passes of an overground trial (:func:`~gaitmodels.gait.passes.detect_passes`); the cycles all
+    lie inside one of them. Empty on a treadmill or without markers (then the cycles are not restricted)."""
+
+    def direction(self, window: SteadyWindow) -> np.ndarray:
+        """Unit fore-aft vector (x, y) of a window: its pass's axis (:attr:`~gaitmodels.gait.passes.Pass.axis`),
+        else lab +x."""
+        return np.array([1.0, 0.0]) if window.pass_index is None else self.passes[window.pass_index].axis
 
     def foot_footfalls(self, foot: str) -> list[Footfall]:
         return [f for f in self.footfalls if f.foot == foot]
@@ -163,12 +180,12 @@ def _assign_foot(plate: ForcePlate, td: float, lo: float, kinematic: list[Footfa
     return best
 
 
-def _kinematic_or_none(markers: Markers | None) -> list[Footfall]:
+def _kinematic_or_none(markers: Markers | None, passes: tuple[Pass, ...] = ()) -> list[Footfall]:
     """Marker-based footfalls where the markers allow them, else an empty list."""
     if markers is None:
         return []
     try:
-        return kinematic_footfalls(markers)
+        return kinematic_footfalls(markers, passes=passes)
     except (MissingDataError, InsufficientDataError):
         return []
 
@@ -179,10 +196,14 @@ def detect_footfalls(
     options: EventOptions | None = None,
     *,
     kinematic: list[Footfall] | None = None,
+    passes: tuple[Pass, ...] = (),
 ) -> tuple[list[Footfall], FootForces, dict[str, Stances], list[str]]:
     """Stances on every plate, assigned to feet, and the per-foot force assembled across plates.
 
     ``kinematic``: marker-based footfalls used to tell the feet apart (computed from ``trial.markers`` if None).
+    ``passes``: the straight passes; with them, a stance no marker footfall matches is the left foot's when its
+    centre of pressure lies left of the pelvis (left = vertical × the pass's fore-aft axis), so a pass back is not
+    read mirrored.
     """
     notes: list[str] = []
     found: list[tuple[int, float, float, str | None, np.ndarray]] = []
@@ -220,10 +241,16 @@ def detect_footfalls(
                 f"{trial.source}: cannot tell which foot made each stance (no per-foot plates, no heel markers, "
                 "no usable lateral centre of pressure). Give per-foot forces or a markers file with heel markers"
             )
-        mid_line = np.median(lateral)
-        found = [(i, td, lo, foot or ("left" if y > mid_line else "right"), c) for (i, td, lo, foot, c), y in
-                 zip(found, lateral)]
-        notes.append("feet assigned from the lateral centre of pressure (left of the walking line = left foot)")
+        side = _lateral_of_pelvis(trial, found, passes) if passes else None
+        if side is None:
+            mid_line = np.median(lateral)
+            side = lateral - mid_line
+            notes.append("feet assigned from the lateral centre of pressure (left of the walking line = left foot)")
+        else:
+            notes.append("feet assigned from the lateral centre of pressure (left of the pelvis, facing the pass's "
+                         "direction = left foot)")
+        found = [(i, td, lo, foot or ("left" if y > 0 else "right"), c) for (i, td, lo, foot, c), y in
+                 zip(found, side)]
 
     time = trial.plates[0].time
     force = {f: np.zeros((len(time), 3)) for f in FEET}
@@ -244,12 +271,33 @@ def detect_footfalls(
     return footfalls, FootForces(time, force, cop, complete), stances, notes
 
 
-def kinematic_footfalls(markers: Markers, *, where: str = "") -> list[Footfall]:
+def _lateral_of_pelvis(trial: Trial, found: list, passes: tuple[Pass, ...]) -> np.ndarray | None:
+    """Per stance, the COP's distance to the left of the pelvis centroid at mid-stance [m] (left = z × the pass's
+    fore-aft axis); None when the pelvis is not seen at every mid-stance."""
+    from gaitmodels.gait.passes import _pelvis_xy
+
+    m = trial.markers
+    pelvis = _pelvis_xy(m) if m is not None else None
+    if pelvis is None:
+        return None
+    mids = np.array([np.nanmean([np.nan_to_num(td, nan=lo), np.nan_to_num(lo, nan=td)]) for _, td, lo, _, _ in found])
+    ok = np.isfinite(pelvis).all(axis=1)
+    if ok.sum() < 2 or not np.isfinite(mids).all():
+        return None
+    at = np.column_stack([np.interp(mids, m.time[ok], pelvis[ok, k], left=np.nan, right=np.nan) for k in (0, 1)])
+    u = heading_per_frame(mids, passes)
+    left = np.column_stack([-u[:, 1], u[:, 0]])
+    side = np.sum((np.array([f[4][:2] for f in found]) - at) * left, axis=1)
+    return side if np.isfinite(side).all() else None
+
+
+def kinematic_footfalls(markers: Markers, *, where: str = "", passes: tuple[Pass, ...] = ()) -> list[Footfall]:
     """Footfalls from markers alone.
 
     Touchdown: the heel marker reaches its lowest point after swing (:func:`~gaitmodels.gait.events.floor_contacts`;
-    Xiang et al. 2023). Liftoff: the toe marker is farthest behind the pelvis (minimum of x_toe − x_pelvis; Zeni,
-    Richards & Higginson 2008), which holds overground and on a treadmill; without pelvis markers, the last frame
+    Xiang et al. 2023). Liftoff: the toe marker is farthest behind the pelvis (minimum of (p_toe − p_pelvis)·u
+    along the fore-aft axis u of the nearest pass, lab +x without ``passes``; Zeni, Richards & Higginson 2008), which
+    holds overground and on a treadmill; without pelvis markers, the last frame
     of the toe marker on the floor before it rises (later than the force-based toe-off by up to ~0.1 s). Without a
     toe marker the midpoint of the 1st and 5th metatarsal heads stands in
     (:func:`~gaitmodels.markers.toe_markers`).
@@ -259,11 +307,16 @@ def kinematic_footfalls(markers: Markers, *, where: str = "") -> list[Footfall]:
     from gaitmodels.gait.com import pelvis_centroid
     from gaitmodels.markers import find_marker, mean_position, toe_markers
 
+    t = markers.time
+    u = heading_per_frame(t, passes) if passes else None
+
+    def forward(p: np.ndarray) -> np.ndarray:
+        return p[:, 0] if u is None else np.sum(p[:, :2] * u, axis=1)
+
     try:
-        pelvis_x = pelvis_centroid(markers).position[:, 0]
+        pelvis_x = forward(pelvis_centroid(markers).position)
     except (MissingDataError, InsufficientDataError):
         pelvis_x = None
-    t = markers.time
     out = []
     for foot, side in (("right", "R"), ("left", "L")):
         hname, toe = find_marker(markers, side + "HEE"), toe_markers(markers, side)
@@ -271,14 +324,15 @@ def kinematic_footfalls(markers: Markers, *, where: str = "") -> list[Footfall]:
             raise MissingDataError(
                 f"{where + ': ' if where else ''}kinematic gait events (there is no force) need heel markers (RHEE "
                 f"and LHEE or an alias); markers present: {', '.join(markers.names)}. Map your names with --alias "
-                "RHEE=NAME --alias LHEE=NAME (Python: gaitmodels.markers.with_canonical_names), or give the forces file"
+                "RHEE=NAME --alias LHEE=NAME (Python: gaitmodels.markers.with_canonical_names), or give the forces "
+                "file"
             )
         tds, _ = floor_contacts(t, markers.positions[hname][:, 2])
         los = np.array([])
         if toe:
             toe_pos = mean_position(markers, toe)
             if pelvis_x is not None:
-                rel = toe_pos[:, 0] - pelvis_x
+                rel = forward(toe_pos) - pelvis_x
                 ok = np.isfinite(rel)
                 rel = np.interp(t, t[ok], rel[ok]) if ok.sum() > 5 else rel
                 idx, _ = find_peaks(-rel, prominence=0.1, distance=max(1, int(0.4 * markers.rate_hz)))
@@ -444,6 +498,7 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None, *,
     """
     opt = options or CycleOptions()
     notes: list[str] = []
+    passes = () if trial.markers is None or trial.treadmill else detect_passes(trial.markers)
     mass = trial.subject.mass_kg
     foot_forces, stances = None, {}
     bw = mass * G if mass else None
@@ -456,38 +511,72 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None, *,
                 f"{trial.source}: body mass is needed (1% body-weight contact threshold) but is unknown; pass "
                 f"--mass KG or a subjects table (--subjects CSV).{hint}"
             )
-        kin = _kinematic_or_none(trial.markers)
-        footfalls, foot_forces, stances, more = detect_footfalls(trial, bw, opt.events, kinematic=kin)
+        kin = _kinematic_or_none(trial.markers, passes)
+        footfalls, foot_forces, stances, more = detect_footfalls(trial, bw, opt.events, kinematic=kin,
+                                                                 passes=passes)
         notes += more
         footfalls = _add_off_plate_footfalls(kin, footfalls, foot_forces, notes)
     elif trial.markers is not None:
-        footfalls = kin = kinematic_footfalls(trial.markers, where=str(trial.source))
+        footfalls = kin = kinematic_footfalls(trial.markers, where=str(trial.source), passes=passes)
         notes.append("no force plates: events from heel (touchdown) and toe (liftoff) markers")
     else:
         raise MissingDataError(f"{trial.source}: neither force plates nor markers — nothing to find gait events in")
 
     by_foot = {f: build_cycles(footfalls, f) for f in FEET}
+    outside = {f: 0 for f in FEET}
+    if passes:  # only cycles inside one straight pass (never across standing or a turn)
+        for f in FEET:
+            inside = [c for c in by_foot[f] if any(p.contains(c.start_s, c.end_s) for p in passes)]
+            outside[f], by_foot[f] = len(by_foot[f]) - len(inside), inside
     lead = opt.lead_foot or max(FEET, key=lambda f: (len(by_foot[f]), f == "right"))
     cycles = by_foot[lead]
+    if len(passes) > 1 or outside[lead]:
+        notes.append(f"{len(passes)} straight pass(es) (heading and speed of the {_pass_sources(passes)}): "
+                     + "; ".join(f"pass {i} {p.describe()}" for i, p in enumerate(passes))
+                     + (f"; {outside[lead]} cycle(s) reaching into standing or a turn left out" if outside[lead]
+                        else ""))
     if not cycles and not require_cycle:
         notes.append(f"no complete gait cycle in {len(footfalls)} footfalls: footfalls only")
-        return GaitEvents(lead, tuple(footfalls), (), (), foot_forces, bw, stances, tuple(notes), tuple(kin))
+        return GaitEvents(lead, tuple(footfalls), (), (), foot_forces, bw, stances, tuple(notes), tuple(kin),
+                          passes)
     if not cycles:
+        where = (f" inside a straight pass ({outside[lead]} reach into standing or a turn; passes: "
+                 + "; ".join(p.describe() for p in passes) + ")") if outside[lead] else ""
         raise InsufficientDataError(
-            f"{trial.source}: no complete gait cycle (heel strike to heel strike of one foot with both double "
+            f"{trial.source}: no complete gait cycle{where} (heel strike to heel strike of one foot with both double "
             f"supports inside) — found {len(footfalls)} footfalls. A trial needs at least one full stride with the "
             "other foot's liftoff and touchdown"
         )
-    windows = steady_windows(cycles, rel_tol=opt.window_rel_tol, min_cycles=opt.min_cycles)
-    if not windows:
-        d = np.array([c.duration_s for c in cycles])
-        windows = [SteadyWindow(cycles[0].start_s, cycles[-1].end_s, tuple(range(len(cycles))), float(d.mean()),
-                                float(d.std(ddof=1)) if len(d) > 1 else 0.0)]
-        notes.append(
-            f"fewer than {opt.min_cycles} consecutive steady cycles: one window holds all {len(cycles)} cycles"
-        )
+    windows = _windows(cycles, passes, opt, notes)
     return GaitEvents(lead, tuple(footfalls), tuple(cycles), tuple(windows), foot_forces, bw, stances, tuple(notes),
-                      tuple(kin))
+                      tuple(kin), passes)
+
+
+def _pass_sources(passes: tuple[Pass, ...]) -> str:
+    return " / ".join(dict.fromkeys(p.source for p in passes)) if passes else "pelvis"
+
+
+def _windows(cycles: list[GaitCycle], passes: tuple[Pass, ...], opt: CycleOptions,
+             notes: list[str]) -> list[SteadyWindow]:
+    """Steady windows within each pass (the whole trial without passes); a pass with too few steady cycles gets one
+    window of all its cycles (noted)."""
+    groups: list[tuple[int | None, list[int]]] = [(None, list(range(len(cycles))))]
+    if passes:
+        groups = [(k, [i for i, c in enumerate(cycles) if p.contains(c.start_s, c.end_s)])
+                  for k, p in enumerate(passes)]
+        groups = [(k, idx) for k, idx in groups if idx]
+    windows = []
+    for k, idx in groups:
+        sub = [cycles[i] for i in idx]
+        found = steady_windows(sub, rel_tol=opt.window_rel_tol, min_cycles=opt.min_cycles)
+        if not found:
+            d = np.array([c.duration_s for c in sub])
+            found = [SteadyWindow(sub[0].start_s, sub[-1].end_s, tuple(range(len(sub))), float(d.mean()),
+                                  float(d.std(ddof=1)) if len(d) > 1 else 0.0)]
+            notes.append(f"fewer than {opt.min_cycles} consecutive steady cycles: one window holds all {len(sub)} "
+                         f"cycles" + ("" if k is None else f" of pass {k}"))
+        windows += [replace(w, cycle_indices=tuple(idx[j] for j in w.cycle_indices), pass_index=k) for w in found]
+    return windows
 
 
 def mass_from_force(events: GaitEvents) -> tuple[float, int] | None:
@@ -512,8 +601,6 @@ def estimate_mass(trial: Trial, options: CycleOptions | None = None) -> tuple[fl
     if not trial.plates:
         return None
     peak = max(float(np.nanpercentile(p.vertical, 99)) for p in trial.plates)
-    from dataclasses import replace
-
     provisional = trial.with_subject(replace(trial.subject, mass_kg=peak / 1.15 / G))
     try:
         return mass_from_force(detect_gait_events(provisional, options))

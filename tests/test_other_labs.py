@@ -1,0 +1,206 @@
+"""Recordings as other labs make them (issue 11), built by the tests from the shared recordings: a there-and-back
+overground trial (standing, a pass, a U-turn, a pass back), marker gaps, kinematic heel strikes without plates,
+and text exports gaitmodels does not read."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import shared_data
+
+import gaitmodels as gm
+from gaitmodels.cli import main
+from gaitmodels.gait.averaging import average_cycle
+from gaitmodels.gait.cycles import detect_gait_events
+from gaitmodels.io.mot import write_mot
+from gaitmodels.io.trc import write_trc
+from gaitmodels.trial import ForcePlate, Markers
+
+BMC_MASS_KG = 72.5  # the bmc_walk subject's mass estimated from its force (test_gait_real)
+RATE_HZ, PLATE_RATE_HZ = 150.0, 450.0
+
+
+def _bmc(name: str):
+    return gm.read_trial(shared_data("bmc_walk", name), mass_kg=BMC_MASS_KG)
+
+
+def _pelvis(pos: dict[str, np.ndarray], frame: int) -> np.ndarray:
+    return np.mean([pos[n][frame, :2] for n in ("R.ASIS", "L.ASIS", "R.PSIS", "L.PSIS")], axis=0)
+
+
+def _turned(pos: dict[str, np.ndarray], centre: np.ndarray, angle: np.ndarray) -> dict[str, np.ndarray]:
+    """Positions (n, 3) rotated about the vertical through ``centre`` by ``angle`` (n,) [rad]."""
+    c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
+    out = {}
+    for n, p in pos.items():
+        d = p[:, :2] - centre
+        out[n] = np.column_stack([centre + np.hstack([c * d[:, :1] - s * d[:, 1:], s * d[:, :1] + c * d[:, 1:]]),
+                                  p[:, 2]])
+    return out
+
+
+def there_and_back(directory: Path, *, stand_s: float = 1.0, turn_s: float = 1.5) -> tuple[Path, Path]:
+    """A there-and-back overground trial from bmc_walk (lab frame, written as OpenSim .trc + .mot):
+
+    standing → walk2 (its own pass, 1 cycle) → standing → a U-turn in place (the last pose turned 180° about the
+    pelvis) → standing → walk1 turned 180° about the vertical (x and y negated about the point that makes it start
+    where the turned pose stands; plates, forces and COP turned with it; 2 cycles) → standing.
+    Between a standing pose and the next pass the markers blend linearly over 0.4 s (no swing arc).
+    """
+    first, second = _bmc("walk2.trc"), _bmc("walk1.trc")
+    names = [n for n in second.markers.names
+             if n in first.markers.positions and np.isfinite(first.markers.positions[n]).all()
+             and np.isfinite(second.markers.positions[n]).all()]
+    a = {n: first.markers.positions[n] for n in names}
+    b = {n: second.markers.positions[n] for n in names}
+    end = _pelvis(a, -1)
+    q = 0.5 * (end + _pelvis(b, 0))  # b turned 180° about q starts where a ends
+    b = _turned(b, q, np.full(len(second.markers.time), np.pi))
+
+    def hold(pose: dict[str, np.ndarray], frame: int, seconds: float) -> dict[str, np.ndarray]:
+        k = round(seconds * RATE_HZ)
+        return {n: np.repeat(p[frame:frame + 1] if frame >= 0 else p[frame:], k, axis=0) for n, p in pose.items()}
+
+    def blend(p0: dict[str, np.ndarray], p1: dict[str, np.ndarray], seconds: float = 0.4) -> dict[str, np.ndarray]:
+        w = np.linspace(0, 1, round(seconds * RATE_HZ) + 2)[1:-1, None]
+        return {n: (1 - w) * p0[n][-1] + w * p1[n][0] for n in p0}
+
+    still = hold(a, 0, stand_s)
+    after = hold(a, -1, stand_s)
+    k_turn = round(turn_s * RATE_HZ)
+    turn = _turned(hold(a, -1, turn_s), end, np.pi * (1 - np.cos(np.linspace(0, np.pi, k_turn))) / 2)
+    turned = hold(turn, -1, stand_s)
+    tail = hold(b, -1, stand_s)
+    parts = [still, blend(still, a), a, after, turn, turned, blend(turned, b), b, tail]
+    kinds = ["still", "blend", "first", "still", "still", "still", "blend", "second", "still"]
+    markers = {n: np.vstack([p[n] for p in parts]) for n in names}
+    n_frames = len(markers[names[0]])
+    time = np.arange(n_frames) / RATE_HZ
+    # plates: loaded only during the passes (3 force samples per marker frame), turned with the pass back
+    plates = []
+    for pa, pb in zip(first.plates, second.plates):
+        f, cop, mz = [], [], []
+        for part, kind in zip(parts, kinds):
+            k = 3 * len(next(iter(part.values())))
+            if kind == "first":
+                f.append(pa.force[:k]), cop.append(pa.cop[:k]), mz.append(pa.free_moment[:k])
+            elif kind == "second":
+                f.append(pb.force[:k] * [-1, -1, 1]), mz.append(pb.free_moment[:k])
+                cop.append(np.column_stack([2 * q - pb.cop[:k, :2], pb.cop[:k, 2]]))
+            else:
+                f.append(np.zeros((k, 3))), cop.append(np.full((k, 3), np.nan)), mz.append(np.zeros(k))
+        plates.append(ForcePlate(pa.name, np.arange(3 * n_frames) / PLATE_RATE_HZ, np.vstack(f), np.vstack(cop),
+                                 PLATE_RATE_HZ, np.concatenate(mz)))
+    trc = write_trc(directory / "there_and_back.trc", Markers(time, markers, RATE_HZ))
+    mot = write_mot(directory / "there_and_back_grf.mot", plates)
+    return trc, mot
+
+
+@pytest.fixture(scope="module")
+def round_trip(tmp_path_factory):
+    return there_and_back(tmp_path_factory.mktemp("there_and_back"))
+
+
+# the construction's times [s]: walk2 is frames [1.4, 3.073) s, walk1 (turned) from frame 1046 (6.973 s) to 9.393 s
+FIRST_PASS, SECOND_PASS = (1.4, 3.07), (1046 / RATE_HZ, 9.40)
+
+
+def _cycles(capsys, *args: str) -> tuple[int, dict]:
+    code = main(["cycles", *args, "--mass", str(BMC_MASS_KG), "--json"])
+    out = capsys.readouterr()
+    return code, (json.loads(out.out) if code == 0 else {"error": out.err})
+
+
+def test_there_and_back_averages_the_longest_straight_pass(round_trip, capsys):
+    trc, mot = round_trip
+    code, out = _cycles(capsys, str(trc), "--forces", str(mot))
+    assert code == 0, out
+    passes = out["passes"]
+    assert len(passes) == 2
+    heading = abs((passes[1]["heading_deg"] - passes[0]["heading_deg"] + 180) % 360 - 180)
+    assert heading == pytest.approx(180, abs=5)  # a pass there and a pass back
+    assert all(0.8 < p["speed_m_s"] < 1.3 for p in passes)  # median, the ramps into and out of standing included
+    for p, (a, b) in zip(passes, (FIRST_PASS, SECOND_PASS)):  # no pass reaches into the standing or the turn
+        assert a - 0.5 <= p["start_s"] and p["end_s"] <= b + 0.5
+    # every window lies in one pass; stride-time SD stays that of steady walking (was 0.8 s across passes)
+    for w in out["windows"]:
+        p = passes[w["pass"]]
+        assert p["start_s"] <= w["start_s"] and w["end_s"] <= p["end_s"]
+        assert w["sd_stride_time_s"] < 0.02
+    # the default is the longest window: walk1's 2 cycles on the pass back, overground, forward speed > 0
+    walk1 = average_cycle(_bmc("walk1.trc"))
+    assert out["n_cycles"] == 2 and out["pass"]["index"] == 1
+    assert out["treadmill"] is False and out["belt_speed_m_s"] is None
+    assert out["speed_m_s"] == pytest.approx(walk1.speed_m_s, abs=0.03)
+    assert out["duty_factor"] == pytest.approx(walk1.duty_factor, abs=0.01)
+    assert any(n.startswith("2 straight pass(es)") for n in out["notes"])
+    # the pass there, chosen by window, is walk2's walking
+    code, first = _cycles(capsys, str(trc), "--forces", str(mot), "--window", "0")
+    assert code == 0 and first["pass"]["index"] == 0
+    assert first["speed_m_s"] == pytest.approx(average_cycle(_bmc("walk2.trc")).speed_m_s, abs=0.03)
+
+
+def test_the_pass_back_reads_forward(round_trip):
+    """On the pass back the CoM progresses forward and the fore-aft force brakes, then propels (as on the pass
+    there): fore-aft is the pass's heading, not lab +x."""
+    trial = gm.read_trial(round_trip[0], forces=round_trip[1], mass_kg=BMC_MASS_KG)
+    ev = detect_gait_events(trial)
+    for w in range(len(ev.windows)):
+        avg = average_cycle(trial, events=ev, window=w)
+        assert np.all(np.diff(avg.com_x.mean) > 0)
+        fx = avg.force_x[avg.lead_foot].mean
+        stance = int(avg.duty_factor * len(fx))
+        assert np.nanmean(fx[: stance // 4]) < -20 and np.nanmean(fx[3 * stance // 4 : stance]) > 20
+    # the stances on plates are on the foot the heel markers say, on both passes
+    plates = [(f.touchdown_s - SECOND_PASS[0], f.foot) for f in ev.footfalls
+              if f.source != "kinematic" and f.touchdown_s > SECOND_PASS[0]]
+    walk1 = [(f.touchdown_s, f.foot) for f in detect_gait_events(_bmc("walk1.trc")).footfalls
+             if f.source != "kinematic"]
+    assert [f for _, f in plates] == [f for _, f in walk1] == ["left", "right", "left", "right"]
+    np.testing.assert_allclose([t for t, _ in plates], [t for t, _ in walk1], atol=1e-6)
+
+
+def test_standing_gives_no_cycle_and_a_pelvis_gap_no_treadmill(round_trip, capsys):
+    trc, mot = round_trip
+    code, out = _cycles(capsys, str(trc), "--forces", str(mot), "--end", "1.3")  # standing only
+    assert code == 2 and "no stance on any force plate" in out["error"]
+    # the pass there, then standing and the turn: the cycles are the pass's only
+    code, out = _cycles(capsys, str(trc), "--forces", str(mot), "--end", "6.5")
+    assert code == 0 and len(out["passes"]) == 1 and out["pass"]["end_s"] < FIRST_PASS[1] + 0.5
+    assert out["n_cycles"] == 1 and out["cycle_duration_sd_s"] == 0.0
+    # the pelvis occluded for 0.6 s in the pass back: the feet carry the pass through the gap; still overground
+    trial = gm.read_trial(trc, forces=mot, mass_kg=BMC_MASS_KG)
+    m = trial.markers
+    gap = (m.time > 7.6) & (m.time < 8.2)
+    pos = {n: np.where(gap[:, None], np.nan, p) if "ASIS" in n or "PSIS" in n else p for n, p in m.positions.items()}
+    gappy = replace(trial, markers=Markers(m.time, pos, m.rate_hz))
+    ev = detect_gait_events(gappy)
+    assert [p.source for p in ev.passes] == ["pelvis", "pelvis and feet"]
+    avg = average_cycle(gappy, events=ev, com="grf", com_height_m=0.95)
+    assert not avg.treadmill and avg.belt_speed is None and avg.window.pass_index == 1
+    assert any("taken as overground (the window lies in straight pass 1" in n for n in avg.notes)
+
+
+def test_a_marker_gap_leaves_one_cycle_out_of_that_marker_only():
+    """bmc walk1: the right greater trochanter (the stiffness model's hip) unseen for 0.2 s of its first cycle."""
+    trial = _bmc("walk1.trc")
+    m = trial.markers
+    hip = "R.GTR"
+    gap = (m.time > 0.5) & (m.time < 0.7)
+    pos = dict(m.positions) | {hip: np.where(gap[:, None], np.nan, m.positions[hip])}
+    gappy = replace(trial, markers=Markers(m.time, pos, m.rate_hz))
+    whole, avg = average_cycle(trial), average_cycle(gappy)
+    assert avg.n_cycles == whole.n_cycles == 2
+    assert avg.marker_cycles[hip] == 1 and avg.marker_cycles["L.GTR"] == 2
+    assert avg.to_dict()["marker_cycles"][hip] == 1
+    assert any(f"{hip} 1/2" in n for n in avg.notes)
+    # that marker's height is the second cycle's; the others are unchanged
+    second = average_cycle(trial.cropped(1.2, None))
+    np.testing.assert_allclose(avg.heights[hip].mean, second.heights[hip].mean, atol=2e-3)
+    np.testing.assert_array_equal(avg.heights["L.GTR"].mean, whole.heights["L.GTR"].mean)
+    stiffness = gm.vertical_stiffness(avg)
+    assert stiffness is not None
