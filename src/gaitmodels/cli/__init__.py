@@ -34,6 +34,7 @@ from gaitmodels.cli import stiffness as _stiffness; _stiffness.register(app)  # 
 from gaitmodels.cli import demo as _demo; _demo.register(app)  # noqa: E402, E702
 from gaitmodels.cli import study as _study; _study.register(app)  # noqa: E402, E702
 from gaitmodels.cli import fit as _fit; _fit.register(app)  # noqa: E402, E702
+from gaitmodels.cli import analyse as _analyse; _analyse.register(app)  # noqa: E402, E702
 # (end of command registration)
 
 

@@ -135,7 +135,8 @@ def read_mot(path: str | Path, *, units: str | None = None) -> RawRecording:
 
 
 def write_mot(path: str | Path, plates: tuple[ForcePlate, ...] | list[ForcePlate]) -> Path:
-    """Write lab-frame plates as an OpenSim ``.mot`` (Y up, N, m, N·m) with ``ground_force_<i>_*`` columns.
+    """Write lab-frame plates as an OpenSim ``.mot`` (Y up, N, m, N·m) with ``ground_force_<i>_*`` columns
+    (``r_ground_force_*`` / ``l_ground_force_*`` for a plate that belongs to one foot).
 
     Axes: ``v_file = LAB_TO_OPENSIM @ v_lab`` (X forward, Y up, Z right). The free moment is written as the
     vertical torque ``ground_force_<i>_my``; unloaded COP (NaN) is written as 0, as OpenSim exporters do. All plates
@@ -153,9 +154,10 @@ def write_mot(path: str | Path, plates: tuple[ForcePlate, ...] | list[ForcePlate
         moment = np.zeros((time.size, 3))
         if pl.free_moment is not None:
             moment[:, 2] = pl.free_moment
+        prefix = {"right": "r_ground_force", "left": "l_ground_force"}.get(pl.foot or "", f"ground_force_{i}")
         for q, arr in (("v", pl.force), ("p", np.nan_to_num(pl.cop)), ("m", moment)):
             cols.extend((arr @ LAB_TO_OPENSIM.T).T)
-            names.extend(f"ground_force_{i}_{q}{a}" for a in "xyz")
+            names.extend(f"{prefix}_{q}{a}" for a in "xyz")
     data = np.column_stack(cols)
     head = f"{path.name}\nversion=1\nnRows={data.shape[0]}\nnColumns={data.shape[1]}\ninDegrees=no\nendheader\n"
     body = "\n".join("\t".join(f"{v:.8g}" for v in row) for row in data)

@@ -22,6 +22,7 @@ from gaitmodels.models.rocker import RollFactorPrediction
 from gaitmodels.models.rocker.recording import RecordingAnalysis
 from gaitmodels.models.templates.fit import TemplateFit, TemplateFits
 from gaitmodels.report import rocker_figures, stiffness_figures, template_figures
+from gaitmodels.report.recording import RecordingReport, overview_figure
 from gaitmodels.report.figures import average_cycle_figure
 
 
@@ -70,3 +71,9 @@ def _(result: StiffnessProfile, ax: Any = None, **kwargs: Any) -> Figure:
 def _(result: RecordingStiffness, ax: Any = None, **kwargs: Any) -> Figure:
     """``kind="knee"`` (default), ``"hip"``, ``"pelvis"``, ``"harmonic_fits"`` or ``"pelvis_strides"``."""
     return stiffness_figures.recording_figure(result, ax, **kwargs)
+
+
+@plot.register
+def _(result: RecordingReport, ax: Any = None, **kwargs: Any) -> Figure:
+    """The three models side by side (:func:`~gaitmodels.report.recording.overview_figure`, 2 × 3 panels)."""
+    return overview_figure(result, ax, **kwargs)

@@ -1,0 +1,87 @@
+"""``gaitmodels analyse PATH --mass KG --out DIR``: one recording through the three models, one report
+(:mod:`gaitmodels.report.recording`)."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.text import Text
+
+from gaitmodels.cli._common import console, err_console, print_json
+from gaitmodels.cli.fit import ProtocolChoice
+from gaitmodels.cli.gait import (
+    AliasOpt,
+    EndOpt,
+    ForcesOpt,
+    ForwardOpt,
+    JsonOpt,
+    LegOpt,
+    MassOpt,
+    StartOpt,
+    SubjectsOpt,
+    UnitsOpt,
+    VerticalOpt,
+    load_trial,
+)
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def analyse(
+        path: Annotated[Path, typer.Argument(help="Recording (either file of a markers + forces pair).")],
+        out: Annotated[Path, typer.Option("--out", help="Folder for index.html, summary.json, tables, figures, "
+                                                        "exports.")],
+        forces: ForcesOpt = None,
+        mass: MassOpt = None,
+        leg_length: LegOpt = None,
+        subjects: SubjectsOpt = None,
+        protocol: Annotated[ProtocolChoice, typer.Option(
+            "--protocol", help="Template-fit protocol: gaitmodels or kelly2024 (docs/methods.md).")]
+        = ProtocolChoice.gaitmodels,
+        pdf: Annotated[bool, typer.Option("--pdf", help="Also write every figure as PDF.")] = False,
+        vertical_axis: VerticalOpt = None,
+        units: UnitsOpt = None,
+        forward: ForwardOpt = None,
+        start: StartOpt = None,
+        end: EndOpt = None,
+        alias: AliasOpt = None,
+        json: JsonOpt = False,
+    ) -> None:
+        """One recording through the three models: cycles, the four template fits, both stiffness analyses, the
+        roll factor; writes OUT/index.html, summary.json, tables, figures (PNG 300 dpi + SVG) and .mot exports."""
+        from gaitmodels.report.recording import analyse as run, write_report
+
+        trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
+                           vertical_axis=vertical_axis, units=units, forward=forward, start=start, end=end)
+
+        def progress(step: str) -> None:
+            if not json:
+                err_console.print(f"… {step.replace('_', ' ')}", highlight=False)
+
+        rep = run(trial, protocol=protocol.value, progress=progress)
+        progress("report")
+        command = "gaitmodels " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
+        doc = write_report(rep, out, command=command, formats=("png", "svg") + (("pdf",) if pdf else ()))
+        if json:
+            print_json(doc)
+            return
+        c = rep.cycle
+        console.print(f"{trial.name}: {c.n_cycles} cycles, {c.duration_s:.3f} s, {c.speed_m_s:.2f} m/s "
+                      f"({c.com_method} CoM)", highlight=False)
+        for f in rep.fits or ():
+            k_lo, k_hi = f.stiffness_range_kn_per_m()
+            console.print(f"  {f.label:11s} {f.status:20s} ε_C {f.eps_com:.4f}  ε_tp {f.eps_timing_s:.4f} s  "
+                          f"k {k_lo:.1f}–{k_hi:.1f} kN/m  ℓ0 {f.rest_length_m:.3f} m", highlight=False)
+        if rep.subject is not None:
+            console.print(f"  stiffness: pelvis E_pp {rep.subject.validation['subject'].e_pp:.3f} (subject), "
+                          f"{rep.subject.validation['universal'].e_pp:.3f} (universal)", highlight=False)
+        if rep.rolling is not None:
+            console.print(f"  roll factor: median ρ {rep.rolling.median_roll_factor:.3f} over "
+                          f"{rep.rolling.steps.n_steps} steps", highlight=False)
+        for name, why in rep.skipped.items():
+            err_console.print(Text.assemble(("skipped:", "yellow"), f" {name} — {why}"), highlight=False)
+        console.print(f"wrote {doc['outputs']['index']} and {doc['outputs']['summary']}", highlight=False)

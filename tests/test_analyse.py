@@ -1,0 +1,125 @@
+"""`gaitmodels analyse`: one real recording through the three models, one report (issue 14)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import tempfile
+
+import numpy as np
+import pytest
+
+from conftest import shared_data
+from gaitmodels.cli import main
+
+GAIT2354 = ("opensim_gait2354", "subject01_walk1.trc")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("analyse")
+    path = shared_data(*GAIT2354)
+    code = main(["analyse", str(path), "--mass", "72.6", "--leg-length", "1.067", "--out", str(out), "--json"])
+    assert code == 0
+    return out, json.loads((out / "summary.json").read_text(encoding="utf-8"))
+
+
+def test_analyse_writes_the_whole_report(report):
+    out, doc = report
+    assert (out / "index.html").stat().st_size > 50_000
+    assert {"cycles", "templates", "stiffness", "roll_factor", "skipped", "made"} <= set(doc)
+    assert sorted(doc["templates"]) == ["B-SLIP (C)", "B-SLIP (V)", "VPP (C)", "VPP (V)"]
+    assert doc["stiffness"]["universal"]["inputs"]["leg_length_m"] == 1.067
+    # gait2354 has no hip or knee markers while walking: the subject's stiffness is skipped and says why
+    assert doc["stiffness"]["subject"] is None and "LKNE" in doc["skipped"]["stiffness_subject"]
+    assert 1.2 < doc["roll_factor"]["roll_factor"]["median"] < 2.0
+    assert doc["made"]["gaitmodels_version"] and doc["made"]["created"].startswith("20")
+    figures = {p.name for p in (out / "figures").iterdir()}
+    for name in ("overview", "cycle", "templates", "rollfactor_steps", "rollfactor_parameters"):
+        assert {f"subject01_walk1_{name}.png", f"subject01_walk1_{name}.svg"} <= figures, name
+    assert (out / "export" / "subject01_walk1_vpp_varying_model.mot").is_file()
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert "<nav>" in page and "<script" not in page and doc["made"]["gaitmodels_version"] in page
+
+
+def test_analyse_numbers_are_the_library_numbers(report, capsys):
+    # the same fit as `gaitmodels fit` (the one cycle every model gets is the default average)
+    _, doc = report
+    path = shared_data(*GAIT2354)
+    assert main(["fit", str(path), "--mass", "72.6", "--leg-length", "1.067", "--model", "vpp", "--stiffness",
+                 "constant", "--json"]) == 0
+    fit = json.loads(capsys.readouterr().out)
+    assert fit["eps_com"] == doc["templates"]["VPP (C)"]["eps_com"] and fit["status"] == doc["templates"][
+        "VPP (C)"]["status"]
+    assert main(["rollfactor", str(path), "--mass", "72.6", "--leg-length", "1.067", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["roll_factor"]["median"] == doc["roll_factor"]["roll_factor"]["median"]
+
+
+def test_the_mot_export_round_trips_through_the_reader(report):
+    import pandas as pd
+
+    from gaitmodels.io import read_trial
+
+    out, doc = report
+    trial = read_trial(out / "export" / "subject01_walk1_bslip_varying_model.trc")
+    traj = pd.read_parquet(out / "tables" / "subject01_walk1_templates.parquet")
+    fit = traj[traj["variant"] == "B-SLIP (V)"]
+    t = trial.markers.time
+    # the CoM marker and each leg's force are the fit's, resampled at 500 Hz (to 1e-6)
+    com = trial.markers.positions["COM"]
+    assert np.allclose(com[:, 2], np.interp(t, fit["time_s"], fit["com_z_m"]), atol=1e-6)
+    assert np.allclose(com[:, 0], np.interp(t, fit["time_s"], fit["com_x_m"]), atol=1e-6)
+    lead = doc["cycles"]["lead_foot"]
+    plate = next(p for p in trial.plates if p.foot == lead)
+    assert np.allclose(plate.force[:, 2], np.interp(plate.time, fit["time_s"], fit["grf_A_z_n"].fillna(0)),
+                       atol=1e-3 * 9.81)  # the .mot holds 8 significant digits of N
+    assert plate.force[:, 2].max() > 0.9 * 72.6 * 9.81
+
+
+def test_overview_figure_names_its_axes_and_the_trials_events():
+    import gaitmodels as gm
+    from gaitmodels.models.templates.fit import FitOptions
+    from gaitmodels.report.recording import analyse
+
+    trial = gm.read_trial(shared_data("addbio_subject4", "walking4.trc"), mass_kg=62.6, leg_length_m=0.89)
+    rep = analyse(trial, fit_options=FitOptions(max_retries=0))
+    assert not rep.skipped  # this walk has joint markers, plates and heel/toe markers: all three models run
+    fig = rep.plot()
+    labels = [a.get_xlabel() + "|" + a.get_ylabel() for a in fig.axes]
+    assert any("% gait cycle from" in lab and "[BW]" in lab for lab in labels)
+    assert any("knee stiffness [kN/m]" in lab for lab in labels) and any("CoM height [m]" in lab for lab in labels)
+    texts = {t.get_text() for a in fig.axes for t in a.texts}
+    c = rep.cycle
+    assert {f"{c.other_foot} toe-off", f"{c.other_foot} heel strike", f"{c.lead_foot} toe-off"} <= texts
+    d = rep.to_dict()
+    assert d["stiffness"]["subject"]["pelvis_errors"]["subject"]["e_pp"] == rep.subject.validation["subject"].e_pp
+    head = rep.to_dataframe()
+    assert (head["section"] == "roll factor").sum() == 2 and len(head) > 30
+
+
+def test_analyse_report_renders_in_headless_chromium(report, tmp_path):
+    import os
+
+    from test_study_report import _chromium
+
+    browser = _chromium()
+    if browser is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is not installed (CI needs: apt-get install -y chromium)")
+        pytest.skip("chromium not installed; CI is not set")
+    out, _ = report
+    shot, profile = tmp_path / "shot.png", tempfile.mkdtemp()
+    try:
+        run = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                              "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                              f"--user-data-dir={profile}", "--window-size=1200,1600", "--enable-logging=stderr",
+                              "--v=0", f"--screenshot={shot}", (out / "index.html").resolve().as_uri()],
+                             check=True, capture_output=True, text=True, timeout=60)
+    finally:
+        shutil.rmtree(profile, ignore_errors=True)
+    assert "Uncaught" not in run.stderr and "CONSOLE" not in run.stderr
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(shot)[..., :3]
+    assert (img.mean(axis=2) < 0.3).mean() > 0.002  # text and figures, not a blank page
