@@ -204,3 +204,34 @@ def test_a_marker_gap_leaves_one_cycle_out_of_that_marker_only():
     np.testing.assert_array_equal(avg.heights["L.GTR"].mean, whole.heights["L.GTR"].mean)
     stiffness = gm.vertical_stiffness(avg)
     assert stiffness is not None
+
+
+def _touchdown_bias_ms(trial) -> list[float]:
+    """Kinematic − force touchdown [ms] of each plate stance with a heel strike of the same foot within 0.15 s."""
+    ev = detect_gait_events(trial, require_cycle=False)
+    out = []
+    for f in ev.footfalls:
+        if f.source != "kinematic" and np.isfinite(f.touchdown_s):
+            k = [x.touchdown_s for x in ev.kinematic_footfalls
+                 if x.foot == f.foot and abs(x.touchdown_s - f.touchdown_s) < 0.15]
+            out += [1000 * (k[0] - f.touchdown_s)] if k else []
+    return out
+
+
+def test_kinematic_heel_strike_bias_is_measured_and_reported(tmp_path, capsys):
+    from gaitmodels.gait.cycles import KINEMATIC_BIAS_NOTE, KINEMATIC_TOUCHDOWN_BIAS_S
+
+    recordings = [("bmc_walk", "walk1.trc", BMC_MASS_KG), ("bmc_walk", "walk2.trc", BMC_MASS_KG),
+                  *(("addbio_subject4", f"walking{i}.trc", 62.6) for i in (1, 2, 4)),
+                  ("opensim_gait2354", "subject01_walk1.trc", 72.6), ("c3d_gait", "Gait.c3d", 70.0)]
+    bias = np.concatenate([_touchdown_bias_ms(gm.read_trial(shared_data(d, n), mass_kg=m)) for d, n, m in recordings])
+    assert len(bias) == 16
+    median, lo, hi = (1000 * b for b in KINEMATIC_TOUCHDOWN_BIAS_S)
+    assert np.median(bias) == pytest.approx(median, abs=1.0)
+    assert bias.min() == pytest.approx(lo, abs=1.0) and bias.max() == pytest.approx(hi, abs=1.0)
+    # a marker-only export of bmc walk1: the events are kinematic and the cycle says what that costs
+    trc = write_trc(tmp_path / "walk1_markers_only.trc", _bmc("walk1.trc").markers)
+    code, out = _cycles(capsys, str(trc))
+    assert code == 0 and KINEMATIC_BIAS_NOTE in out["notes"] and "+9 ms (median; +2…+20 ms" in KINEMATIC_BIAS_NOTE
+    # with plates, the note comes with the stances that no plate saw
+    assert KINEMATIC_BIAS_NOTE in detect_gait_events(_bmc("walk1.trc")).notes

@@ -34,6 +34,16 @@ from gaitmodels.trial import ForcePlate, Markers, Trial
 
 FEET = ("right", "left")
 PHASES = ("DS1", "SS1", "DS2", "SS2")
+KINEMATIC_TOUCHDOWN_BIAS_S = (0.009, 0.002, 0.020)
+"""Expected bias of the kinematic heel strike [s]: median, smallest and largest of kinematic − force (1% BW)
+touchdown over the 16 plate stances of the shared recordings with heel markers (bmc_walk, addbio_subject4,
+opensim_gait2354, c3d_gait; docs/methods.md, measured by tests/test_other_labs.py)."""
+KINEMATIC_BIAS_NOTE = (
+    "heel-strike touchdowns from heel markers come later than a force plate's: expected bias "
+    f"+{1000 * KINEMATIC_TOUCHDOWN_BIAS_S[0]:.0f} ms (median; +{1000 * KINEMATIC_TOUCHDOWN_BIAS_S[1]:.0f}…"
+    f"+{1000 * KINEMATIC_TOUCHDOWN_BIAS_S[2]:.0f} ms on the recordings with plates; a heel marker that sinks slowly "
+    "after contact can be later)"
+)
 
 
 @dataclass(frozen=True)
@@ -516,9 +526,11 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None, *,
                                                                  passes=passes)
         notes += more
         footfalls = _add_off_plate_footfalls(kin, footfalls, foot_forces, notes)
+        if any(f.source == "kinematic" for f in footfalls):
+            notes.append(KINEMATIC_BIAS_NOTE)
     elif trial.markers is not None:
         footfalls = kin = kinematic_footfalls(trial.markers, where=str(trial.source), passes=passes)
-        notes.append("no force plates: events from heel (touchdown) and toe (liftoff) markers")
+        notes += ["no force plates: events from heel (touchdown) and toe (liftoff) markers", KINEMATIC_BIAS_NOTE]
     else:
         raise MissingDataError(f"{trial.source}: neither force plates nor markers — nothing to find gait events in")
 
