@@ -86,6 +86,30 @@ def _sniff(head: bytes) -> str | None:
     return None
 
 
+_SUPPORTED = ("OpenSim .trc/.mot/.sto, C3D, Cortex .forces, WBDS ..mkr.txt/..grf.txt and a time,vertical-force "
+              ".csv")
+_FORCE_COLUMN = re.compile(r"(F|COP|M|T)[xyz]?\d*|.*(force|grf|moment|torque|cop).*", re.IGNORECASE)
+
+
+def _refuse_other_export(path: Path, head: bytes) -> None:
+    """A tab-separated table with a ``Time`` column that mixes marker coordinates and force columns (another lab's
+    text export) is not the WBDS marker file it resembles: say what it looks like and what is supported."""
+    first = head.decode("utf-8", errors="replace").lstrip("\ufeff").split("\n", 1)[0].rstrip("\r")
+    cols = [c.strip() for c in first.split("\t")[1:] if c.strip()]
+    forces = [c for c in cols if _FORCE_COLUMN.fullmatch(c)]
+    markers = sorted({c[:-1] for c in cols if c not in forces and c[-1:].upper() in ("X", "Y", "Z")})
+    if not forces or not markers:
+        return
+    sides = {m[:1].upper() for m in markers if m[:1].upper() in ("R", "L")}
+    leg = f" of the {'right' if sides == {'R'} else 'left'} side only" if len(sides) == 1 else ""
+    raise DataFormatError(
+        f"{path}: this looks like a text export with markers and forces in one table ({len(markers)} marker(s)"
+        f"{leg}: {', '.join(markers[:4])}{'…' if len(markers) > 4 else ''}; force columns {', '.join(forces[:4])}"
+        f"{'…' if len(forces) > 4 else ''}), which gaitmodels does not read; supported: {_SUPPORTED}. Export the "
+        "markers as .trc and the forces as .mot (OpenSim), or as a WBDS mkr/grf pair"
+    )
+
+
 def detect_format(path: str | Path) -> str:
     """Format key of :data:`FORMATS` for ``path`` (extension, then content); DataFormatError when unknown."""
     path = Path(path)
@@ -98,15 +122,16 @@ def detect_format(path: str | Path) -> str:
     by_content = _sniff(head)
     if by_ext is None:
         if by_content is None:
-            raise DataFormatError(
-                f"{path}: unknown format; supported are OpenSim .trc/.mot/.sto, C3D, Cortex .forces, WBDS "
-                "..mkr.txt/..grf.txt and a time,vertical-force .csv"
-            )
+            raise DataFormatError(f"{path}: unknown format; supported are {_SUPPORTED}")
+        if by_content == "wbds_mkr":
+            _refuse_other_export(path, head)
         return by_content
     if by_content is not None and by_content != by_ext and by_ext not in ("csv",):
         raise DataFormatError(
             f"{path}: the extension says {by_ext} but the content looks like {by_content}; rename the file"
         )
+    if by_ext == "wbds_mkr":
+        _refuse_other_export(path, head)
     return by_ext
 
 
