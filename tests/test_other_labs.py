@@ -235,3 +235,33 @@ def test_kinematic_heel_strike_bias_is_measured_and_reported(tmp_path, capsys):
     assert code == 0 and KINEMATIC_BIAS_NOTE in out["notes"] and "+9 ms (median; +2…+20 ms" in KINEMATIC_BIAS_NOTE
     # with plates, the note comes with the stances that no plate saw
     assert KINEMATIC_BIAS_NOTE in detect_gait_events(_bmc("walk1.trc")).notes
+
+
+def test_a_one_leg_one_plate_text_export_is_named_not_misread(tmp_path, capsys):
+    """Another lab's text export (tab-separated, Time, one leg's landmarks and one plate, in mm and N) looks like
+    a WBDS marker file by its first column; it is named for what it is, with the supported formats."""
+    trial = gm.read_trial(shared_data("addbio_subject4", "walking4.trc"))
+    m, plate = trial.markers, trial.plates[0]
+    legs = ["R_HJC", "r_knee", "r_ankle", "r_calc", "r_5meta", "r_toe"]  # the right leg's landmarks
+    cols, head = [m.time], ["Time"]
+    for n in legs:
+        cols += list(1000 * m.positions[n].T)
+        head += [n + a for a in "XYZ"]
+    force = np.array([np.interp(m.time, plate.time, plate.force[:, k]) for k in range(3)])
+    cols += list(force) + list(np.zeros((3, m.time.size)))
+    head += ["Fx", "Fy", "Fz", "COPx", "COPy", "COPz"]
+    path = tmp_path / "S01_walk_export.txt"
+    rows = ["\t".join(f"{v:.6g}" for v in row) for row in np.column_stack(cols)]
+    path.write_text("\t".join(head) + "\n" + "\n".join(rows) + "\n", encoding="utf-8")
+    code = main(["inspect", str(path)])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    msg = " ".join(err.split())
+    assert "this looks like a text export with markers and forces in one table" in msg
+    assert f"{len(legs)} marker(s) of the right side only" in msg and "force columns Fx, Fy, Fz, COPx" in msg
+    assert "which gaitmodels does not read; supported: OpenSim .trc/.mot/.sto, C3D" in msg
+    assert "lacks one of its X, Y, Z columns" not in msg
+    # a real WBDS marker header still reads as one
+    from gaitmodels.io.reader import detect_format
+
+    assert detect_format(shared_data("wbds_format", "WBDS01walkT05mkr_head.txt")) == "wbds_mkr"
