@@ -126,9 +126,21 @@ def _manifest(path: Path) -> None:
     load_definition(path, analyses=("cycles", "rollfactor")).tasks()
 
 
+def _tab_run_trc_seed() -> bytes:
+    """addbio walking1.trc with the header fields written as Cortex/EVaRT do (runs of tabs and spaces between
+    them) and declaring fewer markers than it names (issue 11)."""
+    lines = shared_data("addbio_subject4", "walking1.trc").read_bytes().split(b"\n")
+    lines[1] = b"\t\t".join(lines[1].split(b"\t"))
+    values = lines[2].split(b"\t")
+    values[3] = b"40"  # NumMarkers: fewer than the 51 named
+    lines[2] = b"\t\t".join(b"  " + v for v in values)
+    return b"\n".join(lines)
+
+
 #: reader → (seed file, file name of the mutant, what to call, CI inputs)
 TARGETS: dict[str, tuple[Callable[[], bytes], str, Callable[[Path], None], int]] = {
     "trc": (lambda: shared_data("addbio_subject4", "walking1.trc").read_bytes(), "m.trc", _both(read_trc), 60),
+    "trc_tab_runs": (_tab_run_trc_seed, "m.trc", _both(read_trc), 30),
     "mot": (lambda: shared_data("addbio_subject4", "walking1_grf.mot").read_bytes(), "m_grf.mot", _both(read_mot),
             80),
     "forces": (lambda: shared_data("bmc_walk", "walk2.forces").read_bytes(), "m.forces", _both(read_forces), 50),
