@@ -20,7 +20,8 @@ GAIT2354 = ("opensim_gait2354", "subject01_walk1.trc")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("analyse")
     path = shared_data(*GAIT2354)
-    code = main(["analyse", str(path), "--mass", "72.6", "--leg-length", "1.067", "--out", str(out), "--json"])
+    code = main(["analyse", str(path), "--mass", "72.6", "--leg-length", "1.067", "--out", str(out), "--json",
+                 "--bootstrap", "0"])
     assert code == 0
     return out, json.loads((out / "summary.json").read_text(encoding="utf-8"))
 
@@ -123,3 +124,48 @@ def test_analyse_report_renders_in_headless_chromium(report, tmp_path):
 
     img = mpimg.imread(shot)[..., :3]
     assert (img.mean(axis=2) < 0.3).mean() > 0.002  # text and figures, not a blank page
+
+
+def test_bootstrap_interval_covers_the_synthetic_truth(tmp_path):
+    # the package's SYNTHETIC recording: a B-SLIP gait with k = 20 kN/m and l0 = 1 m, 16 cycles with noise; the
+    # bootstrap as `gaitmodels analyse` runs it by default (20 resamples, seed 0)
+    import gaitmodels as gm
+    from gaitmodels.models.templates.bootstrap import bootstrap_fits
+    from gaitmodels.report.recording import analyse
+    from gaitmodels.synthetic import SyntheticWalk, write_synthetic_recording
+
+    walk = SyntheticWalk()
+    trc, _ = write_synthetic_recording(tmp_path, walk)
+    trial = gm.read_trial(trc, mass_kg=walk.mass_kg, leg_length_m=walk.rest_length_m)
+    cycle = gm.average_cycle(trial)
+    fits = gm.fit_templates(cycle, models=("bslip",), stiffness=("constant",))
+    b = bootstrap_fits(cycle, fits, n_resamples=20, seed=0)["B-SLIP (C)"]
+    assert b.n_converged == 20
+    lo, hi = b.ci95["k_min_kn_per_m"]
+    assert lo <= walk.stiffness_kn_per_m <= hi and hi - lo < 1.0  # covers the truth, and is informative
+    lo, hi = b.ci95["rest_length_m"]
+    assert lo <= walk.rest_length_m <= hi
+    assert bootstrap_fits(cycle, fits, n_resamples=20, seed=0)["B-SLIP (C)"].ci95 == b.ci95  # reproducible
+    # in the report: <name>_ci95 beside each value, the counts, and the median rho's interval over the steps
+    rep = analyse(trial, bootstrap=2, seed=1)
+    d = rep.to_dict()["templates"]["VPP (V)"]
+    assert len(d["rest_length_m_ci95"]) == 2 and d["n_resamples"] == 2 and 0 <= d["n_converged"] <= 2
+    rho_lo, rho_hi = rep.roll_factor_ci95
+    assert rho_lo <= rep.rolling.median_roll_factor <= rho_hi
+
+
+def test_a_resample_of_every_cycle_is_the_average():
+    from gaitmodels.gait.averaging import average_cycle
+    from gaitmodels.gait.bootstrap import resample_cycle
+    from gaitmodels.io import read_trial
+    from dataclasses import replace
+
+    trial = read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"))
+    trial = trial.with_subject(replace(trial.subject, mass_kg=74.8, leg_length_m=0.95))
+    c = average_cycle(trial)
+    r = resample_cycle(c, np.arange(c.n_cycles))
+    assert r.duration_s == pytest.approx(c.duration_s, abs=1e-12) and r.speed_m_s == c.speed_m_s
+    assert np.array_equal(r.com_z.mean, c.com_z.mean) and np.array_equal(r.phase_durations_s, c.phase_durations_s)
+    assert np.allclose(r.com_fourier_x(c.time), c.com_fourier_x(c.time), atol=1e-12)
+    one = resample_cycle(c, np.zeros(c.n_cycles, dtype=int))  # the first cycle n times: that cycle
+    assert np.allclose(one.com_z.mean, c.per_cycle["com_z_m"][0]) and one.com_z.sd.max() < 1e-12

@@ -6,7 +6,7 @@ from __future__ import annotations
 import shlex
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Optional
 
 import typer
 from rich.text import Text
@@ -42,6 +42,13 @@ def register(app: typer.Typer) -> None:
         protocol: Annotated[ProtocolChoice, typer.Option(
             "--protocol", help="Template-fit protocol: gaitmodels or kelly2024 (docs/methods.md).")]
         = ProtocolChoice.gaitmodels,
+        bootstrap: Annotated[int, typer.Option(
+            "--bootstrap", help="Resamples of the cycles for 95% intervals (0 = none).", min=0, max=2000)] = 20,
+        seed: Annotated[int, typer.Option("--seed", help="Seed of the bootstrap draws.")] = 0,
+        foot_length: Annotated[Optional[float], typer.Option(
+            "--foot-length", help="Foot length f for the roll factor, m (else from heel and toe markers).")] = None,
+        static: Annotated[Optional[Path], typer.Option(
+            "--static", help="A standing trial of the subject (foot and leg length from its markers).")] = None,
         pdf: Annotated[bool, typer.Option("--pdf", help="Also write every figure as PDF.")] = False,
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
@@ -62,7 +69,10 @@ def register(app: typer.Typer) -> None:
             if not json:
                 err_console.print(f"… {step.replace('_', ' ')}", highlight=False)
 
-        rep = run(trial, protocol=protocol.value, progress=progress)
+        static_trial = load_trial(static, alias=alias, vertical_axis=vertical_axis, units=units, forward=forward) \
+            if static is not None else None
+        rep = run(trial, protocol=protocol.value, bootstrap=bootstrap, seed=seed, foot_length_m=foot_length,
+                  static=static_trial, progress=progress)
         progress("report")
         command = "gaitmodels " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
         doc = write_report(rep, out, command=command, formats=("png", "svg") + (("pdf",) if pdf else ()))
@@ -74,8 +84,11 @@ def register(app: typer.Typer) -> None:
                       f"({c.com_method} CoM)", highlight=False)
         for f in rep.fits or ():
             k_lo, k_hi = f.stiffness_range_kn_per_m()
+            b = rep.bootstrap.get(f.label)
+            ci = (f"  ℓ0 95% CI {b.ci95['rest_length_m'][0]:.3f}–{b.ci95['rest_length_m'][1]:.3f} m "
+                  f"({b.n_converged}/{b.n_resamples} resamples)" if b is not None and b.n_converged else "")
             console.print(f"  {f.label:11s} {f.status:20s} ε_C {f.eps_com:.4f}  ε_tp {f.eps_timing_s:.4f} s  "
-                          f"k {k_lo:.1f}–{k_hi:.1f} kN/m  ℓ0 {f.rest_length_m:.3f} m", highlight=False)
+                          f"k {k_lo:.1f}–{k_hi:.1f} kN/m  ℓ0 {f.rest_length_m:.3f} m{ci}", highlight=False)
         if rep.subject is not None:
             console.print(f"  stiffness: pelvis E_pp {rep.subject.validation['subject'].e_pp:.3f} (subject), "
                           f"{rep.subject.validation['universal'].e_pp:.3f} (universal)", highlight=False)

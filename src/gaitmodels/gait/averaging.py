@@ -78,8 +78,8 @@ class AverageCycle(Plottable):
         the cycle out of that marker's average only; a marker seen in fewer than half the cycles has no height).
     per_cycle : dict name → (n_cycles, n) array
         Every cycle on the normalised time (0–100% of its own duration, the same grid as ``time``): ``com_x_m``,
-        ``com_z_m`` and ``force_z_<foot>_n`` (NaN inside stances no plate saw); the mean and SD above are over
-        these rows.
+        ``com_z_m`` and ``force_z_<foot>_n`` (NaN inside stances no plate saw), and ``phase_durations_s``
+        (n_cycles, 4); the mean and SD above are over these rows (:mod:`gaitmodels.gait.bootstrap` resamples them).
     events : GaitEvents
         The events the cycles came from (the models reuse them: no event is detected twice).
     trial : Trial
@@ -480,7 +480,7 @@ def average_cycle(
     heights, marker_cycles = _marker_heights(trial, cycles, n_points, notes)
 
     cx, cz = _mean_sd(comx), _mean_sd(comz)
-    per_cycle |= {"com_x_m": comx, "com_z_m": comz}
+    per_cycle |= {"com_x_m": comx, "com_z_m": comz, "phase_durations_s": phases}
     if treadmill:
         speed_m_s = belt.value_m_s
     else:

@@ -37,6 +37,8 @@ from gaitmodels.gait.averaging import AverageCycle, average_cycle
 from gaitmodels.models.mass_spring import StiffnessProfile, universal_stiffness_profile
 from gaitmodels.models.mass_spring.recording import RecordingStiffness, recording_stiffness
 from gaitmodels.models.rocker.recording import RecordingAnalysis, analyse_recording
+from gaitmodels.gait.bootstrap import bootstrap_median
+from gaitmodels.models.templates.bootstrap import FitBootstrap, bootstrap_fits
 from gaitmodels.models.templates.fit import FitOptions, TemplateFits, fit_variants, protocol_cycle_options
 from gaitmodels.models.templates.target import FitTarget
 from gaitmodels.report import rocker_figures, stiffness_figures, template_figures
@@ -46,7 +48,7 @@ from gaitmodels.trial import ForcePlate, Markers, Trial
 
 Progress = Callable[[str], None]
 #: The analyses of :func:`analyse`, in the order they run.
-STEPS = ("cycle", "templates", "stiffness_universal", "stiffness_subject", "roll_factor")
+STEPS = ("cycle", "templates", "stiffness_universal", "stiffness_subject", "roll_factor", "bootstrap")
 
 
 @dataclass(frozen=True)
@@ -64,15 +66,20 @@ class RecordingReport(Plottable):
     rolling: RecordingAnalysis | None
     skipped: dict[str, str]
     protocol: str
+    bootstrap: dict[str, FitBootstrap] = field(default_factory=dict)
+    roll_factor_ci95: tuple[float, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The ``summary.json`` document: a section per model (None when skipped, with the reason in ``skipped``)."""
         return jsonable({
             "recording": str(self.trial.source), "protocol": self.protocol, "cycles": self.cycle.to_dict(),
-            "templates": None if self.fits is None else {f.label: f.to_dict() for f in self.fits},
+            "templates": None if self.fits is None else {
+                f.label: f.to_dict() | (self.bootstrap[f.label].to_dict() if f.label in self.bootstrap else {})
+                for f in self.fits},
             "stiffness": {"universal": None if self.universal is None else self.universal.to_dict(),
                           "subject": None if self.subject is None else self.subject.to_dict()},
-            "roll_factor": None if self.rolling is None else self.rolling.to_dict(),
+            "roll_factor": None if self.rolling is None else self.rolling.to_dict()
+            | {"median_ci95": None if self.roll_factor_ci95 is None else list(self.roll_factor_ci95)},
             "skipped": dict(self.skipped),
         })  # fmt: skip
 
@@ -111,6 +118,7 @@ def _run(name: str, skipped: dict[str, str], progress: Progress | None, job: Cal
 
 
 def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptions | None = None,
+            bootstrap: int = 0, seed: int = 0, foot_length_m: float | None = None, static: Trial | None = None,
             progress: Progress | None = None) -> RecordingReport:
     """One recording through the three models, on one averaged cycle (module docstring).
 
@@ -123,6 +131,13 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
         smoothing before the events, noted), the other models the default cycle.
     fit_options : FitOptions, optional
         Bounds and solver settings of the fits (its protocol overrides ``protocol``).
+    bootstrap, seed : int
+        Resamples of the window's cycles for the 95% intervals of the fits' parameters
+        (:func:`~gaitmodels.models.templates.bootstrap.bootstrap_fits`) and of the median ρ (over the steps);
+        0 = none. ``seed`` makes the draws reproducible.
+    foot_length_m, static : optional
+        The roll factor's foot length [m] and a standing trial
+        (:func:`~gaitmodels.models.rocker.recording.analyse_recording`).
     progress : callable, optional
         Called with each analysis's name as it starts (:data:`STEPS`).
 
@@ -145,8 +160,16 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
         _known(s.mass_kg, "body mass", "--mass"), _known(s.leg_length_m, "leg length", "--leg-length"),
         1.0 / cycle.duration_s, sex=s.sex or "male"))
     subject = _run("stiffness_subject", skipped, progress, lambda: recording_stiffness(trial, cycle=cycle))
-    rolling = _run("roll_factor", skipped, progress, lambda: analyse_recording(trial, cycle=cycle))
-    return RecordingReport(trial, cycle, fits, universal, subject, rolling, skipped, options.protocol)
+    rolling = _run("roll_factor", skipped, progress, lambda: analyse_recording(
+        trial, cycle=cycle, foot_length_m=foot_length_m, static=static))
+    intervals, rho_ci = {}, None
+    if bootstrap and fits is not None:
+        intervals = _run("bootstrap", skipped, progress, lambda: bootstrap_fits(
+            fit_cycle, fits, n_resamples=bootstrap, seed=seed)) or {}
+    if bootstrap and rolling is not None:
+        rho_ci = bootstrap_median(rolling.steps.roll_factor, n_resamples=max(200, bootstrap), seed=seed)
+    return RecordingReport(trial, cycle, fits, universal, subject, rolling, skipped, options.protocol, intervals,
+                           rho_ci)
 
 
 def _known(value: float | None, what: str, flag: str) -> float:
@@ -275,7 +298,8 @@ def _table(df: pd.DataFrame, folder: Path, stem: str) -> list[Path]:
 def export_fit(fit: Any, cycle: AverageCycle, folder: Path, stem: str, *, rate_hz: float = 500.0) -> list[Path]:
     """The fitted template's CoM as a TRC (marker ``COM``, lab x forward, z up, the cycle starting at x = 0) and its
     per-leg GRF as an OpenSim ``.mot`` (``r_ground_force_*``/``l_ground_force_*``, the centre of pressure at the
-    model's foot while loaded), resampled at ``rate_hz``; ``<stem>.trc`` and ``<stem>.mot`` are a pair :func:`gaitmodels.read_trial` reads."""
+    model's foot while loaded), resampled at ``rate_hz``; ``<stem>.trc`` and ``<stem>.mot`` are a pair
+    :func:`gaitmodels.read_trial` reads."""
     from gaitmodels.io.mot import write_mot
     from gaitmodels.io.trc import write_trc
 
@@ -357,10 +381,22 @@ def _page(rep: RecordingReport, folder: Path, stem: str, made: dict[str, str]) -
     sections.append(("cycle", "The averaged cycle", html_table(cyc, index=False) + _img(folder, stem, "cycle")
                      + _notes(c.notes)))
     if rep.fits is not None:
-        rows = [(f.label, f.status, f"{f.eps_com:.4f}", "—" if not np.isfinite(f.eps_grf) else f"{f.eps_grf:.3f}",
-                 f"{f.eps_timing_s:.4f}", f"{f.rest_length_m:.3f}",
-                 "{:.1f}–{:.1f}".format(*f.stiffness_range_kn_per_m())) for f in rep.fits]
-        t = pd.DataFrame(rows, columns=["variant", "status", "ε_C", "ε_G", "ε_tp [s]", "ℓ0 [m]", "k [kN/m]"])
+        def ci(label: str, name: str, fmt: str) -> str:
+            b = rep.bootstrap.get(label)
+            if b is None or not np.isfinite(b.ci95[name][0]):
+                return ""
+            return f" [{b.ci95[name][0]:{fmt}}, {b.ci95[name][1]:{fmt}}]"
+
+        rows = [(f.label, f.status, f"{f.eps_com:.4f}" + ci(f.label, "eps_com", ".4f"),
+                 ("—" if not np.isfinite(f.eps_grf) else f"{f.eps_grf:.3f}") + ci(f.label, "eps_grf", ".3f"),
+                 f"{f.eps_timing_s:.4f}", f"{f.rest_length_m:.3f}" + ci(f.label, "rest_length_m", ".3f"),
+                 "{:.1f}–{:.1f}".format(*f.stiffness_range_kn_per_m()) + ci(f.label, "k_min_kn_per_m", ".1f")
+                 + ci(f.label, "k_max_kn_per_m", ".1f"),
+                 (f"{rep.bootstrap[f.label].n_converged}/{rep.bootstrap[f.label].n_resamples}"
+                  if f.label in rep.bootstrap else "—")) for f in rep.fits]
+        t = pd.DataFrame(rows, columns=["variant", "status", "ε_C [95% CI]", "ε_G [95% CI]", "ε_tp [s]",
+                                        "ℓ0 [m] [95% CI]", "k [kN/m] (min [CI], max [CI])",
+                                        "resamples converged"])
         sections.append(("templates", "Template fits (Kelly & Wensing 2024)", html_table(t, index=False)
                          + _img(folder, stem, "templates")
                          + _notes(f"{f.label}: {n}" for f in rep.fits for n in (*f.reasons, *f.notes))))
@@ -386,7 +422,10 @@ def _page(rep: RecordingReport, folder: Path, stem: str, made: dict[str, str]) -
     if rep.rolling is not None:
         r = rep.rolling
         sections.append(("rollfactor", "Roll factor (Xiang et al. 2023)",
-                         f"<p>Median ρ = {r.median_roll_factor:.3f} over {r.steps.n_steps} steps "
+                         f"<p>Median ρ = {r.median_roll_factor:.3f}"
+                         + ("" if rep.roll_factor_ci95 is None else
+                            f" (95% CI {rep.roll_factor_ci95[0]:.3f}–{rep.roll_factor_ci95[1]:.3f}, bootstrap over "
+                            "the steps)") + f" over {r.steps.n_steps} steps "
                          f"(foot length {r.foot.value_m:.3f} m: {html.escape(r.foot.source)}).</p>"
                          + _img(folder, stem, "rollfactor_steps") + _img(folder, stem, "rollfactor_parameters")
                          + _notes(r.notes)))
