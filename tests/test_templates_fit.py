@@ -372,12 +372,15 @@ def test_cli_protocol_and_bound_warnings(capsys):
 
 
 def test_retries_stop_at_a_repeated_optimum(real_fits, real_targets):
-    # camargo's constant B-SLIP optimum sits above the 1e-4 threshold: re-seeding returns the same point, so the
-    # retries stop there, and running all of them finds nothing better
+    # camargo's constant B-SLIP optimum sits above the 1e-4 threshold: the gaitmodels rule keeps IPOPT's confirmed
+    # optimum (one attempt); under the paper's rule re-seeding returns the same point, so the retries stop there,
+    # and running all of them finds nothing better
     target = real_targets["camargo", "gaitmodels"]
     fit = real_fits["camargo", "gaitmodels"][1][("bslip", "constant")]
-    assert fit.objective > 1e-4 and 1 < fit.attempts < 5
-    full = fit_template(target, "bslip", "constant", FitOptions(stop_on_repeated_optimum=False))
+    assert fit.objective > 1e-4 and fit.attempts == 1 and fit.solver_status == "Solve_Succeeded"
+    paper = fit_template(target, "bslip", "constant", FitOptions(retry_rule="paper"))
+    assert 1 < paper.attempts < 5 and abs(paper.objective - fit.objective) <= 1e-6 * fit.objective
+    full = fit_template(target, "bslip", "constant", FitOptions(retry_rule="paper", stop_on_repeated_optimum=False))
     assert full.attempts == 5 and full.objective >= fit.objective * (1 - 1e-6)
 
 

@@ -42,6 +42,7 @@ analyses (:func:`average_cycle_cached`); the template solvers are built once per
 from __future__ import annotations
 
 import threading
+import time
 from collections import OrderedDict
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
@@ -381,10 +382,13 @@ def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:
     def run(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
         from gaitmodels.models.templates.fit import FitTarget, fit_template
 
-        avg = average_cycle_cached(trial, options)
+        t0, cpu0 = time.perf_counter(), time.process_time()
+        avg = average_cycle_cached(trial, options)  # computed by the trial's first analysis in this worker
         target = FitTarget.from_average_cycle(avg)
+        t_avg = time.perf_counter() - t0
         fit_opts = fit_options(options)
         fit = fit_template(target, model, stiffness, fit_opts)
+        t_fit = time.perf_counter()
         active = fit.bounds_active
         k_min, k_max = fit.stiffness_range_kn_per_m()
         arrays = {"time_s": fit.time_s, "phase_index": fit.phase_index, "com_m": fit.com,
@@ -412,11 +416,26 @@ def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:
         }
         if not fit.success:
             out["failure"] = f"{fit.solver_status}: " + ("; ".join(fit.reasons) or "not successful")
+        # where the task's time went (bench_study.py splits a study's fit time with it) and the worker's memory
+        out["solver"]["timings_s"] = {"average": t_avg, "build": fit.build_time_s, **fit.timings_s,
+                                      "output": time.perf_counter() - t_fit, "cpu": time.process_time() - cpu0}
+        out["solver"]["worker_peak_rss_mb"] = _peak_rss_mb()
         return out
 
     run.__doc__ = (f"Template fit {model} / {stiffness} stiffness (Kelly & Wensing 2024); options = cycle options "
                    "+ FitOptions.")
     return run
+
+
+def _peak_rss_mb() -> float:
+    """Peak resident memory of this process [MB] (``ru_maxrss``: kB on Linux, bytes on macOS); NaN elsewhere."""
+    try:
+        import resource
+        import sys
+    except ImportError:  # pragma: no cover - Windows
+        return float("nan")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / (1024 * 1024 if sys.platform == "darwin" else 1024)
 
 
 def fit_options(options: Mapping[str, Any]) -> Any:

@@ -57,6 +57,8 @@ def write_synthetic_wbds(
     speeds: dict[str, float] | None = None,
     n_cycles: int = 14,
     corrupt: tuple[str, ...] = (),
+    com_noise_m: float = 0.0005,
+    force_noise_n: float = 3.0,
 ) -> list[Path]:
     """Write the SYNTHETIC WBDS-layout data set; returns the marker files (one per trial).
 
@@ -68,6 +70,7 @@ def write_synthetic_wbds(
     n_cycles : gait cycles per trial (≥ 13 so the default 12-cycle steady window is found).
     corrupt : trial stems (``"WBDS02walkT05"``) whose force file is written truncated, to exercise the
         unprocessable path.
+    com_noise_m, force_noise_n : measurement noise (SD) of the markers [m] and of each plate's force [N].
     """
     from gaitmodels.io.wbds import write_subjects_table, write_wbds_forces, write_wbds_markers
     from gaitmodels.synthetic import synthetic_trial
@@ -86,6 +89,7 @@ def write_synthetic_wbds(
             walk = SyntheticWalk(mass_kg=s.mass_kg, rest_length_m=s.leg_length_m,
                                  stiffness_kn_per_m=s.stiffness_kn_per_m, speed_m_s=v_hat * np.sqrt(s.leg_length_m),
                                  n_cycles=n_cycles, marker_rate_hz=150.0, force_rate_hz=300.0,
+                                 com_noise_m=com_noise_m, force_noise_n=force_noise_n,
                                  seed=1000 * i + int(label[1:]))
             trial, _ = synthetic_trial(walk)
             stem = f"{key}walk{label}"

@@ -32,6 +32,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -108,6 +109,9 @@ class TemplateFit(Plottable):
     resim_status, resim_max_deviation_m : forward re-simulation (solve_ivp) result and its largest CoM deviation
         from the collocation solution over their common span; resim_phase_durations_s.
     checks : name → bool.
+    timings_s : where the fit's wall time went [s]: ``guess`` (bounds, parameters, initial guess), ``attempts``
+        (IPOPT, one entry per solve), ``result`` (trajectories, metrics, checks, bound diagnostics) and
+        ``resimulation`` (the forward check); ``resimulation_path`` says which check ran ("fast" or "full").
     """
 
     __repr__ = short_repr
@@ -155,6 +159,7 @@ class TemplateFit(Plottable):
     resim_phase_durations_s: np.ndarray
     checks: dict[str, bool]
     solution: np.ndarray = field(repr=False)
+    timings_s: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def label(self) -> str:
@@ -493,17 +498,20 @@ def fit_template(
     fresh = cfg not in _built
     nlp = build_solver(cfg)
     _built.add(cfg)
+    t_guess = time.perf_counter()
     p = _parameters(nlp, target, opts)
     lb, ub = _bounds(nlp, target, opts)
     lbg, ubg = _constraint_bounds(nlp, target, opts)
     w0 = _seed(nlp, target, opts, initial)
+    timings: dict[str, Any] = {"guess": time.perf_counter() - t_guess}
     attempts: list[tuple] = []
     reseeds = (("authors", 1.0), ("data", 1.5), ("data", 0.67), ("data", 2.0))  # other basins, in this order
     for attempt in range(1 + opts.max_retries):
         result = _solve_once(nlp, w0, p, lb, ub, lbg, ubg)
         attempts.append(result)
         w, status, _, _, cost, _ = result
-        if status in CONVERGED and cost <= opts.retry_threshold:
+        if status in CONVERGED and (cost <= opts.retry_threshold
+                                    or (opts.retry_rule == "converged" and status == CONVERGED[0])):
             break
         earlier = [a[4] for a in attempts[:-1] if a[1] in CONVERGED]
         if attempt == opts.max_retries or (opts.stop_on_repeated_optimum and status in CONVERGED and earlier
@@ -516,8 +524,11 @@ def fit_template(
             w0 = _initial_guess(nlp, target, opts, k_scale, style)
     converged = [a for a in attempts if a[1] in CONVERGED]
     best = min(converged, key=lambda a: a[4]) if converged else attempts[-1]
+    timings["attempts"] = [a[3] for a in attempts]
+    timings["attempt_objectives"] = [a[4] for a in attempts]
+    timings["attempt_status"] = [a[1] for a in attempts]
     return _result(nlp, target, opts, best, attempts, nlp.build_time_s if fresh else 0.0, p,
-                   (lb, ub, lbg, ubg))
+                   (lb, ub, lbg, ubg), timings)
 
 
 _built: set[NlpConfig] = set()
@@ -562,7 +573,9 @@ def _phase_start(fit: TemplateFit, ph: int) -> int:
 
 
 def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tuple, attempts: list, build_s: float,
-            p: np.ndarray, bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> TemplateFit:
+            p: np.ndarray, bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+            timings: dict[str, Any] | None = None) -> TemplateFit:
+    t_result = time.perf_counter()
     cfg = nlp.config
     model, names = cfg.model, body(cfg.model).states
     nx, n_col = len(names), cfg.n_points + 1
@@ -626,8 +639,10 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
                          "(a stance off the force plates)")
     eps_t = timing_error(durations, target.phase_durations_s)
 
-    resim_status, deviation, resim_durations = _resimulate(model, cfg, opts, params, X, U, durations, theta, feet,
-                                                           times, com)
+    t_resim = time.perf_counter()
+    resim_status, deviation, resim_durations, resim_path = _resimulate(model, cfg, opts, params, X, U, durations,
+                                                                       theta, feet, times, com)
+    resim_s = time.perf_counter() - t_resim
     tol_len = 1e-6
     stance_over = np.nanmax(lengths - ell0)
     state[:, nx - 2:] = k
@@ -680,22 +695,20 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
         eps_grf_authors=eps_g_authors,
         eps_grf_coverage=coverage, eps_timing_s=eps_t, bounds_active=active, resim_status=resim_status,
         resim_max_deviation_m=deviation, resim_phase_durations_s=resim_durations, checks=checks, solution=w,
+        timings_s=dict(timings or {}) | {"result": time.perf_counter() - t_result - resim_s,
+                                         "resimulation": resim_s, "resimulation_path": resim_path},
     )
 
 
 def _resimulate(model: str, cfg: NlpConfig, opts: FitOptions, params: TemplateParams, X: list, U: list,
                 durations: np.ndarray, theta: np.ndarray, feet: np.ndarray, times: np.ndarray,
-                com: np.ndarray) -> tuple[str, float, np.ndarray]:
-    """Integrate the optimised controls forward with :func:`~.simulate.simulate` from the optimised start."""
+                com: np.ndarray) -> tuple[str, float, np.ndarray, str]:
+    """Integrate the optimised controls forward from the optimised start and compare the CoM with the collocation
+    solution: ``opts.resimulation`` "fast" (:func:`_resimulate_fast`, the full simulation where it cannot decide)
+    or "full" (:func:`~.simulate.simulate`, event-driven ``solve_ivp``). Returns status, largest CoM deviation,
+    the re-simulated phase durations and which path decided."""
     model_body = body(model)
     names = model_body.states
-    starts = np.concatenate([[0.0], np.cumsum(durations)])
-    breaks = np.concatenate([starts[ph] + durations[ph] * np.arange(cfg.n_elements) / cfg.n_elements
-                             for ph in range(4)] + [[starts[-1]]])
-    rates = np.zeros((4 * cfg.n_elements, 2))
-    for ph in range(4):
-        for row, leg in enumerate(STANCE[ph]):
-            rates[ph * cfg.n_elements:(ph + 1) * cfg.n_elements, leg] = U[ph][row]
     end = X[3][:, -1]
     ell0 = params.rest_length_m
     z_end = float(model_body.hip(end[0], end[1], end[names.index("phi")] if model_body.trunk else 0.0,
@@ -705,17 +718,116 @@ def _resimulate(model: str, cfg: NlpConfig, opts: FitOptions, params: TemplatePa
     # the touching-down leg sits at ℓ0 to solver precision: give the simulator ℓ0 ≥ the start lengths
     legs0 = leg_function(model, "AB", cfg.psi)(start, np.array([feet[1], feet[0]]), params.vector("AB"))
     sim_params = replace(params, rest_length_m=max(ell0, float(np.max(np.asarray(legs0[1])))))
+    angles = (float(theta[1]), theta_end)
+    if opts.resimulation == "fast":
+        fast = _resimulate_fast(model, cfg, sim_params, X, U, durations, feet, angles)
+        if fast is not None and fast[1] <= 0.5 * opts.resim_tolerance_m:
+            return (*fast, "fast")
+    starts = np.concatenate([[0.0], np.cumsum(durations)])
+    breaks = np.concatenate([starts[ph] + durations[ph] * np.arange(cfg.n_elements) / cfg.n_elements
+                             for ph in range(4)] + [[starts[-1]]])
+    rates = np.zeros((4 * cfg.n_elements, 2))
+    for ph in range(4):
+        for row, leg in enumerate(STANCE[ph]):
+            rates[ph * cfg.n_elements:(ph + 1) * cfg.n_elements, leg] = U[ph][row]
     try:
-        sim = simulate(model, start, [feet[1], feet[0]], sim_params, touchdown_angle_rad=[theta[1], theta_end],
+        sim = simulate(model, start, [feet[1], feet[0]], sim_params, touchdown_angle_rad=list(angles),
                        stiffness_rate=PiecewiseRate(breaks, rates) if cfg.variant.law.rate_control else None,
                        touchdown_stiffness_kn_per_m=[float(X[2][names.index("k_B"), 0]), float(start[-2])],
                        n_phases=4, samples_per_phase=2, method="LSODA", rtol=1e-8, atol=1e-10)
     except Exception as exc:  # noqa: BLE001 - report any integration failure as a failed check
-        return f"error: {exc}", float("inf"), np.full(4, np.nan)
+        return f"error: {exc}", float("inf"), np.full(4, np.nan), "full"
     inside = times <= sim.t_end_s
     deviation = float(np.max(np.linalg.norm(sim.evaluate(times[inside]).state[:, :2] - com[inside], axis=1)))
     resim = sim.durations_s
-    return sim.status, deviation, np.pad(resim, (0, max(0, 4 - len(resim))), constant_values=np.nan)[:4]
+    return (sim.status, deviation, np.pad(resim, (0, max(0, 4 - len(resim))), constant_values=np.nan)[:4],
+            "full")
+
+
+GUARD_MARGIN_M = 1e-3
+"""A gait-event guard of the fast re-simulation that comes within this of firing inside a phase (a near miss
+between the checked points) sends the fit to the full event-driven simulation."""
+GUARD_END_TOLERANCE_M = 1e-4
+"""The guard that ends a phase must be within this of zero at the collocated phase end (else: the full one)."""
+
+
+@cache
+def _phase_integrator(model: str, support: str, psi: str, n_elements: int, degree: int) -> Any:
+    """CVODES over one phase on normalised time, outputs at the phase's collocation points; controls (k̇_A, k̇_B)
+    piecewise constant per output interval; parameters (duration, feet (2), the dynamics' ``par``)."""
+    import casadi as ca
+
+    from gaitmodels.models.templates.dynamics import dynamics_function
+
+    f = dynamics_function(model, support, psi)
+    y = ca.SX.sym("y", f.size1_in(0))
+    u = ca.SX.sym("u", 2)
+    q = ca.SX.sym("q", 3 + f.size1_in(3))
+    tau = (np.arange(n_elements)[:, None] + _radau_nodes(degree)[None, :]).ravel() / n_elements
+    return ca.integrator("resimulation", "cvodes", {"x": y, "u": u, "p": q, "ode": q[0] * f(y, u, q[1:3], q[3:])},
+                         0.0, tau, {"abstol": 1e-10, "reltol": 1e-8})
+
+
+def _guard_fires_early(h: np.ndarray, ends_phase: bool) -> bool:
+    """A guard ``h`` (the event fires when h rises through 0, :func:`~.simulate.simulate`'s rule) sampled at a
+    phase's start and collocation points: True when it fires before the phase end or nearly does between the
+    points (an interior local maximum within ``GUARD_MARGIN_M`` below 0), or, for the guard ending the phase,
+    when it is not at 0 at the end (within ``GUARD_END_TOLERANCE_M``)."""
+    last = len(h) - 2 if ends_phase else len(h) - 1  # the ending guard may fire in the final interval
+    crossing = np.any((h[:last] <= 0) & (h[1:last + 1] >= 0))
+    inner = h[1:-1]
+    peak = (inner >= h[:-2]) & (inner >= h[2:]) & (inner > -GUARD_MARGIN_M)
+    return bool(crossing or np.any(peak) or (ends_phase and abs(h[-1]) > GUARD_END_TOLERANCE_M))
+
+
+def _resimulate_fast(model: str, cfg: NlpConfig, params: TemplateParams, X: list, U: list, durations: np.ndarray,
+                     feet: np.ndarray, angles: tuple[float, float]) -> tuple[str, float, np.ndarray] | None:
+    """The forward check with CasADi's CVODES over the collocated phase durations (no event location): each phase
+    integrated from the previous one's integrated end with the collocated k̇ per element, touchdown of B at ℓ0 ahead
+    of the integrated hip with the fit's touchdown stiffness, as :func:`~.simulate.simulate` does. The gait-event
+    guards (liftoff: a stance leg back at ℓ0; touchdown: the hip through ℓ0 cos θ_TD; fall: the hip below ℓ0/2) are
+    checked at every collocation point; None when one fires early or nearly does, or the phase-ending one is not at
+    0 at the phase end — the event-driven simulation then decides. The phase durations returned are the collocated
+    ones corrected to where the ending guard crosses 0 (its value and slope at the end)."""
+    names = body(model).states
+    n_el, d = cfg.n_elements, cfg.degree
+    ell0 = params.rest_length_m
+    y = np.asarray(X[0][:, 0], float).copy()
+    foot = np.array([feet[1], feet[0]], float)  # (p_A, p_B) in DS1
+    deviation, resim = 0.0, np.empty(4)
+    for ph in range(4):
+        support = SUPPORT[ph]
+        rates = np.zeros((2, n_el))
+        for row, leg in enumerate(STANCE[ph]):
+            rates[leg] = U[ph][row]
+        par = params.vector(support)
+        fe = np.where([leg in STANCE[ph] for leg in (0, 1)], foot, 0.0)
+        try:
+            out = _phase_integrator(model, support, cfg.psi, n_el, d)(
+                x0=y, u=np.repeat(rates, d, axis=1), p=np.concatenate([[durations[ph]], fe, par]))
+        except RuntimeError:  # CVODES failed: let the full simulation report it
+            return None
+        traj = np.column_stack([y, np.asarray(out["xf"])])
+        deviation = max(deviation, float(np.max(np.linalg.norm(traj[:2, 1:] - X[ph][:2, 1:], axis=0))))
+        legs = leg_function(model, support, cfg.psi).call([traj, fe, par])
+        hip_z, length = np.asarray(legs[0])[1], np.asarray(legs[1])
+        trailing = {0: 1, 2: 0}.get(ph)
+        guards = [(length[leg] - ell0, leg == trailing) for leg in STANCE[ph]] + [(0.5 * ell0 - hip_z, False)]
+        if support != "AB":
+            guards.append((ell0 * np.cos(angles[ph // 2]) - hip_z, True))
+        if any(_guard_fires_early(h, ends) for h, ends in guards):
+            return None
+        h = next(h for h, ends in guards if ends)
+        slope = (h[-1] - h[-2]) / (durations[ph] * (1.0 - _radau_nodes(d)[-2]) / n_el)
+        if not slope > 0:
+            return None
+        resim[ph] = durations[ph] - h[-1] / slope
+        y = traj[:, -1].copy()
+        if ph == 1:  # touchdown of B: foot at ℓ0 ahead of the hip, the fit's touchdown stiffness
+            hip = np.asarray(legs[0])[:, -1]
+            foot[1] = hip[0] + ell0 * np.sin(angles[0])
+            y[names.index("k_B")] = float(X[2][names.index("k_B"), 0])
+    return "completed", deviation, resim
 
 
 def fit_variants(

@@ -20,10 +20,11 @@ from gaitmodels.models.templates.nlp import NlpConfig
 PROTOCOLS: dict[str, dict[str, Any]] = {
     "gaitmodels": {"weighting": "absolute", "reference_times": "own", "retry_seed": "reseed",
                    "initial_guess": "data", "stop_on_repeated_optimum": True, "kdot_change_penalty": 1e-5,
-                   "total_duration_tolerance_s": 0.0},
+                   "total_duration_tolerance_s": 0.0, "retry_rule": "converged", "resimulation": "fast"},
     "kelly2024": {"weighting": "normalised", "reference_times": "element_end", "retry_seed": "previous",
                   "initial_guess": "authors",
-                  "stop_on_repeated_optimum": False, "kdot_change_penalty": 0.0, "total_duration_tolerance_s": 0.005},
+                  "stop_on_repeated_optimum": False, "kdot_change_penalty": 0.0, "total_duration_tolerance_s": 0.005,
+                  "retry_rule": "paper", "resimulation": "full"},
 }
 """The choices that differ between the two fit protocols (docs/methods.md, "Fit protocols"); every other option
 (bounds, constraints) is the authors' in both. A :class:`FitOptions` field left at None takes its protocol's value."""
@@ -76,6 +77,13 @@ class FitOptions:
     reference_times : "own" (each collocation point against the human CoM at its own time) or "element_end"
         (every point of an element against the human CoM at the element's end, authors' code).
     retry_threshold, max_retries : further attempts while the objective exceeds the threshold (1e-4, 4).
+    retry_rule : "paper" (retry while the objective exceeds ``retry_threshold``, Kelly & Wensing §2.5; kelly2024)
+        or "converged" (gaitmodels: no retry after an attempt IPOPT reports ``Solve_Succeeded``, a local optimum
+        confirmed by its own KKT criteria at ``tol``; retries only after a failed or merely acceptable attempt;
+        docs/methods.md, "Study speed").
+    resimulation : "full" (the event-driven ``solve_ivp`` simulation of :func:`~.simulate.simulate`, kelly2024)
+        or "fast" (gaitmodels: CasADi's CVODES integrator over the collocated phases and controls, the full one
+        only where the fast check finds an event guard near zero or a deviation near ``resim_tolerance_m``).
     initial_guess : "data" (ℓ0, θ_TD and k from the measured cycle's geometry, module docstring) or "authors"
         (ℓ0 = leg length, θ_TD = 20°, k = 20 kN/m, trunk 10°).
     retry_seed : "reseed" (a converged attempt is re-seeded from the data with another stiffness guess) or
@@ -122,6 +130,8 @@ class FitOptions:
     retry_threshold: float = 1e-4
     max_retries: int = 4
     retry_seed: str | None = None
+    retry_rule: str | None = None
+    resimulation: str | None = None
     initial_guess: str | None = None
     stop_on_repeated_optimum: bool | None = None
     max_iter: int = 500
@@ -147,7 +157,8 @@ class FitOptions:
                 object.__setattr__(self, name, value)
         choices = {"weighting": ("absolute", "normalised"), "reference_times": ("own", "element_end"),
                    "retry_seed": ("reseed", "previous"), "timing_window": ("phase_type", "phase"),
-                   "initial_guess": ("data", "authors")}
+                   "initial_guess": ("data", "authors"), "retry_rule": ("paper", "converged"),
+                   "resimulation": ("fast", "full")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise InvalidParameterError(
