@@ -169,3 +169,16 @@ def test_a_resample_of_every_cycle_is_the_average():
     assert np.allclose(r.com_fourier_x(c.time), c.com_fourier_x(c.time), atol=1e-12)
     one = resample_cycle(c, np.zeros(c.n_cycles, dtype=int))  # the first cycle n times: that cycle
     assert np.allclose(one.com_z.mean, c.per_cycle["com_z_m"][0]) and one.com_z.sd.max() < 1e-12
+
+
+def test_every_out_writes_the_json_it_prints(tmp_path, capsys):
+    path = str(shared_data("bmc_walk", "walk1.trc"))
+    for cmd, extra in (("rollfactor", []), ("cycles", ["--mass", "72.5"]),
+                       ("stiffness", ["--mass", "72.5"]), ("fit", ["--mass", "72.5", "--leg-length", "0.955", "--model", "all"])):
+        out = tmp_path / cmd
+        assert main([cmd, path, *extra, "--out", str(out), "--json"]) == 0, cmd
+        printed = json.loads(capsys.readouterr().out)
+        saved = json.loads((out / f"walk1_{cmd}_summary.json").read_text(encoding="utf-8"))
+        assert saved == printed, cmd
+    assert isinstance(printed, dict) and sorted(printed["variants"]) == ["B-SLIP (C)", "B-SLIP (V)", "VPP (C)",
+                                                                           "VPP (V)"]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from rich.console import Console
@@ -21,6 +22,14 @@ err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 120, m
 def print_json(obj: Any) -> None:
     """Print ``obj`` as one JSON document on stdout (no rich markup, so it can be piped to ``jq``)."""
     print(json.dumps(to_jsonable(obj), indent=2, allow_nan=False))
+
+
+def write_summary(out: Path, stem: str, command: str, doc: Any) -> Path:
+    """Write ``doc`` — the object ``--json`` prints — as ``OUT/<stem>_<command>_summary.json`` (the trial's name in
+    the file name, so a second trial in the same folder does not overwrite the first)."""
+    path = out / f"{stem}_{command}_summary.json"
+    path.write_text(json.dumps(to_jsonable(doc), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    return path
 
 
 def guard_output_options(command: Any) -> Any:

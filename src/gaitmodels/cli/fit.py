@@ -15,7 +15,7 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
-from gaitmodels.cli._common import console, print_json
+from gaitmodels.cli._common import console, print_json, write_summary
 from gaitmodels.cli.gait import (
     AliasOpt,
     ComChoice,
@@ -132,8 +132,12 @@ def register(app: typer.Typer) -> None:
             for row in rows:
                 row["figure"] = str(figure)
             written.append(str(figure))
+        doc = ({"recording": str(path), "protocol": protocol.value,
+                "variants": {f.label: r for f, r in zip(fits, rows)}} if model == ModelChoice.all else rows[0])
+        if out is not None:
+            written.append(str(write_summary(out, trial.name, "fit", doc)))
         if json:
-            print_json(rows if model == ModelChoice.all else rows[0])
+            print_json(doc)
             return
         from rich import box
 

@@ -13,7 +13,7 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
-from gaitmodels.cli._common import console, print_json
+from gaitmodels.cli._common import console, print_json, write_summary
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.trial import Subject, Trial
 
@@ -247,6 +247,7 @@ def register(app: typer.Typer) -> None:
             df.to_parquet(out / f"{stem}_cycle.parquet", index=False)
             save(average_cycle_figure(avg), out / f"{stem}_cycle.png")
             summary["outputs"] = [str(out / f"{stem}_cycle.{e}") for e in ("csv", "parquet", "png")]
+            write_summary(out, stem, "cycles", summary)  # the object --json prints
         if json:
             print_json(summary)
             return

@@ -18,7 +18,7 @@ import numpy as np
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import console, err_console, print_json
+from gaitmodels.cli._common import console, err_console, print_json, write_summary
 from gaitmodels.cli.gait import (
     AliasOpt,
     EndOpt,
@@ -213,6 +213,7 @@ def recording_command(
     outputs = write_recording_outputs(a, out, trial.name) if out is not None else []
     if outputs:
         doc["outputs"] = [str(o) for o in outputs]
+        outputs.append(write_summary(out, trial.name, "rollfactor", doc))
     return a, doc, outputs
 
 

@@ -19,7 +19,7 @@ import pandas as pd
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import console, print_json
+from gaitmodels.cli._common import console, print_json, write_summary
 from gaitmodels.cli.gait import (
     AliasOpt,
     EndOpt,
@@ -201,6 +201,7 @@ def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_lengt
         harmonics_dataframe(res).to_csv(hcsv, index=False)
         report["files"] = [csv, hcsv, *write_figures(res.profile, out, res.signals.event_fractions or None),
                            *write_recording_figures(res, out)]  # fmt: skip
+        write_summary(out, trial.name, "stiffness", report)  # the object --json prints
     if as_json:
         print_json(report)
         return
@@ -313,6 +314,7 @@ def register(app: typer.Typer) -> None:
             csv = out / "stiffness_profile.csv"
             profile.to_dataframe().to_csv(csv, index=False)
             report["files"] = [csv, *write_figures(profile, out)]
+            write_summary(out, "universal", "stiffness", report)
         if as_json:
             print_json(report)
             return
