@@ -104,26 +104,36 @@ class FitTarget:
     def from_average_cycle(cls, avg: Any) -> FitTarget:
         """From an :class:`~gaitmodels.gait.averaging.AverageCycle`; foot A = ``avg.lead_foot``.
 
-        Raises MissingDataError when the subject's mass or leg length is unknown.
+        The leg length is the subject's, else the gait layer's from the markers
+        (:func:`gaitmodels.gait.kinematics.leg_length`, said in the notes). Raises MissingDataError when the mass is
+        unknown, or the leg length is neither known nor derivable.
         """
+        from gaitmodels.gait.kinematics import leg_length
+
         label = str(avg.source)
-        for name, flag in (("mass_kg", "--mass"), ("leg_length_m", "--leg-length")):
-            if getattr(avg.subject, name) is None:
-                raise MissingDataError(f"{label}: subject {name} is unknown; the template fit needs it (pass {flag} "
-                                       "or a subjects table)")
+        if avg.subject.mass_kg is None:
+            raise MissingDataError(f"{label}: subject mass_kg is unknown; the template fit needs it (pass --mass or "
+                                   "a subjects table)")
+        length = leg_length(avg.subject, cycle=avg)  # the subject's, else the gait layer's from the markers
+        if length is None:
+            raise MissingDataError(f"{label}: subject leg_length_m is unknown and no hip or ASIS/malleolus markers "
+                                   "give it; the template fit needs it (pass --leg-length or a subjects table)")
+        derived = () if avg.subject.leg_length_m is not None else (
+            f"leg length {length.value_m:.3f} m derived from the {length.source}",)
         feet = (avg.lead_foot, avg.other_foot)
         has_force = all(f in avg.force_z for f in feet)
         return cls(
             com_fourier_x=avg.com_fourier_x, com_fourier_z=avg.com_fourier_z, cycle_time_s=float(avg.duration_s),
             phase_durations_s=np.asarray(avg.phase_durations_s, float), mass_kg=float(avg.subject.mass_kg),
-            leg_length_m=float(avg.subject.leg_length_m), speed_m_s=float(avg.speed_m_s),
+            leg_length_m=float(length.value_m), speed_m_s=float(avg.speed_m_s),
             belt_speed_m_s=None if avg.belt_speed is None else avg.belt_speed.value_m_s,
             force_time_s=avg.time if has_force else None,
             force_z_n=np.column_stack([avg.force_z[f].mean for f in feet]) if has_force else None,
             force_z_sd_n=np.column_stack([avg.force_z[f].sd for f in feet]) if has_force else None,
             com_time_s=avg.time, com_mean_m=np.column_stack([avg.com_x.mean, avg.com_z.mean]),
             com_sd_m=np.column_stack([avg.com_x.sd, avg.com_z.sd]), label=label,
-            notes=tuple(avg.notes) + ((f"foot A = {avg.lead_foot}",) if has_force else ("no per-foot force",)),
+            notes=tuple(avg.notes) + derived + ((f"foot A = {avg.lead_foot}",) if has_force else
+                                                ("no per-foot force",)),
         )
 
     @classmethod
