@@ -22,7 +22,7 @@ length from markers, and the markers that give each leg's joint centres.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -189,35 +189,37 @@ def _malleolus(m: Markers, prefix: str) -> str | None:
     return find_marker(m, prefix + "MED") or find_marker(m, prefix + "ANK")
 
 
-def _from_static(tr: Trial) -> Length | None:
-    m = tr.markers
-    if m is None:
-        return None
-
-    def median(values: np.ndarray) -> float:
-        v = values[np.isfinite(values)]
-        return float(np.median(v)) if v.size else float("nan")
-
+def _from_markers(m: Markers, stat: Callable[[str, np.ndarray], float], where: str, how: str) -> Length | None:
+    """The first marker rule that gives a length (module docstring), each leg's value ``stat(side, values)``."""
     for canon, what in (("HJC", "hip-joint-centre height"), ("GTR", "greater-trochanter marker height")):
         names = marker_pair(m, canon)
-        per = {s: median(m.positions[n][:, 2]) for s, n in names.items() if n}
-        per = {s: v for s, v in per.items() if np.isfinite(v)}
+        per = {side: stat(side, m.positions[name][:, 2]) for side, name in names.items() if name}
+        per = {k: v for k, v in per.items() if np.isfinite(v)}
         if per:
-            used = ", ".join(n for n in names.values() if n)
-            return Length(float(np.mean(list(per.values()))),
-                          f"static trial {tr.source.name}: {what} above the floor ({used}), median over frames", per)
+            used = ", ".join(name for name in names.values() if name)
+            return Length(float(np.mean(list(per.values()))), f"{where}: {what} above the floor ({used}), {how}", per)
     per, used = {}, []
     for side, p in SIDE_PREFIX.items():
         asis, mal = find_marker(m, p + "ASI"), _malleolus(m, p)
         if asis and mal:
-            v = median(np.linalg.norm(m.positions[asis] - m.positions[mal], axis=1))
+            v = stat(side, np.linalg.norm(m.positions[asis] - m.positions[mal], axis=1))
             if np.isfinite(v):
                 per[side] = v
                 used.append(f"{asis}–{mal}")
     if per:
-        return Length(float(np.mean(list(per.values()))), f"static trial {tr.source.name}: ASIS-to-malleolus "
-                      f"distance ({', '.join(used)}), median over frames", per)
+        return Length(float(np.mean(list(per.values()))),
+                      f"{where}: ASIS-to-malleolus distance ({', '.join(used)}), {how}", per)
     return None
+
+
+def _from_static(tr: Trial) -> Length | None:
+    def median(_side: str, values: np.ndarray) -> float:
+        v = values[np.isfinite(values)]
+        return float(np.median(v)) if v.size else float("nan")
+
+    if tr.markers is None:
+        return None
+    return _from_markers(tr.markers, median, f"static trial {tr.source.name}", "median over frames")
 
 
 def _from_walking(trial: Trial, events: GaitEvents, window: tuple[float, float] | None) -> Length | None:
@@ -225,8 +227,6 @@ def _from_walking(trial: Trial, events: GaitEvents, window: tuple[float, float] 
     if m is None:
         return None
     mid = mid_single_support_s(events, window)
-    n = min(len(v) for v in mid.values())
-    where = f"walking trial {trial.source.name}"
 
     def at_mid(side: str, values: np.ndarray) -> float:
         ok = np.isfinite(values)
@@ -234,27 +234,9 @@ def _from_walking(trial: Trial, events: GaitEvents, window: tuple[float, float] 
             return float("nan")
         return float(np.median(np.interp(mid[side], m.time[ok], values[ok])))
 
-    how = f"median over {n}+ single supports per leg"
-    for canon, what in (("HJC", "hip-joint-centre height"), ("GTR", "greater-trochanter marker height")):
-        names = marker_pair(m, canon)
-        per = {side: at_mid(side, m.positions[name][:, 2]) for side, name in names.items() if name}
-        per = {k: v for k, v in per.items() if np.isfinite(v)}
-        if per:
-            used = ", ".join(name for name in names.values() if name)
-            return Length(float(np.mean(list(per.values()))), f"{where}: {what} above the floor ({used}) at each "
-                          f"leg's mid single support, {how}", per)
-    per, used = {}, []
-    for side, p in SIDE_PREFIX.items():
-        asis, mal = find_marker(m, p + "ASI"), _malleolus(m, p)
-        if asis and mal:
-            v = at_mid(side, np.linalg.norm(m.positions[asis] - m.positions[mal], axis=1))
-            if np.isfinite(v):
-                per[side] = v
-                used.append(f"{asis}–{mal}")
-    if per:
-        return Length(float(np.mean(list(per.values()))), f"{where}: ASIS-to-malleolus distance "
-                      f"({', '.join(used)}) at each leg's mid single support, {how}", per)
-    return None
+    n = min(len(v) for v in mid.values())
+    return _from_markers(m, at_mid, f"walking trial {trial.source.name}",
+                         f"at each leg's mid single support, median over {n}+ single supports per leg")
 
 
 def leg_length(subject: Subject, *, cycle: AverageCycle | None = None, trial: Trial | None = None,
