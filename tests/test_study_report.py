@@ -206,3 +206,16 @@ def test_report_of_a_study_with_no_tasks_says_so(tmp_path):
     rep = build_study_report(tmp_path / "e.sqlite", tmp_path / "out")
     page = Path(rep["index"]).read_text(encoding="utf-8")
     assert "No template-fit tasks in this study" in page and "<h2>All tasks</h2><p class=\"note\">None.</p>" in page
+
+
+def test_report_has_contents_a_stamp_and_readable_numbers(study_db, tmp_path):
+    from gaitmodels.constants import VERSION
+    from gaitmodels.report.study_report import _text
+
+    rep = build_study_report(study_db, tmp_path / "out", command="gaitmodels study report --db x.sqlite")
+    page = Path(rep["index"]).read_text(encoding="utf-8")
+    toc = page[page.index("<nav><ol>"):page.index("</ol></nav>")]
+    assert toc.count("<li>") == page.count("<h2>") >= 5 and 'href="#s1"' in toc and '<a id="s1"></a><h2>' in page
+    assert f"gaitmodels {VERSION}" in page and "<code>gaitmodels study report --db x.sqlite</code>" in page
+    assert _text(2.226e-05) == "< 0.0001" and _text(0.012345) == "0.0123" and _text(1234.5678) == "1235"
+    assert "e-0" not in page[page.index("<h2>Headline"):]  # no raw exponents in the tables
