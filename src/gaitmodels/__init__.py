@@ -11,11 +11,15 @@ The pipeline, one recording through the three models (SI units throughout; :mod:
     profile = gm.universal_stiffness(mass_kg=72.6, leg_length_m=1.067, cadence_steps_per_min=98)
     rolling = gm.roll_factor(cycle)                          # Xiang et al. 2023, step by step
     pendulum = gm.rocker_model(step_length_m=0.7, foot_length_m=0.25, leg_length_m=0.9)
+    report = gm.analyse(trial)                               # all three on one cycle; report.plot(), .to_dict()
+
+Every result has ``to_dict()``, ``to_dataframe()`` and ``plot(ax=None)``.
 
 Functions: read_trial, detect_gait_events, average_cycle, fit_templates, universal_stiffness, vertical_stiffness,
-roll_factor, rocker_model (each with numpydoc and an example: ``help(gm.fit_templates)``). Data: Trial, Subject,
-Markers, ForcePlate; options: FitOptions. Layers (docs/ARCHITECTURE.md): :mod:`gaitmodels.io` → :mod:`gaitmodels.gait`
-→ :mod:`gaitmodels.models` → :mod:`gaitmodels.study` → :mod:`gaitmodels.report` → :mod:`gaitmodels.cli`.
+roll_factor, rocker_model, analyse (each with numpydoc and an example: ``help(gm.fit_templates)``). Data: Trial,
+Subject, Markers, ForcePlate; options: FitOptions. Layers (docs/ARCHITECTURE.md): :mod:`gaitmodels.io` →
+:mod:`gaitmodels.gait` → :mod:`gaitmodels.models` → :mod:`gaitmodels.study` → :mod:`gaitmodels.report` →
+:mod:`gaitmodels.cli`.
 """
 
 from typing import Any
@@ -36,7 +40,7 @@ __version__ = VERSION
 
 #: The public functions, loaded on first use (``import gaitmodels`` stays light: no CasADi until a fit is asked for).
 _API = ("read_trial", "detect_gait_events", "average_cycle", "fit_templates", "universal_stiffness",
-        "vertical_stiffness", "roll_factor", "rocker_model")
+        "vertical_stiffness", "roll_factor", "rocker_model", "analyse")
 
 __all__ = [
     *_API,

@@ -26,7 +26,7 @@ from gaitmodels.models.templates.fit import FitOptions, TemplateFit, protocol_cy
 from gaitmodels.trial import Sex, Trial
 
 __all__ = ["read_trial", "detect_gait_events", "average_cycle", "fit_templates", "universal_stiffness",
-           "vertical_stiffness", "roll_factor", "rocker_model"]  # fmt: skip
+           "vertical_stiffness", "roll_factor", "rocker_model", "analyse"]  # fmt: skip
 
 
 def read_trial(
@@ -298,6 +298,39 @@ def rocker_model(*, foot_length_m: float, leg_length_m: float, step_length_m: fl
         raise InvalidParameterError("give exactly one of step_length_m and roll_factor")
     rho = rocker.roll_factor(step_length_m, foot_length_m) if roll_factor is None else roll_factor
     return rocker.predict(rho, foot_length_m, leg_length_m, **kwargs)
+
+
+def analyse(trial: Trial, *, protocol: str = "gaitmodels", bootstrap: int = 0, seed: int = 0,
+            **kwargs: Any) -> Any:
+    """One recording through the three models on one averaged cycle, side by side (``gaitmodels analyse``).
+
+    Parameters
+    ----------
+    trial : Trial
+        With the subject's mass (the leg length is the subject's, else from the markers).
+    protocol : {"gaitmodels", "kelly2024"}
+        The template-fit protocol.
+    bootstrap, seed : int
+        Resamples of the cycles for 95% intervals of the fits' parameters and of the median ρ (0 = none).
+    **kwargs
+        ``fit_options``, ``foot_length_m``, ``static``, ``progress`` of :func:`gaitmodels.report.recording.analyse`.
+
+    Returns
+    -------
+    RecordingReport
+        ``cycle``, ``fits``, ``universal``, ``subject``, ``rolling`` (None where a model could not run, with the
+        reason in ``skipped``); ``plot()`` draws the three side by side;
+        :func:`gaitmodels.report.recording.write_report` writes the HTML page, ``summary.json``, tables, figures and
+        exports.
+
+    Examples
+    --------
+    >>> report = gm.analyse(trial, bootstrap=20)   # doctest: +SKIP
+    >>> report.skipped, report.to_dict()["templates"]["VPP (V)"]["rest_length_m_ci95"]  # doctest: +SKIP
+    """
+    from gaitmodels.report.recording import analyse as _analyse
+
+    return _analyse(trial, protocol=protocol, bootstrap=bootstrap, seed=seed, **kwargs)
 
 
 def _trial_of(cycle: AverageCycle) -> Trial:
