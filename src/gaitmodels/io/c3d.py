@@ -9,7 +9,7 @@ and the moment ``Tz`` (free moment vector) as ezc3d computes them in the lab fra
 
 ezc3d can hang, crash or allocate without bound on corrupt files, so it runs in a child process with a memory
 cap (``RLIMIT_AS``: what the child has at start plus ``GAITMODELS_C3D_MEMORY_MB``, default 1024) and a wall-clock
-limit (``GAITMODELS_C3D_TIMEOUT_S``, default 60 s); a crash, a hang or the cap becomes a DataFormatError. The
+limit (``GAITMODELS_C3D_TIMEOUT_S``, default 5 s + 0.5 s per MB of the file); a crash, a hang or the cap becomes a DataFormatError. The
 header and the parameter-section chain are validated in Python first (:func:`_validate`); anything inconsistent is
 a :class:`~gaitmodels.errors.DataFormatError`.
 """
@@ -177,7 +177,8 @@ def _read_isolated(path: Path) -> dict:
     import sys
 
     lim = limits()
-    memory_mb, timeout_s = lim.c3d_memory_bytes / 2**20, lim.c3d_timeout_s
+    memory_mb = lim.c3d_memory_bytes / 2**20
+    timeout_s = lim.c3d_timeout_s or 5.0 + 0.5 * path.stat().st_size / 2**20
     raise_it = ("if the file is right (a long or high-rate recording), raise GAITMODELS_C3D_MEMORY_MB "
                 f"(now {memory_mb:.0f} MB)")
     ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
@@ -187,7 +188,7 @@ def _read_isolated(path: Path) -> dict:
     sender.close()
     try:
         if not receiver.poll(timeout_s):
-            raise DataFormatError(f"{path}: ezc3d did not finish reading within {timeout_s:g} s; the C3D file is "
+            raise DataFormatError(f"{path}: ezc3d did not finish reading within {timeout_s:.3g} s; the C3D file is "
                                   "probably corrupt — re-export it (if it is right and very large, raise "
                                   "GAITMODELS_C3D_TIMEOUT_S)")
         try:

@@ -12,7 +12,7 @@ The limits are environment variables, so large legitimate files can be read (see
     GAITMODELS_MAX_FILE_MB     largest input file, MB (default 512)
     GAITMODELS_MAX_COLUMNS     widest text table, columns (default 20000, ~6600 markers)
     GAITMODELS_C3D_MEMORY_MB   memory the C3D reader's child process may add, MB (default 1024)
-    GAITMODELS_C3D_TIMEOUT_S   wall-clock limit of the C3D reader's child process, s (default 60)
+    GAITMODELS_C3D_TIMEOUT_S   wall-clock limit of the C3D reader's child process, s (default 5 s + 0.5 s per MB)
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ class Limits:
     max_file_bytes: int = 512 * 2**20
     max_columns: int = 20_000
     c3d_memory_bytes: int = 1024 * 2**20
-    c3d_timeout_s: float = 60.0
+    c3d_timeout_s: float | None = None
+    """None: 5 s + 0.5 s per MB of the file (ezc3d reads Gait.c3d, 0.4 MB, in 0.2 s)."""
 
 
 _ENV = {  # field → (variable, unit factor, unit)
