@@ -396,7 +396,8 @@ def test_cli_out_and_errors(tmp_path, capsys):
                  "--sex", "female", "--out", str(tmp_path)])  # fmt: skip
     assert code == 0
     names = {p.name for p in tmp_path.iterdir()}
-    assert {"stiffness_profile.csv", "knee_stiffness.png", "hip_stiffness.png", "pelvis.png"} <= names
+    assert {"stiffness_profile.csv", "universal_knee_stiffness.png", "universal_hip_stiffness.png",
+            "universal_pelvis.png"} <= names  # the trial's (here: "universal") name in every figure's file name
     assert main(["stiffness", "--mass", "70", "--leg-length", "0.9", "--cadence", "250"]) == 2
     assert "cadence_steps_per_min" in capsys.readouterr().err
     assert main(["stiffness", "--leg-length", "0.9", "--cadence", "108"]) == 2

@@ -229,8 +229,8 @@ def test_cli_recording_json_and_out(tmp_path, capsys):
     assert len(doc["harmonics"]["left"]["vgrf"]["amplitudes"]) == 6
     assert any("filled from the other foot" in n for n in doc["notes"])
     names = {p.name for p in tmp_path.iterdir()}
-    assert {"walking4_stiffness_profile.csv", "walking4_harmonics.csv", "knee_stiffness.png", "hip_stiffness.png",
-            "harmonic_fits.png", "pelvis_strides.png"} <= names  # fmt: skip
+    assert {"walking4_stiffness_profile.csv", "walking4_harmonics.csv", "walking4_knee_stiffness.png",
+            "walking4_hip_stiffness.png", "walking4_harmonic_fits.png", "walking4_pelvis_strides.png"} <= names
     import pandas as pd
 
     h = pd.read_csv(tmp_path / "walking4_harmonics.csv")

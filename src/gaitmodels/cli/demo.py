@@ -49,7 +49,7 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
     stiff_dir = out / "stiffness"
     stiff_dir.mkdir(parents=True, exist_ok=True)
     profile.to_dataframe().to_csv(stiff_dir / "stiffness_universal.csv", index=False)
-    write_figures(profile, stiff_dir)
+    write_figures(profile, stiff_dir, stem="universal")
 
     # 2b. ... and the subject's own stiffness profiles from the synthetic leg markers and per-foot force
     from gaitmodels.cli.stiffness import harmonics_dataframe, recording_report, write_recording_figures
@@ -58,7 +58,7 @@ def run_demo(out: Path, *, workers: int = 2) -> dict:
     own = recording_stiffness(trial)
     own.profile.to_dataframe().to_csv(stiff_dir / "stiffness_subject.csv", index=False)
     harmonics_dataframe(own).to_csv(stiff_dir / "harmonics_subject.csv", index=False)
-    write_recording_figures(own, stiff_dir)
+    write_recording_figures(own, stiff_dir, SYNTHETIC_LABEL)
     own_report = recording_report(own)
 
     # 3. Xiang et al. 2023 roll factor step by step from the heel markers (foot length from heel/toe markers)

@@ -133,27 +133,28 @@ def harmonics_dataframe(res: RecordingStiffness) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def write_recording_figures(res: RecordingStiffness, out_dir: Path) -> list[Path]:
+def write_recording_figures(res: RecordingStiffness, out_dir: Path, stem: str) -> list[Path]:
     """Save the measured averaged signals vs their harmonic fits and the pelvis over the strides
-    (:mod:`gaitmodels.report.stiffness_figures`)."""
+    (:mod:`gaitmodels.report.stiffness_figures`) as ``<stem>_<figure>.png``."""
     from gaitmodels.report.figures import save
     from gaitmodels.report.stiffness_figures import harmonic_fits_figure, pelvis_strides_figure
 
-    paths = [save(harmonic_fits_figure(res), out_dir / "harmonic_fits.png")]
+    paths = [save(harmonic_fits_figure(res), out_dir / f"{stem}_harmonic_fits.png")]
     if res.strides is not None:
-        paths.append(save(pelvis_strides_figure(res), out_dir / "pelvis_strides.png"))
+        paths.append(save(pelvis_strides_figure(res), out_dir / f"{stem}_pelvis_strides.png"))
     return paths
 
 
 def write_figures(
-    profile: StiffnessProfile, out_dir: Path, events: Mapping[str, float] | None = None
+    profile: StiffnessProfile, out_dir: Path, events: Mapping[str, float] | None = None, *, stem: str
 ) -> list[Path]:
-    """Save the Zhao Figs 8–10 style figures (knee, hip with VGRF; pelvis model vs reference) of ``profile``;
-    ``events``: the trial's own event fractions for the phase shading (default the universal convention)."""
+    """Save the Zhao Figs 8–10 style figures (knee, hip with VGRF; pelvis model vs reference) of ``profile`` as
+    ``<stem>_<figure>.png`` (the trial's name in every file name); ``events``: the trial's own event fractions for
+    the phase shading (default the universal convention)."""
     from gaitmodels.report.figures import save
     from gaitmodels.report.stiffness_figures import profile_figures
 
-    return [save(fig, out_dir / f"{name}.png") for name, fig in profile_figures(profile, events).items()]
+    return [save(fig, out_dir / f"{stem}_{name}.png") for name, fig in profile_figures(profile, events).items()]
 
 
 def _print_summaries(report: dict[str, Any]) -> None:
@@ -199,8 +200,9 @@ def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_lengt
         csv, hcsv = out / f"{trial.name}_stiffness_profile.csv", out / f"{trial.name}_harmonics.csv"
         res.to_dataframe().to_csv(csv, index=False)
         harmonics_dataframe(res).to_csv(hcsv, index=False)
-        report["files"] = [csv, hcsv, *write_figures(res.profile, out, res.signals.event_fractions or None),
-                           *write_recording_figures(res, out)]  # fmt: skip
+        report["files"] = [csv, hcsv, *write_figures(res.profile, out, res.signals.event_fractions or None,
+                                                         stem=trial.name),
+                           *write_recording_figures(res, out, trial.name)]  # fmt: skip
         write_summary(out, trial.name, "stiffness", report)  # the object --json prints
     if as_json:
         print_json(report)
@@ -313,7 +315,7 @@ def register(app: typer.Typer) -> None:
             out.mkdir(parents=True, exist_ok=True)
             csv = out / "stiffness_profile.csv"
             profile.to_dataframe().to_csv(csv, index=False)
-            report["files"] = [csv, *write_figures(profile, out)]
+            report["files"] = [csv, *write_figures(profile, out, stem="universal")]
             write_summary(out, "universal", "stiffness", report)
         if as_json:
             print_json(report)
