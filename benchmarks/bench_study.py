@@ -115,9 +115,7 @@ def build_real_set(folder: Path) -> tuple[Path, list[str]]:
     osim = SHARED / "opensim_gait2354"
     rows.append(f"{osim / 'subject01_walk1.trc'},{osim / 'subject01_walk1_grf.mot'},opensim,72.6,1.067,treadmill")
     bmc, addbio = SHARED / "bmc_walk", SHARED / "addbio_subject4"
-    with warnings.catch_warnings():  # numpy's SD of a single cycle
-        warnings.simplefilter("ignore", RuntimeWarning)
-        mass = estimate_mass(read_trial(bmc / "walk1.trc", forces=bmc / "walk1.forces"), CycleOptions(min_cycles=1))
+    mass = estimate_mass(read_trial(bmc / "walk1.trc", forces=bmc / "walk1.forces"), CycleOptions(min_cycles=1))
     notes.append(f"bmc: mass {mass[0]:.1f} kg ESTIMATED from walk1's force ({mass[1]} cycle), used for both walks")
     walks = [(bmc / f"walk{k}.trc", bmc / f"walk{k}.forces", "bmc", mass[0]) for k in (1, 2)]
     walks.append((addbio / "walking4.trc", addbio / "walking4_grf.mot", "addbio4", 62.6))
@@ -137,11 +135,16 @@ def _fit_tasks(db: Path) -> list[dict]:
     con = sqlite3.connect(db)
     try:
         rows = con.execute("SELECT t.analysis, t.status, t.worker, t.started_at, t.finished_at, t.load_s, t.run_s, "
-                           "s.stats FROM tasks t LEFT JOIN solver s ON s.task_key = t.key").fetchall()
+                           "t.trial_id, t.reason, s.stats FROM tasks t LEFT JOIN solver s ON s.task_key = t.key"
+                           ).fetchall()
     finally:
         con.close()
-    names = ("analysis", "status", "worker", "start", "end", "load_s", "run_s")
-    return [dict(zip(names, r[:7])) | {"solver": json.loads(r[7]) if r[7] else {}} for r in rows]
+    names = ("analysis", "status", "worker", "start", "end", "load_s", "run_s", "trial", "reason")
+    tasks = [dict(zip(names, r[:9])) | {"solver": json.loads(r[9]) if r[9] else {}} for r in rows]
+    for t in tasks:
+        if not t["solver"] and t["analysis"] == "fit-bslip-c":
+            print(f"  (not fitted: {t['trial']}, {t['status']}: {t['reason']})")
+    return [t for t in tasks if t["solver"]]
 
 
 def _measure(defn, db: Path, workers: int) -> dict:
@@ -191,8 +194,12 @@ def _report(label: str, m1: dict, m2: dict) -> dict:
     by_var: dict[str, list[float]] = {}
     for t in tasks:
         by_var.setdefault(t["analysis"], []).append(t["run_s"])
+    built = [t["run_s"] - t["solver"].get("build_time_s", 0.0) for t in tasks]
+    cpu = [t["solver"].get("timings_s", {}).get("cpu", float("nan")) for t in tasks]
     print(f"  fit task wall time (2 workers): median {statistics.median(run):.3f} s, mean {statistics.fmean(run):.3f}"
-          f" s; solve share {100 * sum(solve) / sum(run):.0f}% of the task time")
+          f" s; without the solver builds (once per worker and variant) median {statistics.median(built):.3f} s; "
+          f"CPU time median {statistics.median(cpu):.3f} s; solve share {100 * sum(solve) / sum(run):.0f}% of the "
+          f"task time ({100 * sum(solve) / sum(built):.0f}% without the builds)")
     for name, v in by_var.items():
         att = [len(t["solver"].get("timings_s", {}).get("attempts", [])) for t in tasks if t["analysis"] == name]
         sol = [sum(t["solver"].get("timings_s", {}).get("attempts", [])) for t in tasks if t["analysis"] == name]
@@ -202,7 +209,8 @@ def _report(label: str, m1: dict, m2: dict) -> dict:
     per_attempt = [a for t in tasks for a in t["solver"].get("timings_s", {}).get("attempts", [])]
     print("  mean time per fit task [s]: " + ", ".join(f"{k} {v:.3f}" for k, v in split.items())
           + f"; per attempt median {statistics.median(per_attempt):.3f} s over {len(per_attempt)} attempts")
-    rss = max(t["solver"].get("worker_peak_rss_mb", float("nan")) for t in m1["tasks"] + tasks)
+    rss = max((t["solver"]["worker_peak_rss_mb"] for t in m1["tasks"] + tasks if "worker_peak_rss_mb" in t["solver"]),
+              default=float("nan"))
     print(f"  peak RSS per worker: {rss:.0f} MB")
     print(f"  768-fit study extrapolated (2 workers): {m2['t768_s'] / 60:.1f} min; (1 worker): "
           f"{m1['t768_s'] / 60:.1f} min")
@@ -225,7 +233,9 @@ def main_real() -> None:
     fits = tuple(FIT_VARIANTS)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        manifest, notes = build_real_set(tmp / "real")
+        with warnings.catch_warnings():  # numpy's SD of a window with one cycle (leg length, mass estimate)
+            warnings.simplefilter("ignore", RuntimeWarning)
+            manifest, notes = build_real_set(tmp / "real")
         for n in notes:
             print("  " + n)
         noise = _unloaded_plate_sd(SHARED / "camargo_treadmill" / "treadmill_01_01_grf.mot")
@@ -248,7 +258,8 @@ def main_real() -> None:
         _checks(results["real"][1], results["real, baseline (speed-ups off)"][1])
         print("\n== speed-ups on / baseline (same run, same load): "
               f"median fit task {new['median'] / base['median']:.2f}×, "
-              f"768-fit time {new['t768'] / base['t768']:.2f}×, steady 2-worker rate {new['rate2'] / base['rate2']:.2f}×")
+              f"768-fit time {new['t768'] / base['t768']:.2f}×, "
+              f"steady 2-worker rate {new['rate2'] / base['rate2']:.2f}×")
         print("   per part: " + ", ".join(f"{k} {new['split'][k]:.3f}/{base['split'][k]:.3f}" for k in new["split"]))
         print(f"targets (real, 2 workers): median ≤ 0.3 s: {new['median']:.3f}; solve share > 60%: "
               f"{100 * new['solve_share']:.0f}%; variant medians ≤ 0.45 s: "

@@ -9,6 +9,8 @@ and rerun at any time; ``study status`` prints the counts, ``study report`` writ
 from __future__ import annotations
 
 import json as _json
+import shlex
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Optional
@@ -82,10 +84,10 @@ def _print_status(rep: dict[str, Any]) -> None:
 
 class StudyProgress:
     """A rich progress bar on stderr for :func:`~gaitmodels.study.run_study`'s ``progress`` callback: done / failed /
-    unprocessable / remaining counts and an ETA."""
+    unprocessable / remaining counts, the rate (tasks/s since the run started) and the expected end (clock time)."""
 
     def __init__(self, *, enabled: bool) -> None:
-        self.enabled, self.bar, self.task = enabled, None, None
+        self.enabled, self.bar, self.task, self.t0 = enabled, None, None, None
 
     def __enter__(self) -> StudyProgress:
         return self
@@ -96,6 +98,7 @@ class StudyProgress:
         left = total - sum(counts.values())
         text = (f"done {counts.get('done', 0)} · failed {counts.get('failed', 0)} · unprocessable "
                 f"{counts.get('unprocessable', 0)} · remaining {left}")
+        text += self.rate_text(total - left, left)
         if self.bar is None:
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -105,6 +108,18 @@ class StudyProgress:
             self.bar.start()
             self.task = self.bar.add_task("study", total=total, counts=text)
         self.bar.update(self.task, completed=total - left, counts=text)
+
+    def rate_text(self, finished: int, left: int) -> str:
+        """`` · R tasks/s · ends ≈ HH:MM:SS`` from the tasks finished since the first call (empty before one)."""
+        import time
+
+        now = time.time()
+        if self.t0 is None:
+            self.t0 = now
+        if finished == 0 or now <= self.t0:
+            return ""
+        rate = finished / (now - self.t0)
+        return f" · {rate:.2f} tasks/s · ends ≈ {time.strftime('%H:%M:%S', time.localtime(now + left / rate))}"
 
     def __exit__(self, *exc: object) -> None:
         if self.bar is not None:
@@ -170,7 +185,7 @@ def register(app: typer.Typer) -> None:
         """Tables (paper Tables 2, 3, 5, 6), figures (Figs. 3, 4, 6, 8) and a self-contained index.html."""
         from gaitmodels.report.study_report import build_study_report
 
-        rep = build_study_report(db, out)
+        rep = build_study_report(db, out, command="gaitmodels " + " ".join(shlex.quote(a) for a in sys.argv[1:]))
         if json:
             print_json(rep)
         else:

@@ -197,10 +197,25 @@ def _die_with_parent(parent_pid: int) -> None:
 
 
 def _chunks(tasks: Sequence[Task]) -> list[list[Task]]:
+    """One chunk per trial (its analyses run on the worker that read it), the longest first (the pool's tail is
+    then short chunks: :func:`_chunk_cost`)."""
     by_trial: dict[str, list[Task]] = {}
     for t in tasks:
         by_trial.setdefault(t.trial.trial_id, []).append(t)
-    return list(by_trial.values())
+    return sorted(by_trial.values(), key=_chunk_cost, reverse=True)
+
+
+def _chunk_cost(chunk: Sequence[Task]) -> float:
+    """Expected cost of a chunk, for ordering only: a template fit 1 (it fits the averaged cycle, whatever the
+    trial's length), any other analysis 0.1, plus 0.1 per MB of the trial's files (reading and averaging)."""
+    spec = chunk[0].trial
+    size = 0
+    for path in (spec.path, spec.forces):
+        try:
+            size += path.stat().st_size if path is not None else 0
+        except OSError:  # a missing file: the task is unprocessable, and quick
+            pass
+    return sum(1.0 if t.analysis.startswith("fit-") else 0.1 for t in chunk) + 0.1 * size / 1e6
 
 
 # --- executors: each yields lists of TaskResult as chunks complete, submitting at most `window` ahead ----------
