@@ -117,6 +117,13 @@ def _both(reader: Callable[[Path], object]) -> Callable[[Path], None]:
     return run
 
 
+def _c3d(path: Path) -> None:
+    """:func:`read_c3d`, then :func:`read_trial` (the lab frame) only on a file it read: each ezc3d read of a
+    spinning mutant costs one wall-clock limit, and an input is one read."""
+    read_c3d(path)
+    read_trial(path)
+
+
 def _subjects(path: Path) -> None:
     read_subjects_table(path)
     read_subjects_speeds(path)
@@ -144,7 +151,7 @@ TARGETS: dict[str, tuple[Callable[[], bytes], str, Callable[[Path], None], int]]
     "mot": (lambda: shared_data("addbio_subject4", "walking1_grf.mot").read_bytes(), "m_grf.mot", _both(read_mot),
             80),
     "forces": (lambda: shared_data("bmc_walk", "walk2.forces").read_bytes(), "m.forces", _both(read_forces), 50),
-    "c3d": (lambda: shared_data("c3d_gait", "Gait.c3d").read_bytes(), "m.c3d", _both(read_c3d), 15),
+    "c3d": (lambda: shared_data("c3d_gait", "Gait.c3d").read_bytes(), "m.c3d", _c3d, 15),
     "wbds_mkr": (lambda: shared_data("wbds_format", "WBDS01walkT05mkr_head.txt").read_bytes(),
                  "WBDS01walkT05mkr.txt", _both(read_wbds_markers), 80),
     "wbds_grf": (lambda: shared_data("wbds_format", "WBDS01walkT05grf_head.txt").read_bytes(),
