@@ -6,6 +6,7 @@ figure titles, the summary JSON (``"synthetic": true``) and the report page.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
@@ -13,135 +14,82 @@ from typing import Annotated
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import console, print_json, to_jsonable
+from gaitmodels.cli._common import console, err_console, print_json, to_jsonable
 from gaitmodels.cli.fit import ok_cell
 
 
-def run_demo(out: Path, *, workers: int = 2) -> dict:
-    """Write the synthetic recording, read it back like a user's file, and run the analyses; returns the summary."""
+def run_demo(out: Path, *, workers: int = 2, progress: Callable[[str], None] | None = None) -> dict:
+    """Write the synthetic recording, read it back like a user's file, run ``analyse`` on it and the synthetic
+    study; returns the summary. ``progress`` is called with each step's name."""
     import json
 
-    from gaitmodels.cli.stiffness import stiffness_report, write_figures
-    from gaitmodels.gait.averaging import average_cycle
     from gaitmodels.io import read_trial
-    from gaitmodels.models.mass_spring import universal_stiffness_profile
-    from gaitmodels.report.figures import average_cycle_figure, save
+    from gaitmodels.report.recording import analyse, write_report
+    from gaitmodels.report.study_report import build_study_report
+    from gaitmodels.study.synthetic_data import run_synthetic_study
     from gaitmodels.synthetic import FOOT_LENGTH_M, SYNTHETIC_LABEL, SyntheticWalk, write_synthetic_recording
 
     out = Path(out)
     walk = SyntheticWalk()
     trc, mot = write_synthetic_recording(out / "data", walk)
-
-    # 1. the recording read back through the ordinary reader, as a user's file would be
+    # 1. the recording read back through the ordinary reader, as a user's file would be, through the three models
     trial = read_trial(trc)
     trial = trial.with_subject(replace(trial.subject, mass_kg=walk.mass_kg, leg_length_m=walk.rest_length_m,
                                        sources={"mass_kg": "synthetic", "leg_length_m": "synthetic"}))
-    avg = average_cycle(trial)
-    cyc_dir = out / "cycles"
-    cyc_dir.mkdir(parents=True, exist_ok=True)
-    df = avg.to_dataframe()
-    df.to_csv(cyc_dir / f"{SYNTHETIC_LABEL}_cycle.csv", index=False)
-    df.to_parquet(cyc_dir / f"{SYNTHETIC_LABEL}_cycle.parquet", index=False)
-    save(average_cycle_figure(avg, synthetic=True), cyc_dir / f"{SYNTHETIC_LABEL}_cycle.png")
-
-    # 2. Zhao et al. 2023 universal stiffness for the synthetic subject's mass, leg length and stride frequency
-    profile = universal_stiffness_profile(walk.mass_kg, walk.rest_length_m, 1.0 / avg.duration_s)
-    stiff_dir = out / "stiffness"
-    stiff_dir.mkdir(parents=True, exist_ok=True)
-    profile.to_dataframe().to_csv(stiff_dir / "stiffness_universal.csv", index=False)
-    write_figures(profile, stiff_dir, stem="universal")
-
-    # 2b. ... and the subject's own stiffness profiles from the synthetic leg markers and per-foot force
-    from gaitmodels.cli.stiffness import harmonics_dataframe, recording_report, write_recording_figures
-    from gaitmodels.models.mass_spring.recording import recording_stiffness
-
-    own = recording_stiffness(trial)
-    own.profile.to_dataframe().to_csv(stiff_dir / "stiffness_subject.csv", index=False)
-    harmonics_dataframe(own).to_csv(stiff_dir / "harmonics_subject.csv", index=False)
-    write_recording_figures(own, stiff_dir, SYNTHETIC_LABEL)
-    own_report = recording_report(own)
-
-    # 3. Xiang et al. 2023 roll factor step by step from the heel markers (foot length from heel/toe markers)
-    from gaitmodels.cli.rollfactor import write_recording_outputs
-    from gaitmodels.models.rocker.recording import analyse_recording
-
-    rolling = analyse_recording(trial)
-    roll_dir = out / "rollfactor"
-    roll_dir.mkdir(parents=True, exist_ok=True)
-    write_recording_outputs(rolling, roll_dir, SYNTHETIC_LABEL, synthetic=True)
-    roll = rolling.to_dict()
-
-    # 4. Kelly & Wensing 2024 template fits: the four variants on the averaged cycle
-    from gaitmodels.cli.fit import SUMMARY_KEYS
-    from gaitmodels.models.templates.fit import FitTarget, fit_variants
-    from gaitmodels.report.template_figures import fits_figure
-
-    target = FitTarget.from_average_cycle(avg)
-    fits = fit_variants(target)
-    fit_dir = out / "fits"
-    fit_dir.mkdir(parents=True, exist_ok=True)
-    for f in fits:
-        f.to_dataframe().to_csv(fit_dir / f"{SYNTHETIC_LABEL}_{f.model}_{f.stiffness}.csv", index=False)
-    save(fits_figure(fits, synthetic=True), fit_dir / f"{SYNTHETIC_LABEL}_fits.png")
-    fit_rows = [{k: f.to_dict()[k] for k in SUMMARY_KEYS} | {"reasons": list(f.reasons)} for f in fits]
-
-    # 5. a whole study over a small SYNTHETIC data set in the WBDS layout: store, statistics, HTML report
-    from gaitmodels.report.study_report import build_study_report
-    from gaitmodels.study.synthetic_data import run_synthetic_study
-
+    rep = analyse(trial, progress=progress)
+    recording = write_report(rep, out / "recording", command="gaitmodels demo", synthetic=True)
+    # 2. a whole study over a small SYNTHETIC data set in the WBDS layout: store, statistics, HTML report
+    if progress is not None:
+        progress("study")
     study = run_synthetic_study(out / "study", workers=workers)
     study["report"] = build_study_report(study["db"], out / "study" / "study-report",
-                                         title="gaitmodels demo study")["index"]
-
+                                         title="gaitmodels demo study", command="gaitmodels demo")["index"]
     summary = {
         "synthetic": True,
         "label": f"{SYNTHETIC_LABEL} DATA generated by gaitmodels — not a recording of a person",
         "data_files": [str(trc), str(mot)],
         "truth": {"mass_kg": walk.mass_kg, "rest_length_m": walk.rest_length_m,
                   "stiffness_kn_per_m": walk.stiffness_kn_per_m, "touchdown_angle_deg": walk.touchdown_angle_deg,
-                  "speed_m_s": walk.speed_m_s},
-        "cycles": avg.to_dict(),
-        "stiffness_universal": stiffness_report(profile),
-        "stiffness_subject": own_report,
-        "roll_factor": roll,
-        "template_fits": fit_rows,
+                  "speed_m_s": walk.speed_m_s, "foot_length_m": FOOT_LENGTH_M},
+        "recording": recording,
         "study": study,
     }
     (out / "summary.json").write_text(json.dumps(to_jsonable(summary), indent=2), encoding="utf-8")
-    c = summary["cycles"]
+    c, own, rolling = rep.cycle, rep.subject, rep.rolling
     lines = [
         f"# gaitmodels demo — {SYNTHETIC_LABEL} DATA",
         "",
         "Everything here was generated by gaitmodels from a periodic bipedal-SLIP walking gait; it is not a",
-        "recording of a person. Data: `data/` (OpenSim .trc + .mot, see `data/SYNTHETIC_README.txt`).",
+        "recording of a person. Data: `data/` (OpenSim .trc + .mot, see `data/SYNTHETIC_README.txt`). The three",
+        "models on the recording, as `gaitmodels analyse` writes them: `recording/index.html`.",
         "",
-        "## Averaged gait cycle (`cycles/`)",
-        f"- {c['n_cycles']} cycles, {c['cycle_duration_s']:.3f} s, duty factor {c['duty_factor']:.3f}, "
-        f"speed {c['speed_m_s']:.3f} m/s (belt, {c['belt_speed_source']}); truth {walk.speed_m_s} m/s",
-        "- phases DS1/SS1/DS2/SS2: " + " / ".join(f"{d:.3f}" for d in c["phase_durations_s"]) + " s",
+        "## Averaged gait cycle",
+        f"- {c.n_cycles} cycles, {c.duration_s:.3f} s, duty factor {c.duty_factor:.3f}, speed {c.speed_m_s:.3f} m/s "
+        f"(belt, {c.belt_speed.source if c.belt_speed else 'overground'}); truth {walk.speed_m_s} m/s",
+        "- phases DS1/SS1/DS2/SS2: " + " / ".join(f"{d:.3f}" for d in c.phase_durations_s) + " s",
         "",
-        "## Vertical knee/hip stiffness, Zhao et al. 2023 universal equations (`stiffness/`)",
-        f"- stride frequency {1 / avg.duration_s:.3f} Hz; stiffness poles (spring length zero) at t/T: "
+        "## Vertical knee/hip stiffness, Zhao et al. 2023",
+        f"- universal equations at f = {1 / c.duration_s:.3f} Hz; stiffness poles (spring length zero) at t/T: "
         + "; ".join(f"{k} " + ", ".join(f"{p:.3f}" for p in v)
-                    for k, v in summary["stiffness_universal"]["pole_locations_cycle_fraction"].items()),
+                    for k, v in rep.universal.pole_locations_cycle_fraction.items()),
         "- the subject's own profiles from its leg markers and per-foot force: harmonic fits R² "
         f"{min(own.fit_r2.values()):.3f}–{max(own.fit_r2.values()):.3f}; pelvis error E_pp universal "
-        f"{own_report['pelvis_error_pp']['universal']:.3f}, subject {own_report['pelvis_error_pp']['subject']:.3f} "
+        f"{own.validation['universal'].e_pp:.3f}, subject {own.validation['subject'].e_pp:.3f} "
         "(the synthetic legs are decoration on a point-mass template, so these stiffnesses are not physiology)",
         "",
-        "## Roll factor, Xiang et al. 2023 (`rollfactor/`)",
+        "## Roll factor, Xiang et al. 2023",
         f"- {len(rolling.steps.roll_factor)} steps, median ρ = {rolling.median_roll_factor:.3f}; styles "
         + ", ".join(f"{k} {v:.0%}" for k, v in rolling.steps.style_shares().items() if v)
         + f"; foot length {rolling.foot.value_m:.3f} m ({rolling.foot.source}), truth {FOOT_LENGTH_M} m",
         "",
-        "## Template-model fits, Kelly & Wensing 2024 (`fits/`)",
+        "## Template-model fits, Kelly & Wensing 2024",
         f"Truth: B-SLIP with k = {walk.stiffness_kn_per_m} kN/m, ℓ0 = {walk.rest_length_m} m.",
         "",
         "| variant | success | ε_C | ε_G | ε_tp [s] | k [kN/m] | ℓ0 [m] |",
         "|---|---|---|---|---|---|---|",
         *(f"| {f.label} | {ok_cell(f).plain} | {f.eps_com:.4f} | {f.eps_grf:.3f} | "
           f"{f.eps_timing_s:.4f} | {f.stiffness_range_kn_per_m()[0]:.1f}–{f.stiffness_range_kn_per_m()[1]:.1f} | "
-          f"{f.rest_length_m:.3f} |" for f in fits),
+          f"{f.rest_length_m:.3f} |" for f in rep.fits),
         "",
         "## A whole study (`study/`)",
         "3 synthetic subjects × 3 speeds in the WBDS layout, every analysis and the four fits per trial, stored in "
@@ -161,7 +109,11 @@ def register(app: typer.Typer) -> None:
         json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
     ) -> None:
         """Generate a SYNTHETIC example recording and run every analysis on it, writing a report folder."""
-        summary = run_demo(out, workers=workers)
+        def progress(step: str) -> None:
+            if not json:
+                err_console.print(f"… {step.replace('_', ' ')}", highlight=False)
+
+        summary = run_demo(out, workers=workers, progress=progress)
         if json:
             print_json(summary)
             return
@@ -169,4 +121,4 @@ def register(app: typer.Typer) -> None:
 
         console.print(Markdown((out / "REPORT.md").read_text(encoding="utf-8")))
         console.print(Text.assemble(
-            ("wrote", "bold"), f" {out}/ (summary.json, REPORT.md, data/, cycles/, stiffness/, fits/, study/)"))
+            ("wrote", "bold"), f" {out}/ (summary.json, REPORT.md, data/, recording/index.html, study/)"))
