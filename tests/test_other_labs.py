@@ -164,6 +164,31 @@ def test_the_pass_back_reads_forward(round_trip):
     np.testing.assert_allclose([t for t, _ in plates], [t for t, _ in walk1], atol=1e-6)
 
 
+def test_roll_factor_on_the_pass_back_is_walk1s(round_trip):
+    """The roll factor of a there-and-back trial: the steps of the averaged pass (walk1 turned), heel positions along
+    the pass and sagittal angles in its walking frame — the same as walk1 on its own."""
+    from gaitmodels.models.rocker.recording import analyse_recording
+
+    trial = gm.read_trial(round_trip[0], forces=round_trip[1], mass_kg=BMC_MASS_KG)
+    cycle = average_cycle(trial)
+    a = analyse_recording(trial, cycle=cycle, foot_length_m=0.25)
+    walk1 = _bmc("walk1.trc")
+    b = analyse_recording(walk1, cycle=average_cycle(walk1), foot_length_m=0.25)
+    # walk1's steps, found again at its own times on the pass back (the frames before the pass add two earlier
+    # steps the standalone file starts too late for; its last strike sits against the held end pose)
+    assert a.steps.n_skipped == 0 and set(a.steps.style) == {"inverted_pendulum"} and a.steps.n_steps >= 3
+    shifted = a.steps.strike_time_s - SECOND_PASS[0]
+    same = [int(np.argmin(abs(shifted - t))) for t in b.steps.strike_time_s[:-1]]
+    np.testing.assert_allclose(shifted[same], b.steps.strike_time_s[:-1], atol=0.02)
+    np.testing.assert_allclose(a.steps.step_length_m[same], b.steps.step_length_m[:-1], atol=2e-3)
+    assert a.median_roll_factor == pytest.approx(b.median_roll_factor, abs=0.05)
+    assert any(n.startswith("steps of straight pass 1 only") for n in a.notes)
+    pa, pb = a.characteristic_points_deg(), b.characteristic_points_deg()
+    assert pa is not None and pb is not None
+    for name, v in pb["median"].items():  # the knee and hip angles keep their sign on the pass back
+        assert pa["median"][name] == pytest.approx(v, abs=3.0), name
+
+
 def test_standing_gives_no_cycle_and_a_pelvis_gap_no_treadmill(round_trip, capsys):
     trc, mot = round_trip
     code, out = _cycles(capsys, str(trc), "--forces", str(mot), "--end", "1.3")  # standing only

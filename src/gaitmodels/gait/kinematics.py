@@ -23,11 +23,12 @@ length from markers, and the markers that give each leg's joint centres.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from gaitmodels.gait.passes import Pass, heading_per_frame
 from gaitmodels.markers import SIDE_PREFIX, find_marker, toe_markers
 from gaitmodels.trial import Markers, Subject, Trial
 
@@ -138,12 +139,27 @@ def marker_pair(m: Markers | None, canon: str) -> dict[str, str | None]:
     return {side: (find_marker(m, p + canon) if m is not None else None) for side, p in SIDE_PREFIX.items()}
 
 
-def heel_strikes(trial: Trial, events: GaitEvents) -> HeelStrikes | None:
-    """Heel strikes per foot from ``events`` (module docstring); None when the events have neither kinematic
+def walking_frame(markers: Markers, passes: tuple[Pass, ...]) -> Markers:
+    """The markers in each frame's walking frame: x along the fore-aft axis of the straight pass holding the frame
+    (:func:`~gaitmodels.gait.passes.heading_per_frame`), y to its left, z up — so a pass back walks towards +x
+    too and its sagittal angles keep their sign. The markers themselves when there is no pass or every pass is +x."""
+    if not passes or all(np.array_equal(p.axis, [1.0, 0.0]) for p in passes):
+        return markers
+    u = heading_per_frame(markers.time, passes)
+    left = np.column_stack([-u[:, 1], u[:, 0]])
+    pos = {k: np.column_stack([(p[:, :2] * u).sum(axis=1), (p[:, :2] * left).sum(axis=1), p[:, 2]])
+           for k, p in markers.positions.items()}
+    return replace(markers, positions=pos)
+
+
+def heel_strikes(trial: Trial, events: GaitEvents, within: tuple[float, float] | None = None) -> HeelStrikes | None:
+    """Heel strikes per foot from ``events`` (module docstring), those inside ``within`` (s) when given; heel
+    position along the walking direction (:func:`walking_frame`). None when the events have neither kinematic
     touchdowns of both heels nor force touchdowns with a centre of pressure."""
-    m = trial.markers
+    m = trial.markers if trial.markers is None else walking_frame(trial.markers, events.passes)
     names = marker_pair(m, "HEE")
-    kin = [f for f in events.kinematic_footfalls if np.isfinite(f.touchdown_s)]
+    lo, hi = within if within is not None else (-np.inf, np.inf)
+    kin = [f for f in events.kinematic_footfalls if np.isfinite(f.touchdown_s) and lo <= f.touchdown_s <= hi]
     if m is not None and all(names.values()) and {f.foot for f in kin} == {"left", "right"}:
         times, xs = {}, {}
         for side, name in names.items():
@@ -157,7 +173,7 @@ def heel_strikes(trial: Trial, events: GaitEvents) -> HeelStrikes | None:
     xs_l: dict[str, list[float]] = {"left": [], "right": []}
     for f in events.footfalls:
         plate = plates.get(f.source)
-        if plate is None or not np.isfinite(f.touchdown_s):
+        if plate is None or not np.isfinite(f.touchdown_s) or not lo <= f.touchdown_s <= hi:
             continue
         sel = (plate.time >= f.touchdown_s) & (plate.time <= f.touchdown_s + COP_WINDOW_S)
         x = plate.cop[sel, 0]

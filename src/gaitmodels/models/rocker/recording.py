@@ -45,7 +45,15 @@ from gaitmodels._result import Plottable
 from gaitmodels.errors import GaitModelsError, InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import AverageCycle, BeltSpeed
 from gaitmodels.gait.cycles import GaitEvents
-from gaitmodels.gait.kinematics import HeelStrikes, Length, heel_strikes, leg_length, leg_markers, marker_pair
+from gaitmodels.gait.kinematics import (
+    HeelStrikes,
+    Length,
+    heel_strikes,
+    leg_length,
+    leg_markers,
+    marker_pair,
+    walking_frame,
+)
 from gaitmodels.markers import SIDE_PREFIX, find_marker, normalise, toe_markers
 from gaitmodels.models import rocker
 from gaitmodels.trial import Markers, Trial
@@ -447,7 +455,15 @@ def analyse_recording(
         events, notes = cycle.events, []
     else:
         cycle, events, notes = own_cycle(trial, belt_speed_m_s)
-    strikes = heel_strikes(trial, events)
+    within = None
+    if len(events.passes) > 1:  # the steps of one straight pass: the averaged one, else the longest
+        k = cycle.window.pass_index if cycle is not None and cycle.window.pass_index is not None else int(
+            np.argmax([p.duration_s for p in events.passes]))
+        p = events.passes[k]
+        within = (p.start_s, p.end_s)
+        notes.append(f"steps of straight pass {k} only ({p.describe()}); the trial has {len(events.passes)} passes: "
+                     + "; ".join(q.describe() for q in events.passes))
+    strikes = heel_strikes(trial, events, within)
     if strikes is None:
         names = marker_pair(trial.markers, "HEE")
         present = ", ".join(trial.markers.names) if trial.markers is not None else "no markers"
@@ -495,7 +511,9 @@ def analyse_recording(
                 notes.append(f"model {what} {float(model):.3g} {unit} is {100 * abs(model / measured - 1):.0f}% from "
                              f"the measured {measured:.3g} {unit} (more than {100 * MODEL_MISMATCH:.0f}%): the "
                              "pendulum model does not describe this walking well")
-    cycles, angle_markers, more = cycle_characteristic_points(trial, strikes)
+    walked = trial if trial.markers is None else replace(  # sagittal angles in the walking frame of each pass
+        trial, markers=walking_frame(trial.markers, events.passes))
+    cycles, angle_markers, more = cycle_characteristic_points(walked, strikes)
     notes += more
     return RecordingAnalysis(
         source=str(trial.source), steps=steps, strikes=strikes, foot=foot, leg=leg, belt=belt,
