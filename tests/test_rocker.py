@@ -295,7 +295,7 @@ def test_analyse_steps_treadmill_and_missed_strike():
     assert a.notes == ()
     without_belt = r.analyse_steps(lt, lx, rt, rx, foot_length_m=F)  # treadmill analysed as overground
     assert without_belt.style_shares()["small_broken_steps"] == 1.0
-    assert any("belt_speed_m_s" in n for n in without_belt.notes)
+    assert any("--belt-speed" in n for n in without_belt.notes)
     with pytest.raises(InvalidParameterError, match="walking direction"):  # walking towards −x
         r.analyse_steps(lt, -np.arange(lt.size) * 1.4, rt, -np.arange(rt.size) * 1.4 - 0.7, foot_length_m=F)
 

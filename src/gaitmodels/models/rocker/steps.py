@@ -175,7 +175,8 @@ def analyse_steps(
     if np.median(length) <= 0:
         raise InvalidParameterError(
             f"median step length {np.median(length):.3f} m is not positive: the heel positions must be along the "
-            "walking direction (+x); on a treadmill give belt_speed_m_s"
+            "walking direction (+x); on a treadmill give the belt speed (--belt-speed M_PER_S; Python: "
+            "belt_speed_m_s=)"
         )
     notes = []
     moving = length > 0  # a step of zero or negative length (standing, turning, stepping back) is not walking
@@ -184,7 +185,7 @@ def analyse_steps(
         dt, length, ends, leading = dt[moving], length[moving], ends[moving], leading[moving]
     if v == 0.0 and np.median(length) <= f:
         notes.append(f"median step length {np.median(length):.3f} m is not longer than the foot ({f:.3f} m): small "
-                     "broken steps, or a treadmill recording analysed without belt_speed_m_s")
+                     "broken steps, or a treadmill recording analysed without its belt speed (--belt-speed)")
     return StepAnalysis(
         strike_time_s=ends,
         leading_foot=leading,
