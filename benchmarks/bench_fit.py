@@ -2,7 +2,9 @@
 
 Per variant: the solver build time (first fit in this process), the median IPOPT solve time per fit over
 ``repeats`` fits after the build (all attempts of a fit; the cached solver reused, data-based initial guess), the
-median wall time per fit (solve + result, metrics and the ``solve_ivp`` re-simulation), and a same-run comparison
+median wall time per fit (solve + result, metrics and the re-simulation), the median re-simulation time and its
+path (``fast``: CVODES over the collocated phases, ``full``: event-driven ``solve_ivp``; docs/methods.md, "Study
+speed"), and a same-run comparison
 against a deliberately naive configuration of the same NLP: MX without expansion, a limited-memory Hessian and
 IPOPT's default monotone barrier update, capped at ``naive_iter`` iterations. Other processes share the 2 cores:
 the load average is printed before and after; run it several times and compare medians. Targets (issue 3): median
@@ -22,6 +24,9 @@ gaitmodels B-SLIP C 0.094/13/1, B-SLIP V 0.128/18/1, VPP C 0.143/14/1, VPP V 0.2
 kelly2024 B-SLIP C 0.90/102/5, B-SLIP V 0.32/38/1, VPP C 1.05/83/5, VPP V 0.55/32/1 — the authors' retry rule
 re-solves the constant fits from their own solution five times (their objectives stay above 1e-4), and their
 formulation (element-end references, Δk̇ on its limit) needs 30–40 iterations where the gaitmodels one needs ~20.
+Issue 13 (load ≈ 1.2, median of 3, opensim): gaitmodels wall 0.138 / 0.170 / 0.187 / 0.340 s per fit against solve
+0.122 / 0.149 / 0.175 / 0.314 s (B-SLIP C/V, VPP C/V): the fast re-simulation takes 5–14 ms (kelly2024, full
+``solve_ivp``: 30–35 ms constant, 340–390 ms varying).
 """
 
 from __future__ import annotations
@@ -65,7 +70,8 @@ def _target(cycle: str = "opensim", protocol: str = "gaitmodels") -> tuple[FitTa
 
 def main(repeats: int = 5, naive_iter: int = 300, cycle: str = "opensim") -> None:
     print(f"{repeats} fits per variant after the build; load average {os.getloadavg()[0]:.2f}")
-    head = (f"{'protocol':10s} {'variant':16s} {'build s':>8s} {'solve s':>8s} {'wall s':>7s} {'iter':>5s} "
+    head = (f"{'protocol':10s} {'variant':16s} {'build s':>8s} {'solve s':>8s} {'wall s':>7s} {'resim s':>7s} "
+            f"{'path':>5s} {'iter':>5s} "
             f"{'att':>3s} {'ok':>3s} {'eps_C':>8s} {'at bounds':>9s} | {'naive solve':>11s} {'iter':>5s} "
             f"{'naive status':22s} {'ratio':>6s}")
     for protocol in ("gaitmodels", "kelly2024"):
@@ -76,15 +82,17 @@ def main(repeats: int = 5, naive_iter: int = 300, cycle: str = "opensim") -> Non
         print("-" * len(head))
         for model, stiffness in VARIANTS:
             first = fit_template(target, model, stiffness, options)
-            solves, walls = [], []
+            solves, walls, resims = [], [], []
             for _ in range(repeats):
                 t0 = time.perf_counter()
                 fit = fit_template(target, model, stiffness, options)
                 walls.append(time.perf_counter() - t0)
                 solves.append(fit.solve_time_s)
+                resims.append(fit.timings_s["resimulation"])
             solve = statistics.median(solves)
             line = (f"{protocol:10s} {model + ' ' + stiffness:16s} {first.build_time_s:8.2f} {solve:8.3f} "
-                    f"{statistics.median(walls):7.3f} {fit.iterations:5d} {fit.attempts:3d} "
+                    f"{statistics.median(walls):7.3f} {statistics.median(resims):7.3f} "
+                    f"{fit.timings_s['resimulation_path']:>5s} {fit.iterations:5d} {fit.attempts:3d} "
                     f"{'y' if fit.success else 'n':>3s} {fit.eps_com:8.5f} {'yes' if fit.at_bounds else 'no':>9s} | ")
             if protocol == "gaitmodels":  # the same NLP, naively configured, in the same run
                 naive = replace(options, symbolic="MX", hessian="limited-memory", mu_strategy="monotone",

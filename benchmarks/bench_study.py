@@ -18,6 +18,11 @@ measured in the same run, with every speed-up off (``FitOptions(resimulation="fu
 the ratios hold on a loaded machine. The load average is printed before and after. Targets (issue 13): median
 fit task ≤ 0.3 s with the solve share > 60%, no variant's median > 0.45 s, 768 fits ≤ 4 min with 2 workers,
 scaling efficiency ≥ 85%, peak RSS per worker ≤ 350 MB.
+
+Last run (issue 13, load average 1.2 → 3.8 during the run: other test suites on the 2 cores): real, 2 workers,
+median fit task 0.675 s (0.560 s without the 8 that built a solver; CPU 0.347 s), per variant 0.98 / 0.53 / 0.70 /
+0.72 s (B-SLIP C/V, VPP C/V), solve share 87% without the builds, 768 fits 7.0 min, scaling 47%, peak RSS 534 MB;
+baseline in the same run: median 3.09 s, re-simulation 0.517 s per task (0.026 s), 768 fits 21.0 min.
 """
 
 from __future__ import annotations
