@@ -190,6 +190,7 @@ def recording_command(
     belt_speed: float | None = None,
     double_support_fraction: float = rocker.DEFAULT_DOUBLE_SUPPORT_FRACTION,
     out: Path | None = None,
+    window: int | None = None,
     start: float | None = None,
     end: float | None = None,
     **reader: str | None,
@@ -208,7 +209,7 @@ def recording_command(
                        start=start, end=end, **reader)
     static_trial = load_trial(static, alias=alias, **reader) if static is not None else None
     a = analyse_recording(trial, static=static_trial, foot_length_m=foot_length, belt_speed_m_s=belt_speed,
-                          double_support_fraction=double_support_fraction)
+                          double_support_fraction=double_support_fraction, window=window)
     doc = a.to_dict()
     outputs = write_recording_outputs(a, out, trial.name) if out is not None else []
     if outputs:
@@ -243,6 +244,8 @@ def rollfactor_command(
         Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s (else recorded/estimated).")
     ] = None,
     out: Annotated[Optional[Path], typer.Option("--out", help="Write the steps CSV and PNG figures here.")] = None,
+    window: Annotated[Optional[int], typer.Option(
+        "--window", help="Steady window index of the averaged cycle (default: longest).")] = None,
     vertical_axis: VerticalOpt = None,
     units: UnitsOpt = None,
     forward: ForwardOpt = None,
@@ -265,14 +268,14 @@ def rollfactor_command(
         a, doc, outputs = recording_command(
             path, forces=forces, mass=mass, subjects=subjects, alias=alias, foot_length=foot_length,
             leg_length=leg_length, static=static, belt_speed=belt_speed,
-            double_support_fraction=double_support_fraction, out=out, vertical_axis=vertical_axis, units=units,
-            forward=forward, start=start, end=end)
+            double_support_fraction=double_support_fraction, out=out, window=window, vertical_axis=vertical_axis,
+            units=units, forward=forward, start=start, end=end)
         if as_json:
             print_json(doc)
         else:
             _print_recording(a, outputs)
         return
-    given = {"--forces": forces, "--mass": mass, "--subjects": subjects, "--static": static,
+    given = {"--forces": forces, "--mass": mass, "--subjects": subjects, "--static": static, "--window": window,
              "--belt-speed": belt_speed, "--out": out, "--alias": alias, "--vertical-axis": vertical_axis,
              "--units": units, "--forward": forward, "--start": start, "--end": end}
     extra = [k for k, v in given.items() if v is not None]

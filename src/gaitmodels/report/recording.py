@@ -119,7 +119,7 @@ def _run(name: str, skipped: dict[str, str], progress: Progress | None, job: Cal
 
 def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptions | None = None,
             bootstrap: int = 0, seed: int = 0, foot_length_m: float | None = None, static: Trial | None = None,
-            progress: Progress | None = None) -> RecordingReport:
+            window: int | None = None, progress: Progress | None = None) -> RecordingReport:
     """One recording through the three models, on one averaged cycle (module docstring).
 
     Parameters
@@ -135,6 +135,8 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
         Resamples of the window's cycles for the 95% intervals of the fits' parameters
         (:func:`~gaitmodels.models.templates.bootstrap.bootstrap_fits`) and of the median ρ (over the steps);
         0 = none. ``seed`` makes the draws reproducible.
+    window : int, optional
+        The steady window to average (default the longest).
     foot_length_m, static : optional
         The roll factor's foot length [m] and a standing trial
         (:func:`~gaitmodels.models.rocker.recording.analyse_recording`).
@@ -149,10 +151,10 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
     options = fit_options or FitOptions(protocol=protocol)
     if progress is not None:
         progress("cycle")
-    cycle = average_cycle(trial)
+    cycle = average_cycle(trial, window=window)
     skipped: dict[str, str] = {}
     fit_cycle = cycle if options.protocol == "gaitmodels" else average_cycle(
-        trial, options=protocol_cycle_options(options.protocol))
+        trial, options=protocol_cycle_options(options.protocol), window=window)
     fits = _run("templates", skipped, progress, lambda: fit_variants(FitTarget.from_average_cycle(fit_cycle),
                                                                       options=options))
     s = trial.subject

@@ -155,7 +155,8 @@ def foot_length(trial: Trial, *, static: Trial | None = None, given_m: float | N
     )
 
 
-def own_cycle(trial: Trial, belt_speed_m_s: float | None = None) -> tuple[AverageCycle | None, GaitEvents, list[str]]:
+def own_cycle(trial: Trial, belt_speed_m_s: float | None = None,
+              window: int | None = None) -> tuple[AverageCycle | None, GaitEvents, list[str]]:
     """The averaged cycle and events of a trial analysed on its own (no cycle given), detected once with the gait
     layer: :func:`~gaitmodels.gait.averaging.average_cycle` of the trial; without a body mass (the force's 1%
     threshold needs it) of its markers alone, which the roll factor needs no force for; when no cycle can be
@@ -179,8 +180,10 @@ def own_cycle(trial: Trial, belt_speed_m_s: float | None = None) -> tuple[Averag
             used = trial.with_subject(replace(trial.subject, mass_kg=est[0], sources=sources))
             notes.append(f"body mass {est[0]:.1f} kg estimated from the force (touchdown threshold only)")
     try:
-        cycle = average_cycle(used, belt_speed_m_s=belt_speed_m_s)
+        cycle = average_cycle(used, belt_speed_m_s=belt_speed_m_s, window=window)
     except GaitModelsError as exc:
+        if window is not None:  # a window asked for is that window's cycle, or an error — never the events alone
+            raise
         notes.append(f"no averaged cycle ({exc}): heel strikes from the trial's events alone; the leg length only "
                      "from the subject or a static trial")
         return None, detect_gait_events(used, require_cycle=False), notes
@@ -421,6 +424,7 @@ def analyse_recording(
     foot_length_m: float | None = None,
     belt_speed_m_s: float | None = None,
     double_support_fraction: float = rocker.DEFAULT_DOUBLE_SUPPORT_FRACTION,
+    window: int | None = None,
 ) -> RecordingAnalysis:
     """Step-by-step roll factor, styles, measured vs predicted gait parameters and characteristic points of a trial.
 
@@ -441,6 +445,8 @@ def analyse_recording(
         Treadmill belt speed [m/s]; else the recorded one, else estimated (treadmill trials only).
     double_support_fraction : float
         ξ of eq. 9 for the predictions.
+    window : int, optional
+        The steady window of the trial's own averaged cycle (no ``cycle`` given); default the longest.
 
     Raises
     ------
@@ -454,7 +460,7 @@ def analyse_recording(
     if cycle is not None and cycle.events is not None:
         events, notes = cycle.events, []
     else:
-        cycle, events, notes = own_cycle(trial, belt_speed_m_s)
+        cycle, events, notes = own_cycle(trial, belt_speed_m_s, window)
     within = None
     if len(events.passes) > 1:  # the steps of one straight pass: the averaged one, else the longest
         k = cycle.window.pass_index if cycle is not None and cycle.window.pass_index is not None else int(
