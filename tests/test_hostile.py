@@ -336,7 +336,7 @@ def test_pool_workers_die_with_a_killed_runner(wbds, tmp_path):
     while time.monotonic() < deadline and len(workers) < 2:  # the pool's workers (not the resource tracker)
         time.sleep(0.1)
         workers = [c for c in runner.children(recursive=True) if "resource_tracker" not in " ".join(c.cmdline())]
-    time.sleep(2.0)  # the workers are now importing or fitting
+    time.sleep(1.0)  # the workers are now importing or fitting
     family = runner.children(recursive=True)
     assert len(workers) >= 2, "the pool did not start"
     proc.kill()
