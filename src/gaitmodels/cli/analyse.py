@@ -47,6 +47,8 @@ def register(app: typer.Typer) -> None:
         seed: Annotated[int, typer.Option("--seed", help="Seed of the bootstrap draws.")] = 0,
         window: Annotated[Optional[int], typer.Option(
             "--window", help="Steady window index (default: longest).")] = None,
+        belt_speed: Annotated[Optional[float], typer.Option(
+            "--belt-speed", help="Treadmill belt speed in m/s (else recorded/estimated).")] = None,
         foot_length: Annotated[Optional[float], typer.Option(
             "--foot-length", help="Foot length f for the roll factor, m (else from heel and toe markers).")] = None,
         static: Annotated[Optional[Path], typer.Option(
@@ -74,7 +76,7 @@ def register(app: typer.Typer) -> None:
         static_trial = load_trial(static, alias=alias, vertical_axis=vertical_axis, units=units, forward=forward) \
             if static is not None else None
         rep = run(trial, protocol=protocol.value, bootstrap=bootstrap, seed=seed, foot_length_m=foot_length,
-                  static=static_trial, window=window, progress=progress)
+                  static=static_trial, window=window, belt_speed_m_s=belt_speed, progress=progress)
         progress("report")
         command = "gaitmodels " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
         doc = write_report(rep, out, command=command, formats=("png", "svg") + (("pdf",) if pdf else ()))

@@ -119,7 +119,8 @@ def _run(name: str, skipped: dict[str, str], progress: Progress | None, job: Cal
 
 def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptions | None = None,
             bootstrap: int = 0, seed: int = 0, foot_length_m: float | None = None, static: Trial | None = None,
-            window: int | None = None, progress: Progress | None = None) -> RecordingReport:
+            window: int | None = None, belt_speed_m_s: float | None = None,
+            progress: Progress | None = None) -> RecordingReport:
     """One recording through the three models, on one averaged cycle (module docstring).
 
     Parameters
@@ -137,6 +138,8 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
         0 = none. ``seed`` makes the draws reproducible.
     window : int, optional
         The steady window to average (default the longest).
+    belt_speed_m_s : float, optional
+        Treadmill belt speed [m/s] (else recorded, else estimated; every model gets the cycle's).
     foot_length_m, static : optional
         The roll factor's foot length [m] and a standing trial
         (:func:`~gaitmodels.models.rocker.recording.analyse_recording`).
@@ -151,10 +154,10 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
     options = fit_options or FitOptions(protocol=protocol)
     if progress is not None:
         progress("cycle")
-    cycle = average_cycle(trial, window=window)
+    cycle = average_cycle(trial, window=window, belt_speed_m_s=belt_speed_m_s)
     skipped: dict[str, str] = {}
     fit_cycle = cycle if options.protocol == "gaitmodels" else average_cycle(
-        trial, options=protocol_cycle_options(options.protocol), window=window)
+        trial, options=protocol_cycle_options(options.protocol), window=window, belt_speed_m_s=belt_speed_m_s)
     fits = _run("templates", skipped, progress, lambda: fit_variants(FitTarget.from_average_cycle(fit_cycle),
                                                                       options=options))
     s = trial.subject
