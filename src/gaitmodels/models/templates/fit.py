@@ -3,8 +3,9 @@
 :func:`fit_template` solves the direct-collocation NLP of :mod:`.nlp` for one variant (:mod:`.variants`; one cached
 IPOPT solver per configuration, the data of a :class:`~.target.FitTarget` as NLP parameters) and returns a
 :class:`TemplateFit`: the optimised trajectories, k(t), model GRF, the metrics ε_C, ε_G, ε_tp of
-:mod:`gaitmodels.metrics` (SPEC_NOTES §3.3 item 11), a forward re-simulation of the optimised controls with
-:func:`~.simulate.simulate` (scipy ``solve_ivp``), physical checks and the active bounds (:mod:`.diagnostics`).
+:mod:`gaitmodels.metrics` (SPEC_NOTES §3.3 item 11), a forward re-simulation of the optimised controls (CVODES
+over the collocated phases, or :func:`~.simulate.simulate`'s event-driven ``solve_ivp`` where that cannot decide or
+``FitOptions.resimulation="full"``), physical checks and the active bounds (:mod:`.diagnostics`).
 :func:`fit_variants` fits several variants and returns a :class:`TemplateFits`.
 
 The formulation follows :class:`FitOptions`: its ``protocol`` ("gaitmodels", default, or "kelly2024", the authors'
@@ -17,7 +18,9 @@ authors' code and both protocols point by point. Details of this module:
   attempts; kelly2024 re-solves from the previous solution (the authors); gaitmodels re-seeds an attempt that
   converged above the threshold from the authors' guess, then from the data guess with other stiffness guesses
   (re-solving from a converged point returns it), one that did not converge from its own result, and stops once an
-  attempt converges to the best objective so far (relative 1e-6); the best converged attempt is kept;
+  attempt converges to the best objective so far (relative 1e-6); the best converged attempt is kept; with
+  ``retry_rule="converged"`` (gaitmodels) an attempt IPOPT ends with ``Solve_Succeeded`` is not retried at all
+  (docs/methods.md, "Study speed");
 - the gaitmodels initial guess from the data: CoM position and velocity from the Fourier fits; ℓ0 from the no-slip
   stance geometry ``x(t_LO) − x(t_TD) = √(ℓ0² − z_h,TD²) + √(ℓ0² − z_h,LO²)`` of both legs (the pelvis CoM can sit
   above the measured leg length); θ_TD and the feet from the same geometry; k = m g / (vertical CoM range + 1 cm)
@@ -106,12 +109,13 @@ class TemplateFit(Plottable):
     eps_grf_coverage : share of the model's points where a measured force exists for both feet (ε_G is computed
         over those; NaN with a note when there is none).
     bounds_active : which bounds and limits the optimum sits on (:func:`bound_diagnostics`).
-    resim_status, resim_max_deviation_m : forward re-simulation (solve_ivp) result and its largest CoM deviation
+    resim_status, resim_max_deviation_m : forward re-simulation result and its largest CoM deviation
         from the collocation solution over their common span; resim_phase_durations_s.
     checks : name → bool.
     timings_s : where the fit's wall time went [s]: ``guess`` (bounds, parameters, initial guess), ``attempts``
         (IPOPT, one entry per solve), ``result`` (trajectories, metrics, checks, bound diagnostics) and
-        ``resimulation`` (the forward check); ``resimulation_path`` says which check ran ("fast" or "full").
+        ``resimulation`` (the forward check); ``resimulation_path`` says which check ran ("fast" or "full");
+        ``attempt_objectives`` and ``attempt_status`` per solve.
     """
 
     __repr__ = short_repr
