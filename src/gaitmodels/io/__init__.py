@@ -6,11 +6,11 @@ time,vertical-force CSV (:mod:`.vgrf_csv`). Axes and units: :mod:`.frame`. Marke
 (core, shared with the gait and model layers).
 """
 
-from gaitmodels.markers import DEFAULT_ALIASES, find_marker, get_marker, merge_aliases, normalise
 from gaitmodels.io.mot import write_mot
 from gaitmodels.io.reader import detect_format, partner_file, read_trial
 from gaitmodels.io.trc import LAB_TO_OPENSIM, write_trc
 from gaitmodels.io.wbds import read_subjects_table
+from gaitmodels.markers import DEFAULT_ALIASES, find_marker, get_marker, merge_aliases, normalise
 
 __all__ = [
     "DEFAULT_ALIASES",
