@@ -182,3 +182,17 @@ def test_every_out_writes_the_json_it_prints(tmp_path, capsys):
         assert saved == printed, cmd
     assert isinstance(printed, dict) and sorted(printed["variants"]) == ["B-SLIP (C)", "B-SLIP (V)", "VPP (C)",
                                                                            "VPP (V)"]
+
+
+def test_one_leg_length_for_the_three_models():
+    # bmc walk1 gives no leg length: every model takes the gait layer's, from the trochanter markers
+    import gaitmodels as gm
+    from gaitmodels.models.templates.fit import FitOptions
+
+    trial = gm.read_trial(shared_data("bmc_walk", "walk1.trc"), mass_kg=72.5)
+    rep = gm.analyse(trial, fit_options=FitOptions(max_retries=0))
+    assert not rep.skipped
+    lengths = {rep.universal.leg_length_m, rep.subject.signals.leg_length_m, rep.rolling.leg.value_m,
+               *(f.leg_length_m for f in rep.fits)}
+    assert len(lengths) == 1 and 0.93 < lengths.pop() < 0.98
+    assert any("leg length" in n and "greater-trochanter" in n for n in rep.fits[0].notes + rep.fits.target.notes)

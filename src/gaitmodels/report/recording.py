@@ -32,12 +32,13 @@ from matplotlib.figure import Figure
 from gaitmodels._repr import short_repr
 from gaitmodels._result import Plottable, jsonable
 from gaitmodels.constants import VERSION
-from gaitmodels.errors import GaitModelsError
+from gaitmodels.errors import GaitModelsError, MissingDataError
 from gaitmodels.gait.averaging import AverageCycle, average_cycle
+from gaitmodels.gait.bootstrap import bootstrap_median
+from gaitmodels.gait.kinematics import leg_length
 from gaitmodels.models.mass_spring import StiffnessProfile, universal_stiffness_profile
 from gaitmodels.models.mass_spring.recording import RecordingStiffness, recording_stiffness
 from gaitmodels.models.rocker.recording import RecordingAnalysis, analyse_recording
-from gaitmodels.gait.bootstrap import bootstrap_median
 from gaitmodels.models.templates.bootstrap import FitBootstrap, bootstrap_fits
 from gaitmodels.models.templates.fit import FitOptions, TemplateFits, fit_variants, protocol_cycle_options
 from gaitmodels.models.templates.target import FitTarget
@@ -161,8 +162,10 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
     fits = _run("templates", skipped, progress, lambda: fit_variants(FitTarget.from_average_cycle(fit_cycle),
                                                                       options=options))
     s = trial.subject
+    leg = leg_length(s, cycle=cycle)  # the subject's, else the one every model takes from the markers
     universal = _run("stiffness_universal", skipped, progress, lambda: universal_stiffness_profile(
-        _known(s.mass_kg, "body mass", "--mass"), _known(s.leg_length_m, "leg length", "--leg-length"),
+        _known(s.mass_kg, "body mass", "--mass"), _known(None if leg is None else leg.value_m, "leg length",
+                                                         "--leg-length"),
         1.0 / cycle.duration_s, sex=s.sex or "male"))
     subject = _run("stiffness_subject", skipped, progress, lambda: recording_stiffness(trial, cycle=cycle))
     rolling = _run("roll_factor", skipped, progress, lambda: analyse_recording(
@@ -179,8 +182,6 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
 
 def _known(value: float | None, what: str, flag: str) -> float:
     if value is None:
-        from gaitmodels.errors import MissingDataError
-
         raise MissingDataError(f"the universal equations need the {what}; pass {flag}")
     return float(value)
 
