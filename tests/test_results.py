@@ -130,4 +130,5 @@ def test_template_package_imports_without_casadi():
 def test_a_fit_without_its_target_still_draws(results):
     fit = replace(results["fit"])
     fig = fit.plot()
-    assert fig.axes[0].get_legend() is not None and any(line.get_label() == "human" for line in fig.axes[0].lines)
+    assert fig.legends and any(line.get_label() == "human" for line in fig.axes[0].lines)  # legend outside the data
+    assert fig.axes[-1].get_xlabel().startswith("% gait cycle")

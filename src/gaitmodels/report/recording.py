@@ -159,8 +159,9 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
     skipped: dict[str, str] = {}
     fit_cycle = cycle if options.protocol == "gaitmodels" else average_cycle(
         trial, options=protocol_cycle_options(options.protocol), window=window, belt_speed_m_s=belt_speed_m_s)
-    fits = _run("templates", skipped, progress, lambda: fit_variants(FitTarget.from_average_cycle(fit_cycle),
-                                                                      options=options))
+    fits = _run("templates", skipped, progress, lambda: fit_variants(
+        FitTarget.from_average_cycle(fit_cycle), options=options,
+        progress=None if progress is None else lambda label: progress(f"templates: {label}")))
     s = trial.subject
     leg = leg_length(s, cycle=cycle)  # the subject's, else the one every model takes from the markers
     universal = _run("stiffness_universal", skipped, progress, lambda: universal_stiffness_profile(

@@ -33,7 +33,7 @@ authors' code and both protocols point by point. Details of this module:
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from functools import cache
 from typing import Any
@@ -841,15 +841,19 @@ def fit_variants(
     options: FitOptions | None = None,
     *,
     warm_start: bool = False,
+    progress: Callable[[str], None] | None = None,
 ) -> TemplateFits:
     """Fit several variants (every model × stiffness law asked for), each from its protocol's initial guess by
     default — as a study and a single-variant ``gaitmodels fit`` do, so a variant's numbers do not depend on which
-    others were asked for; with ``warm_start`` each varying fit is seeded from its constant twin's solution."""
+    others were asked for; with ``warm_start`` each varying fit is seeded from its constant twin's solution.
+    ``progress`` is called with each variant's label before its fit."""
     out: list[TemplateFit] = []
     for model in models:
         twin = None
         for law in stiffness:
             rate = variant(model, law).law.rate_control
+            if progress is not None:
+                progress(variant(model, law).label)
             fit = fit_template(target, model, law, options, initial=twin if (warm_start and rate) else None)
             if not rate and fit.checks["converged"]:
                 twin = fit
