@@ -12,7 +12,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -23,8 +23,11 @@ from matplotlib.patches import Rectangle
 
 from gaitmodels.models.templates.variants import VARIANTS as VARIANTS_DEFINED
 from gaitmodels.report.figures import subplots
-from gaitmodels.study.statistics import ALL_TRIALS, COMPARISONS, INCLUSION, METRICS, VARIANTS
+from gaitmodels.study.statistics import ALL_TRIALS, COMPARISONS, INCLUSION, VARIANTS
 
+#: The metrics' axis labels (mathtext symbols, units or normalisation).
+AXIS_LABELS = {"eps_com": r"$\varepsilon_C$ (÷ leg length)", "eps_com_authors": r"$\varepsilon_C$ (authors' form)",
+               "eps_grf": r"$\varepsilon_G$ (÷ body weight)", "eps_timing_s": r"$\varepsilon_{tp}$ [s]"}
 INCLUSION_COLOURS = {"unprocessable": "black", "failed": "tab:red", "outlier": "gold", "included": "tab:green",
                      "pending": "0.85"}  # fmt: skip
 
@@ -77,8 +80,9 @@ def plot_inclusion_map(df: pd.DataFrame, path: Path, *, synthetic: bool = False)
 
 
 def plot_metric_by_speed(df: pd.DataFrame, comparison: pd.DataFrame, metric: str, path: Path, *,
-                         synthetic: bool = False) -> Path:
-    """Figs. 4/6/8: per-variant mean ± SD of ``metric`` (included trials) by speed, with Wilcoxon stars."""
+                         synthetic: bool = False, speed_m_s: Mapping[str, float] | None = None) -> Path:
+    """Figs. 4/6/8: per-variant mean ± SD of ``metric`` (included trials) by speed, with Wilcoxon stars; the x axis
+    in m/s (``speed_m_s``: speed label → mean walking speed of its trials) with the label beneath."""
     inc = df[df["inclusion"] == "included"]
     speeds = _speeds(df["speed_label"])
     xs = np.arange(len(speeds))
@@ -103,12 +107,13 @@ def plot_metric_by_speed(df: pd.DataFrame, comparison: pd.DataFrame, metric: str
         note = f"all trials: n = {int(allrow['n_pairs'].iloc[0])} pairs {allrow['wilcoxon_stars'].iloc[0]}" \
             if len(allrow) else ""
         ax.set_title(f"{title}   {note}", fontsize=9)
-        ax.set_ylabel(METRICS.get(metric, metric))
+        ax.set_ylabel(AXIS_LABELS.get(metric, metric))
         ax.legend(fontsize=8)
     for ax in axes[-1]:
-        ax.set_xticks(xs, speeds)
-        ax.set_xlabel("trial speed")
-    return _save(fig, path, f"{METRICS.get(metric, metric)} by trial speed (mean ± SD)", synthetic)
+        known = speed_m_s or {}
+        ax.set_xticks(xs, [f"{known[sp]:.2f}\n({sp})" if sp in known else sp for sp in speeds])
+        ax.set_xlabel("mean walking speed [m/s] (speed label)" if known else "trial speed (label)")
+    return _save(fig, path, f"{AXIS_LABELS.get(metric, metric)} by trial speed (mean ± SD)", synthetic)
 
 
 def plot_trial_metrics(df: pd.DataFrame, metrics: Sequence[tuple[str, str]], path: Path, *,

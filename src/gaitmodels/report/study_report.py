@@ -202,6 +202,14 @@ def _bounds_warning(inc: pd.DataFrame) -> str:
             "kdot_bound_fraction, kdot_step_limit_fraction, timing_at_bound) and each task's notes below.</p>")
 
 
+def _speeds_m_s(wide: pd.DataFrame) -> dict[str, float]:
+    """Speed label → mean walking speed [m/s] of its trials (the cycles analysis), for the figures' x axes."""
+    if not len(wide) or "speed_m_s" not in wide.columns:
+        return {}
+    done = wide[(wide["analysis"] == "cycles") & (wide["status"] == "done")]
+    return {str(k): float(v) for k, v in done.groupby("speed_label")["speed_m_s"].mean().items() if pd.notna(v)}
+
+
 def _contents(body: str) -> tuple[str, str]:
     """Give every ``<h2>`` of ``body`` an anchor; returns (body, the table of contents' items)."""
     items: list[str] = []
@@ -284,7 +292,8 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                             "have none (force not split by foot, or no plates); each task's notes say which."
                             if metric.startswith("eps_grf") else "each task's notes below say why.") + "</p>")
             if metric in _FIGS:
-                fig = plot_metric_by_speed(inc, cmp, metric, figures / f"{_FIGS[metric]}.png", synthetic=synthetic)
+                fig = plot_metric_by_speed(inc, cmp, metric, figures / f"{_FIGS[metric]}.png", synthetic=synthetic,
+                                           speed_m_s=_speeds_m_s(wide))
                 written.append(fig)
                 body += _img(fig, caption)
             sections.append(f"<h2>{html.escape(caption)}</h2>" + body)
