@@ -219,3 +219,27 @@ def test_report_has_contents_a_stamp_and_readable_numbers(study_db, tmp_path):
     assert f"gaitmodels {VERSION}" in page and "<code>gaitmodels study report --db x.sqlite</code>" in page
     assert _text(2.226e-05) == "< 0.0001" and _text(0.012345) == "0.0123" and _text(1234.5678) == "1235"
     assert "e-0" not in page[page.index("<h2>Headline"):]  # no raw exponents in the tables
+
+
+def test_export_includes_the_stored_trajectories(study_db, tmp_path):
+    import shutil as _shutil
+
+    from gaitmodels.study.store import StudyStore, pack_arrays
+
+    db = tmp_path / "s.sqlite"
+    _shutil.copy(study_db, db)
+    t = np.linspace(0.0, 1.1, 401)
+    arrays = {"time_s": t, "com_m": np.column_stack([1.2 * t, 1.0 + 0.02 * np.sin(2 * np.pi * t / 1.1)]),
+              "phase_index": (t // 0.3).astype(int), "feet_m": np.array([0.1, 0.7, 1.3])}  # feet: another length
+    with StudyStore(db) as store:
+        key = store.tasks_frame().query("analysis == 'fit-vpp-v' and status == 'done'")["key"].iloc[0]
+        with store.conn:
+            store.conn.execute("INSERT OR REPLACE INTO trajectories VALUES (?, ?)", (key, pack_arrays(arrays)))
+        paths = store.export(tmp_path / "x", ["parquet", "csv"])
+    assert tmp_path / "x" / "trajectories.parquet" in paths and tmp_path / "x" / "trajectories.csv" in paths
+    traj = pd.read_parquet(tmp_path / "x" / "trajectories.parquet")
+    mine = traj[traj["task_key"] == key]
+    assert len(mine) == 401 and set(mine["analysis"]) == {"fit-vpp-v"} and "feet_m" not in traj.columns
+    np.testing.assert_array_equal(mine["com_m_1"].to_numpy(), arrays["com_m"][:, 1])
+    np.testing.assert_array_equal(mine["time_s"].to_numpy(), t)
+    np.testing.assert_array_equal(mine["sample"].to_numpy(), np.arange(401))

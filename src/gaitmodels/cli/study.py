@@ -198,7 +198,7 @@ def register(app: typer.Typer) -> None:
         fmt: Annotated[str, typer.Option("--format", help="parquet, csv or parquet,csv.")] = "parquet,csv",
         json: JsonOpt = False,
     ) -> None:
-        """Export the tasks, metrics (wide) and solver tables as Parquet and/or CSV."""
+        """Export the tasks, metrics (wide), solver and trajectories tables as Parquet and/or CSV."""
         from gaitmodels.study.store import StudyStore
 
         with StudyStore(db, create=False) as store:

@@ -413,8 +413,31 @@ class StudyStore:
         row = self.conn.execute("SELECT npz FROM trajectories WHERE task_key = ?", (key,)).fetchone()
         return {} if row is None else unpack_arrays(row[0])
 
+    def trajectories_frame(self) -> pd.DataFrame:
+        """Every stored trajectory, tidy: one row per sample of a task (``task_key``, ``trial_id``, ``analysis``,
+        ``sample``), a column per array or array column (``com_m_0``, ``com_m_1``, …; the units are in the names).
+        Arrays with another length than the task's longest one-dimensional array are left out."""
+        tasks = self.tasks_frame().set_index("key")
+        frames = []
+        for key, blob in self.conn.execute("SELECT task_key, npz FROM trajectories ORDER BY task_key"):
+            arrays = unpack_arrays(blob)
+            lengths = [a.shape[0] for a in arrays.values() if a.ndim == 1]
+            if not lengths or key not in tasks.index:
+                continue
+            n = max(lengths)
+            cols: dict[str, Any] = {"task_key": key, "trial_id": tasks.at[key, "trial_id"],
+                                    "analysis": tasks.at[key, "analysis"], "sample": np.arange(n)}
+            for name, a in arrays.items():
+                if a.shape[:1] != (n,) or a.ndim > 2:
+                    continue
+                cols |= {name: a} if a.ndim == 1 else {f"{name}_{j}": a[:, j] for j in range(a.shape[1])}
+            frames.append(pd.DataFrame(cols))
+        return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
+            columns=["task_key", "trial_id", "analysis", "sample"])
+
     def export(self, out_dir: str | Path, formats: Iterable[str] = ("parquet", "csv")) -> list[Path]:
-        """Write ``tasks``, ``metrics`` (wide) and ``solver`` tables as Parquet and/or CSV; returns the paths."""
+        """Write ``tasks``, ``metrics`` (wide), ``solver`` and ``trajectories`` (:meth:`trajectories_frame`) tables
+        as Parquet and/or CSV; returns the paths."""
         formats = list(formats)
         bad = [f for f in formats if f not in ("parquet", "csv")]
         if bad or not formats:
@@ -423,7 +446,7 @@ class StudyStore:
         out = make_output_dir(out_dir)
         written = []
         for name, df in (("tasks", self.tasks_frame()), ("metrics", self.metrics_frame()),
-                         ("solver", self.solver_frame())):  # fmt: skip
+                         ("solver", self.solver_frame()), ("trajectories", self.trajectories_frame())):  # fmt: skip
             for fmt in formats:
                 p = out / f"{name}.{fmt}"
                 try:
