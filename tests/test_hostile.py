@@ -130,7 +130,7 @@ def test_a_read_only_disk_serves_status_report_and_export_and_refuses_writes(stu
     mount, status, _, run, new, report, listing = steps
     assert mount["rc"] == 0 and [s["rc"] for s in steps[1:6]] == [0, 0, 2, 2, 2]
     assert json.loads(status["out"])["counts"]["done"] == 4  # opened read-only
-    assert len(list((tmp_path / "export").glob("*.parquet"))) == 3
+    assert len(list((tmp_path / "export").glob("*.parquet"))) == 4  # tasks, metrics, solver, trajectories
     assert f"--db {study_db}: cannot open the study database: the database or its folder is read-only" in run["err"]
     assert f"--db {ro / 'new' / 's.sqlite'}: cannot" in new["err"] and "file system is read-only" in new["err"]
     assert f"--out {ro / 'report'}: cannot" in report["err"] and "read-only" in report["err"]
