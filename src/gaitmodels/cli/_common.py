@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,14 @@ err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 120, m
 def print_json(obj: Any) -> None:
     """Print ``obj`` as one JSON document on stdout (no rich markup, so it can be piped to ``jq``)."""
     print(json.dumps(to_jsonable(obj), indent=2, allow_nan=False))
+
+
+def progress_printer(quiet: bool) -> Callable[[str], None] | None:
+    """The progress callback of a long command: each step's name on stderr ("… templates"); None when ``quiet``
+    (``--json``: stdout holds one JSON document, stderr stays clean)."""
+    if quiet:
+        return None
+    return lambda step: err_console.print(f"… {step.replace('_', ' ')}", highlight=False)
 
 
 def write_summary(out: Path, stem: str, command: str, doc: Any) -> Path:

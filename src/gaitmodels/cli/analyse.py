@@ -11,7 +11,7 @@ from typing import Annotated, Optional
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import console, err_console, print_json
+from gaitmodels.cli._common import console, err_console, print_json, progress_printer
 from gaitmodels.cli.fit import ProtocolChoice
 from gaitmodels.cli.gait import (
     AliasOpt,
@@ -69,15 +69,13 @@ def register(app: typer.Typer) -> None:
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
                            vertical_axis=vertical_axis, units=units, forward=forward, start=start, end=end)
 
-        def progress(step: str) -> None:
-            if not json:
-                err_console.print(f"… {step.replace('_', ' ')}", highlight=False)
-
+        progress = progress_printer(json)
         static_trial = load_trial(static, alias=alias, vertical_axis=vertical_axis, units=units, forward=forward) \
             if static is not None else None
         rep = run(trial, protocol=protocol.value, bootstrap=bootstrap, seed=seed, foot_length_m=foot_length,
                   static=static_trial, window=window, belt_speed_m_s=belt_speed, progress=progress)
-        progress("report")
+        if progress is not None:
+            progress("report")
         command = "gaitmodels " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
         doc = write_report(rep, out, command=command, formats=("png", "svg") + (("pdf",) if pdf else ()))
         if json:

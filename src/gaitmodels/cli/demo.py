@@ -14,7 +14,7 @@ from typing import Annotated
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import console, err_console, print_json, to_jsonable
+from gaitmodels.cli._common import console, print_json, progress_printer, to_jsonable
 from gaitmodels.cli.fit import ok_cell
 
 
@@ -109,11 +109,7 @@ def register(app: typer.Typer) -> None:
         json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
     ) -> None:
         """Generate a SYNTHETIC example recording and run every analysis on it, writing a report folder."""
-        def progress(step: str) -> None:
-            if not json:
-                err_console.print(f"… {step.replace('_', ' ')}", highlight=False)
-
-        summary = run_demo(out, workers=workers, progress=progress)
+        summary = run_demo(out, workers=workers, progress=progress_printer(json))
         if json:
             print_json(summary)
             return

@@ -15,7 +15,7 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
-from gaitmodels.cli._common import console, err_console, print_json, write_summary
+from gaitmodels.cli._common import console, print_json, progress_printer, write_summary
 from gaitmodels.cli.gait import (
     AliasOpt,
     ComChoice,
@@ -112,8 +112,7 @@ def register(app: typer.Typer) -> None:
         target = FitTarget.from_average_cycle(avg)
         options = FitOptions(protocol=protocol.value, tie_constant_stiffness=not per_leg_stiffness)
         if model == ModelChoice.all:
-            fits = fit_variants(target, options=options, progress=None if json else lambda label: err_console.print(
-                f"… fitting {label}", highlight=False))
+            fits = fit_variants(target, options=options, progress=progress_printer(json))
         else:
             fits = [fit_template(target, model.value, stiffness.value, options)]
         rows = [{k: fit.to_dict()[k] for k in SUMMARY_KEYS} | {"reasons": list(fit.reasons),

@@ -22,8 +22,8 @@ from gaitmodels.models.rocker import RollFactorPrediction
 from gaitmodels.models.rocker.recording import RecordingAnalysis
 from gaitmodels.models.templates.fit import TemplateFit, TemplateFits
 from gaitmodels.report import rocker_figures, stiffness_figures, template_figures
-from gaitmodels.report.recording import RecordingReport, overview_figure
 from gaitmodels.report.figures import average_cycle_figure
+from gaitmodels.report.recording import RecordingReport, overview_figure
 
 
 @singledispatch

@@ -56,7 +56,7 @@ _TABLES = (
     ("table6_eps_timing", "eps_timing_s", "Table 6: gait-event timing error ε_tp [s], mean ± SD"),
 )
 _FIGS = {"eps_com": "fig4_eps_com", "eps_grf": "fig6_eps_grf", "eps_timing_s": "fig8_eps_timing"}
-_CSS = """
+PAGE_CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;max-width:1200px;color:#222;
 background:#fff;padding:0 1em}
 h1{font-size:1.6em}h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.8em}
@@ -131,7 +131,8 @@ def _write_table(df: pd.DataFrame, folder: Path, name: str, *, index: bool = Tru
     return [csv, md]
 
 
-def _img(path: Path, alt: str) -> str:
+def embedded_png(path: Path, alt: str) -> str:
+    """``<img>`` of a PNG file as a base64 ``data:`` URI (the pages are self-contained)."""
     data = base64.b64encode(path.read_bytes()).decode("ascii")
     return f'<p><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}"></p>'
 
@@ -273,7 +274,7 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                  if len(sizes) and sizes.min() < 8 else "")  # fmt: skip
         sections.append("<h2>Inclusion map (Fig. 3)</h2>" + small + _protocol_note(inc) + _bounds_warning(inc)
                         + html_table(counts_inc)
-                        + _img(fig3, "inclusion map")
+                        + embedded_png(fig3, "inclusion map")
                         + "<h2>Table 2: subject-trial pairs in each comparison</h2>" + html_table(t2)
                         + "<h2>Headline results (All Trials, paired subsets)</h2>"
                         + '<p class="note">Reduction = 100·(1 − variant/base) of the mean '
@@ -295,7 +296,7 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                 fig = plot_metric_by_speed(inc, cmp, metric, figures / f"{_FIGS[metric]}.png", synthetic=synthetic,
                                            speed_m_s=_speeds_m_s(wide))
                 written.append(fig)
-                body += _img(fig, caption)
+                body += embedded_png(fig, caption)
             sections.append(f"<h2>{html.escape(caption)}</h2>" + body)
     else:
         sections.append('<h2>Template fits</h2><p class="note">No template-fit tasks in this study.</p>')
@@ -306,7 +307,7 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
     if other:
         fig = plot_trial_metrics(wide, other, figures / "trial_metrics.png", synthetic=synthetic)
         written.append(fig)
-        sections.append("<h2>Per-trial analyses</h2>" + _img(fig, "per-trial metrics"))
+        sections.append("<h2>Per-trial analyses</h2>" + embedded_png(fig, "per-trial metrics"))
     kept = [i for i, h in enumerate(harmonics) if h]
     if kept:
         cohort = st.stiffness_cohort_table(stiff.iloc[kept], [harmonics[i] for i in kept])
@@ -336,7 +337,7 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         sections.append(_section(
             "Joint-angle characteristic points vs roll factor (Xiang et al. 2023 Figs. 7–9)",
             "Median point of each trial's cycles regressed on the trial's ρ; slope in degrees per unit ρ.",
-            html_table(reg, index=False) + _img(fig, "roll-factor regressions")))
+            html_table(reg, index=False) + embedded_png(fig, "roll-factor regressions")))
     bad = trials[trials["status"].isin(["failed", "unprocessable"])] if len(trials) else trials
     sections.append("<h2>Tasks that did not succeed</h2>"
                     + (html_table(bad, index=False, text_columns=("reason", "path")) if len(bad) else "<p>None.</p>"))
@@ -356,7 +357,7 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
              + (f" — <code>{html.escape(command)}</code>" if command else ""))
     page = (
         '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
-        f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>"
+        f"<title>{html.escape(title)}</title><style>{PAGE_CSS}</style></head><body>"
         f'<h1>{html.escape(title)}</h1><p class="note">{stamp}</p>{banner}'
         f"<nav><ol>{toc}</ol></nav>"
         f'<p class="counts">{badge}</p>'

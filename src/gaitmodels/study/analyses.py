@@ -505,7 +505,7 @@ def _register_fits() -> None:
     defaults = CYCLE_DEFAULTS | {f.name: f.default for f in fields(FitOptions)}  # None: the protocol decides
     for name, (model, stiffness, label) in FIT_VARIANTS.items():
         register_analysis(name, defaults=defaults, description=f"{label} template fit (Kelly & Wensing 2024)",
-                          version="2", variant=label, normalise=_normalise_fit)(_fit_analysis(model, stiffness))
+                          version="3", variant=label, normalise=_normalise_fit)(_fit_analysis(model, stiffness))
 
 
 _register_fits()

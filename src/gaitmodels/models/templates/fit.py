@@ -851,9 +851,10 @@ def fit_variants(
     for model in models:
         twin = None
         for law in stiffness:
-            rate = variant(model, law).law.rate_control
+            v = variant(model, law)
+            rate = v.law.rate_control
             if progress is not None:
-                progress(variant(model, law).label)
+                progress(v.label)
             fit = fit_template(target, model, law, options, initial=twin if (warm_start and rate) else None)
             if not rate and fit.checks["converged"]:
                 twin = fit
