@@ -69,7 +69,7 @@ def test_inspect_reports_markers_plates_cycles_and_mass_estimate(capsys):
 @pytest.mark.parametrize(
     ("args", "pattern"),
     [
-        (["--mass", -5], "--mass must be a positive"),
+        (["--mass", -5], "--mass must be a body mass in kg within the human range 5–400 kg, got -5"),
         (["--mass", 74.8, "--leg-length", 0.95, "--require", 50], "fewer than the 50 required"),
         (["--mass", 74.8, "--leg-length", 0.95, "--com", "pelvis"], "pelvis"),
         (["--mass", 74.8, "--leg-length", 0.95, "--window", 7], "window 7 does not exist"),
@@ -278,8 +278,12 @@ def test_start_and_end_crop_the_recording_on_every_command(capsys):
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (["stiffness", "--mass", "1e6", "--leg-length", "0.9", "--cadence", "108"], "mass_kg must be within 5–400 kg"),
-    (["fit", "{camargo}", "--mass", "1e308", "--leg-length", "0.95"], "outside the human range 5–400 kg"),
+    (["stiffness", "--mass", "1e6", "--leg-length", "0.9", "--cadence", "108"],
+     "--mass must be a body mass in kg within the human range 5–400 kg, got 1e+06"),
+    (["fit", "{camargo}", "--mass", "1e308", "--leg-length", "0.95"],
+     "--mass must be a body mass in kg within the human range 5–400 kg"),
+    (["fit", "{camargo}", "--mass", "70", "--leg-length", "-0.9"],
+     "--leg-length must be a leg length in m within the human range 0.3–1.5 m"),
     (["cycles", "{camargo}", "--mass", "74.8", "--leg-length", "0.95", "--belt-speed", "-1"],
      "belt speed (--belt-speed) must be a treadmill speed in m/s"),
     (["cycles", "{camargo}", "--mass", "74.8", "--leg-length", "0.95", "--belt-speed", "nan"], "got nan"),

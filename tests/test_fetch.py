@@ -66,6 +66,8 @@ class Server:
     """Seconds between the single bytes of a file body (a server sending 1 byte every ``trickle_s``)."""
     redirect_to: str | None = None
     """Answer every file GET with a 302 to this URL."""
+    trickle_headers_s: float = 0.0
+    """Seconds between the single bytes of the status line and headers of every response (they never end)."""
     log: list[tuple[str, str | None]] = field(default_factory=list)
 
     def article(self) -> dict:
@@ -95,6 +97,14 @@ def _handler(state: Server) -> type[BaseHTTPRequestHandler]:
             pass
 
         def _send(self, code: int, body: bytes, headers: dict[str, str] | None = None, cut: bool = False) -> None:
+            if state.trickle_headers_s:  # a valid status line, then header lines one byte at a time, for ever
+                try:
+                    for byte in f"HTTP/1.1 {code} OK\r\n".encode() + b"X-Pad: " + b"x" * 10**6:
+                        self.wfile.write(bytes([byte]))
+                        self.wfile.flush()
+                        time.sleep(state.trickle_headers_s)
+                except OSError:  # the client gave up
+                    return
             self.send_response(code)
             self.send_header("Content-Length", str(len(body)))
             for k, v in (headers or {}).items():
@@ -502,6 +512,18 @@ def test_a_server_sending_one_byte_at_a_time_meets_the_total_time_limit(server: 
     for bad in ("nan", "0", "-1", "inf"):
         assert main(["data", "fetch", "fukuchi", str(tmp_path), "--api", server.base, "--max-time", bad]) == 2
         assert "--max-time must be a finite number of seconds > 0" in capsys.readouterr().err
+
+
+def test_a_server_trickling_its_headers_meets_the_total_time_limit(server: Server, tmp_path: Path,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """The status line and headers a byte every 20 ms: each read is inside the 5 s socket timeout and the headers
+    never end, so only the total limit can stop the fetch (before: it hung until the server gave up)."""
+    server.trickle_headers_s = 0.02
+    t0 = time.perf_counter()
+    code = main(["data", "fetch", "fukuchi", str(tmp_path), "--api", server.base, "--max-time", "0.5", "--json"])
+    err = capsys.readouterr().err
+    assert code == 2 and "(article metadata): the fetch took longer than its 0.5 s limit" in err, err
+    assert time.perf_counter() - t0 < 3 and not any(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize(("size", "why"), [(-5, "not a whole number of bytes from 0"), (12.5, "not a whole"),

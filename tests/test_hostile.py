@@ -18,8 +18,10 @@ import sqlite3
 import subprocess
 import sys
 import time
+from itertools import pairwise
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import shared_data
 
@@ -345,3 +347,38 @@ def test_pool_workers_die_with_a_killed_runner(wbds, tmp_path):
     for p in alive:  # clean up before failing
         p.kill()
     assert alive == [], f"{len(alive)} of {len(family)} processes of the killed run still alive after 10 s"
+
+
+def test_a_run_killed_every_10_s_progresses_and_ends_with_the_uninterrupted_numbers(wbds, tmp_path):
+    """The runner SIGKILLed 10 s after each start (workers die with it, rebuilding their solvers each time): every
+    start still stores results (each task's result is sent as it is made, not with its trial's chunk), and the
+    finished study has the numbers of a run never interrupted."""
+    from gaitmodels.study import StudyStore, load_definition, run_study
+
+    analyses = "cycles,fit-bslip-c,fit-bslip-v,fit-vpp-c,fit-vpp-v"
+    db = tmp_path / "killed.sqlite"
+
+    def finished() -> int:
+        return sum(n for s, n in _counts(db)[1].items() if s in ("done", "failed", "unprocessable"))
+
+    counts = []
+    for _ in range(3):
+        proc = subprocess.Popen([*GM, "study", "run", str(wbds), "--db", str(db), "--workers", "2", "--analyses",
+                                 analyses, "--no-progress"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()  # the runner alone, as a scheduler's kill would
+            proc.wait()
+        counts.append(finished())
+        if proc.returncode == 0:
+            break
+    assert counts[0] > 0 and all(b > a for a, b in pairwise(counts)), counts
+    run_study(load_definition(wbds, analyses=tuple(analyses.split(","))), db, workers=0)
+    reference = tmp_path / "reference.sqlite"
+    run_study(load_definition(wbds, analyses=tuple(analyses.split(","))), reference, workers=0)
+    with StudyStore(db) as a, StudyStore(reference) as b:
+        got = a.metrics_frame(wide=False).set_index(["key", "name"])["value"].sort_index()
+        want = b.metrics_frame(wide=False).set_index(["key", "name"])["value"].sort_index()
+    assert len(want) > 50 and got.index.equals(want.index)
+    np.testing.assert_allclose(got.to_numpy(), want.to_numpy(), rtol=1e-9, atol=1e-12, equal_nan=True)

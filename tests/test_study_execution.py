@@ -243,6 +243,38 @@ def test_dask_local_cluster_gives_the_process_pool_numbers(wbds, tmp_path):
     pd.testing.assert_frame_equal(a, b)
 
 
+def test_a_killed_runner_s_work_leaves_a_dask_cluster_within_10_s_and_its_workers_stay(wbds, tmp_path):
+    """SIGKILL of `study run --scheduler`: the scheduler forgets the run's chunks, and a chunk already executing
+    stops after its current task (before: it ran its whole trial); the cluster's workers are the cluster's and
+    stay, ready for the next run. Fits on a fine grid make each trial's four fits far longer than 10 s."""
+    distributed = pytest.importorskip("dask.distributed")
+    gm = [sys.executable, "-c", "import sys; from gaitmodels.cli import main; sys.exit(main(sys.argv[1:]))"]
+
+    def executing(client) -> int:
+        return sum(client.run(lambda dask_worker: len(dask_worker.state.executing)).values())
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        proc = subprocess.Popen([*gm, "study", "run", str(wbds), "--db", str(tmp_path / "d.sqlite"), "--scheduler",
+                                 cluster.scheduler_address, "--no-progress", "--analyses",
+                                 "fit-bslip-c,fit-bslip-v,fit-vpp-c,fit-vpp-v", "--option", "*.n_elements=80"], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and executing(client) < 2:
+            time.sleep(0.1)
+        assert executing(client) == 2, "the run did not reach the cluster"
+        time.sleep(0.5)  # inside the first task of each chunk
+        proc.kill()
+        proc.wait()
+        killed = time.monotonic()
+        while time.monotonic() - killed < 10 and (executing(client) or client.run_on_scheduler(
+                lambda dask_scheduler: len(dask_scheduler.tasks))):
+            time.sleep(0.2)
+        assert executing(client) == 0 and client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) == 0
+        assert len(client.scheduler_info()["workers"]) == 2
+
+
 def test_failed_fit_is_recorded_with_its_solver_status_and_the_study_carries_on(wbds, tmp_path, capsys):
     from gaitmodels.cli import main
     from gaitmodels.study.analyses import fit_options

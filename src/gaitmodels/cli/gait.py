@@ -15,7 +15,7 @@ from rich.text import Text
 
 from gaitmodels.cli._common import console, print_json, write_summary
 from gaitmodels.errors import InvalidParameterError
-from gaitmodels.trial import Subject, Trial
+from gaitmodels.trial import HUMAN_RANGES, Subject, Trial
 
 
 class ComChoice(str, Enum):
@@ -81,19 +81,24 @@ def load_trial(
     trial = with_canonical_names(trial, mapping)
     if start is not None or end is not None:
         trial = trial.cropped(start, end)
-    given = {}
-    if mass is not None:
-        if not (np.isfinite(mass) and mass > 0):
-            raise InvalidParameterError(f"--mass must be a positive number of kg, got {mass}")
-        given["mass_kg"] = float(mass)
-    if leg_length is not None:
-        if not 0.4 <= leg_length <= 1.4:
-            raise InvalidParameterError(f"--leg-length must be in metres (0.4–1.4 m), got {leg_length}")
-        given["leg_length_m"] = float(leg_length)
+    given = {field: subject_option(option, value, field)
+             for option, value, field in (("--mass", mass, "mass_kg"), ("--leg-length", leg_length, "leg_length_m"))
+             if value is not None}  # fmt: skip
     if given:
         sources = dict(trial.subject.sources) | {k: "command line" for k in given}
         trial = trial.with_subject(replace(trial.subject, **given, sources=sources))
     return trial
+
+
+def subject_option(option: str, value: float, field: str) -> float:
+    """A subject value given as a CLI option, checked against the human range of :data:`HUMAN_RANGES` (the
+    message names the option, its unit and the range)."""
+    lo, hi, unit = HUMAN_RANGES[field]
+    what = {"mass_kg": "body mass", "leg_length_m": "leg length"}.get(field, field)
+    if not (np.isfinite(value) and lo <= value <= hi):
+        raise InvalidParameterError(f"{option} must be a {what} in {unit} within the human range {lo:g}–{hi:g} "
+                                    f"{unit}, got {value:g}")
+    return float(value)
 
 
 def _subject_dict(s: Subject) -> dict:

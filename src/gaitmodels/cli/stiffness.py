@@ -33,6 +33,7 @@ from gaitmodels.cli.gait import (
     UnitsOpt,
     VerticalOpt,
     load_trial,
+    subject_option,
 )
 from gaitmodels.errors import DataFormatError, InvalidParameterError, MissingDataError
 from gaitmodels.models.mass_spring import (
@@ -306,6 +307,8 @@ def register(app: typer.Typer) -> None:
             raise MissingDataError(
                 f"the universal equations need {', '.join(missing)} (kg, m, steps/min), or give a recording PATH"
             )
+        mass, leg_length = subject_option("--mass", mass, "mass_kg"), subject_option("--leg-length", leg_length,
+                                                                                       "leg_length_m")
         profile = universal_stiffness_profile(
             mass, leg_length, stride_frequency_from_cadence(cadence), sex=sex or "male", paper_literal=paper_literal,
             table=table,

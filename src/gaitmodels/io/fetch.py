@@ -40,8 +40,10 @@ import math
 import os
 import shlex
 import shutil
+import socket
 import stat
 import tarfile
+import threading
 import time
 import unicodedata
 import urllib.error
@@ -204,11 +206,79 @@ class _WebRedirects(urllib.request.HTTPRedirectHandler):
 
 
 _OPENER = urllib.request.build_opener(_WebRedirects)
+_NO_DEADLINE = (math.inf, math.inf)
 
 
-def _request(url: str, timeout_s: float, headers: dict[str, str] | None = None) -> http.client.HTTPResponse:
+class _Watched:
+    """The sockets of one request, shut down when its deadline passes (:func:`_request`)."""
+
+    def __init__(self) -> None:
+        self.sockets: list[socket.socket] = []
+        self.expired = threading.Event()
+
+    def add(self, sock: socket.socket) -> None:
+        self.sockets.append(sock)
+        if self.expired.is_set():
+            self.expire()
+
+    def expire(self) -> None:
+        self.expired.set()
+        for sock in self.sockets:
+            try:  # the plain socket's shutdown: the blocked read in the other thread returns at once
+                socket.socket.shutdown(sock, socket.SHUT_RDWR)
+            except OSError:  # already closed
+                pass
+
+    def connection(self, base: type[http.client.HTTPConnection]) -> type[http.client.HTTPConnection]:
+        watched = self
+
+        class Connection(base):  # type: ignore[valid-type, misc]
+            def connect(self) -> None:
+                super().connect()
+                watched.add(self.sock)
+
+        return Connection
+
+
+def _watched_opener(watched: _Watched) -> urllib.request.OpenerDirector:
+    class Http(urllib.request.HTTPHandler):
+        def http_open(self, req: urllib.request.Request) -> http.client.HTTPResponse:
+            return self.do_open(watched.connection(http.client.HTTPConnection), req)
+
+    class Https(urllib.request.HTTPSHandler):
+        def https_open(self, req: urllib.request.Request) -> http.client.HTTPResponse:
+            return self.do_open(watched.connection(http.client.HTTPSConnection), req, context=self._context)
+
+    return urllib.request.build_opener(_WebRedirects, Http, Https)
+
+
+def _request(url: str, timeout_s: float, headers: dict[str, str] | None = None,
+             deadline: tuple[float, float] = _NO_DEADLINE, what: str = "") -> http.client.HTTPResponse:
+    """The response of GET ``url`` once its status line and headers have arrived.
+
+    ``deadline`` (monotonic time, the limit in s for the message) bounds the whole exchange up to the headers: a
+    server trickling them a byte at a time meets each per-read ``timeout_s`` yet never finishes, so a timer shuts
+    the connection down at the deadline (DownloadError naming ``what``). The body is the caller's to time
+    (``read1`` and the clock)."""
     req = urllib.request.Request(_web_url(url, "URL"), headers={"User-Agent": USER_AGENT, **(headers or {})})
-    return _OPENER.open(req, timeout=timeout_s)
+    if not math.isfinite(deadline[0]):
+        return _OPENER.open(req, timeout=timeout_s)
+    watched = _Watched()
+    timer = threading.Timer(max(0.0, deadline[0] - time.monotonic()), watched.expire)
+    timer.daemon = True
+    timer.start()
+    try:
+        resp = _watched_opener(watched).open(req, timeout=timeout_s)
+    except (urllib.error.URLError, OSError, http.client.HTTPException):
+        if watched.expired.is_set():
+            raise _deadline_error(what or url, deadline[1]) from None
+        raise
+    finally:
+        timer.cancel()
+    if watched.expired.is_set():  # the shutdown read as the end of the headers: a response cut short
+        resp.close()
+        raise _deadline_error(what or url, deadline[1])
+    return resp
 
 
 def _deadline_error(what: str, max_time_s: float) -> DownloadError:
@@ -282,7 +352,7 @@ def list_files(article_id: int, api: str | None = None, timeout_s: float = DEFAU
     url = f"{_web_url(resolve_api(api), 'figshare API base').rstrip('/')}/articles/{article_id}"
     deadline = time.monotonic() + max_time_s
     try:
-        with _request(url, timeout_s) as resp:
+        with _request(url, timeout_s, deadline=(deadline, max_time_s), what=f"{url} (article metadata)") as resp:
             body = _read_capped(resp, url, deadline, max_time_s)
     except urllib.error.HTTPError as exc:
         raise DownloadError(
@@ -377,7 +447,7 @@ def _range_start(content_range: str | None) -> int | None:
 
 
 def _transfer_once(rf: RemoteFile, part: Path, timeout_s: float, advance: ProgressHook,
-                   deadline: tuple[float, float] = (float("inf"), float("inf"))) -> int:
+                   deadline: tuple[float, float] = _NO_DEADLINE) -> int:
     """One HTTP request appending to ``part`` (resumed with Range when it has bytes); returns bytes received.
     ``deadline``: (monotonic time, the limit in s for the message) after which the transfer stops."""
     offset = part.stat().st_size if part.exists() else 0
@@ -388,7 +458,7 @@ def _transfer_once(rf: RemoteFile, part: Path, timeout_s: float, advance: Progre
     headers = {"Range": f"bytes={offset}-"} if offset else {}
     received = 0
     try:
-        resp = _request(rf.url, timeout_s, headers)
+        resp = _request(rf.url, timeout_s, headers, deadline, f"{rf.name}: download from {rf.url}")
     except urllib.error.HTTPError as exc:
         if exc.code == 416 and offset:  # range not satisfiable: the .part is full length, or else not ours
             if offset == rf.size:
@@ -435,7 +505,7 @@ def download_file(
     timeout_s: float = DEFAULT_TIMEOUT_S,
     retries: int = 3,
     advance: ProgressHook | None = None,
-    deadline: tuple[float, float] = (float("inf"), float("inf")),
+    deadline: tuple[float, float] = _NO_DEADLINE,
 ) -> FileResult:
     """Download ``rf`` into ``directory`` with resume, size and MD5 checks; skip it if already complete.
 

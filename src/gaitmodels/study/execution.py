@@ -4,9 +4,10 @@ The unit of work sent to a worker is one trial's pending tasks (:func:`run_chunk
 averaged cycle computed once (:func:`~gaitmodels.study.analyses.average_cycle_cached`) and each analysis run in turn;
 each task still has its own result, status and timings. Template-fit solvers are built once per worker process and
 reused (module-level cache in :mod:`gaitmodels.models.templates.fit`). Results are written by the calling process
-only (single writer, one transaction per task) as they arrive, so a kill loses at most the chunks in flight and a
-rerun skips every finished task. Pool workers die with their runner, even when it is SIGKILLed
-(:func:`_die_with_parent`: ``PR_SET_PDEATHSIG`` on Linux, a parent-PID poll everywhere).
+only (single writer, one transaction per task) as they arrive, so a kill loses at most the tasks in flight (with
+Dask: the chunks in flight) and a rerun skips every finished task. Pool workers send each result as soon as it is
+made (:func:`run_chunk`), so a run killed every few seconds still progresses, and die with their runner, even when it is SIGKILLed
+(:func:`_worker_init`: ``PR_SET_PDEATHSIG`` on Linux, a parent-PID poll everywhere).
 
 Dask: ``run_study(defn, db, scheduler="tcp://host:8786")`` or ``client=`` / a cluster object. On an HPC system,
 start the workers with dask-jobqueue and pass the cluster::
@@ -46,7 +47,7 @@ from gaitmodels.errors import (
 from gaitmodels.study.definition import StudyDefinition, Task, TrialSpec
 from gaitmodels.study.store import FINAL_STATUSES, RunnerLock, StudyStore, TaskResult, pack_arrays
 
-__all__ = ["run_study", "run_chunk", "RunSummary", "load_trial_spec", "trial_info"]
+__all__ = ["run_study", "run_chunk", "iter_chunk", "RunSummary", "load_trial_spec", "trial_info"]
 
 _DATA_ERRORS = (DataFormatError, MissingDataError, InsufficientDataError, OSError)
 _RUN_LOCK = threading.Lock()
@@ -134,12 +135,11 @@ def _split(out: Any) -> tuple[dict[str, float], dict[str, Any] | None, bytes | N
     return metrics, solver, blob, failure, notes
 
 
-def run_chunk(tasks: Sequence[Task]) -> list[TaskResult]:
-    """Run the tasks of ONE trial in this process (the worker function of every executor)."""
+def iter_chunk(tasks: Sequence[Task]) -> Iterator[TaskResult]:
+    """Run the tasks of ONE trial in this process, yielding each task's result as it finishes."""
     from gaitmodels.study.analyses import get_analysis
 
     worker = f"{socket.gethostname()}:{os.getpid()}"
-    results = []
     with _RUN_LOCK:
         t0 = time.time()
         try:
@@ -167,16 +167,51 @@ def run_chunk(tasks: Sequence[Task]) -> list[TaskResult]:
                 except Exception as exc:  # noqa: BLE001 - recorded as failed, the study carries on
                     status, reason = "failed", _reason(exc)
             end = time.time()
-            results.append(TaskResult(task.key, status, reason, metrics, solver, blob, worker, start, end,
-                                      load_s, end - start, notes, info if i == 0 else None))
+            yield TaskResult(task.key, status, reason, metrics, solver, blob, worker, start, end, load_s,
+                             end - start, notes, info if i == 0 else None)
+
+
+_STREAM: Any = None
+"""In a pool worker: the queue on which :func:`run_chunk` sends each result as soon as it is made."""
+
+
+def run_chunk(tasks: Sequence[Task]) -> list[TaskResult]:
+    """Run the tasks of ONE trial (the worker function of every executor); in a pool worker each result is also
+    sent to the runner as it finishes (:data:`_STREAM`), so a runner killed mid-chunk keeps the tasks done."""
+    results = []
+    for r in iter_chunk(tasks):
+        if _STREAM is not None:
+            _STREAM.put(r)
+        results.append(r)
     return results
 
 
-def _die_with_parent(parent_pid: int) -> None:
-    """Pool-worker initializer: end this worker when the runner that started it dies, even by SIGKILL (which runs
-    no clean-up): ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` on Linux, and on every system a daemon thread that polls the
-    parent PID once a second (a dead parent makes the worker an orphan with another parent)."""
+def _dask_chunk(tasks: Sequence[Task]) -> list[TaskResult]:
+    """:func:`run_chunk` on a Dask worker, stopping between tasks once the scheduler has let go of this chunk (its
+    runner died or cancelled it): a killed run's chunk holds a cluster worker for at most one more task, not the
+    rest of its trial. The workers themselves belong to the cluster and stay."""
+    from distributed import get_worker
+    from distributed.worker import thread_state
+
+    worker, key = get_worker(), thread_state.key
+    results = []
+    for r in iter_chunk(tasks):
+        results.append(r)
+        state = worker.state.tasks.get(key)
+        if state is None or state.state in ("cancelled", "released", "forgotten"):
+            break
+    return results
+
+
+def _worker_init(parent_pid: int, stream: Any) -> None:
+    """Pool-worker initializer: send results on ``stream`` (:func:`run_chunk`), and end this worker when the runner
+    that started it dies, even by SIGKILL (which runs no clean-up): ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` on Linux,
+    and on every system a daemon thread that polls the parent PID once a second (a dead parent makes the worker an
+    orphan with another parent)."""
     import signal
+
+    global _STREAM
+    _STREAM = stream
 
     if os.name == "posix" and os.uname().sysname == "Linux":
         try:
@@ -222,7 +257,7 @@ def _chunk_cost(chunk: Sequence[Task]) -> float:
 def _serial(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None]) -> Iterator[list[TaskResult]]:
     for c in chunks:
         on_submit(c)
-        yield run_chunk(c)
+        yield from ([r] for r in iter_chunk(c))
 
 
 def _pool(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None],
@@ -248,19 +283,39 @@ def _pool(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None],
 
 def _pool_loop(todo: list[list[Task]], on_submit: Callable[[list[Task]], None], workers: int,
                ctx: Any) -> Iterator[list[TaskResult]]:
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    """Results as each task finishes (from the workers' stream); a chunk's returned list is the authority, so a
+    result still in the stream when its chunk completes is not lost, and none is yielded twice."""
+    import queue
+    from concurrent.futures import ProcessPoolExecutor
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_die_with_parent,
-                             initargs=(os.getpid(),)) as ex:
-        running = set()
+    stream = ctx.Queue()
+    sent: set[str] = set()
+
+    def fresh(results: Sequence[TaskResult]) -> list[TaskResult]:
+        new = [r for r in results if r.key not in sent]
+        sent.update(r.key for r in new)
+        return new
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                             initargs=(os.getpid(), stream)) as ex:
+        running: set[Any] = set()
         while todo or running:
             while todo and len(running) < 2 * workers:
                 c = todo.pop()
                 on_submit(c)
                 running.add(ex.submit(run_chunk, c))
-            done, running = wait(running, return_when=FIRST_COMPLETED)
-            for f in done:
-                yield f.result()
+            try:
+                first = stream.get(timeout=0.2)
+            except queue.Empty:
+                pass
+            else:
+                if new := fresh([first]):
+                    yield new
+            for f in [f for f in running if f.done()]:
+                running.discard(f)
+                if new := fresh(f.result()):
+                    yield new
+    stream.close()
 
 
 def _dask(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None], scheduler: Any,
@@ -279,13 +334,13 @@ def _dask(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None], sch
         for _ in range(min(2 * n, len(todo))):
             c = todo.pop()
             on_submit(c)
-            ac.add(client.submit(run_chunk, c, pure=False))
+            ac.add(client.submit(_dask_chunk, c, pure=False))
         for fut in ac:
             result = fut.result()
             if todo:
                 c = todo.pop()
                 on_submit(c)
-                ac.add(client.submit(run_chunk, c, pure=False))
+                ac.add(client.submit(_dask_chunk, c, pure=False))
             yield result
     finally:
         if own is not None:
