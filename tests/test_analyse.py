@@ -9,8 +9,8 @@ import tempfile
 
 import numpy as np
 import pytest
-
 from conftest import shared_data
+
 from gaitmodels.cli import main
 
 GAIT2354 = ("opensim_gait2354", "subject01_walk1.trc")
@@ -152,13 +152,52 @@ def test_bootstrap_interval_covers_the_synthetic_truth(tmp_path):
     assert len(d["rest_length_m_ci95"]) == 2 and d["n_resamples"] == 2 and 0 <= d["n_converged"] <= 2
     rho_lo, rho_hi = rep.roll_factor_ci95
     assert rho_lo <= rep.rolling.median_roll_factor <= rho_hi
+    knee = rep.to_dict()["stiffness"]["subject"]["knee_stiffness_n_per_m"]["left"]
+    assert knee["median"] is not None and len(knee["median_ci95"]) == 2 and "swing_ci95" in knee
+    assert rep.to_dict()["stiffness"]["subject"]["bootstrap"] == {"n_resamples": 2, "n_succeeded": 2}
+    head = rep.to_dataframe().set_index(["section", "quantity"])
+    assert head.loc[("roll factor", "median_roll_factor"), "ci95_low"] == rho_lo
+    assert np.isfinite(head.loc[("stiffness subject", "knee_left_median_n_per_m"), ["ci95_low", "ci95_high"]]).all()
+
+
+def test_stiffness_bootstrap_resamples_the_marker_heights_and_brackets_the_full_average(tmp_path):
+    """The Zhao model's intervals: every marker height is re-averaged over the drawn cycles (a draw of every cycle
+    is the average, a draw of one cycle that cycle), and the 95% interval of each knee/hip median and of the
+    pelvis E_pp brackets the full average's value on the SYNTHETIC recording (16 noisy cycles)."""
+    import gaitmodels as gm
+    from gaitmodels.gait.averaging import height_key
+    from gaitmodels.gait.bootstrap import resample_cycle
+    from gaitmodels.models.mass_spring.bootstrap import bootstrap_stiffness
+    from gaitmodels.models.mass_spring.recording import pelvis_cycle, recording_stiffness
+    from gaitmodels.synthetic import SyntheticWalk, write_synthetic_recording
+
+    walk = SyntheticWalk()
+    trc, _ = write_synthetic_recording(tmp_path, walk)
+    trial = gm.read_trial(trc, mass_kg=walk.mass_kg, leg_length_m=walk.rest_length_m)
+    cycle = pelvis_cycle(trial)
+    every = resample_cycle(cycle, np.arange(cycle.n_cycles))
+    first = resample_cycle(cycle, np.zeros(cycle.n_cycles, dtype=int))
+    for name, h in cycle.heights.items():
+        assert np.allclose(every.heights[name].mean, h.mean, atol=1e-12)
+        assert np.allclose(first.heights[name].mean, cycle.per_cycle[height_key(name)][0], atol=1e-12)
+    full = recording_stiffness(trial, cycle=cycle)
+    b = bootstrap_stiffness(trial, cycle, n_resamples=20, seed=0)
+    assert b.n_succeeded == 20 and b.profiles["knee_left"].shape == (20, full.profile.cycle_fraction.size)
+    for joint, sides in full.summary().items():
+        for side, s in sides.items():
+            lo, hi = b.ci95[f"{joint}_{side}_median_n_per_m"]
+            assert lo <= s.median <= hi and hi > lo, (joint, side, s.median, lo, hi)
+    lo, hi = b.ci95["pelvis_e_pp"]
+    assert lo <= full.validation["subject"].e_pp <= hi
+    assert bootstrap_stiffness(trial, cycle, n_resamples=20, seed=0).ci95 == b.ci95  # reproducible
 
 
 def test_a_resample_of_every_cycle_is_the_average():
+    from dataclasses import replace
+
     from gaitmodels.gait.averaging import average_cycle
     from gaitmodels.gait.bootstrap import resample_cycle
     from gaitmodels.io import read_trial
-    from dataclasses import replace
 
     trial = read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"))
     trial = trial.with_subject(replace(trial.subject, mass_kg=74.8, leg_length_m=0.95))

@@ -78,8 +78,9 @@ class AverageCycle(Plottable):
         the cycle out of that marker's average only; a marker seen in fewer than half the cycles has no height).
     per_cycle : dict name → (n_cycles, n) array
         Every cycle on the normalised time (0–100% of its own duration, the same grid as ``time``): ``com_x_m``,
-        ``com_z_m`` and ``force_z_<foot>_n`` (NaN inside stances no plate saw), and ``phase_durations_s``
-        (n_cycles, 4); the mean and SD above are over these rows (:mod:`gaitmodels.gait.bootstrap` resamples them).
+        ``com_z_m``, ``force_z_<foot>_n`` (NaN inside stances no plate saw), ``height_<marker>_m`` (a row of NaN
+        where the cycle does not see the marker whole) and ``phase_durations_s`` (n_cycles, 4); the mean and SD
+        above are over these rows (:mod:`gaitmodels.gait.bootstrap` resamples them).
     events : GaitEvents
         The events the cycles came from (the models reuse them: no event is detected twice).
     trial : Trial
@@ -270,10 +271,16 @@ def _treadmill_from_progression(trial: Trial, pelvis: Any, cycles: list[GaitCycl
         "cycles, and the plates say nothing); for a treadmill give the belt speed (--belt-speed M/S)")
 
 
-def _marker_heights(trial: Trial, cycles: list[GaitCycle], n_points: int, notes: list[str]
+def height_key(marker: str) -> str:
+    """The ``per_cycle`` key of a marker's per-cycle heights."""
+    return f"height_{marker}_m"
+
+
+def _marker_heights(trial: Trial, cycles: list[GaitCycle], n_points: int, notes: list[str], per_cycle: dict
                     ) -> tuple[dict[str, MeanSd], dict[str, int]]:
     """Each marker's height, averaged over the cycles where it is seen throughout (at least half the cycles, at
-    least one); the cycles used per marker; notes naming the markers with gaps."""
+    least one); the cycles used per marker; notes naming the markers with gaps. Each averaged marker's heights per
+    cycle go into ``per_cycle`` (:func:`height_key`; a cycle that does not see it whole is a row of NaN)."""
     heights: dict[str, MeanSd] = {}
     counts: dict[str, int] = {}
     if trial.markers is None:
@@ -285,6 +292,8 @@ def _marker_heights(trial: Trial, cycles: list[GaitCycle], n_points: int, notes:
         seen = np.isfinite(st).all(axis=1)
         if seen.sum() >= need:
             heights[name], counts[name] = _mean_sd(st[seen]), int(seen.sum())
+            st[~seen] = np.nan
+            per_cycle[height_key(name)] = st
         elif np.isfinite(st).any():
             too_few.append(f"{name} {int(seen.sum())}/{n}")
     partial = [f"{k} {c}/{n}" for k, c in counts.items() if c < n]
@@ -477,7 +486,7 @@ def average_cycle(
             if np.isnan(force_z[foot].mean).any():
                 notes.append(f"{foot} foot force unknown over {np.isnan(force_z[foot].mean).mean():.0%} of the cycle "
                              "(a stance off the force plates): NaN there")
-    heights, marker_cycles = _marker_heights(trial, cycles, n_points, notes)
+    heights, marker_cycles = _marker_heights(trial, cycles, n_points, notes, per_cycle)
 
     cx, cz = _mean_sd(comx), _mean_sd(comz)
     per_cycle |= {"com_x_m": comx, "com_z_m": comz, "phase_durations_s": phases}

@@ -3,8 +3,8 @@
 A resample draws the window's cycles with replacement and re-averages them exactly as
 :func:`~gaitmodels.gait.averaging.average_cycle` does from its per-cycle rows (``AverageCycle.per_cycle``): mean and SD
 of the CoM and of each foot's vertical force, the mean cycle and phase durations, the Fourier fits of the mean CoM
-(linear + 8 harmonics fore-aft, 8 vertical) and, overground, the mean progression speed. The marker heights are
-those of the full average (the template fits and the roll factor do not use them). Fitting a model to every
+(linear + 8 harmonics fore-aft, 8 vertical), each marker's height over the drawn cycles that see it whole (a marker
+no drawn cycle sees keeps the full average's) and, overground, the mean progression speed. Fitting a model to every
 resample gives the spread of its parameters over the recorded cycles (Efron's percentile interval).
 """
 
@@ -15,7 +15,7 @@ from dataclasses import replace
 import numpy as np
 
 from gaitmodels.errors import InsufficientDataError
-from gaitmodels.gait.averaging import AverageCycle, _mean_sd  # the same mean ± SD as the average
+from gaitmodels.gait.averaging import AverageCycle, _mean_sd, height_key  # the same mean ± SD as the average
 from gaitmodels.gait.fourier import fit_fourier
 
 
@@ -33,12 +33,18 @@ def resample_cycle(cycle: AverageCycle, rows: np.ndarray) -> AverageCycle:
     cx, cz = _mean_sd(comx), _mean_sd(comz)
     force_z = {foot: _mean_sd(pc[f"force_z_{foot}_n"][rows]) for foot in cycle.force_z if f"force_z_{foot}_n" in pc}
     speed = cycle.belt_speed.value_m_s if cycle.treadmill else float(np.mean(comx[:, -1] / durations))
+    heights, counts = dict(cycle.heights), dict(cycle.marker_cycles)
+    for name in cycle.heights:
+        st = pc.get(height_key(name))
+        if st is not None and (seen := np.isfinite(st[rows]).all(axis=1)).any():
+            heights[name], counts[name] = _mean_sd(st[rows][seen]), int(seen.sum())
     return replace(
         cycle, n_cycles=len(rows), time=time, duration_s=t_mean,
         duration_sd_s=float(durations.std(ddof=1)) if len(rows) > 1 else 0.0,
         phase_durations_s=phases.mean(axis=0),
         phase_durations_sd_s=phases.std(axis=0, ddof=1) if len(rows) > 1 else np.zeros(4),
         com_x=cx, com_z=cz, force_z=force_z | {f: v for f, v in cycle.force_z.items() if f not in force_z},
+        heights=heights, marker_cycles=counts,
         com_fourier_x=fit_fourier(time, cx.mean, t_mean, 8, linear=True),
         com_fourier_z=fit_fourier(time, cz.mean, t_mean, 8), speed_m_s=float(speed),
         per_cycle={k: v[rows] for k, v in pc.items()},

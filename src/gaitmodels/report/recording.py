@@ -36,6 +36,7 @@ from gaitmodels.gait.averaging import AverageCycle, average_cycle
 from gaitmodels.gait.bootstrap import bootstrap_median
 from gaitmodels.gait.kinematics import leg_length
 from gaitmodels.models.mass_spring import StiffnessProfile, universal_stiffness_profile
+from gaitmodels.models.mass_spring.bootstrap import StiffnessBootstrap, bootstrap_stiffness
 from gaitmodels.models.mass_spring.recording import RecordingStiffness, recording_stiffness
 from gaitmodels.models.rocker.recording import RecordingAnalysis, analyse_recording
 from gaitmodels.models.templates.bootstrap import FitBootstrap, bootstrap_fits
@@ -48,7 +49,8 @@ from gaitmodels.trial import ForcePlate, Markers, Trial
 
 Progress = Callable[[str], None]
 #: The analyses of :func:`analyse`, in the order they run.
-STEPS = ("cycle", "templates", "stiffness_universal", "stiffness_subject", "roll_factor", "bootstrap")
+STEPS = ("cycle", "templates", "stiffness_universal", "stiffness_subject", "roll_factor", "bootstrap",
+         "bootstrap_stiffness")
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,7 @@ class RecordingReport(Plottable):
     protocol: str
     bootstrap: dict[str, FitBootstrap] = field(default_factory=dict)
     roll_factor_ci95: tuple[float, float] | None = None
+    stiffness_bootstrap: StiffnessBootstrap | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The ``summary.json`` document: a section per model (None when skipped, with the reason in ``skipped``)."""
@@ -77,34 +80,47 @@ class RecordingReport(Plottable):
                 f.label: f.to_dict() | (self.bootstrap[f.label].to_dict() if f.label in self.bootstrap else {})
                 for f in self.fits},
             "stiffness": {"universal": None if self.universal is None else self.universal.to_dict(),
-                          "subject": None if self.subject is None else self.subject.to_dict()},
+                          "subject": None if self.subject is None else _merged(
+                              self.subject.to_dict(), None if self.stiffness_bootstrap is None
+                              else self.stiffness_bootstrap.to_dict())},
             "roll_factor": None if self.rolling is None else self.rolling.to_dict()
             | {"median_ci95": None if self.roll_factor_ci95 is None else list(self.roll_factor_ci95)},
             "skipped": dict(self.skipped),
         })  # fmt: skip
 
     def to_dataframe(self) -> pd.DataFrame:
-        """The headline numbers, one row each: section, quantity (unit in the name), value."""
-        rows: list[tuple[str, str, Any]] = [
+        """The headline numbers, one row each: section, quantity (unit in the name), value, and the bootstrap's
+        95% interval where there is one (``ci95_low``, ``ci95_high``; NaN otherwise)."""
+        rows: list[tuple[Any, ...]] = [
             ("cycles", "n_cycles", self.cycle.n_cycles), ("cycles", "cycle_duration_s", self.cycle.duration_s),
             ("cycles", "speed_m_s", self.cycle.speed_m_s), ("cycles", "duty_factor", self.cycle.duty_factor)]
         for f in self.fits or ():
             k_lo, k_hi = f.stiffness_range_kn_per_m()
-            rows += [(f.label, "status", f.status), (f.label, "eps_com", f.eps_com), (f.label, "eps_grf", f.eps_grf),
-                     (f.label, "eps_timing_s", f.eps_timing_s), (f.label, "rest_length_m", f.rest_length_m),
-                     (f.label, "k_min_kn_per_m", k_lo), (f.label, "k_max_kn_per_m", k_hi)]
+            ci = self.bootstrap[f.label].ci95 if f.label in self.bootstrap else {}
+            rows += [(f.label, "status", f.status), (f.label, "eps_com", f.eps_com, *ci.get("eps_com", ())),
+                     (f.label, "eps_grf", f.eps_grf, *ci.get("eps_grf", ())),
+                     (f.label, "eps_timing_s", f.eps_timing_s),
+                     (f.label, "rest_length_m", f.rest_length_m, *ci.get("rest_length_m", ())),
+                     (f.label, "k_min_kn_per_m", k_lo, *ci.get("k_min_kn_per_m", ())),
+                     (f.label, "k_max_kn_per_m", k_hi, *ci.get("k_max_kn_per_m", ()))]
+        ci_k = self.stiffness_bootstrap.ci95 if self.stiffness_bootstrap is not None else {}
         for name, prof in (("stiffness universal", self.universal),
                            ("stiffness subject", self.subject.profile if self.subject else None)):
-            if prof is not None:
-                for joint, sides in prof.summary().items():
-                    for side, s in sides.items():
-                        rows.append((name, f"{joint}_{side}_median_n_per_m", float(s.median)))
+            if prof is None:
+                continue
+            own = name == "stiffness subject"
+            for joint, sides in (self.subject.summary() if own else prof.summary()).items():
+                for side, s in sides.items():
+                    key = f"{joint}_{side}_median_n_per_m"
+                    rows.append((name, key, float(s.median), *(ci_k.get(key, ()) if own else ())))
         if self.subject is not None:
-            rows.append(("stiffness subject", "pelvis_e_pp", self.subject.validation["subject"].e_pp))
+            rows.append(("stiffness subject", "pelvis_e_pp", self.subject.validation["subject"].e_pp,
+                         *ci_k.get("pelvis_e_pp", ())))
         if self.rolling is not None:
-            rows += [("roll factor", "median_roll_factor", self.rolling.median_roll_factor),
-                     ("roll factor", "n_steps", self.rolling.steps.n_steps)]
-        return pd.DataFrame(rows, columns=["section", "quantity", "value"])
+            rows += [("roll factor", "median_roll_factor", self.rolling.median_roll_factor,
+                      *(self.roll_factor_ci95 or ())), ("roll factor", "n_steps", self.rolling.steps.n_steps)]
+        rows = [r + (np.nan,) * (5 - len(r)) for r in rows]
+        return pd.DataFrame(rows, columns=["section", "quantity", "value", "ci95_low", "ci95_high"])
 
 
 def _run(name: str, skipped: dict[str, str], progress: Progress | None, job: Callable[[], Any]) -> Any:
@@ -174,10 +190,22 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
     if bootstrap and fits is not None:
         intervals = _run("bootstrap", skipped, progress, lambda: bootstrap_fits(
             fit_cycle, fits, n_resamples=bootstrap, seed=seed)) or {}
+    stiffness_ci = None
+    if bootstrap and subject is not None:
+        stiffness_ci = _run("bootstrap_stiffness", skipped, progress, lambda: bootstrap_stiffness(
+            trial, cycle, n_resamples=bootstrap, seed=seed))
     if bootstrap and rolling is not None:
         rho_ci = bootstrap_median(rolling.steps.roll_factor, n_resamples=max(200, bootstrap), seed=seed)
     return RecordingReport(trial, cycle, fits, universal, subject, rolling, skipped, options.protocol, intervals,
-                           rho_ci)
+                           rho_ci, stiffness_ci)
+
+
+def _merged(doc: dict[str, Any], extra: dict[str, Any] | None) -> dict[str, Any]:
+    """``doc`` with the keys of ``extra`` added at every level (the ``*_ci95`` beside their values)."""
+    out = dict(doc)
+    for k, v in (extra or {}).items():
+        out[k] = _merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
 
 
 def _known(value: float | None, what: str, flag: str) -> float:
@@ -242,6 +270,11 @@ def overview_figure(rep: RecordingReport, ax: Any = None) -> Figure:
                 k = np.ma.filled(getattr(prof, f"{joint}_{side}_n_per_m").astype(float), np.nan) / 1000
                 axis.plot(x, k, ls=ls, color=colour, lw=1.0, label=f"{side}, {src}")
                 shown.append(k)
+                kb = rep.stiffness_bootstrap
+                if src == "subject" and kb is not None and kb.n_succeeded:
+                    lo, hi = kb.band(joint, side)
+                    axis.fill_between(np.asarray(kb.cycle_fraction) * 100, lo / 1000, hi / 1000, color=colour,
+                                      alpha=0.2, lw=0, label=f"{side}, subject 95% CI")
         if shown and np.isfinite(np.concatenate(shown)).any():  # near a pole k runs off: show the bulk of it
             lo, hi = np.nanpercentile(np.concatenate(shown), [5, 95])
             pad = 0.5 * (hi - lo) + 1.0
@@ -413,12 +446,24 @@ def _page(rep: RecordingReport, folder: Path, stem: str, made: dict[str, str], s
         sections.append(("templates", "Template fits (Kelly & Wensing 2024)",
                          f'<p class="warn">Skipped: {html.escape(rep.skipped.get("templates", ""))}</p>'))
     body = ""
+    kb = rep.stiffness_bootstrap
     for name, prof in (("universal equations", rep.universal),
                        ("subject's own signals", rep.subject.profile if rep.subject else None)):
-        if prof is not None:
-            med = pd.DataFrame([(j, sd, f"{s.median / 1000:.1f}") for j, sides in prof.summary().items()
-                                for sd, s in sides.items()], columns=["joint", "leg", "median [kN/m]"])
-            body += f"<h3>{html.escape(name)}</h3>" + html_table(med, index=False)
+        if prof is None:
+            continue
+        own = rep.subject is not None and prof is rep.subject.profile
+        rows = []
+        for j, sides in (rep.subject.summary() if own else prof.summary()).items():
+            for sd, s in sides.items():
+                ci = kb.ci95.get(f"{j}_{sd}_median_n_per_m") if own and kb is not None else None
+                rows.append((j, sd, f"{s.median / 1000:.1f}" + ("" if ci is None or not np.isfinite(ci[0]) else
+                                                                 f" [{ci[0] / 1000:.1f}, {ci[1] / 1000:.1f}]")))
+        head = "median [kN/m]" + (" [95% CI]" if own and kb is not None else "")
+        body += f"<h3>{html.escape(name)}</h3>" + html_table(pd.DataFrame(rows, columns=["joint", "leg", head]),
+                                                             index=False)
+        if own and kb is not None:
+            body += (f'<p class="note">95% intervals: bootstrap over the cycles, {kb.n_succeeded} of '
+                     f"{kb.n_resamples} resamples gave a profile.</p>")
     if rep.subject is not None:
         body += (f'<p>Pelvis check: E_pp {rep.subject.validation["subject"].e_pp:.3f} with the subject\'s '
                  f'coefficients, {rep.subject.validation["universal"].e_pp:.3f} with the universal ones.</p>'

@@ -648,6 +648,9 @@ class RecordingStiffness(Plottable):
 
         doc = self.profile.to_dict()
         rs = self.signals
+        summ = self.summary()  # each leg's Perry windows from its own heel strike, not the table's 0.5
+        doc |= {f"{j}_stiffness_n_per_m": {sd: {w: float(v) for w, v in asdict(summ[j][sd]).items()}
+                                           for sd in SIDES} for j in ("knee", "hip")}
         doc |= {
             "source": self.source,
             "symmetry": self.symmetry,
@@ -717,6 +720,17 @@ def _coefficients(
     return out
 
 
+def pelvis_cycle(trial: Trial, cycle: AverageCycle | None = None, *, window: int | None = None,
+                 options: CycleOptions | None = None) -> AverageCycle:
+    """The averaged cycle of ``trial`` with the pelvis-marker CoM that the model needs: ``cycle`` itself when it is
+    one, else averaged again with ``cycle``'s events and window (or detected afresh without a ``cycle``)."""
+    if cycle is not None and cycle.com_method == "pelvis" and cycle.events is not None:
+        return cycle
+    ev = cycle.events if cycle is not None and cycle.events is not None else detect_gait_events(trial, options)
+    window = cycle.window_index if cycle is not None and window is None else window
+    return average_cycle(trial, options=options, events=ev, window=window, com="pelvis")
+
+
 def recording_stiffness(
     trial: Trial,
     *,
@@ -767,12 +781,8 @@ def recording_stiffness(
         )
     if n_harmonics < 1:
         raise InvalidParameterError(f"n_harmonics must be at least 1, got {n_harmonics}")
-    if cycle is not None and cycle.com_method == "pelvis" and cycle.events is not None:
-        ev, avg = cycle.events, cycle
-    else:
-        ev = cycle.events if cycle is not None and cycle.events is not None else detect_gait_events(trial, options)
-        window = cycle.window_index if cycle is not None and window is None else window
-        avg = average_cycle(trial, options=options, events=ev, window=window, com="pelvis")
+    avg = pelvis_cycle(trial, cycle, window=window, options=options)
+    ev = avg.events
     check_symmetry(symmetry)
     rs = recording_signals(avg, sex=sex, leg_length_m=leg_length_m, shank_com=shank_com, aliases=aliases)
     sig, s, T = rs.signals, rs.cycle_fraction, rs.duration_s
