@@ -178,8 +178,8 @@ def test_stiffness_bootstrap_resamples_the_marker_heights_and_brackets_the_full_
     every = resample_cycle(cycle, np.arange(cycle.n_cycles))
     first = resample_cycle(cycle, np.zeros(cycle.n_cycles, dtype=int))
     for name, h in cycle.heights.items():
-        assert np.allclose(every.heights[name].mean, h.mean, atol=1e-12)
-        assert np.allclose(first.heights[name].mean, cycle.per_cycle[height_key(name)][0], atol=1e-12)
+        assert np.allclose(every.heights[name].mean, h.mean, rtol=0, atol=1e-6)  # the rows are float32
+        assert np.allclose(first.heights[name].mean, cycle.per_cycle[height_key(name)][0], rtol=0, atol=1e-12)
     full = recording_stiffness(trial, cycle=cycle)
     b = bootstrap_stiffness(trial, cycle, n_resamples=20, seed=0)
     assert b.n_succeeded == 20 and b.profiles["knee_left"].shape == (20, full.profile.cycle_fraction.size)

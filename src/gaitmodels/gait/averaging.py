@@ -78,8 +78,8 @@ class AverageCycle(Plottable):
         the cycle out of that marker's average only; a marker seen in fewer than half the cycles has no height).
     per_cycle : dict name → (n_cycles, n) array
         Every cycle on the normalised time (0–100% of its own duration, the same grid as ``time``): ``com_x_m``,
-        ``com_z_m``, ``force_z_<foot>_n`` (NaN inside stances no plate saw), ``height_<marker>_m`` (a row of NaN
-        where the cycle does not see the marker whole) and ``phase_durations_s`` (n_cycles, 4); the mean and SD
+        ``com_z_m``, ``force_z_<foot>_n`` (NaN inside stances no plate saw), ``height_<marker>_m`` (float32; a row
+        of NaN where the cycle does not see the marker whole) and ``phase_durations_s`` (n_cycles, 4); the mean and SD
         above are over these rows (:mod:`gaitmodels.gait.bootstrap` resamples them).
     events : GaitEvents
         The events the cycles came from (the models reuse them: no event is detected twice).
@@ -293,7 +293,7 @@ def _marker_heights(trial: Trial, cycles: list[GaitCycle], n_points: int, notes:
         if seen.sum() >= need:
             heights[name], counts[name] = _mean_sd(st[seen]), int(seen.sum())
             st[~seen] = np.nan
-            per_cycle[height_key(name)] = st
+            per_cycle[height_key(name)] = st.astype(np.float32)  # ≤ 0.1 µm at human heights, half the memory
         elif np.isfinite(st).any():
             too_few.append(f"{name} {int(seen.sum())}/{n}")
     partial = [f"{k} {c}/{n}" for k, c in counts.items() if c < n]

@@ -37,7 +37,7 @@ def resample_cycle(cycle: AverageCycle, rows: np.ndarray) -> AverageCycle:
     for name in cycle.heights:
         st = pc.get(height_key(name))
         if st is not None and (seen := np.isfinite(st[rows]).all(axis=1)).any():
-            heights[name], counts[name] = _mean_sd(st[rows][seen]), int(seen.sum())
+            heights[name], counts[name] = _mean_sd(st[rows][seen].astype(float)), int(seen.sum())
     return replace(
         cycle, n_cycles=len(rows), time=time, duration_s=t_mean,
         duration_sd_s=float(durations.std(ddof=1)) if len(rows) > 1 else 0.0,
