@@ -303,6 +303,31 @@ def test_a_corrupt_c3d_fails_in_seconds_under_the_memory_cap(tmp_path, monkeypat
     assert time.perf_counter() - t0 < 5.0
 
 
+def test_a_c3d_whose_analog_rate_is_zero_says_its_platforms_are_left_out(tmp_path):
+    """Gait.c3d with its ANALOG:RATE parameter set to 0 (the fuzz long run's one finding was a division by a zero
+    analog rate): the two declared platforms without samples are named in the notes, not dropped silently."""
+    import warnings
+
+    data = bytearray(shared_data("c3d_gait", "Gait.c3d").read_bytes())
+    at = data.rfind(b"RATE", 0, data.find(b"Analog Sample Rate"))  # ANALOG:RATE: name, offset(2), type, dims
+    assert data[at + 6] == 4 and data[at + 7] == 0  # a float scalar
+    data[at + 8 : at + 12] = bytes(4)
+    path = tmp_path / "zero_rate.c3d"
+    path.write_bytes(data)
+    from gaitmodels.errors import GaitModelsError
+    from gaitmodels.io.c3d import read_c3d
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        raw = read_c3d(path)
+        assert raw.plates == () and len(raw.markers.positions) == 33
+        assert "force platform(s) 1, 2 declared in FORCE_PLATFORM but holding no analog samples (ANALOG rate 0 Hz)" \
+            in raw.notes["c3d_empty_platforms"]
+        # ezc3d lays the frames out by that rate: the markers come out garbled, and the lab frame says so
+        with pytest.raises(GaitModelsError, match="zero_rate.c3d"):
+            read_trial(path)
+
+
 _RECORDINGS = [("camargo_treadmill/treadmill_01_01_grf.mot", ["--mass", "74.8", "--leg-length", "0.95"]),
                ("opensim_gait2354/subject01_walk1.trc", ["--mass", "72.6"]), ("bmc_walk/walk1.trc", []),
                ("bmc_walk/walk2.trc", ["--mass", "70"]), ("addbio_subject4/walking1.trc", ["--mass", "62.6"]),

@@ -273,7 +273,8 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> RawRecording:
     if n_points and n_frames >= 2:
         rate = c["point_rate"]
         if not np.isfinite(rate) or rate <= 0:
-            raise DataFormatError(f"{path}: POINT rate {rate} Hz is not a positive rate")
+            raise DataFormatError(f"{path}: header POINT rate {rate} Hz is not a positive rate; the file is corrupt — "
+                                  "re-export it")
         unit_field = str((_value(params, "POINT", "UNITS", ["mm"]) or ["mm"])[0]).strip()
         unit = units or unit_field
         scale = length_scale(unit, path=path, field="POINT:UNITS" if units is None else "units=")
@@ -287,12 +288,16 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> RawRecording:
         xyz[missing] = np.nan
         time = np.arange(n_frames) / rate
         markers = RawMarkers(time, {lab: xyz[i] for i, lab in enumerate(labels)}, rate, unit)
-    plates = []
+    plates, empty = [], []
     for k, fp in enumerate(c["platforms"], start=1):
         force = np.asarray(fp["force"], dtype=float).T
         if force.shape[0] < 2:
+            empty.append(str(k))
             continue
         rate = c["analog_rate"]
+        if not np.isfinite(rate) or rate <= 0:
+            raise DataFormatError(f"{path}: header ANALOG rate {rate} Hz of force platform {k} is not a positive "
+                                  "rate; the file is corrupt — re-export it")
         pscale = length_scale(str(fp.get("unit_position", "mm")), path=path, field=f"platform {k} position unit")
         mscale = _MOMENT_UNITS.get(str(fp.get("unit_moment", "Nmm")).strip().lower(), 1e-3)
         fscale = 1e3 if str(fp.get("unit_force", "N")).strip().lower() == "kn" else 1.0
@@ -300,6 +305,9 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> RawRecording:
         moment = np.asarray(fp["Tz"], dtype=float).T * mscale
         time = np.arange(force.shape[0]) / rate
         plates.append(RawPlate(f"plate {k}", time, force * fscale, cop, rate, moment))
+    if empty:
+        notes["c3d_empty_platforms"] = (f"force platform(s) {', '.join(empty)} declared in FORCE_PLATFORM but holding "
+                                        f"no analog samples (ANALOG rate {c['analog_rate']:g} Hz): left out")
     if plates:
         notes["force_units"] = "force, COP and Tz from ezc3d extract_forceplat_data, converted from the file's units"
     if markers is None and not plates:
