@@ -225,7 +225,8 @@ def test_cli_recording_json_and_outputs(capsys, tmp_path):
     for name in ("steps", "parameters"):
         png = tmp_path / f"subject01_walk1_rollfactor_{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert len(d["outputs"]) == 3
+        assert png.with_suffix(".svg").read_text(encoding="utf-8").lstrip().startswith("<?xml")
+    assert len(d["outputs"]) == 5  # the steps CSV and each figure as PNG + SVG
 
 
 def test_cli_recording_human_output_and_errors(capsys):

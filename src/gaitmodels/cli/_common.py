@@ -6,8 +6,9 @@ import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Optional
 
+import typer
 from rich.console import Console
 
 from gaitmodels._result import jsonable as to_jsonable
@@ -31,6 +32,22 @@ def progress_printer(quiet: bool) -> Callable[[str], None] | None:
     if quiet:
         return None
     return lambda step: err_console.print(f"… {step.replace('_', ' ')}", highlight=False)
+
+
+def _figure_formats(ctx: Any, param: Any, value: str | None) -> str | None:
+    """Parse-time check of ``--format`` (an unknown format fails before the work starts); matplotlib is imported
+    only when the option is given."""
+    if value is None:
+        return None
+    from gaitmodels.report.figures import figure_formats
+
+    return ",".join(figure_formats(value))
+
+
+#: ``--format`` of every command that writes figures (None: PNG at 300 dpi + SVG, see ``report.figures``).
+FormatOpt = Annotated[Optional[str], typer.Option(
+    "--format", callback=_figure_formats, help="Figure formats, comma-separated: png (300 dpi), svg, pdf "
+                                               "(default png,svg).")]
 
 
 def write_summary(out: Path, stem: str, command: str, doc: Any) -> Path:

@@ -11,7 +11,7 @@ from typing import Annotated, Optional
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import console, err_console, print_json, progress_printer
+from gaitmodels.cli._common import FormatOpt, console, err_console, print_json, progress_printer
 from gaitmodels.cli.fit import ProtocolChoice
 from gaitmodels.cli.gait import (
     AliasOpt,
@@ -53,7 +53,9 @@ def register(app: typer.Typer) -> None:
             "--foot-length", help="Foot length f for the roll factor, m (else from heel and toe markers).")] = None,
         static: Annotated[Optional[Path], typer.Option(
             "--static", help="A standing trial of the subject (foot and leg length from its markers).")] = None,
-        pdf: Annotated[bool, typer.Option("--pdf", help="Also write every figure as PDF.")] = False,
+        fmt: FormatOpt = None,
+        pdf: Annotated[bool, typer.Option("--pdf", help="Also write every figure as PDF (= --format png,svg,pdf).")]
+        = False,
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
@@ -64,6 +66,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """One recording through the three models: cycles, the four template fits, both stiffness analyses, the
         roll factor; writes OUT/index.html, summary.json, tables, figures (PNG 300 dpi + SVG) and .mot exports."""
+        from gaitmodels.report.figures import figure_formats
         from gaitmodels.report.recording import analyse as run, write_report
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
@@ -77,7 +80,7 @@ def register(app: typer.Typer) -> None:
         if progress is not None:
             progress("report")
         command = "gaitmodels " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
-        doc = write_report(rep, out, command=command, formats=("png", "svg") + (("pdf",) if pdf else ()))
+        doc = write_report(rep, out, command=command, formats=figure_formats(fmt) + (("pdf",) if pdf else ()))
         if json:
             print_json(doc)
             return

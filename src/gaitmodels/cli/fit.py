@@ -15,7 +15,7 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
-from gaitmodels.cli._common import console, print_json, progress_printer, write_summary
+from gaitmodels.cli._common import FormatOpt, console, print_json, progress_printer, write_summary
 from gaitmodels.cli.gait import (
     AliasOpt,
     ComChoice,
@@ -78,7 +78,8 @@ def register(app: typer.Typer) -> None:
         com: Annotated[ComChoice, typer.Option("--com", help="CoM method.")] = ComChoice.auto,
         belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s.")]
         = None,
-        out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet and PNG here.")] = None,
+        out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet, figures here.")] = None,
+        fmt: FormatOpt = None,
         protocol: Annotated[ProtocolChoice, typer.Option(
             "--protocol", help="gaitmodels (corrected choices) or kelly2024 (the authors' formulation, to reproduce "
                                "the paper); see docs/methods.md.")] = ProtocolChoice.gaitmodels,
@@ -102,7 +103,7 @@ def register(app: typer.Typer) -> None:
             fit_variants,
             protocol_cycle_options,
         )
-        from gaitmodels.report.figures import save
+        from gaitmodels.report.figures import save_figure
         from gaitmodels.report.template_figures import fits_figure
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
@@ -128,10 +129,10 @@ def register(app: typer.Typer) -> None:
                 row["outputs"] = [f"{stem}.csv", f"{stem}.parquet"]
                 written += row["outputs"]
             name = "all" if model == ModelChoice.all else f"{model.value}_{stiffness.value}"
-            figure = save(fits_figure(fits, target), out / f"{trial.name}_fit_{name}.png")
+            figures = [str(p) for p in save_figure(fits_figure(fits, target), out / f"{trial.name}_fit_{name}", fmt)]
             for row in rows:
-                row["figure"] = str(figure)
-            written.append(str(figure))
+                row["figures"] = figures
+            written += figures
         doc = ({"recording": str(path), "protocol": protocol.value,
                 "variants": {f.label: r for f, r in zip(fits, rows)}} if model == ModelChoice.all else rows[0])
         if out is not None:

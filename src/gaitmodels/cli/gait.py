@@ -13,7 +13,7 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
-from gaitmodels.cli._common import console, print_json, write_summary
+from gaitmodels.cli._common import FormatOpt, console, print_json, write_summary
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.trial import HUMAN_RANGES, Subject, Trial
 
@@ -220,7 +220,8 @@ def register(app: typer.Typer) -> None:
         ] = None,
         min_cycles: Annotated[int, typer.Option("--min-cycles", help="Fewest cycles of a steady window.")] = 12,
         require: Annotated[int, typer.Option("--require", help="Fewest cycles the average must hold.")] = 1,
-        out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet and PNG here.")] = None,
+        out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet, figures here.")] = None,
+        fmt: FormatOpt = None,
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
@@ -229,7 +230,8 @@ def register(app: typer.Typer) -> None:
         alias: AliasOpt = None,
         json: JsonOpt = False,
     ) -> None:
-        """Average the gait cycles of one steady-state window; write CSV + Parquet + PNG; print a summary."""
+        """Average the gait cycles of one steady-state window; write CSV + Parquet + the figure (PNG 300 dpi + SVG,
+        --format); print a summary."""
         from gaitmodels.gait.averaging import average_cycle
         from gaitmodels.gait.cycles import CycleOptions, detect_gait_events
 
@@ -243,15 +245,16 @@ def register(app: typer.Typer) -> None:
         summary = avg.to_dict() | {"windows": [w.to_dict() for w in ev.windows],
                                    "passes": [p.to_dict() for p in ev.passes]}
         if out is not None:
-            from gaitmodels.report.figures import average_cycle_figure, save
+            from gaitmodels.report.figures import average_cycle_figure, save_figure
 
             out.mkdir(parents=True, exist_ok=True)
             df = avg.to_dataframe()
             stem = trial.name
             df.to_csv(out / f"{stem}_cycle.csv", index=False)
             df.to_parquet(out / f"{stem}_cycle.parquet", index=False)
-            save(average_cycle_figure(avg), out / f"{stem}_cycle.png")
-            summary["outputs"] = [str(out / f"{stem}_cycle.{e}") for e in ("csv", "parquet", "png")]
+            figures = save_figure(average_cycle_figure(avg), out / f"{stem}_cycle", fmt)
+            summary["outputs"] = [str(out / f"{stem}_cycle.{e}") for e in ("csv", "parquet")]
+            summary["outputs"] += [str(p) for p in figures]
             write_summary(out, stem, "cycles", summary)  # the object --json prints
         if json:
             print_json(summary)

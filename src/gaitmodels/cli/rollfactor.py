@@ -18,7 +18,7 @@ import numpy as np
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import console, err_console, print_json, write_summary
+from gaitmodels.cli._common import FormatOpt, console, err_console, print_json, write_summary
 from gaitmodels.cli.gait import (
     AliasOpt,
     EndOpt,
@@ -165,16 +165,20 @@ def _print_recording(a: RecordingAnalysis, outputs: list[Path]) -> None:
         err_console.print(Text.assemble(("note:", "yellow"), f" {note}"), highlight=False)
 
 
-def write_recording_outputs(a: RecordingAnalysis, out: Path, stem: str, *, synthetic: bool = False) -> list[Path]:
-    """Write ``<stem>_rollfactor_steps.csv`` and the two figures (PNG) into ``out``."""
-    from gaitmodels.report.figures import save
+def write_recording_outputs(a: RecordingAnalysis, out: Path, stem: str, *, synthetic: bool = False,
+                            formats: str | None = None) -> list[Path]:
+    """Write ``<stem>_rollfactor_steps.csv`` and the two figures (``<stem>_rollfactor_steps``/``_parameters`` in
+    ``formats``, :func:`gaitmodels.report.figures.save_figure`: default PNG at 300 dpi + SVG) into ``out``."""
+    from gaitmodels.report.figures import save_figure
     from gaitmodels.report.rocker_figures import parameters_figure, steps_figure
 
     out.mkdir(parents=True, exist_ok=True)
     csv = out / f"{stem}_rollfactor_steps.csv"
     a.to_dataframe().to_csv(csv, index=False)
-    return [csv, save(steps_figure(a, name=stem, synthetic=synthetic), out / f"{stem}_rollfactor_steps.png"),
-            save(parameters_figure(a, name=stem, synthetic=synthetic), out / f"{stem}_rollfactor_parameters.png")]
+    return [csv, *save_figure(steps_figure(a, name=stem, synthetic=synthetic), out / f"{stem}_rollfactor_steps",
+                              formats),
+            *save_figure(parameters_figure(a, name=stem, synthetic=synthetic), out / f"{stem}_rollfactor_parameters",
+                         formats)]
 
 
 def recording_command(
@@ -193,6 +197,7 @@ def recording_command(
     window: int | None = None,
     start: float | None = None,
     end: float | None = None,
+    formats: str | None = None,
     **reader: str | None,
 ) -> tuple[RecordingAnalysis, dict[str, Any], list[Path]]:
     """Recording mode: read the trial (and static trial), analyse, optionally write outputs; returns the analysis,
@@ -211,7 +216,7 @@ def recording_command(
     a = analyse_recording(trial, static=static_trial, foot_length_m=foot_length, belt_speed_m_s=belt_speed,
                           double_support_fraction=double_support_fraction, window=window)
     doc = a.to_dict()
-    outputs = write_recording_outputs(a, out, trial.name) if out is not None else []
+    outputs = write_recording_outputs(a, out, trial.name, formats=formats) if out is not None else []
     if outputs:
         doc["outputs"] = [str(o) for o in outputs]
         outputs.append(write_summary(out, trial.name, "rollfactor", doc))
@@ -243,7 +248,8 @@ def rollfactor_command(
     belt_speed: Annotated[
         Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s (else recorded/estimated).")
     ] = None,
-    out: Annotated[Optional[Path], typer.Option("--out", help="Write the steps CSV and PNG figures here.")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", help="Write the steps CSV and the figures here.")] = None,
+    fmt: FormatOpt = None,
     window: Annotated[Optional[int], typer.Option(
         "--window", help="Steady window index of the averaged cycle (default: longest).")] = None,
     vertical_axis: VerticalOpt = None,
@@ -269,7 +275,7 @@ def rollfactor_command(
             path, forces=forces, mass=mass, subjects=subjects, alias=alias, foot_length=foot_length,
             leg_length=leg_length, static=static, belt_speed=belt_speed,
             double_support_fraction=double_support_fraction, out=out, window=window, vertical_axis=vertical_axis,
-            units=units, forward=forward, start=start, end=end)
+            units=units, forward=forward, start=start, end=end, formats=fmt)
         if as_json:
             print_json(doc)
         else:
@@ -277,7 +283,7 @@ def rollfactor_command(
         return
     given = {"--forces": forces, "--mass": mass, "--subjects": subjects, "--static": static, "--window": window,
              "--belt-speed": belt_speed, "--out": out, "--alias": alias, "--vertical-axis": vertical_axis,
-             "--units": units, "--forward": forward, "--start": start, "--end": end}
+             "--units": units, "--forward": forward, "--start": start, "--end": end, "--format": fmt}
     extra = [k for k, v in given.items() if v is not None]
     if extra:
         raise InvalidParameterError(f"{', '.join(extra)} need(s) a recording PATH; the model-only mode takes "

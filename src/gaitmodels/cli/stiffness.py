@@ -19,7 +19,7 @@ import pandas as pd
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import console, print_json, write_summary
+from gaitmodels.cli._common import FormatOpt, console, print_json, write_summary
 from gaitmodels.cli.gait import (
     AliasOpt,
     EndOpt,
@@ -134,28 +134,33 @@ def harmonics_dataframe(res: RecordingStiffness) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def write_recording_figures(res: RecordingStiffness, out_dir: Path, stem: str) -> list[Path]:
+def write_recording_figures(res: RecordingStiffness, out_dir: Path, stem: str,
+                            formats: str | None = None) -> list[Path]:
     """Save the measured averaged signals vs their harmonic fits and the pelvis over the strides
-    (:mod:`gaitmodels.report.stiffness_figures`) as ``<stem>_<figure>.png``."""
-    from gaitmodels.report.figures import save
+    (:mod:`gaitmodels.report.stiffness_figures`) as ``<stem>_<figure>.<format>`` (``formats``: see
+    :func:`gaitmodels.report.figures.save_figure`; default PNG at 300 dpi + SVG)."""
+    from gaitmodels.report.figures import save_figure
     from gaitmodels.report.stiffness_figures import harmonic_fits_figure, pelvis_strides_figure
 
-    paths = [save(harmonic_fits_figure(res), out_dir / f"{stem}_harmonic_fits.png")]
+    paths = save_figure(harmonic_fits_figure(res), out_dir / f"{stem}_harmonic_fits", formats)
     if res.strides is not None:
-        paths.append(save(pelvis_strides_figure(res), out_dir / f"{stem}_pelvis_strides.png"))
+        paths += save_figure(pelvis_strides_figure(res), out_dir / f"{stem}_pelvis_strides", formats)
     return paths
 
 
 def write_figures(
-    profile: StiffnessProfile, out_dir: Path, events: Mapping[str, float] | None = None, *, stem: str
+    profile: StiffnessProfile, out_dir: Path, events: Mapping[str, float] | None = None, *, stem: str,
+    formats: str | None = None,
 ) -> list[Path]:
     """Save the Zhao Figs 8–10 style figures (knee, hip with VGRF; pelvis model vs reference) of ``profile`` as
-    ``<stem>_<figure>.png`` (the trial's name in every file name); ``events``: the trial's own event fractions for
-    the phase shading (default the universal convention)."""
-    from gaitmodels.report.figures import save
+    ``<stem>_<figure>.<format>`` (the trial's name in every file name; ``formats`` as in
+    :func:`gaitmodels.report.figures.save_figure`); ``events``: the trial's own event fractions for the phase
+    shading (default the universal convention)."""
+    from gaitmodels.report.figures import save_figure
     from gaitmodels.report.stiffness_figures import profile_figures
 
-    return [save(fig, out_dir / f"{stem}_{name}.png") for name, fig in profile_figures(profile, events).items()]
+    return [p for name, fig in profile_figures(profile, events).items()
+            for p in save_figure(fig, out_dir / f"{stem}_{name}", formats)]
 
 
 def _print_summaries(report: dict[str, Any]) -> None:
@@ -188,7 +193,8 @@ def read_table(path: Path) -> Mapping[str, HarmonicCoefficients]:
 def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_length: float | None,
                subjects: Path | None, alias: list[str] | None, sex: str | None, window: int | None,
                paper_literal: bool, table: Mapping[str, HarmonicCoefficients], out: Path | None,
-               as_json: bool, symmetry: str = "paper", **reader: str | None) -> None:  # fmt: skip
+               as_json: bool, symmetry: str = "paper", formats: str | None = None,
+               **reader: str | None) -> None:  # fmt: skip
     from gaitmodels.models.mass_spring.recording import recording_stiffness
 
     trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
@@ -202,8 +208,8 @@ def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_lengt
         res.to_dataframe().to_csv(csv, index=False)
         harmonics_dataframe(res).to_csv(hcsv, index=False)
         report["files"] = [csv, hcsv, *write_figures(res.profile, out, res.signals.event_fractions or None,
-                                                         stem=trial.name),
-                           *write_recording_figures(res, out, trial.name)]  # fmt: skip
+                                                         stem=trial.name, formats=formats),
+                           *write_recording_figures(res, out, trial.name, formats)]  # fmt: skip
         write_summary(out, trial.name, "stiffness", report)  # the object --json prints
     if as_json:
         print_json(report)
@@ -265,7 +271,8 @@ def register(app: typer.Typer) -> None:
             typer.Option("--table", help="Coefficient table CSV replacing Table 1 (e.g. a study's "
                                          "stiffness_cohort_table.csv: its All Trials rows)."),
         ] = None,
-        out: Annotated[Optional[Path], typer.Option("--out", help="Write profile CSV and PNG figures here.")] = None,
+        out: Annotated[Optional[Path], typer.Option("--out", help="Write profile CSV and figures here.")] = None,
+        fmt: FormatOpt = None,
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
@@ -288,8 +295,8 @@ def register(app: typer.Typer) -> None:
                 )
             _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias, sex=sex,
                        window=window, paper_literal=paper_literal, table=table, out=out, as_json=as_json,
-                       symmetry=symmetry, vertical_axis=vertical_axis, units=units, forward=forward, start=start,
-                       end=end)  # fmt: skip
+                       symmetry=symmetry, formats=fmt, vertical_axis=vertical_axis, units=units, forward=forward,
+                       start=start, end=end)  # fmt: skip
             return
         if symmetry != "paper":
             check_symmetry(symmetry)
@@ -318,7 +325,7 @@ def register(app: typer.Typer) -> None:
             out.mkdir(parents=True, exist_ok=True)
             csv = out / "stiffness_profile.csv"
             profile.to_dataframe().to_csv(csv, index=False)
-            report["files"] = [csv, *write_figures(profile, out, stem="universal")]
+            report["files"] = [csv, *write_figures(profile, out, stem="universal", formats=fmt)]
             write_summary(out, "universal", "stiffness", report)
         if as_json:
             print_json(report)

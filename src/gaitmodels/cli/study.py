@@ -19,7 +19,7 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
-from gaitmodels.cli._common import console, err_console, print_json
+from gaitmodels.cli._common import FormatOpt, console, err_console, print_json, progress_printer
 from gaitmodels.errors import InvalidParameterError
 
 DbOpt = Annotated[Path, typer.Option("--db", help="Study database (SQLite file; created by `study run`).")]
@@ -180,12 +180,17 @@ def register(app: typer.Typer) -> None:
     def report(
         db: DbOpt,
         out: Annotated[Path, typer.Option("--out", help="Report folder (tables/, figures/, index.html).")],
+        fmt: FormatOpt = None,
+        progress: Annotated[bool, typer.Option("--progress/--no-progress", help="Each stage on stderr.")] = True,
         json: JsonOpt = False,
     ) -> None:
-        """Tables (paper Tables 2, 3, 5, 6), figures (Figs. 3, 4, 6, 8) and a self-contained index.html."""
+        """Tables (paper Tables 2, 3, 5, 6), figures (Figs. 3, 4, 6, 8; PNG 300 dpi, which the page embeds, + SVG,
+        --format) and a self-contained index.html; each stage named on stderr (not with --json/--no-progress)."""
+        from gaitmodels.report.figures import figure_formats
         from gaitmodels.report.study_report import build_study_report
 
-        rep = build_study_report(db, out, command="gaitmodels " + " ".join(shlex.quote(a) for a in sys.argv[1:]))
+        rep = build_study_report(db, out, command="gaitmodels " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+                                 formats=figure_formats(fmt), progress=progress_printer(json or not progress))
         if json:
             print_json(rep)
         else:

@@ -43,7 +43,7 @@ from gaitmodels.models.templates.bootstrap import FitBootstrap, bootstrap_fits
 from gaitmodels.models.templates.fit import FitOptions, TemplateFits, fit_variants, protocol_cycle_options
 from gaitmodels.models.templates.target import FitTarget
 from gaitmodels.report import rocker_figures, stiffness_figures, template_figures
-from gaitmodels.report.figures import average_cycle_figure, panels, title
+from gaitmodels.report.figures import average_cycle_figure, mark_events, panels, save_figure, title
 from gaitmodels.report.study_report import PAGE_CSS, embedded_png, html_table
 from gaitmodels.trial import ForcePlate, Markers, Trial
 
@@ -217,21 +217,6 @@ def _known(value: float | None, what: str, flag: str) -> float:
 # --- the overview figure -------------------------------------------------------------------------------------------
 
 
-def _events_pct(cycle: AverageCycle) -> list[tuple[float, str]]:
-    """The trial's own events inside the cycle [% of the cycle], named by foot."""
-    t = np.cumsum(cycle.phase_durations_s)[:3] / cycle.duration_s * 100
-    a, b = cycle.lead_foot, cycle.other_foot
-    return [(t[0], f"{b} toe-off"), (t[1], f"{b} heel strike"), (t[2], f"{a} toe-off")]
-
-
-def _mark_events(ax: Any, cycle: AverageCycle, *, label: bool) -> None:
-    for x, name in _events_pct(cycle):
-        ax.axvline(x, color="0.55", lw=0.7, ls=":")
-        if label:
-            ax.text(x, 1.0, name, rotation=90, va="top", ha="right", fontsize=6, color="0.35",
-                    transform=ax.get_xaxis_transform())
-
-
 def overview_figure(rep: RecordingReport, ax: Any = None) -> Figure:
     """The three models' views of the same cycle (2 × 3 panels, x in % of the gait cycle from the lead foot's heel
     strike for the templates, from the left heel strike for the stiffness): CoM height and vertical GRF of the
@@ -258,7 +243,7 @@ def overview_figure(rep: RecordingReport, ax: Any = None) -> Figure:
     handles, labels = a_com.get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower left", ncol=len(labels), fontsize=7, frameon=False)
     for axis in (a_com, a_grf):
-        _mark_events(axis, c, label=axis is a_com)
+        mark_events(axis, c, label=axis is a_com)
     for axis, joint in ((a_knee, "knee"), (a_hip, "hip")):
         shown = []
         for prof, src, ls in ((rep.subject.profile if rep.subject else None, "subject", "-"),
@@ -316,16 +301,6 @@ def overview_figure(rep: RecordingReport, ax: Any = None) -> Figure:
 # --- writing -------------------------------------------------------------------------------------------------------
 
 
-def _save_both(fig: Figure, folder: Path, stem: str, formats: tuple[str, ...]) -> list[Path]:
-    folder.mkdir(parents=True, exist_ok=True)
-    out = []
-    for fmt in formats:
-        path = folder / f"{stem}.{fmt}"
-        fig.savefig(path, dpi=300 if fmt == "png" else None)
-        out.append(path)
-    return out
-
-
 def _table(df: pd.DataFrame, folder: Path, stem: str) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     csv, pq = folder / f"{stem}.csv", folder / f"{stem}.parquet"
@@ -366,8 +341,9 @@ def export_fit(fit: Any, cycle: AverageCycle, folder: Path, stem: str, *, rate_h
 def write_report(rep: RecordingReport, out: str | Path, *, command: str = "",
                  formats: tuple[str, ...] = ("png", "svg"), synthetic: bool = False) -> dict[str, Any]:
     """Write the report of :func:`analyse` to ``out`` (module docstring); returns ``summary.json``'s document with
-    the written files under ``outputs``. ``synthetic`` labels the page, every figure title and the summary as the
-    package's own SYNTHETIC data (the demo)."""
+    the written files under ``outputs``. ``formats``: the figure formats
+    (:func:`~gaitmodels.report.figures.save_figure`; PNG always, the page embeds it). ``synthetic`` labels the
+    page, every figure title and the summary as the package's own SYNTHETIC data (the demo)."""
     out = Path(out)
     stem = rep.trial.name
     figs, tabs, exp = out / "figures", out / "tables", out / "export"
@@ -393,7 +369,7 @@ def write_report(rep: RecordingReport, out: str | Path, *, command: str = "",
     for name, fig in figures.items():
         if synthetic:
             fig.suptitle("SYNTHETIC DATA — " + fig.get_suptitle(), fontsize=9)
-        written["figures"] += _save_both(fig, figs, f"{stem}_{name}", formats)
+        written["figures"] += save_figure(fig, figs / f"{stem}_{name}", ("png", *formats))
     made = {"gaitmodels_version": VERSION, "created": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
             "command": command}
     doc = rep.to_dict() | {"synthetic": synthetic, "made": made,

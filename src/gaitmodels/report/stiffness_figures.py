@@ -16,10 +16,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.models.mass_spring import PERRY_PHASES, StiffnessProfile
-from gaitmodels.report.figures import panels
+from gaitmodels.report.figures import legend_outside, panels
 
 if TYPE_CHECKING:
     from gaitmodels.models.mass_spring.recording import RecordingStiffness
@@ -72,14 +74,18 @@ def stiffness_figure(profile: StiffnessProfile, joint: str, ax: Any = None, *,
         a.set_yscale("symlog", linthresh=1e3)
         a.set_yticks([-1e5, -1e4, -1e3, 0, 1e3, 1e4, 1e5])  # one label per decade: no overlap near zero
         a.set_ylabel(f"{side} {joint} k [N/m]")
-    axes[2].plot(pct, profile.vgrf_left_n, label="left")
-    axes[2].plot(pct, profile.vgrf_right_n, label="right")
+    axes[2].plot(pct, profile.vgrf_left_n, label="left VGRF")
+    axes[2].plot(pct, profile.vgrf_right_n, label="right VGRF")
     axes[2].set_ylabel("VGRF [N]")
     axes[2].set_xlabel("gait cycle [%] (left heel strike at 0)")
-    axes[2].legend(loc="upper left")
     origin = "the trial's own events" if events is not None else "Perry, right heel strike at 50 %"
+    keys = [Line2D([], [], color="tab:red", ls="--", lw=0.8), Patch(color="tab:blue", alpha=0.15, lw=0),
+            Patch(color="tab:purple", alpha=0.07, lw=0)]
+    handles, labels = axes[2].get_legend_handles_labels()
+    legend_outside(fig, axes, ncol=5, handles=handles + keys,
+                   labels=labels + ["pole (k → ±∞)", "double support", "swing of the panel's leg"])
     axes[0].set_title(f"Vertical {joint} stiffness — {source_label(profile)}: {profile.source}\n"
-                      f"red dashed: poles (k → ±∞); shaded: double support, swing ({origin})", fontsize=9)
+                      f"phases from {origin}", fontsize=9)
     return fig
 
 
@@ -95,7 +101,7 @@ def pelvis_figure(profile: StiffnessProfile, ax: Any = None, *, duration_s: floa
     a.set_xlabel("time [s]")
     a.set_ylabel("pelvis vertical displacement [m]")
     a.set_title(f"Pelvis: {label} model vs reference", fontsize=9)
-    a.legend(fontsize=8)
+    legend_outside(fig, [a], fontsize=8)
     return fig
 
 
@@ -110,13 +116,17 @@ def harmonic_fits_figure(res: RecordingStiffness, ax: Any = None) -> Figure:
         for key, color in zip(group, ("tab:blue", "tab:orange")):
             y = res.signals.signals[key]
             off = 0.0 if key.startswith("vgrf") else float(np.nanmean(y))
-            a.plot(100 * s, y - off, color=color, lw=2, alpha=0.5, label=f"{key} measured")
-            a.plot(100 * s, res.fits[key](t) - off, color=color, lw=1, ls="--",
-                   label=f"fit R²={res.fit_r2[key]:.3f}")
+            a.plot(100 * s, y - off, color=color, lw=2, alpha=0.5)
+            a.plot(100 * s, res.fits[key](t) - off, color=color, lw=1, ls="--")
         a.set_ylabel("VGRF [N]" if group[0].startswith("vgrf") else "vertical displacement [m]")
-        a.legend(fontsize=7, loc="best")
+        a.set_title(f"{group[0].split('_')[0]}: R² " + ", ".join(
+            (f"{k.split('_')[1]} " if "_" in k else "") + f"{res.fit_r2[k]:.3f}" for k in group), fontsize=8)
     for a in axes[-2:]:
         a.set_xlabel("gait cycle [%] (left heel strike at 0)")
+    styles = [Line2D([], [], color=c, lw=lw, ls=ls, alpha=al) for c in ("tab:blue", "tab:orange")
+              for lw, ls, al in ((2, "-", 0.5), (1, "--", 1.0))]
+    legend_outside(fig, axes, ncol=4, handles=styles, labels=["left (and pelvis) measured", "left harmonic fit",
+                                                              "right measured", "right harmonic fit"])
     fig.suptitle(f"Measured averaged signals vs {res.fits['pelvis'].n_harmonics}-harmonic fits (eqs. 6–7), "
                  f"{res.source}", fontsize=9)
     return fig
@@ -135,7 +145,7 @@ def pelvis_strides_figure(res: RecordingStiffness, ax: Any = None) -> Figure:
     a.set_ylabel("pelvis vertical displacement [m]")
     a.set_title(f"Pelvis over the strides: measured vs universal and subject models (symmetry={res.symmetry})",
                 fontsize=9)
-    a.legend(fontsize=8)
+    legend_outside(fig, [a], fontsize=8)
     return fig
 
 

@@ -1,4 +1,7 @@
-"""Figures of a study (PNG, without pyplot: :func:`gaitmodels.report.figures.subplots`) in the style of Kelly & Wensing 2024 Figs. 3, 4, 6 and 8.
+"""Figures of a study (without pyplot: :func:`gaitmodels.report.figures.subplots`) in the style of Kelly & Wensing
+2024 Figs. 3, 4, 6 and 8. Each ``plot_*`` function writes its figure with
+:func:`gaitmodels.report.figures.save_figure` (PNG at 300 dpi, which the report page embeds, plus SVG by default;
+``formats`` adds PDF) and returns the written paths, the PNG first.
 
 - :func:`plot_inclusion_map` (Fig. 3): subjects × speeds per variant, coloured included (green), outlier (yellow),
   failed optimisation (red), unprocessable (black).
@@ -22,7 +25,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from gaitmodels.models.templates.variants import VARIANTS as VARIANTS_DEFINED
-from gaitmodels.report.figures import subplots
+from gaitmodels.report.figures import DEFAULT_FORMATS, legend_outside, save_figure, subplots
 from gaitmodels.study.statistics import ALL_TRIALS, COMPARISONS, INCLUSION, VARIANTS
 
 #: The metrics' axis labels (mathtext symbols, units or normalisation).
@@ -45,19 +48,29 @@ def _panels() -> list[tuple[tuple[str, str], str]]:
     return model_type + stiffness_type
 
 
-def _save(fig: Figure, path: Path, title: str, synthetic: bool) -> Path:
+def _save(fig: Figure, path: Path, title: str, synthetic: bool, formats: Sequence[str]) -> list[Path]:
+    """Title ``fig`` and write it as ``path`` (its suffix replaced) in PNG and ``formats``; the PNG first."""
     fig.suptitle(("SYNTHETIC DATA — " if synthetic else "") + title, fontsize=10)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    return path
+    return save_figure(fig, Path(path).with_suffix(""), ("png", *formats))
+
+
+#: Unit of a per-trial metric from the end of its name (``cycle_duration_s`` → "[s]").
+_UNITS = (("_n_per_m", "[N/m]"), ("_m_s", "[m/s]"), ("_deg", "[deg]"), ("_m", "[m]"), ("_s", "[s]"))
+
+
+def _metric_label(metric: str) -> str:
+    if metric == "roll_factor":
+        return r"roll factor $\rho$ [–]"
+    unit = next((u for end, u in _UNITS if metric.endswith(end)), "[–]")
+    return f"{metric} {unit}"
 
 
 def _speeds(labels: pd.Series) -> list[str]:
     return sorted({str(s) for s in labels.dropna()}, key=lambda s: (len(s), s))
 
 
-def plot_inclusion_map(df: pd.DataFrame, path: Path, *, synthetic: bool = False) -> Path:
+def plot_inclusion_map(df: pd.DataFrame, path: Path, *, synthetic: bool = False,
+                       formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
     """Fig. 3 from a table with ``subject_id``, ``speed_label``, ``variant``, ``inclusion``."""
     cats = [*INCLUSION, "pending"]
     cmap = ListedColormap([INCLUSION_COLOURS[c] for c in cats])
@@ -76,11 +89,12 @@ def plot_inclusion_map(df: pd.DataFrame, path: Path, *, synthetic: bool = False)
         ax.set_yticks(range(len(subjects)), subjects, fontsize=7)
     handles = [Rectangle((0, 0), 1, 1, color=INCLUSION_COLOURS[c]) for c in INCLUSION]
     fig.legend(handles, INCLUSION, loc="outside lower center", ncol=4, fontsize=8)
-    return _save(fig, path, "Subject-trial inclusion map", synthetic)
+    return _save(fig, path, "Subject-trial inclusion map", synthetic, formats)
 
 
 def plot_metric_by_speed(df: pd.DataFrame, comparison: pd.DataFrame, metric: str, path: Path, *,
-                         synthetic: bool = False, speed_m_s: Mapping[str, float] | None = None) -> Path:
+                         synthetic: bool = False, speed_m_s: Mapping[str, float] | None = None,
+                         formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
     """Figs. 4/6/8: per-variant mean ± SD of ``metric`` (included trials) by speed, with Wilcoxon stars; the x axis
     in m/s (``speed_m_s``: speed label → mean walking speed of its trials) with the label beneath."""
     inc = df[df["inclusion"] == "included"]
@@ -113,11 +127,11 @@ def plot_metric_by_speed(df: pd.DataFrame, comparison: pd.DataFrame, metric: str
         known = speed_m_s or {}
         ax.set_xticks(xs, [f"{known[sp]:.2f}\n({sp})" if sp in known else sp for sp in speeds])
         ax.set_xlabel("mean walking speed [m/s] (speed label)" if known else "trial speed (label)")
-    return _save(fig, path, f"{AXIS_LABELS.get(metric, metric)} by trial speed (mean ± SD)", synthetic)
+    return _save(fig, path, f"{AXIS_LABELS.get(metric, metric)} by trial speed (mean ± SD)", synthetic, formats)
 
 
 def plot_trial_metrics(df: pd.DataFrame, metrics: Sequence[tuple[str, str]], path: Path, *,
-                       synthetic: bool = False) -> Path:
+                       synthetic: bool = False, formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
     """Per-trial ``(analysis, metric)`` values against the speed label, one panel each, one marker per subject."""
     speeds = _speeds(df["speed_label"])
     fig, axes = subplots(1, len(metrics), figsize=(4 * len(metrics), 3.5), squeeze=False)
@@ -127,15 +141,15 @@ def plot_trial_metrics(df: pd.DataFrame, metrics: Sequence[tuple[str, str]], pat
             for subj, g in rows.groupby("subject_id"):
                 ax.plot([speeds.index(str(s)) for s in g["speed_label"]], g[metric], "o-", ms=4, label=str(subj))
         ax.set_xticks(range(len(speeds)), speeds)
-        ax.set_title(f"{analysis}: {metric}", fontsize=9)
-        ax.set_xlabel("trial speed")
-    if axes[0][0].get_legend_handles_labels()[0]:
-        axes[0][0].legend(fontsize=7)
-    return _save(fig, path, "Per-trial results", synthetic)
+        ax.set_title(analysis, fontsize=9)
+        ax.set_xlabel("trial speed (label)")
+        ax.set_ylabel(_metric_label(metric))
+    legend_outside(fig, axes[0], ncol=8)
+    return _save(fig, path, "Per-trial results", synthetic, formats)
 
 
 def plot_roll_factor_regressions(df: pd.DataFrame, regressions: pd.DataFrame, path: Path, *,
-                                 synthetic: bool = False) -> Path:
+                                 synthetic: bool = False, formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
     """One panel per regressed point: the trials' ``cp_<point>_deg`` against ``roll_factor`` and the fitted line."""
     rows = df[(df["analysis"] == "rollfactor") & (df["status"] == "done")]
     n = len(regressions)
@@ -147,8 +161,8 @@ def plot_roll_factor_regressions(df: pd.DataFrame, regressions: pd.DataFrame, pa
         xs = np.linspace(np.nanmin(x), np.nanmax(x), 2)
         ax.plot(xs, r["slope_deg"] * xs + r["intercept_deg"], "-", color="tab:red")
         ax.set_title(f"{r['point']}: R² = {r['r_squared']:.2f} (n = {int(r['n'])})", fontsize=9)
-        ax.set_xlabel("roll factor ρ")
+        ax.set_xlabel(r"roll factor $\rho$ [–]")
         ax.set_ylabel("angle [deg]")
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    return _save(fig, path, "Joint-angle characteristic points vs roll factor", synthetic)
+    return _save(fig, path, "Joint-angle characteristic points vs roll factor", synthetic, formats)

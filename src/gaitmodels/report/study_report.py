@@ -10,8 +10,8 @@ Written to ``OUT/``:
   per speed and over all trials, in the CSV layout ``gaitmodels stiffness --table`` reads), ``style_recognition``
   (Xiang et al. 2023 Table 1, when the manifest labels trials with a walking style) and ``rollfactor_regressions``
   (Xiang Figs. 7–9: characteristic points regressed on ρ, when ≥ 3 trials);
-* ``figures/`` — ``fig3_inclusion.png``, ``fig4_eps_com.png``, ``fig6_eps_grf.png``, ``fig8_eps_timing.png``,
-  ``trial_metrics.png``, ``rollfactor_regressions.png``;
+* ``figures/`` — ``fig3_inclusion``, ``fig4_eps_com``, ``fig6_eps_grf``, ``fig8_eps_timing``, ``trial_metrics``,
+  ``rollfactor_regressions``: PNG at 300 dpi (the page embeds it) and SVG, PDF too with ``formats``;
 * ``index.html`` — everything above in one file: images as base64 ``data:`` URIs, inline CSS, no script and no
   external resource, plus a "Trial details" section with one collapsed ``<details>`` per trial: the definition's
   values, what the reader found in the file (reader notes such as axes, units and renamed C3D labels; subject
@@ -28,12 +28,14 @@ import datetime as dt
 import html
 import math
 import re
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from gaitmodels.constants import VERSION
+from gaitmodels.report.figures import DEFAULT_FORMATS
 from gaitmodels.report.study_figures import (
     INCLUSION_COLOURS,
     plot_inclusion_map,
@@ -222,11 +224,16 @@ def _contents(body: str) -> tuple[str, str]:
     return re.sub(r"<h2>(.*?)</h2>", anchor, body), "".join(items)
 
 
-def build_study_report(db: str | Path, out: str | Path, *, title: str | None = None,
-                       command: str = "") -> dict[str, Any]:
+def build_study_report(db: str | Path, out: str | Path, *, title: str | None = None, command: str = "",
+                       formats: Sequence[str] = DEFAULT_FORMATS,
+                       progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Write the report of the study in ``db`` to ``out`` (see the module docstring); returns a summary dict with
     the status counts and the written paths. The page starts with the gaitmodels version, the date, ``command`` (the
-    command line that made it, when given) and a table of contents."""
+    command line that made it, when given) and a table of contents. ``formats``: the figure formats beside the PNG
+    (:func:`~gaitmodels.report.figures.save_figure`); ``progress`` is called with each stage's name (reading the
+    study, tables, each figure, the page)."""
+    step = progress or (lambda _: None)
+    step("reading the study")
     out = Path(out)
     tables, figures = out / "tables", out / "figures"
     written: list[Path] = []
@@ -241,6 +248,7 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         harmonics = [subject_harmonics(store.trajectories(k)) for k in stiff["key"]] if len(stiff) else []
     synthetic = bool(definition.get("synthetic"))
     sections: list[str] = []
+    step("tables")
 
     trials = wide[["trial_id", "subject_id", "speed_label", "condition", "analysis", "status", "reason", "attempt",
                    "run_s", "path"]] if len(wide) else pd.DataFrame()
@@ -265,8 +273,9 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                                                          "f_stars"]]
         written += _write_table(head, tables, "headline", index=False)
         counts_inc = inc.groupby(["variant", "inclusion"]).size().unstack(fill_value=0)
-        fig3 = plot_inclusion_map(inc, figures / "fig3_inclusion.png", synthetic=synthetic)
-        written.append(fig3)
+        step("figure fig3_inclusion")
+        fig3, *more = plot_inclusion_map(inc, figures / "fig3_inclusion.png", synthetic=synthetic, formats=formats)
+        written += [fig3, *more]
         sizes = inc[inc["inclusion"].isin(["included", "outlier"])].groupby(["variant", "speed_label"]).size()
         small = (f'<p class="note">Outliers are judged within each (variant, speed) group; the smallest group here '
                  f"has {int(sizes.min())} successful fits, so the leave-one-out SD of step 2 rests on "
@@ -293,9 +302,10 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                             "have none (force not split by foot, or no plates); each task's notes say which."
                             if metric.startswith("eps_grf") else "each task's notes below say why.") + "</p>")
             if metric in _FIGS:
-                fig = plot_metric_by_speed(inc, cmp, metric, figures / f"{_FIGS[metric]}.png", synthetic=synthetic,
-                                           speed_m_s=_speeds_m_s(wide))
-                written.append(fig)
+                step(f"figure {_FIGS[metric]}")
+                fig, *more = plot_metric_by_speed(inc, cmp, metric, figures / f"{_FIGS[metric]}.png",
+                                                  synthetic=synthetic, speed_m_s=_speeds_m_s(wide), formats=formats)
+                written += [fig, *more]
                 body += embedded_png(fig, caption)
             sections.append(f"<h2>{html.escape(caption)}</h2>" + body)
     else:
@@ -305,8 +315,10 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                   ("stiffness", "knee_left_median_n_per_m"), ("stiffness-subject", "knee_left_median_n_per_m"))
     other = [(a, m) for a, m in candidates if len(wide) and (wide["analysis"] == a).any() and m in wide.columns]
     if other:
-        fig = plot_trial_metrics(wide, other, figures / "trial_metrics.png", synthetic=synthetic)
-        written.append(fig)
+        step("figure trial_metrics")
+        fig, *more = plot_trial_metrics(wide, other, figures / "trial_metrics.png", synthetic=synthetic,
+                                        formats=formats)
+        written += [fig, *more]
         sections.append("<h2>Per-trial analyses</h2>" + embedded_png(fig, "per-trial metrics"))
     kept = [i for i, h in enumerate(harmonics) if h]
     if kept:
@@ -332,12 +344,15 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
     reg = st.roll_factor_regressions(wide)
     if len(reg):
         written += _write_table(reg, tables, "rollfactor_regressions", index=False)
-        fig = plot_roll_factor_regressions(wide, reg, figures / "rollfactor_regressions.png", synthetic=synthetic)
-        written.append(fig)
+        step("figure rollfactor_regressions")
+        fig, *more = plot_roll_factor_regressions(wide, reg, figures / "rollfactor_regressions.png",
+                                                  synthetic=synthetic, formats=formats)
+        written += [fig, *more]
         sections.append(_section(
             "Joint-angle characteristic points vs roll factor (Xiang et al. 2023 Figs. 7–9)",
             "Median point of each trial's cycles regressed on the trial's ρ; slope in degrees per unit ρ.",
             html_table(reg, index=False) + embedded_png(fig, "roll-factor regressions")))
+    step("page index.html")
     bad = trials[trials["status"].isin(["failed", "unprocessable"])] if len(trials) else trials
     sections.append("<h2>Tasks that did not succeed</h2>"
                     + (html_table(bad, index=False, text_columns=("reason", "path")) if len(bad) else "<p>None.</p>"))
