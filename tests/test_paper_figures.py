@@ -160,10 +160,17 @@ def _overlaps(a, b) -> bool:
     return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
 
 
+def _draw(fig: Figure) -> None:
+    """Lay the figure out as saving does (a bare Figure's ``canvas.draw()`` runs no layout engine)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+
+
 def test_no_legend_overlaps_a_data_area(figures):
     with_legend = 0
     for name, fig in figures.items():
-        fig.canvas.draw()
+        _draw(fig)
         legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
         with_legend += bool(legends)
         for leg in legends:
@@ -181,7 +188,7 @@ def test_the_overlap_check_catches_a_legend_inside_the_axes(figures):
     ax = fig.subplots()
     ax.plot(np.arange(3), np.arange(3), label="line")
     leg = ax.legend(loc="upper left")
-    fig.canvas.draw()
+    _draw(fig)
     assert _overlaps(leg.get_window_extent(), ax.get_window_extent())
 
 
@@ -233,3 +240,22 @@ def test_study_report_names_its_stages_and_writes_png_beside_svg(study_db, tmp_p
     assert {str(p) for p in figs if p.suffix in (".png", ".svg")} <= set(files)
     assert main(["study", "report", "--db", str(study_db), "--out", str(out), "--no-progress"]) == 0
     assert "…" not in capsys.readouterr().err
+
+
+def test_study_figure_legends_sit_beside_the_panels_and_the_axes_carry_units(study_db):
+    from gaitmodels.report.study_figures import metric_by_speed_figure
+    from gaitmodels.study import StudyStore
+    from gaitmodels.study import statistics as st
+
+    with StudyStore(study_db, create=False) as store:
+        inc = st.inclusion_map(st.fit_table(store))
+    fig = metric_by_speed_figure(inc, st.compare(inc), "eps_timing_s", speed_m_s={"T03": 1.0, "T05": 1.3})
+    _draw(fig)
+    shown = [ax for ax in fig.axes if ax.get_visible()]
+    legends = [ax.get_legend() for ax in shown if ax.get_legend() is not None]
+    assert len(legends) == len(shown) == 4  # B-SLIP vs VPP (C, V), C vs V (B-SLIP, VPP)
+    for leg in legends:
+        for ax in shown:
+            assert not _overlaps(leg.get_window_extent(), ax.get_window_extent())
+    assert all(ax.get_ylabel() == r"$\varepsilon_{tp}$ [s]" for ax in shown)
+    assert fig.axes[-1].get_xlabel() == "mean walking speed [m/s] (speed label)"

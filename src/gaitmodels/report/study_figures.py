@@ -95,8 +95,16 @@ def plot_inclusion_map(df: pd.DataFrame, path: Path, *, synthetic: bool = False,
 def plot_metric_by_speed(df: pd.DataFrame, comparison: pd.DataFrame, metric: str, path: Path, *,
                          synthetic: bool = False, speed_m_s: Mapping[str, float] | None = None,
                          formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
+    """Figs. 4/6/8 (:func:`metric_by_speed_figure`) written as ``path`` in PNG and ``formats``."""
+    fig = metric_by_speed_figure(df, comparison, metric, speed_m_s=speed_m_s)
+    return _save(fig, path, f"{AXIS_LABELS.get(metric, metric)} by trial speed (mean ± SD)", synthetic, formats)
+
+
+def metric_by_speed_figure(df: pd.DataFrame, comparison: pd.DataFrame, metric: str, *,
+                           speed_m_s: Mapping[str, float] | None = None) -> Figure:
     """Figs. 4/6/8: per-variant mean ± SD of ``metric`` (included trials) by speed, with Wilcoxon stars; the x axis
-    in m/s (``speed_m_s``: speed label → mean walking speed of its trials) with the label beneath."""
+    in m/s (``speed_m_s``: speed label → mean walking speed of its trials) with the label beneath; each panel's
+    legend (its two variants) right of it, outside the data."""
     inc = df[df["inclusion"] == "included"]
     speeds = _speeds(df["speed_label"])
     xs = np.arange(len(speeds))
@@ -122,12 +130,12 @@ def plot_metric_by_speed(df: pd.DataFrame, comparison: pd.DataFrame, metric: str
             if len(allrow) else ""
         ax.set_title(f"{title}   {note}", fontsize=9)
         ax.set_ylabel(AXIS_LABELS.get(metric, metric))
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5), borderaxespad=0.0, frameon=False)
     for ax in axes[-1]:
         known = speed_m_s or {}
         ax.set_xticks(xs, [f"{known[sp]:.2f}\n({sp})" if sp in known else sp for sp in speeds])
         ax.set_xlabel("mean walking speed [m/s] (speed label)" if known else "trial speed (label)")
-    return _save(fig, path, f"{AXIS_LABELS.get(metric, metric)} by trial speed (mean ± SD)", synthetic, formats)
+    return fig
 
 
 def plot_trial_metrics(df: pd.DataFrame, metrics: Sequence[tuple[str, str]], path: Path, *,
