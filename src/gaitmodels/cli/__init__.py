@@ -38,11 +38,26 @@ from gaitmodels.cli import analyse as _analyse; _analyse.register(app)  # noqa: 
 # (end of command registration)
 
 
+BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _blas_threads() -> int | None:
+    """One BLAS thread for the CLI's small problems unless the user set a thread variable: the fits' and the
+    Fourier fits' matrices are tens to thousands of rows, where a BLAS thread pool only busy-waits — on 2 loaded
+    cores ``stiffness`` on bmc_walk/walk1 took 14.6 s with OpenBLAS's 2 threads and 1.4 s with one."""
+    import os
+
+    return None if any(os.environ.get(v) for v in BLAS_THREAD_VARS) else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the process exit status (0 success, 2 a gaitmodels error, click's codes otherwise)."""
+    from threadpoolctl import threadpool_limits
+
     try:
         command = guard_output_options(typer.main.get_command(app))
-        command.main(args=argv, prog_name="gaitmodels", standalone_mode=False)
+        with threadpool_limits(limits=_blas_threads(), user_api="blas"):
+            command.main(args=argv, prog_name="gaitmodels", standalone_mode=False)
     except (GaitModelsError, OSError) as exc:
         exc = os_failure(exc, action="read or write") if isinstance(exc, OSError) else exc  # unguarded I/O
         # the message names files and markers: plain text (a '[' in a name must not be read as markup)
