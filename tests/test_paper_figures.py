@@ -259,3 +259,23 @@ def test_study_figure_legends_sit_beside_the_panels_and_the_axes_carry_units(stu
             assert not _overlaps(leg.get_window_extent(), ax.get_window_extent())
     assert all(ax.get_ylabel() == r"$\varepsilon_{tp}$ [s]" for ax in shown)
     assert fig.axes[-1].get_xlabel() == "mean walking speed [m/s] (speed label)"
+
+
+def test_the_overview_figure_keeps_its_legend_off_every_panel(tmp_path):
+    """The one-recording overview (templates, stiffness with its bootstrap band, roll factor): one legend beneath
+    the six panels, naming the variants, the legs' stiffness and its interval, and the predicted parameters."""
+    from gaitmodels.models.templates.fit import FitOptions
+    from gaitmodels.report.recording import analyse, overview_figure
+    from gaitmodels.synthetic import SyntheticWalk, write_synthetic_recording
+
+    walk = SyntheticWalk()
+    trc, _ = write_synthetic_recording(tmp_path, walk)
+    trial = gm.read_trial(trc, mass_kg=walk.mass_kg, leg_length_m=walk.rest_length_m)
+    fig = overview_figure(analyse(trial, fit_options=FitOptions(max_retries=0), bootstrap=2))
+    _draw(fig)
+    legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    assert len(legends) == 1
+    texts = {t.get_text() for t in legends[0].texts}
+    assert {"B-SLIP (C)", "VPP (V)", "left, subject", "left, subject 95% CI", "model 2 − ρ"} <= texts, texts
+    for ax in fig.axes:
+        assert not _overlaps(legends[0].get_window_extent(), ax.get_window_extent())

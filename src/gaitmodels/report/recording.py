@@ -43,7 +43,7 @@ from gaitmodels.models.templates.bootstrap import FitBootstrap, bootstrap_fits
 from gaitmodels.models.templates.fit import FitOptions, TemplateFits, fit_variants, protocol_cycle_options
 from gaitmodels.models.templates.target import FitTarget
 from gaitmodels.report import rocker_figures, stiffness_figures, template_figures
-from gaitmodels.report.figures import average_cycle_figure, mark_events, panels, save_figure, title
+from gaitmodels.report.figures import average_cycle_figure, legend_outside, mark_events, panels, save_figure, title
 from gaitmodels.report.study_report import PAGE_CSS, embedded_png, html_table
 from gaitmodels.trial import ForcePlate, Markers, Trial
 
@@ -240,8 +240,6 @@ def overview_figure(rep: RecordingReport, ax: Any = None) -> Figure:
             a_grf.plot(x, f.grf_z[:, k] / w, lw=0.9, ls=ls, color=line.get_color())
     a_com.set(ylabel="CoM height [m]", title="Templates (Kelly & Wensing 2024)")
     a_grf.set(ylabel="vertical GRF [BW]", xlabel=f"% gait cycle from {c.lead_foot} heel strike")
-    handles, labels = a_com.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower left", ncol=len(labels), fontsize=7, frameon=False)
     for axis in (a_com, a_grf):
         mark_events(axis, c, label=axis is a_com)
     for axis, joint in ((a_knee, "knee"), (a_hip, "hip")):
@@ -251,7 +249,7 @@ def overview_figure(rep: RecordingReport, ax: Any = None) -> Figure:
             if prof is None:
                 continue
             x = np.asarray(prof.cycle_fraction) * 100
-            for side, colour in (("left", "C0"), ("right", "C3")):
+            for side, colour in (("left", "C4"), ("right", "C5")):  # not the variants' colours (one legend)
                 k = np.ma.filled(getattr(prof, f"{joint}_{side}_n_per_m").astype(float), np.nan) / 1000
                 axis.plot(x, k, ls=ls, color=colour, lw=1.0, label=f"{side}, {src}")
                 shown.append(k)
@@ -268,8 +266,6 @@ def overview_figure(rep: RecordingReport, ax: Any = None) -> Figure:
         axis.axhline(0, color="0.7", lw=0.6)
     a_knee.set_title("Vertical stiffness (Zhao et al. 2023)")
     a_hip.set_xlabel("% gait cycle from left heel strike")
-    if rep.subject or rep.universal:
-        a_knee.legend(fontsize=6, loc="best")
     if rep.rolling is not None:
         r = rep.rolling
         k = np.arange(1, r.steps.n_steps + 1)
@@ -281,18 +277,19 @@ def overview_figure(rep: RecordingReport, ax: Any = None) -> Figure:
         keys = (("cadence_steps_per_min", "cadence\n[steps/min]", 1.0), ("speed_m_s", "speed\n[cm/s]", 100.0),
                 ("com_excursion_m", "CoM exc.\n[mm]", 1000.0))
         xs = np.arange(len(keys))
-        for off, (lab, src) in zip((-0.25, 0.0, 0.25), (("measured", None), ("model 2 − ρ", r.predicted),
-                                                          ("model 1/ρ", r.predicted_exact))):
+        for off, colour, (lab, src) in zip((-0.25, 0.0, 0.25), ("0.35", "C6", "C8"), (
+                ("measured", None), ("model 2 − ρ", r.predicted), ("model 1/ρ", r.predicted_exact))):
             vals = [scale * (meas[key] if src is None else float(getattr(src, key)) if src is not None else np.nan)
                     for key, _, scale in keys]
-            a_par.bar(xs + off, vals, width=0.25, label=lab)
+            a_par.bar(xs + off, vals, width=0.25, label=lab, color=colour)
         a_par.set_xticks(xs, [k[1] for k in keys], fontsize=7)
-        a_par.legend(fontsize=6, loc="best")
         a_par.set_title(rf"at the median $\rho$ = {r.median_roll_factor:.3f}", fontsize=8)
     else:
         for axis in (a_rho, a_par):
             axis.text(0.5, 0.5, "roll factor skipped:\n" + rep.skipped.get("roll_factor", "")[:80], ha="center",
                       va="center", fontsize=7, transform=axis.transAxes, wrap=True)
+    # one legend beneath the panels for the three models' entries (no legend covers data)
+    legend_outside(fig, (a_com, a_knee, a_par), ncol=5)
     title(fig, f"{rep.trial.name}: three models, one cycle ({c.n_cycles} cycle{'s' if c.n_cycles != 1 else ''} "
                f"averaged, {c.com_method} CoM)")
     return fig
