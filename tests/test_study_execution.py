@@ -258,7 +258,8 @@ def test_a_killed_runner_s_work_leaves_a_dask_cluster_within_10_s_and_its_worker
             distributed.Client(cluster) as client:
         proc = subprocess.Popen([*gm, "study", "run", str(wbds), "--db", str(tmp_path / "d.sqlite"), "--scheduler",
                                  cluster.scheduler_address, "--no-progress", "--analyses",
-                                 "fit-bslip-c,fit-bslip-v,fit-vpp-c,fit-vpp-v", "--option", "*.n_elements=80"], stdout=subprocess.DEVNULL,
+                                 "fit-bslip-c,fit-bslip-v,fit-vpp-c,fit-vpp-v",
+                                 "--option", "*.n_elements=80"], stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and executing(client) < 2:
@@ -271,7 +272,8 @@ def test_a_killed_runner_s_work_leaves_a_dask_cluster_within_10_s_and_its_worker
         while time.monotonic() - killed < 10 and (executing(client) or client.run_on_scheduler(
                 lambda dask_scheduler: len(dask_scheduler.tasks))):
             time.sleep(0.2)
-        assert executing(client) == 0 and client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) == 0
+        held = client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks))
+        assert executing(client) == 0 and held == 0
         assert len(client.scheduler_info()["workers"]) == 2
 
 

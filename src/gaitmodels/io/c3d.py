@@ -273,8 +273,8 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> RawRecording:
     if n_points and n_frames >= 2:
         rate = c["point_rate"]
         if not np.isfinite(rate) or rate <= 0:
-            raise DataFormatError(f"{path}: header POINT rate {rate} Hz is not a positive rate; the file is corrupt — "
-                                  "re-export it")
+            raise DataFormatError(f"{path}: header POINT rate {rate} Hz is not a positive rate; the file is "
+                                  "corrupt — re-export it")
         unit_field = str((_value(params, "POINT", "UNITS", ["mm"]) or ["mm"])[0]).strip()
         unit = units or unit_field
         scale = length_scale(unit, path=path, field="POINT:UNITS" if units is None else "units=")
@@ -306,8 +306,8 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> RawRecording:
         time = np.arange(force.shape[0]) / rate
         plates.append(RawPlate(f"plate {k}", time, force * fscale, cop, rate, moment))
     if empty:
-        notes["c3d_empty_platforms"] = (f"force platform(s) {', '.join(empty)} declared in FORCE_PLATFORM but holding "
-                                        f"no analog samples (ANALOG rate {c['analog_rate']:g} Hz): left out")
+        notes["c3d_empty_platforms"] = (f"force platform(s) {', '.join(empty)} declared in FORCE_PLATFORM but "
+                                        f"holding no analog samples (ANALOG rate {c['analog_rate']:g} Hz): left out")
     if plates:
         notes["force_units"] = "force, COP and Tz from ezc3d extract_forceplat_data, converted from the file's units"
     if markers is None and not plates:

@@ -26,7 +26,8 @@ def steps_figure(a: RecordingAnalysis, ax: Any = None, *, name: str | None = Non
     rho = s.roll_factor
     k = np.arange(1, s.n_steps + 1)
     top = max(2.6, float(np.nanmax(rho)) + 0.2) if np.isfinite(rho).any() else 2.6
-    axis.axhspan(1.0, 2.0, color="C2", alpha=0.15, label=r"inverted-pendulum walking ($1 < \rho \leq 2$, $S_l \geq 2f$)")
+    axis.axhspan(1.0, 2.0, color="C2", alpha=0.15,
+                 label=r"inverted-pendulum walking ($1 < \rho \leq 2$, $S_l \geq 2f$)")
     axis.axhspan(2.0, top, color="C1", alpha=0.15, label=r"inefficient walking ($\rho > 2$, $f < S_l < 2f$)")
     axis.plot(k, rho, "o-", color="C0", label=r"$\rho$ per step")
     broken = ~np.isfinite(rho)

@@ -6,8 +6,8 @@ each task still has its own result, status and timings. Template-fit solvers are
 reused (module-level cache in :mod:`gaitmodels.models.templates.fit`). Results are written by the calling process
 only (single writer, one transaction per task) as they arrive, so a kill loses at most the tasks in flight (with
 Dask: the chunks in flight) and a rerun skips every finished task. Pool workers send each result as soon as it is
-made (:func:`run_chunk`), so a run killed every few seconds still progresses, and die with their runner, even when it is SIGKILLed
-(:func:`_worker_init`: ``PR_SET_PDEATHSIG`` on Linux, a parent-PID poll everywhere).
+made (:func:`run_chunk`), so a run killed every few seconds still progresses, and die with their runner, even when
+it is SIGKILLed (:func:`_worker_init`: ``PR_SET_PDEATHSIG`` on Linux, a parent-PID poll everywhere).
 
 Dask: ``run_study(defn, db, scheduler="tcp://host:8786")`` or ``client=`` / a cluster object. On an HPC system,
 start the workers with dask-jobqueue and pass the cluster::
