@@ -290,3 +290,24 @@ def test_a_one_leg_one_plate_text_export_is_named_not_misread(tmp_path, capsys):
     from gaitmodels.io.reader import detect_format
 
     assert detect_format(shared_data("wbds_format", "WBDS01walkT05mkr_head.txt")) == "wbds_mkr"
+
+
+def test_slow_walking_window_keeps_its_fore_aft_axis_when_read_on_its_own(tmp_path):
+    """camargo's first steady window (0.35 m/s) written as its own .mot: the fore-aft axis is the one whose
+    braking-then-propulsion sign agrees over the stances (Z, 45 of 46), not the one with the larger horizontal
+    force variation (X, which split the stances 28/18 and swapped the feet: 1 cycle instead of 22)."""
+    src = shared_data("camargo_treadmill", "treadmill_01_01_grf.mot")
+    full = gm.read_trial(src, mass_kg=74.8, leg_length_m=0.95)
+    first = detect_gait_events(full).windows[0]
+    lines = src.read_text(encoding="utf-8").splitlines()
+    end = next(i for i, ln in enumerate(lines) if ln.strip().lower() == "endheader")
+    rows = [r for r in lines[end + 2:] if r.strip() and first.start_s - 0.5 <= float(r.split()[0]) <= first.end_s + 0.5]
+    head = [f"nRows={len(rows)}" if h.startswith("nRows=") else h for h in lines[: end + 1]]
+    path = tmp_path / "camargo_window1_grf.mot"
+    path.write_text("\n".join([*head, lines[end + 1], *rows]) + "\n", encoding="utf-8")
+    alone = gm.read_trial(path, mass_kg=74.8, leg_length_m=0.95)
+    assert alone.notes["source_axes"] == full.notes["source_axes"] == "vertical +Y, forward -Z"
+    assert "in 45 of 46 stances" in alone.notes["forward"]
+    cycle = average_cycle(alone)
+    assert cycle.n_cycles == first.n_cycles == 22
+    assert cycle.speed_m_s == pytest.approx(0.35, abs=0.02)

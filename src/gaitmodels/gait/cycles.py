@@ -445,7 +445,7 @@ def steady_windows(cycles: list[GaitCycle], *, rel_tol: float = 0.05, min_cycles
         if len(run) >= min_cycles:
             d = np.array([cycles[i].duration_s for i in run])
             windows.append(SteadyWindow(cycles[run[0]].start_s, cycles[run[-1]].end_s, tuple(run),
-                                        float(d.mean()), float(d.std(ddof=1))))
+                                        float(d.mean()), float(d.std(ddof=1)) if d.size > 1 else 0.0))
 
     def fits(i: int, med: float) -> bool:
         return abs(cycles[i].duration_s - med) <= rel_tol * med

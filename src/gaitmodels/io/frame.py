@@ -260,19 +260,31 @@ def _grf_direction(
     if not runs:
         return None
     pooled = np.vstack([p.force[a:b] for p, a, b in runs])
-    k = horizontal[int(np.argmax(np.std(pooled[:, horizontal], axis=0)))]
-    votes = []
-    for p, a, b in runs:
-        q = max(1, (b - a) // 4)
-        votes.append(np.sign(p.force[b - q : b, k].mean() - p.force[a : a + q, k].mean()))
-    total = float(np.sum(votes))
+    spread = dict(zip(horizontal, np.std(pooled[:, horizontal], axis=0), strict=True))
+
+    def votes(k: int) -> np.ndarray:
+        """Per stance, the sign of late-stance minus early-stance force along ``k`` (braking then propulsion)."""
+        out = []
+        for p, a, b in runs:
+            q = max(1, (b - a) // 4)
+            out.append(np.sign(p.force[b - q : b, k].mean() - p.force[a : a + q, k].mean()))
+        return np.array(out)
+
+    # the fore-aft axis is the one whose braking-then-propulsion sign agrees over the stances (the medio-lateral
+    # force keeps one sign through a stance, so its votes split); ties go to the larger force variation. The
+    # variation alone picked the lateral axis in slow walking (camargo's first window, 0.5 m/s: 28 of 46 agreeing)
+    by_axis = {k: votes(k) for k in horizontal}
+    k = max(horizontal, key=lambda j: (abs(float(by_axis[j].sum())), spread[j]))
+    total = float(by_axis[k].sum())
     if total == 0:
         return None
     s = float(np.sign(total))
-    agree = sum(1 for v in votes if v == s)
+    agree = int(np.sum(by_axis[k] == s))
+    others = "; ".join(f"{_NAMES[j].upper()} {max(np.sum(by_axis[j] > 0), np.sum(by_axis[j] < 0))} of {len(runs)}"
+                       for j in horizontal if j != k)
     return (k, s), (
-        f"ground reaction force: fore-aft axis {_NAMES[k].upper()} (larger horizontal GRF variation); braking then "
-        f"propulsion points {_fmt(k, s)} in {agree} of {len(votes)} stances"
+        f"ground reaction force: fore-aft axis {_NAMES[k].upper()} (braking then propulsion along it in {agree} of "
+        f"{len(runs)} stances, the most consistent horizontal axis: {others}); it points {_fmt(k, s)}"
     )
 
 
