@@ -19,10 +19,13 @@ the ratios hold on a loaded machine. The load average is printed before and afte
 fit task ≤ 0.3 s with the solve share > 60%, no variant's median > 0.45 s, 768 fits ≤ 4 min with 2 workers,
 scaling efficiency ≥ 85%, peak RSS per worker ≤ 350 MB.
 
-Last run (issue 13, load average 1.2 → 3.8 during the run: other test suites on the 2 cores): real, 2 workers,
-median fit task 0.675 s (0.560 s without the 8 that built a solver; CPU 0.347 s), per variant 0.98 / 0.53 / 0.70 /
-0.72 s (B-SLIP C/V, VPP C/V), solve share 87% without the builds, 768 fits 7.0 min, scaling 47%, peak RSS 534 MB;
-baseline in the same run: median 3.09 s, re-simulation 0.517 s per task (0.026 s), 768 fits 21.0 min.
+``--real --repeat K`` lists each real trial K times under its own id (a full-size study's share of solver builds).
+
+Last run (2026-12-16, quiet machine, load 0.9 → 1.7; ``--real --repeat 6``, 192 real fit tasks, 2 workers): median
+fit task 0.308 s (solve share 80%), per variant 0.270 / 0.245 / 0.353 / 0.408 s (B-SLIP C/V, VPP C/V), 768 fits
+3.0 min, scaling 99%, peak RSS 553 MB; baseline in the same run: median 0.549 s, 768 fits 5.4 min. With
+``--repeat 1`` (32 tasks): median 0.387 s (0.301 s without the solver-building tasks), 768 fits 3.7 min, scaling
+88%.
 """
 
 from __future__ import annotations
@@ -231,7 +234,19 @@ def _checks(tasks: list[dict], base: list[dict]) -> None:
     print(f"  statuses identical to the baseline: {ok == ok0}")
 
 
-def main_real() -> None:
+def repeated(manifest: Path, times: int) -> Path:
+    """The manifest with each trial listed ``times`` times under its own id (``<trial>_r<k>``): a study of that size
+    reads, averages and fits every listing like a distinct trial, so the solver builds (once per worker and
+    variant) weigh on the per-task figures as in a full-size study instead of on a quarter of the tasks."""
+    lines = manifest.read_text(encoding="utf-8").splitlines()
+    rows = [f"{r.split(',')[0]},{Path(r.split(',')[0]).stem}_r{k}," + r.split(",", 1)[1]
+            for k in range(1, times + 1) for r in lines[1:]]
+    out = manifest.with_name(f"manifest_x{times}.csv")
+    out.write_text("\n".join([lines[0].replace("trial,", "trial,trial_id,", 1), *rows]) + "\n", encoding="utf-8")
+    return out
+
+
+def main_real(times: int = 1) -> None:
     if not SHARED.is_dir():
         raise SystemExit(f"--real needs the shared recordings at {SHARED}")
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())} (cpu count {os.cpu_count()})")
@@ -241,6 +256,9 @@ def main_real() -> None:
         with warnings.catch_warnings():  # numpy's SD of a window with one cycle (leg length, mass estimate)
             warnings.simplefilter("ignore", RuntimeWarning)
             manifest, notes = build_real_set(tmp / "real")
+        if times > 1:
+            manifest = repeated(manifest, times)
+            notes.append(f"each real trial listed {times} times under its own id (--repeat {times})")
         for n in notes:
             print("  " + n)
         noise = _unloaded_plate_sd(SHARED / "camargo_treadmill" / "treadmill_01_01_grf.mot")
@@ -285,6 +303,7 @@ def _nested(flat: dict[str, object]) -> dict[str, dict[str, object]]:
 
 if __name__ == "__main__":
     if "--real" in sys.argv[1:]:
-        main_real()
+        args = sys.argv[1:]
+        main_real(int(args[args.index("--repeat") + 1]) if "--repeat" in args else 1)
     else:
         main(*(int(a) for a in sys.argv[1:3]))
