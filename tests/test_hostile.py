@@ -386,6 +386,7 @@ def test_a_run_killed_every_10_s_progresses_and_ends_with_the_uninterrupted_numb
     def finished() -> int:
         return sum(n for s, n in _counts(db)[1].items() if s in ("done", "failed", "unprocessable"))
 
+    total = 4 * len(analyses.split(","))  # 2 subjects × 2 speeds, every analysis
     counts = []
     for _ in range(3):
         proc = subprocess.Popen([*GM, "study", "run", str(wbds), "--db", str(db), "--workers", "2", "--analyses",
@@ -396,9 +397,10 @@ def test_a_run_killed_every_10_s_progresses_and_ends_with_the_uninterrupted_numb
             proc.kill()  # the runner alone, as a scheduler's kill would
             proc.wait()
         counts.append(finished())
-        if proc.returncode == 0:
+        if proc.returncode == 0 or counts[-1] == total:  # done (perhaps killed while closing its pool)
             break
     assert counts[0] > 0 and all(b > a for a, b in pairwise(counts)), counts
+    assert counts[0] < total, "the first run must be killed in the middle"
     run_study(load_definition(wbds, analyses=tuple(analyses.split(","))), db, workers=0)
     reference = tmp_path / "reference.sqlite"
     run_study(load_definition(wbds, analyses=tuple(analyses.split(","))), reference, workers=0)
