@@ -235,3 +235,32 @@ def test_one_leg_length_for_the_three_models():
                *(f.leg_length_m for f in rep.fits)}
     assert len(lengths) == 1 and 0.93 < lengths.pop() < 0.98
     assert any("leg length" in n and "greater-trochanter" in n for n in rep.fits[0].notes + rep.fits.target.notes)
+
+
+#: Every shared recording with forces, with what `analyse` needs that the file does not say.
+WITH_FORCES = [("camargo_treadmill/treadmill_01_01_grf.mot", ["--mass", "74.8", "--leg-length", "0.95"]),
+               ("bmc_walk/walk1.trc", ["--mass", "72.5"]), ("bmc_walk/walk2.trc", ["--mass", "72.5"]),
+               ("addbio_subject4/walking1.trc", ["--mass", "62.6"]),
+               ("addbio_subject4/walking4.trc", ["--mass", "62.6"]), ("c3d_gait/Gait.c3d", ["--mass", "70"]),
+               ("gatk_vgrf/example_vertical_grf.csv", ["--mass", "70", "--leg-length", "0.9"])]
+
+
+@pytest.mark.parametrize(("rel", "extra"), WITH_FORCES, ids=[r for r, _ in WITH_FORCES])
+def test_analyse_on_every_shared_recording_reports_or_says_why(rel, extra, tmp_path, capsys):
+    """Each recording with forces gives the whole report (exit 0: summary.json with every section, a skipped
+    model named with its reason) or stops with exit 2 and a message naming the file — never a traceback."""
+    path = shared_data(*rel.split("/"))
+    code = main(["analyse", str(path), *extra, "--out", str(tmp_path), "--json", "--bootstrap", "0"])
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    if code == 2:
+        assert path.name in captured.err and captured.out == ""
+        return
+    assert code == 0, captured.err
+    doc = json.loads((tmp_path / "summary.json").read_text(encoding="utf-8"))
+    assert doc["cycles"]["n_cycles"] >= 1 and (tmp_path / "index.html").stat().st_size > 20_000
+    sections = {"templates": doc["templates"], "roll_factor": doc["roll_factor"],
+                "stiffness_universal": doc["stiffness"]["universal"], "stiffness_subject": doc["stiffness"]["subject"]}
+    for name, value in sections.items():  # there, or skipped with its reason
+        assert (value is not None) != (name in doc["skipped"]), name
+    assert all(isinstance(v, str) and len(v) > 20 for v in doc["skipped"].values())
