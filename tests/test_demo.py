@@ -69,6 +69,10 @@ def test_demo_writes_a_labelled_report_and_recovers_the_truth(tmp_path, capsys):
     bc = fits["B-SLIP (C)"]
     assert bc["rest_length_m"] == pytest.approx(1.0, rel=0.01)
     assert bc["stiffness_kn_per_m"]["min"] == pytest.approx(20.0, rel=0.05)
+    # with the intervals `gaitmodels analyse` gives by default (20 resamples): k's covers the truth
+    lo, hi = bc["k_min_kn_per_m_ci95"]
+    assert lo <= 20.0 <= hi and bc["n_converged"] == bc["n_resamples"] == 20
+    assert stiff["subject"]["bootstrap"] == {"n_resamples": 20, "n_succeeded": 20}
     # the whole-study part: every task done, a self-contained labelled report
     study = summary["study"]
     assert study["synthetic"] is True

@@ -29,6 +29,10 @@ from gaitmodels.cli.gait import (
 )
 
 
+DEFAULT_BOOTSTRAP = 20
+"""Resamples of ``analyse`` (and the demo, which is ``analyse`` on the synthetic recording) unless told."""
+
+
 def register(app: typer.Typer) -> None:
     @app.command()
     def analyse(
@@ -43,7 +47,8 @@ def register(app: typer.Typer) -> None:
             "--protocol", help="Template-fit protocol: gaitmodels or kelly2024 (docs/methods.md).")]
         = ProtocolChoice.gaitmodels,
         bootstrap: Annotated[int, typer.Option(
-            "--bootstrap", help="Resamples of the cycles for 95% intervals (0 = none).", min=0, max=2000)] = 20,
+            "--bootstrap", help="Resamples of the cycles for 95% intervals (0 = none).", min=0,
+            max=2000)] = DEFAULT_BOOTSTRAP,
         seed: Annotated[int, typer.Option("--seed", help="Seed of the bootstrap draws.")] = 0,
         window: Annotated[Optional[int], typer.Option(
             "--window", help="Steady window index (default: longest).")] = None,

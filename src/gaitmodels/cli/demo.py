@@ -15,6 +15,7 @@ import typer
 from rich.text import Text
 
 from gaitmodels.cli._common import console, print_json, progress_printer, to_jsonable
+from gaitmodels.cli.analyse import DEFAULT_BOOTSTRAP
 from gaitmodels.cli.fit import ok_cell
 
 
@@ -36,7 +37,7 @@ def run_demo(out: Path, *, workers: int = 2, progress: Callable[[str], None] | N
     trial = read_trial(trc)
     trial = trial.with_subject(replace(trial.subject, mass_kg=walk.mass_kg, leg_length_m=walk.rest_length_m,
                                        sources={"mass_kg": "synthetic", "leg_length_m": "synthetic"}))
-    rep = analyse(trial, progress=progress)
+    rep = analyse(trial, bootstrap=DEFAULT_BOOTSTRAP, progress=progress)  # as `gaitmodels analyse` does
     recording = write_report(rep, out / "recording", command="gaitmodels demo", synthetic=True)
     # 2. a whole study over a small SYNTHETIC data set in the WBDS layout: store, statistics, HTML report
     if progress is not None:
