@@ -374,21 +374,23 @@ def test_pool_workers_die_with_a_killed_runner(wbds, tmp_path):
     assert alive == [], f"{len(alive)} of {len(family)} processes of the killed run still alive after 10 s"
 
 
-def test_a_run_killed_every_10_s_progresses_and_ends_with_the_uninterrupted_numbers(wbds, tmp_path):
+def test_a_run_killed_every_10_s_progresses_and_ends_with_the_uninterrupted_numbers(tmp_path):
     """The runner SIGKILLed 10 s after each start (workers die with it, rebuilding their solvers each time): every
     start still stores results (each task's result is sent as it is made, not with its trial's chunk), and the
     finished study has the numbers of a run never interrupted."""
     from gaitmodels.study import StudyStore, load_definition, run_study
 
     analyses = "cycles,fit-bslip-c,fit-bslip-v,fit-vpp-c,fit-vpp-v"
+    wbds = tmp_path / "wbds"  # 3 subjects × 3 speeds: more than a quiet 2-core machine finishes in 10 s
+    write_synthetic_wbds(wbds, subjects=SYNTHETIC_SUBJECTS[:3], speeds={"T03": 1.0, "T05": 1.1, "T07": 1.2})
     db = tmp_path / "killed.sqlite"
 
     def finished() -> int:
         return sum(n for s, n in _counts(db)[1].items() if s in ("done", "failed", "unprocessable"))
 
-    total = 4 * len(analyses.split(","))  # 2 subjects × 2 speeds, every analysis
+    total = 9 * len(analyses.split(","))
     counts = []
-    for _ in range(3):
+    for _ in range(6):
         proc = subprocess.Popen([*GM, "study", "run", str(wbds), "--db", str(db), "--workers", "2", "--analyses",
                                  analyses, "--no-progress"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         try:
