@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
-import tempfile
 
 import numpy as np
 import pytest
@@ -100,26 +97,12 @@ def test_overview_figure_names_its_axes_and_the_trials_events():
 
 
 def test_analyse_report_renders_in_headless_chromium(report, tmp_path):
-    import os
+    from conftest import chromium_screenshot
 
-    from test_study_report import _chromium
-
-    browser = _chromium()
-    if browser is None:
-        if os.environ.get("CI"):
-            pytest.fail("chromium is not installed (CI needs: apt-get install -y chromium)")
-        pytest.skip("chromium not installed; CI is not set")
     out, _ = report
-    shot, profile = tmp_path / "shot.png", tempfile.mkdtemp()
-    try:
-        run = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-                              "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                              f"--user-data-dir={profile}", "--window-size=1200,1600", "--enable-logging=stderr",
-                              "--v=0", f"--screenshot={shot}", (out / "index.html").resolve().as_uri()],
-                             check=True, capture_output=True, text=True, timeout=60)
-    finally:
-        shutil.rmtree(profile, ignore_errors=True)
-    assert "Uncaught" not in run.stderr and "CONSOLE" not in run.stderr
+    shot = tmp_path / "shot.png"
+    stderr = chromium_screenshot(out / "index.html", shot)
+    assert "Uncaught" not in stderr and "CONSOLE" not in stderr
     import matplotlib.image as mpimg
 
     img = mpimg.imread(shot)[..., :3]

@@ -4,15 +4,12 @@ headless Chromium; the `gaitmodels study` CLI."""
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import chromium_screenshot
 
 from gaitmodels.cli import main
 from gaitmodels.study import StudyStore, load_definition
@@ -105,31 +102,10 @@ def test_report_regresses_characteristic_points_on_the_roll_factor(tmp_path):
     assert "characteristic points vs roll factor" in Path(rep["index"]).read_text(encoding="utf-8")
 
 
-def _chromium() -> str | None:
-    for name in ("chromium", "chromium-browser", "google-chrome"):
-        path = shutil.which(name)
-        if path:
-            return path
-    return "/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None
-
-
 def test_index_html_renders_in_headless_chromium(study_db, tmp_path):
-    browser = _chromium()
-    if browser is None:
-        if os.environ.get("CI"):
-            pytest.fail("chromium is not installed (CI needs: apt-get install -y chromium)")
-        pytest.skip("chromium not installed (apt-get update && apt-get install -y chromium); CI is not set")
     rep = build_study_report(study_db, tmp_path / "out")
     shot = tmp_path / "shot.png"
-    profile = tempfile.mkdtemp()
-    try:
-        subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                        "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                        f"--user-data-dir={profile}", "--window-size=1200,1600", f"--screenshot={shot}",
-                        Path(rep["index"]).resolve().as_uri()],
-                       check=True, capture_output=True, timeout=60)
-    finally:
-        shutil.rmtree(profile, ignore_errors=True)
+    chromium_screenshot(Path(rep["index"]), shot)
     import matplotlib.image as mpimg
 
     img = mpimg.imread(shot)[..., :3]

@@ -10,6 +10,7 @@ import typer
 from rich.text import Text
 
 from gaitmodels.cli._common import err_console, guard_output_options
+from gaitmodels.constants import BLAS_THREAD_VARS
 from gaitmodels.errors import GaitModelsError
 from gaitmodels.io.files import os_failure
 
@@ -36,9 +37,6 @@ from gaitmodels.cli import study as _study; _study.register(app)  # noqa: E402, 
 from gaitmodels.cli import fit as _fit; _fit.register(app)  # noqa: E402, E702
 from gaitmodels.cli import analyse as _analyse; _analyse.register(app)  # noqa: E402, E702
 # (end of command registration)
-
-
-BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _blas_threads() -> int | None:

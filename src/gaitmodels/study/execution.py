@@ -36,6 +36,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from gaitmodels.constants import BLAS_THREAD_VARS
 from gaitmodels.errors import (
     DataFormatError,
     FitFailedError,
@@ -51,7 +52,6 @@ __all__ = ["run_study", "run_chunk", "iter_chunk", "RunSummary", "load_trial_spe
 
 _DATA_ERRORS = (DataFormatError, MissingDataError, InsufficientDataError, OSError)
 _RUN_LOCK = threading.Lock()
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 @dataclass(frozen=True)
@@ -268,8 +268,8 @@ def _pool(chunks: list[list[Task]], on_submit: Callable[[list[Task]], None],
     todo = list(reversed(chunks))
     # one BLAS/OpenMP thread per worker (unless the user set them): N busy-waiting thread pools per core are
     # ~3x slower
-    saved = {v: os.environ.get(v) for v in _THREAD_VARS}
-    for v in _THREAD_VARS:
+    saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARS}
+    for v in BLAS_THREAD_VARS:
         os.environ.setdefault(v, "1")
     try:
         yield from _pool_loop(todo, on_submit, workers, ctx)
