@@ -381,14 +381,14 @@ def test_a_run_killed_every_10_s_progresses_and_ends_with_the_uninterrupted_numb
     from gaitmodels.study import StudyStore, load_definition, run_study
 
     analyses = "cycles,fit-bslip-c,fit-bslip-v,fit-vpp-c,fit-vpp-v"
-    wbds = tmp_path / "wbds"  # 3 subjects × 3 speeds: more than a quiet 2-core machine finishes in 10 s
-    write_synthetic_wbds(wbds, subjects=SYNTHETIC_SUBJECTS[:3], speeds={"T03": 1.0, "T05": 1.1, "T07": 1.2})
+    wbds = tmp_path / "wbds"  # 3 subjects × 8 speeds, 120 tasks: more than a quiet 2-core machine finishes in 10 s
+    write_synthetic_wbds(wbds, subjects=SYNTHETIC_SUBJECTS[:3], speeds={f"T0{i}": 0.96 + 0.04 * i for i in range(1, 9)})
     db = tmp_path / "killed.sqlite"
 
     def finished() -> int:
         return sum(n for s, n in _counts(db)[1].items() if s in ("done", "failed", "unprocessable"))
 
-    total = 9 * len(analyses.split(","))
+    total = 24 * len(analyses.split(","))
     counts = []
     for _ in range(6):
         proc = subprocess.Popen([*GM, "study", "run", str(wbds), "--db", str(db), "--workers", "2", "--analyses",

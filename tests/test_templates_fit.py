@@ -98,23 +98,29 @@ def test_stiffness_is_exactly_linear_in_each_element(synthetic):
 
 @pytest.mark.parametrize(("model", "stiffness", "weighting"),
                          [("vpp", "varying", "absolute"), ("bslip", "constant", "normalised")])
-def test_hand_written_objective_derivatives_equal_automatic(synthetic, model, stiffness, weighting):
+def test_element_derivatives_equal_automatic_ones_of_the_whole_nlp(synthetic, model, stiffness, weighting):
+    # the solver sums per-element SX derivatives into its Jacobian and Hessian; CasADi's own AD of the same NLP
+    # (the MX configuration) must give the same matrices at an arbitrary point
     from gaitmodels.models.templates import fit as fit_module
     from gaitmodels.models.templates.nlp import build_solver
 
     _, target, _, _ = synthetic
-    opts = FitOptions(n_elements=4, degree=3, weighting=weighting, kdot_penalty=0.3)
+    opts = FitOptions(n_elements=4, degree=3, weighting=weighting, kdot_penalty=0.3, kdot_change_penalty=0.2)
     cfg = opts.nlp_config(model, stiffness)
-    nlps = [build_solver(replace(cfg, objective_derivatives=kind)) for kind in ("explicit", "automatic")]
+    nlps = [build_solver(cfg), build_solver(replace(cfg, symbolic="MX"))]
     rng = np.random.default_rng(5)
     w = fit_module._initial_guess(nlps[0], target, opts) * (1 + 0.02 * rng.standard_normal(nlps[0].x.size))
     p = fit_module._parameters(nlps[0], target, opts)
     lam_g = rng.standard_normal(len(nlps[0].g_bounds[0]))
-    hess = [nlp.solver.get_function("nlp_hess_l")(w, p, 0.7, lam_g).full() for nlp in nlps]
-    grad = [nlp.solver.get_function("nlp_grad_f")(w, p)[1].full() for nlp in nlps]
-    assert np.abs(hess[0]).max() > 1.0
-    assert hess[0] == pytest.approx(hess[1], rel=1e-9, abs=1e-9 * np.abs(hess[1]).max())
-    assert grad[0] == pytest.approx(grad[1], rel=1e-9, abs=1e-12)
+
+    def value(nlp, name, args):
+        out = nlp.solver.get_function(name)(*args)
+        return np.triu(np.asarray(out)) if name == "nlp_hess_l" else np.asarray(out[-1])  # (f, ∇f), (g, J)
+
+    for name, args in (("nlp_hess_l", (w, p, 0.7, lam_g)), ("nlp_jac_g", (w, p)), ("nlp_grad_f", (w, p))):
+        ours, auto = (value(nlp, name, args) for nlp in nlps)
+        assert np.abs(auto).max() > 1.0, name
+        assert ours == pytest.approx(auto, rel=1e-9, abs=1e-9 * np.abs(auto).max()), name
 
 
 def test_same_input_same_numbers_whatever_ran_before(synthetic):

@@ -34,10 +34,12 @@ The human data (Fourier coefficients, cycle time, mass, the VPP presets, weighti
 data-dependent bound is a solve-time bound, so one solver serves every trial; :func:`build_solver` caches it per
 :class:`NlpConfig`.
 
-Speed (exact Hessian, SX): the gradient and Hessian of the CoM objective are written out by hand
-(:func:`_objective_derivatives`; AD of the Fourier reference at duration-dependent times re-derives every cos/sin per
-point: VPP varying Lagrangian Hessian 0.93 M → 0.73 M SX instructions, B-SLIP constant 0.47 M → 0.27 M); the
-constraints' second derivatives stay automatic.
+Speed and memory (exact Hessian, SX): the collocation residuals, stance-leg lengths and CoM cost are written once
+per element (:func:`_collocation_element`, :func:`_length_element`, :func:`_cost_element`), each with its own exact
+SX derivatives, and evaluated over the elements with ``casadi.Function.map``; an MX function sums them into the NLP's
+sparse Jacobian and Lagrangian Hessian (:func:`_assemble`). The same derivatives as one SX graph of the whole NLP
+(to rounding, tested), in a solver ~10× smaller (the four variants 313 MB → 47 MB) built ~6× faster
+(0.7–1.7 s → 0.13–0.24 s), with evaluations as fast or faster.
 """
 
 from __future__ import annotations
@@ -82,8 +84,6 @@ class NlpConfig:
     mu_strategy, mu_oracle : IPOPT barrier-parameter update ("adaptive" with the "probing" oracle by default: 30–40%
         fewer iterations than IPOPT's "monotone" default on the real cycles, same optima and tolerances).
     ipopt_options : further IPOPT options as ``(("name", value), ...)`` (hashable), e.g. for experiments.
-    objective_derivatives : "explicit" (default with SX + exact Hessian: the hand-written gradient and Hessian of
-        the CoM objective, :func:`_objective_derivatives`) or "automatic" (CasADi's AD of the same objective).
     """
 
     model: str = "bslip"
@@ -99,7 +99,6 @@ class NlpConfig:
     mu_strategy: str = "adaptive"
     mu_oracle: str = "probing"
     ipopt_options: tuple[tuple[str, Any], ...] = ()
-    objective_derivatives: str = "explicit"
 
     def __post_init__(self) -> None:
         variant(self.model, self.stiffness)  # a known body and stiffness law
@@ -108,9 +107,6 @@ class NlpConfig:
                 f"collocation grid needs 1–200 elements and 1–9 points, got {self.n_elements} × {self.degree}")
         if self.symbolic not in ("SX", "MX") or self.hessian not in ("exact", "limited-memory"):
             raise InvalidParameterError("symbolic must be 'SX' or 'MX', hessian 'exact' or 'limited-memory'")
-        if self.objective_derivatives not in ("explicit", "automatic"):
-            raise InvalidParameterError(
-                f"objective_derivatives must be 'explicit' or 'automatic', got {self.objective_derivatives!r}")
 
     @property
     def n_points(self) -> int:
@@ -181,95 +177,245 @@ class CollocationNlp:
     states: ca.Function  # x -> full state (n_state, N·d + 1) of each phase, stiffness in closed form
 
 
-def _fourier_pair(coef_x: Any, coef_z: Any, t: Any, n: int, omega: Any) -> tuple[Any, Any, Any]:
-    """Two series ``c0 + c1·t + Σ a_i cos(iωt) + b_i sin(iωt)`` (rows x, z) and their first and second time
-    derivatives at the same times t (1, m), as three (2, m) matrices sharing each cos/sin.
+def _fourier_series(coef_x: Any, coef_z: Any, t: Any, n: int, omega: Any) -> Any:
+    """Two series ``c0 + c1·t + Σ a_i cos(iωt) + b_i sin(iωt)`` (rows x, z) at the times t (1, m), a (2, m) matrix.
 
     Direct trigonometric terms rather than the angle-addition recurrence: t depends on the duration variables, and
-    the symbolic Hessian through a recurrence is ~3× larger (objective Hessian 0.93 M → 0.34 M SX instructions).
+    the symbolic Hessian through a recurrence is larger.
     """
     coef = (coef_x, coef_z)
     y = [c[0] + c[1] * t for c in coef]
-    dy = [c[1] + 0 * t for c in coef]
-    d2y = [0 * t for _ in coef]
     for i in range(1, n + 1):
-        w_i = i * omega
-        c, s = ca.cos(w_i * t), ca.sin(w_i * t)
+        c, s = ca.cos(i * omega * t), ca.sin(i * omega * t)
         for r, cf in enumerate(coef):
-            a, b = cf[1 + i], cf[1 + n + i]
-            y[r] = y[r] + a * c + b * s
-            dy[r] = dy[r] + w_i * (b * c - a * s)
-            d2y[r] = d2y[r] - w_i**2 * (a * c + b * s)
-    return ca.vertcat(*y), ca.vertcat(*dy), ca.vertcat(*d2y)
+            y[r] = y[r] + cf[1 + i] * c + cf[1 + n + i] * s
+    return ca.vertcat(*y)
 
 
-def _objective_derivatives(blocks: list[dict[str, Any]], n_w: int, dur_index: int) -> tuple[Any, Any]:
-    """Gradient and upper-triangular Hessian of ``cost = Σ_j W_j ‖p_j − Y(t_j)‖²`` (eq. 8), written out by hand.
+FOOT_VARS: tuple[tuple[int, ...], ...] = ((1, 0), (1,), (1, 2), (2,))
+"""Entries of the ``feet`` block (p_B trailing in DS1, p_A, p_B from DS2) under each phase's stance legs."""
 
-    Per phase ``ph``: ``t_j = Σ_{q<ph} T_q + T_ph s_j`` (s_j = τ_j/N), ``W_j = b_j(α T_ph/N + (1 − α)/N)``, so
-    ``∂t/∂T_q = g_q`` (1 before the phase, s_j in it) and ``∂W/∂T_ph = W1 = b_j α/N``; with ``e = p − Y``:
-    ``∇_p = 2We``, ``∂_q = W1 δ_q e·e − 2W g_q e·Y'``, ``∇²_pp = 2W I``, ``∂_q ∇_p = 2W1 δ_q e − 2W g_q Y'``,
-    ``∂_q ∂_r = −2W1(δ_q g_r + δ_r g_q) e·Y' + 2W g_q g_r (Y'·Y' − e·Y'')``. The same values as automatic
-    differentiation of the cost (tested), with ~2.5× fewer operations, since AD re-derives every cos/sin per point.
+
+@dataclass(frozen=True)
+class _Elements:
+    """``n`` copies of one SX element function ``r = f(z, e, p)`` (r a column): ``z`` gathered from the decision
+    vector by ``idx`` (n_z, n), ``e`` the element number, ``p`` the NLP parameters."""
+
+    function: ca.Function
+    idx: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.idx.shape[1]
+
+    def inputs(self, w: Any) -> tuple[Any, ca.DM]:
+        return w[ca.DM(self.idx)], ca.DM(np.arange(self.n, dtype=float)[None, :])
+
+    def __call__(self, w: Any, p: Any) -> Any:
+        """The outputs (n_r, n) of every copy."""
+        return self.function.map(self.n)(*self.inputs(w), p)
+
+
+def _nonzeros(matrix: ca.SX) -> tuple[ca.SX, np.ndarray, np.ndarray]:
+    """Nonzeros of a sparse SX matrix as a column, with their row and column indices."""
+    rows, cols = matrix.sparsity().get_triplet()
+    values = ca.vertcat(*matrix.nonzeros()) if matrix.nnz() else ca.SX(0, 1)
+    return values, np.asarray(rows, int), np.asarray(cols, int)
+
+
+def _summed(values: list[Any], entries: list[tuple[np.ndarray, np.ndarray, np.ndarray]], shape: tuple[int, int]
+            ) -> Any:
+    """The sparse matrix whose (row, col) nonzero is the sum of the entries ``(position, row, col)`` pointing at it.
+
+    ``values`` are columns whose concatenation the positions index; one sparse constant product adds the entries
+    that share a nonzero (an element's end is the next element's start) and drops the unused ones.
     """
-    grad_rows: list[int] = []
-    grad_vals: list[Any] = []
-    h_rows: list[int] = []
-    h_cols: list[int] = []
-    h_vals: list[Any] = []
-    dd: dict[tuple[int, int], Any] = {}
-    for ph, blk in enumerate(blocks):
-        e, dy, d2y, weight, w1, s_rel, idx = (blk[k] for k in ("e", "dy", "d2y", "w", "w1", "s", "idx"))
-        e_dy, e_e = ca.sum1(e * dy), ca.sum1(e * e)
-        curv = ca.sum1(dy * dy) - ca.sum1(e * d2y)
-        g = [1.0] * ph + [s_rel]
-        for r in range(2):
-            grad_rows += idx[r]
-            grad_vals.append(ca.vec(2 * weight * e[r, :]))
-            h_rows += idx[r]
-            h_cols += idx[r]
-            h_vals.append(ca.vec(2 * weight + 0 * e[r, :]))
-            for q in range(ph + 1):
-                val = -2 * weight * g[q] * dy[r, :] + (2 * w1 * e[r, :] if q == ph else 0)
-                h_rows += [dur_index + q] * len(idx[r])
-                h_cols += idx[r]
-                h_vals.append(ca.vec(val))
-        for q in range(ph + 1):
-            grad_q = -2 * weight * g[q] * e_dy + (w1 * e_e if q == ph else 0)
-            grad_rows.append(dur_index + q)
-            grad_vals.append(ca.sum2(grad_q))
-            for r in range(q, ph + 1):
-                mixed = (g[r] if q == ph else 0) + (g[q] if r == ph else 0)
-                val = ca.sum2(-2 * w1 * mixed * e_dy + 2 * weight * g[q] * g[r] * curv)
-                dd[(q, r)] = dd.get((q, r), 0) + val
-    grad = ca.SX.zeros(n_w, 1)
-    values = ca.vertcat(*grad_vals)
-    for k, row in enumerate(grad_rows):  # duration entries repeat over phases: accumulate
-        grad[row] = grad[row] + values[k]
-    for (q, r), val in dd.items():
-        h_rows.append(dur_index + q)
-        h_cols.append(dur_index + r)
-        h_vals.append(val)
-    hess = ca.SX.triplet(h_rows, h_cols, ca.vertcat(*h_vals), n_w, n_w)
-    return grad, hess
+    column = ca.vertcat(*values)
+    pos, rows, cols = (np.concatenate(parts) for parts in zip(*entries))
+    key = cols.astype(np.int64) * shape[0] + rows
+    unique, slot = np.unique(key, return_inverse=True)  # column-major order: CasADi's nonzero order
+    pattern = ca.Sparsity.triplet(shape[0], shape[1], (unique % shape[0]).tolist(), (unique // shape[0]).tolist())
+    gather = ca.DM(ca.Sparsity.triplet(len(unique), column.shape[0], slot.tolist(), pos.tolist()), 1.0)
+    return ca.sparsity_cast(ca.mtimes(gather, column), pattern)
+
+
+def _derivative_functions(elements: _Elements, objective: bool) -> tuple[ca.Function, np.ndarray, np.ndarray,
+                                                                         ca.Function, np.ndarray, np.ndarray]:
+    """Element functions ``(z, e, p) -> (r, nonzeros of ∂r/∂z)`` and ``(z, e, p, λ) -> nonzeros of ∇²(λ·r)``
+    (``(z, e, p) -> ∇²r`` for an objective; both triangles), with the nonzeros' local rows and columns.
+    Common subexpressions are shared (``casadi.cse``): a residual and its Jacobian come from one evaluation."""
+    z, e, p = elements.function.sx_in()
+    r = elements.function(z, e, p)
+    jac, jr, jc = _nonzeros(ca.jacobian(r, z))
+    lam = ca.SX.sym("lam", r.shape[0])
+    hess, hr, hc = _nonzeros(ca.hessian(r if objective else ca.dot(lam, r), z)[0])
+    name = elements.function.name()
+    first = ca.Function(f"{name}_first", [z, e, p], ca.cse([r, jac]))
+    second = ca.Function(f"{name}_second", [z, e, p] if objective else [z, e, p, lam], ca.cse([hess]))
+    return first, jr, jc, second, hr, hc
+
+
+def _collocation_element(config: NlpConfig, pl: _Layout, ph: int) -> ca.Function:
+    """Collocation residuals ``X_e D − h f(x_m, k_m)`` of one element of phase ``ph`` (n_mech × d, column-major).
+
+    ``z = (vec X_e (n_mech, d + 1), k_e, k̇_e (varying), T_ph, ℓ0, stance feet)``; ``k_m = k_e + h τ_m k̇_e`` at the
+    element's points (module docstring), 0 for a swing leg.
+    """
+    model, d, stance = config.model, config.degree, STANCE[ph]
+    n_mech, n_st = state_size(model) - 2, len(stance)
+    scheme = radau_scheme(d)
+    X = ca.SX.sym("X", n_mech, d + 1)
+    k = ca.SX.sym("k", n_st)
+    kdot = ca.SX.sym("kdot", n_st) if config.variant.law.rate_control else ca.SX(n_st, 1)
+    duration, ell0, feet = ca.SX.sym("T"), ca.SX.sym("ell0"), ca.SX.sym("feet", n_st)
+    e, p = ca.SX.sym("e"), ca.SX.sym("p", pl.size)
+    h = duration / config.n_elements
+    k_points = ca.mtimes(k, ca.DM.ones(1, d)) + h * ca.mtimes(kdot, ca.DM(scheme.nodes[None, 1:]))
+    rows = [k_points[stance.index(leg), :] if leg in stance else ca.DM.zeros(1, d) for leg in (0, 1)]
+    points = ca.vertcat(X[:, 1:], *rows)
+    sdot = dynamics_function(model, SUPPORT[ph], config.psi)(
+        points, ca.DM.zeros(2, d), _phase_feet(feet, ph), _dynamics_params(pl, p, ell0, SUPPORT[ph]))[:n_mech, :]
+    residual = ca.mtimes(X, ca.DM(scheme.derivative[:, 1:])) - h * sdot
+    z = ca.vertcat(ca.vec(X), k, kdot if config.variant.law.rate_control else ca.SX(0, 1), duration, ell0, feet)
+    return ca.Function(f"collocation_{PHASES[ph]}", [z, e, p], [ca.vec(residual)])
+
+
+def _length_element(config: NlpConfig, pl: _Layout, ph: int) -> ca.Function:
+    """``ℓ_i − ℓ0`` of the stance legs at one column of phase ``ph``; ``z = (x (n_mech), ℓ0, stance feet)``."""
+    n_mech, stance = state_size(config.model) - 2, STANCE[ph]
+    s, ell0, feet = ca.SX.sym("s", n_mech), ca.SX.sym("ell0"), ca.SX.sym("feet", len(stance))
+    e, p = ca.SX.sym("e"), ca.SX.sym("p", pl.size)
+    lengths = leg_function(config.model, SUPPORT[ph], config.psi)(
+        ca.vertcat(s, 0, 0), _phase_feet(feet, ph), _dynamics_params(pl, p, ell0, SUPPORT[ph]))[1]
+    return ca.Function(f"length_{PHASES[ph]}", [ca.vertcat(s, ell0, feet), e, p],
+                       [ca.vertcat(*[lengths[leg] for leg in stance]) - ell0])
+
+
+def _cost_element(config: NlpConfig, pl: _Layout, ph: int) -> ca.Function:
+    """CoM cost of element ``e`` of phase ``ph``, eq. 8: ``Σ_m w_m ‖(x, z)_m − y_hum(t_m)‖²``;
+    ``z = (T_1..T_4, vec (x, z) at the d points)``, ``t_m = Σ_{q<ph} T_q + h (e + τ_m)`` (or the element's end)."""
+    d, n_el, scheme = config.degree, config.n_elements, radau_scheme(config.degree)
+    durations, position = ca.SX.sym("T", 4), ca.SX.sym("xz", 2, d)
+    e, p = ca.SX.sym("e"), ca.SX.sym("p", pl.size)
+    P = {name: pl.take(p, name) for name in pl.blocks}
+    h = durations[ph] / n_el
+    tau = ca.DM(scheme.nodes[None, 1:])
+    t_ref = ca.sum1(durations[:ph]) + h * (e + tau + P["reference_shift"] * (1 - tau))
+    y_ref = _fourier_series(P["fourier_x"], P["fourier_z"], t_ref, config.n_harmonics, 2 * np.pi / P["period_s"])
+    alpha = P["absolute_weighting"]
+    weight = ca.DM(scheme.weights[None, :]) * (alpha * h + (1 - alpha) / n_el)
+    cost = ca.sum2(weight * ca.sum1((position - y_ref) ** 2))
+    return ca.Function(f"cost_{PHASES[ph]}", [ca.vertcat(durations, ca.vec(position)), e, p], [cost])
+
+
+def _phase_feet(feet: Any, ph: int) -> Any:
+    """(p_A, p_B) of phase ``ph`` from its stance feet (0 for a swing leg)."""
+    return ca.vertcat(*[feet[STANCE[ph].index(leg)] if leg in STANCE[ph] else 0 for leg in (0, 1)])
+
+
+def _dynamics_params(pl: _Layout, p: Any, ell0: Any, support: str) -> Any:
+    """The dynamics' parameter vector (:data:`~.dynamics.PARAM_NAMES`) from the NLP parameters and ℓ0."""
+    vp = pl.take(p, "vp_ds_m" if support == "AB" else "vp_ss_m")
+    return ca.vertcat(pl.take(p, "mass_kg"), ell0, pl.take(p, "hip_offset_m"), vp, pl.take(p, "inertia_kg_m2"),
+                      pl.take(p, "g"))
+
+
+def _assemble(config: NlpConfig, pl: _Layout, n_w: int, sources: list[_Elements], row_of: list[np.ndarray],
+              pieces: list[tuple[int, np.ndarray]], costs: list[_Elements], regulariser: _Elements
+              ) -> tuple[dict[str, Any], dict[str, ca.Function]]:
+    """The NLP (MX over the element functions) and, with SX, its exact derivatives for ``nlpsol``.
+
+    ``row_of[s]`` gives the g row of every output of source ``s`` (vec of its (n_r, n) outputs; −1 unused) and
+    ``pieces`` lists ``(source, output positions)`` in row order. The objective is ``scale · Σ costs +
+    regulariser``. Every derivative is a sum of element derivatives (:func:`_summed`), so the Jacobian and the
+    upper-triangular Lagrangian Hessian equal those of one SX expression of the whole NLP.
+    """
+    w, p = ca.MX.sym("w", n_w), ca.MX.sym("p", pl.size)
+    scale = pl.take(p, "objective_scale")
+
+    def constraints(outputs: list[Any]) -> Any:
+        return ca.vertcat(*[ca.vec(outputs[src])[pos.tolist()] for src, pos in pieces])
+
+    def objective(cost_terms: list[Any], reg: Any) -> Any:
+        return scale * sum(ca.sum2(c) for c in cost_terms) + reg
+
+    g = constraints([s(w, p) for s in sources])
+    nlp = {"x": w, "p": p, "f": objective([c(w, p) for c in costs], regulariser(w, p)), "g": g}
+    if config.symbolic == "MX":  # the naive configuration: CasADi's own MX derivatives
+        return nlp, {}
+    n_g = g.shape[0]
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
+    lam_ext = ca.vertcat(lam_g, 0)
+    jac: tuple[list, list] = ([], [])
+    grad: tuple[list, list] = ([], [])
+    hess: tuple[list, list] = ([], [])
+
+    def add(target: tuple[list, list], values: Any, rows: np.ndarray, cols: np.ndarray, keep: np.ndarray) -> None:
+        start = sum(v.shape[0] for v in target[0])
+        target[0].append(ca.vec(values))
+        target[1].append((start + np.flatnonzero(keep), rows[keep], cols[keep]))
+
+    def copies(s: _Elements, n_local: int) -> tuple[np.ndarray, np.ndarray]:
+        """Element copy and local entry of every value of a mapped derivative (vec of (n_local, n))."""
+        return np.repeat(np.arange(s.n), n_local), np.tile(np.arange(n_local), s.n)
+
+    def add_hessian(s: _Elements, values: Any, hr: np.ndarray, hc: np.ndarray) -> None:
+        b, k = copies(s, len(hr))
+        gi, gj = s.idx[hr[k], b], s.idx[hc[k], b]
+        add(hess, values, gi, gj, gi <= gj)
+
+    outputs = []
+    for s, rows in zip(sources, row_of):
+        first, jr, jc, second, hr, hc = _derivative_functions(s, objective=False)
+        z, e = s.inputs(w)
+        r, values = first.map(s.n)(z, e, p)
+        outputs.append(r)
+        b, k = copies(s, len(jr))
+        g_rows = rows[b * r.shape[0] + jr[k]]
+        add(jac, values, g_rows, s.idx[jc[k], b], g_rows >= 0)
+        if len(hr):
+            lam = lam_ext[ca.DM(np.where(rows >= 0, rows, n_g).reshape(r.shape, order="F"))]
+            add_hessian(s, second.map(s.n)(z, e, p, lam), hr, hc)
+    terms = []
+    for s in [*costs, regulariser]:
+        weight = 1 if s is regulariser else scale
+        first, _, gc, second, hr, hc = _derivative_functions(s, objective=True)  # gradient: one row, columns gc
+        z, e = s.inputs(w)
+        value, values = first.map(s.n)(z, e, p)
+        terms.append(value)
+        if len(gc):
+            b, k = copies(s, len(gc))
+            add(grad, weight * values, s.idx[gc[k], b], np.zeros(len(b), int), np.ones(len(b), bool))
+        if len(hr):
+            add_hessian(s, lam_f * weight * second.map(s.n)(z, e, p), hr, hc)
+    derivatives = {
+        "grad_f": ca.Function("grad_f", [w, p], [objective(terms[:-1], terms[-1]),
+                                                 ca.densify(_summed(*grad, (n_w, 1)))]),
+        "jac_g": ca.Function("jac_g", [w, p], [constraints(outputs), _summed(*jac, (n_g, n_w))]),
+    }
+    if config.hessian == "exact":
+        derivatives["hess_lag"] = ca.Function("hess_lag", [w, p, lam_f, lam_g], [_summed(*hess, (n_w, n_w))])
+    return nlp, derivatives
 
 
 @lru_cache(maxsize=None)
 def build_solver(config: NlpConfig) -> CollocationNlp:
     """Transcribe the fit NLP for one (model, stiffness variant, grid, solver settings) and create its IPOPT solver.
 
-    Cached: the first call per configuration pays the build (symbolic derivatives), later calls return it.
-    Constraint vector ``g``: collocation residuals, continuity, touchdown/liftoff geometry and the duration sum
-    (equalities, bounds 0 except the sum, whose bound is the human cycle time set per solve), then the
-    no-tension inequalities ``ℓ_i − ℓ0 ≤ 0``.
+    Cached: the first call per configuration pays the build, later calls return it. Constraint vector ``g``:
+    collocation residuals, continuity, touchdown/liftoff geometry (equalities, bounds 0), the rows a solve bounds
+    (duration sum, stiffness tie, k̇ steps), then the no-tension inequalities ``ℓ_i − ℓ0 ≤ 0``.
+
+    The collocation residuals, leg lengths and CoM cost are element functions (:class:`_Elements`), evaluated
+    element by element with their own exact (SX) derivatives and summed into the NLP's sparse Jacobian and
+    Hessian: a solver holds one element's expressions instead of every element's (~6× less memory than one SX
+    graph of the whole NLP; the same derivatives). The coupling rows (continuity, touchdown, liftoff, the
+    regulariser) stay one sparse SX function of the whole vector.
     """
     t_start = time.perf_counter()
-    sym = ca.SX if config.symbolic == "SX" else ca.MX
     model, n_el, d = config.model, config.n_elements, config.degree
-    nx = state_size(model)
-    n_mech = nx - 2  # every state but the two stiffnesses
-    scheme = radau_scheme(d)
-    D, b = scheme.derivative, scheme.weights
+    n_mech = state_size(model) - 2  # every state but the two stiffnesses
+    nodes = radau_scheme(d).nodes
     varying = config.variant.law.rate_control
 
     xl = _Layout()
@@ -288,114 +434,110 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
     for name, size in param_layout(config.n_harmonics):
         pl.add(name, size)
 
-    w = sym.sym("w", xl.size)
-    p = sym.sym("p", pl.size)
-    P = {name: pl.take(p, name) for name in pl.blocks}
+    w = ca.SX.sym("w", xl.size)
+    p = ca.SX.sym("p", pl.size)
+    index = {name: np.arange(start, start + rows * cols).reshape((rows, cols), order="F")
+             for name, (start, (rows, cols)) in xl.blocks.items()}
     durations, ell0 = xl.take(w, "durations"), xl.take(w, "rest_length")
     theta, feet = xl.take(w, "theta_td"), xl.take(w, "feet")
-    p_b1, p_a, p_b2 = feet[0], feet[1], feet[2]
-    phase_feet = [ca.vertcat(p_a, p_b1), ca.vertcat(p_a, 0), ca.vertcat(p_a, p_b2), ca.vertcat(0, p_b2)]
-    omega = 2 * np.pi / P["period_s"]
-    # one phase's collocation operator: slopes at the N·d points = X @ d_phase (X = start + points)
-    d_phase = np.zeros((n_el * d + 1, n_el * d))
-    for e in range(n_el):
-        d_phase[e * d : e * d + d + 1, e * d : e * d + d] = D[:, 1:]
-    d_phase = ca.DM(ca.sparsify(ca.DM(d_phase)))
-    tau_phase = ca.DM((np.arange(n_el)[:, None] + scheme.nodes[None, 1:]).ravel()[None, :])
-    # reference times of the objective: each point's own time (shift 0) or its element's end (shift 1, the authors')
-    elem_end = ca.DM(np.repeat(np.arange(1, n_el + 1), d)[None, :].astype(float))
-    tau_ref = tau_phase + P["reference_shift"] * (elem_end - tau_phase)
-    b_phase = ca.DM(np.tile(b, n_el)[None, :])
     # closed-form stiffness at the N·d + 1 columns: k = K @ k_start + h · U @ k_ramp (column 0 = element 0 start)
     col_elem = np.concatenate([[0], np.repeat(np.arange(n_el), d)])
-    col_tau = np.concatenate([[0.0], np.tile(scheme.nodes[1:], n_el)])
+    col_tau = np.concatenate([[0.0], np.tile(nodes[1:], n_el)])
     k_start = np.zeros((n_el + 1, n_el * d + 1))
     k_start[col_elem, np.arange(n_el * d + 1)] = 1.0
     k_ramp = np.zeros((n_el, n_el * d + 1))
     k_ramp[col_elem, np.arange(n_el * d + 1)] = col_tau
     k_start, k_ramp = ca.DM(ca.sparsify(ca.DM(k_start))), ca.DM(ca.sparsify(ca.DM(k_ramp)))
-    alpha = P["absolute_weighting"]
 
-    eq: list[Any] = []
-    ineq: list[Any] = []
+    coupling: list[Any] = []  # SX rows of the whole vector, one sparse function (source 0)
+    sources: list[_Elements] = []  # element functions, sources 1, 2, ...
+    objectives: list[_Elements] = []
+
+    def rows(expr: Any) -> tuple[int, np.ndarray]:
+        start = sum(c.shape[0] for c in coupling)
+        coupling.append(expr)
+        return 0, np.arange(start, start + expr.shape[0])
+
+    def elements(function: ca.Function, idx: np.ndarray, select: np.ndarray | None = None) -> tuple[int, np.ndarray]:
+        sources.append(_Elements(function, idx))
+        n_out = function.size1_out(0) * idx.shape[1]
+        return len(sources), np.arange(n_out) if select is None else select
+
+    eq: list[tuple[int, np.ndarray]] = []
+    ineq: list[tuple[int, np.ndarray]] = []
     kdot_steps: list[Any] = []
-    cost = 0
     penalty = 0
     change_penalty = 0
     times, full = [], []
-    obj_blocks: list[dict[str, Any]] = []
     t0 = 0
     for ph in range(4):
-        X_mech = xl.take(w, f"X{ph}")
-        support = SUPPORT[ph]
-        vp = P["vp_ds_m"] if support == "AB" else P["vp_ss_m"]
-        par = ca.vertcat(P["mass_kg"], ell0, P["hip_offset_m"], vp, P["inertia_kg_m2"], P["g"])
-        f_dyn = dynamics_function(model, support, config.psi)
-        f_leg = leg_function(model, support, config.psi)
+        stance, support = STANCE[ph], SUPPORT[ph]
+        n_st = len(stance)
         h = durations[ph] / n_el
-        # k in closed form from its element-start values K and the rates U (none: constant); 0 for a swing leg
         K = xl.take(w, f"K{ph}")
         k_stance = ca.mtimes(K, k_start)
         if varying:
             U = xl.take(w, f"U{ph}")
             k_stance = k_stance + h * ca.mtimes(U, k_ramp)
-            eq.append(ca.vec(K[:, 1:] - K[:, :-1] - h * U))  # k continuity over the elements
+            eq.append(rows(ca.vec(K[:, 1:] - K[:, :-1] - h * U)))  # k continuity over the elements
             penalty = penalty + h * ca.sumsqr(U)
             steps = U[:, 1:] - U[:, :-1]  # k̇ change between neighbouring elements of the phase (authors' code)
             kdot_steps.append(ca.vec(steps))
             change_penalty = change_penalty + ca.sumsqr(steps) / n_el
         else:
-            eq.append(ca.vec(K[:, 1:] - K[:, :-1]))
-        rows = [k_stance[STANCE[ph].index(leg), :] if leg in STANCE[ph] else ca.DM.zeros(1, n_el * d + 1)
-                for leg in (0, 1)]
-        X = ca.vertcat(X_mech, *rows)
+            eq.append(rows(ca.vec(K[:, 1:] - K[:, :-1])))
+        k_rows = [k_stance[stance.index(leg), :] if leg in stance else ca.DM.zeros(1, n_el * d + 1)
+                  for leg in (0, 1)]
+        X = ca.vertcat(xl.take(w, f"X{ph}"), *k_rows)
         full.append(X)
-        points = X[:, 1:]
-        # collocation of the mechanical states only (the stiffness is exact in closed form; its rate is unused)
-        sdot = f_dyn(points, ca.DM.zeros(2, n_el * d), phase_feet[ph], par)[:n_mech, :]
-        eq.append(ca.vec(ca.mtimes(X_mech, d_phase) - h * sdot))
-        t = t0 + h * tau_phase
-        t_ref = t0 + h * tau_ref
-        y_ref, dy_ref, d2y_ref = _fourier_pair(P["fourier_x"], P["fourier_z"], t_ref, config.n_harmonics, omega)
-        weight = b_phase * (alpha * h + (1 - alpha) / n_el)
-        cost = cost + ca.sum2(weight * ca.sum1((points[:2, :] - y_ref) ** 2))
-        x_start = xl.blocks[f"X{ph}"][0]
-        obj_blocks.append({"e": points[:2, :] - y_ref, "dy": dy_ref, "d2y": d2y_ref, "w": weight,
-                           "w1": b_phase * alpha / n_el, "s": tau_ref / n_el,
-                           "idx": [[x_start + c * n_mech + r for c in range(1, n_el * d + 1)] for r in range(2)]})
-        times.append(t)
-        # no tension at every point of the phase, except where an equality already puts the leg at ℓ0 (the
+        # collocation of the mechanical states per element (the stiffness is exact in closed form)
+        x_idx, k_idx = index[f"X{ph}"], index[f"K{ph}"]
+        shared = np.concatenate([[index["durations"][ph, 0], index["rest_length"][0, 0]],
+                                 index["feet"][list(FOOT_VARS[ph]), 0]])
+        per_element = []
+        for e in range(n_el):
+            kdot_idx = index[f"U{ph}"][:, e] if varying else np.zeros(0, int)
+            per_element.append(np.concatenate([x_idx[:, e * d : e * d + d + 1].ravel(order="F"), k_idx[:, e],
+                                               kdot_idx, shared]))
+        eq.append(elements(_collocation_element(config, pl, ph), np.stack(per_element, axis=1)))
+        objectives.append(_Elements(_cost_element(config, pl, ph), np.stack(
+            [np.concatenate([index["durations"][:, 0], x_idx[:2, e * d + 1 : e * d + d + 1].ravel(order="F")])
+             for e in range(n_el)], axis=1)))
+        times.append(t0 + h * ca.DM((np.arange(n_el)[:, None] + nodes[None, 1:]).ravel()[None, :]))
+        # no tension at every column of the phase, except where an equality already puts the leg at ℓ0 (the
         # leading leg at heel strike, the trailing leg at liftoff): a duplicate active constraint breaks LICQ
-        lengths = f_leg(X, phase_feet[ph], par)[1]
-        for leg in STANCE[ph]:
-            cols = list(range(n_el * d + 1))
+        n_col = n_el * d + 1
+        select = []
+        for i, leg in enumerate(stance):
+            cols = list(range(n_col))
             if support == "AB":
                 cols = cols[1:] if leg == (0 if ph == 0 else 1) else cols[:-1]
-            ineq.append(ca.vec(lengths[leg, cols]) - ell0)
+            select.append(np.asarray(cols) * n_st + i)  # vec of the (n_st, n_col) outputs
+        column_idx = np.concatenate([x_idx, np.broadcast_to(shared[1:, None], (len(shared) - 1, n_col))])
+        ineq.append(elements(_length_element(config, pl, ph), column_idx, np.concatenate(select)))
         # phase-start conditions
+        par = _dynamics_params(pl, p, ell0, support)
         start = X[:, 0]
         if support == "AB":  # heel strike of the leading leg at rest length
             lead = 0 if ph == 0 else 1
             x_h, z_h = hip_position(model, start, par)
-            foot = p_a if lead == 0 else p_b2
-            eq.append(ca.vertcat(z_h - ell0 * ca.cos(theta[lead]), foot - x_h - ell0 * ca.sin(theta[lead])))
+            foot = feet[1] if lead == 0 else feet[2]
+            eq.append(rows(ca.vertcat(z_h - ell0 * ca.cos(theta[lead]), foot - x_h - ell0 * ca.sin(theta[lead]))))
         else:  # trailing leg lifted off at rest length: its length at the end of the previous DS
             trail = 1 if ph == 1 else 0
-            prev = full[ph - 1][:, -1]
-            par_ds = ca.vertcat(P["mass_kg"], ell0, P["hip_offset_m"], P["vp_ds_m"], P["inertia_kg_m2"], P["g"])
-            length = leg_function(model, "AB", config.psi)(prev, phase_feet[ph - 1], par_ds)[1]
-            eq.append(length[trail] - ell0)
+            length = leg_function(model, "AB", config.psi)(full[ph - 1][:, -1], _phase_feet(
+                feet[list(FOOT_VARS[ph - 1])], ph - 1), _dynamics_params(pl, p, ell0, "AB"))[1]
+            eq.append(rows(length[trail] - ell0))
         if ph > 0:  # continuity from the previous phase's end; k from the leg's previous stance phase
-            eq.append(start[:n_mech] - full[ph - 1][:n_mech, -1])
-            for leg in STANCE[ph]:
+            links = [start[:n_mech] - full[ph - 1][:n_mech, -1]]
+            for leg in stance:
                 before = [q for q in range(ph) if leg in STANCE[q]]
                 if before and not (varying and ph == 2 and leg == 1):  # varying: k_B is fresh at its touchdown
                     k_end = xl.take(w, f"K{before[-1]}")[STANCE[before[-1]].index(leg), -1]
-                    eq.append(K[STANCE[ph].index(leg), 0] - k_end)
+                    links.append(K[stance.index(leg), 0] - k_end)
+            eq.append(rows(ca.vertcat(*links)))
         t0 = t0 + durations[ph]
 
-    g_eq = ca.vertcat(*eq)
-    n_eq = g_eq.shape[0]
     # rows whose bounds each solve sets: the duration sum, the tie of the two legs' initial stiffness, k̇ steps
     k0 = xl.take(w, "K0")[:, 0]
     settable = {"duration_sum": ca.sum1(durations), "k_tie": k0[0] - k0[1]}
@@ -405,18 +547,26 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
             before, after = xl.take(w, f"U{ph}"), xl.take(w, f"U{ph + 1}")
             kdot_steps.append(after[STANCE[ph + 1].index(leg), 0] - before[STANCE[ph].index(leg), -1])
         settable["kdot_step"] = ca.vertcat(*kdot_steps)
-    g_blocks, row = {}, n_eq
-    for name, expr in settable.items():
-        g_blocks[name] = slice(row, row + expr.shape[0])
-        row += expr.shape[0]
-    g_ineq = ca.vertcat(*ineq)
-    g = ca.vertcat(g_eq, *settable.values(), g_ineq)
-    n_set = row - n_eq
-    lbg = np.concatenate([np.zeros(n_eq), np.full(n_set, -np.inf), np.full(g_ineq.shape[0], -np.inf)])
-    ubg = np.concatenate([np.zeros(n_eq), np.full(n_set, np.inf), np.zeros(g_ineq.shape[0])])
-    regulariser = (P["kdot_penalty"] * penalty + P["kdot_change_penalty"] * change_penalty) if varying else 0
-    objective = P["objective_scale"] * cost + regulariser
+    set_pieces = {name: rows(expr) for name, expr in settable.items()}
+    regulariser = (pl.take(p, "kdot_penalty") * penalty + pl.take(p, "kdot_change_penalty") * change_penalty
+                   if varying else ca.SX(0))
+    whole = np.arange(xl.size)[:, None]
+    sources.insert(0, _Elements(ca.Function("coupling", [w, ca.SX.sym("e"), p], [ca.vertcat(*coupling)]), whole))
+    regulariser_fn = _Elements(ca.Function("regulariser", [w, ca.SX.sym("e"), p], [regulariser]), whole)
+    pieces = eq + list(set_pieces.values()) + ineq
+    row_of = [np.full(s.function.size1_out(0) * s.n, -1) for s in sources]
+    n_g, n_eq = 0, sum(len(pos) for _, pos in eq)
+    for src, pos in pieces:
+        row_of[src][pos] = n_g + np.arange(len(pos))
+        n_g += len(pos)
+    g_blocks = {}
+    for name, (src, pos) in set_pieces.items():
+        g_blocks[name] = slice(int(row_of[src][pos[0]]), int(row_of[src][pos[-1]]) + 1)
+    n_set = sum(len(pos) for _, pos in set_pieces.values())
+    lbg = np.concatenate([np.zeros(n_eq), np.full(n_set, -np.inf), np.full(n_g - n_eq - n_set, -np.inf)])
+    ubg = np.concatenate([np.zeros(n_eq), np.full(n_set, np.inf), np.zeros(n_g - n_eq - n_set)])
 
+    nlp, derivatives = _assemble(config, pl, xl.size, sources, row_of, pieces, objectives, regulariser_fn)
     opts: dict[str, Any] = {
         "print_time": False,
         "ipopt.print_level": 0,
@@ -430,19 +580,13 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
         # no forced iterative-refinement step: MUMPS' first solve already meets IPOPT's residual test
         # (residual_ratio_max, unchanged), so this only skips a redundant back-solve (~4% faster, identical iterates)
         "ipopt.min_refinement_steps": 0,
+        **derivatives,
     }
     opts.update({f"ipopt.{name}": value for name, value in config.ipopt_options})
-    explicit = config.symbolic == "SX" and config.hessian == "exact" and config.objective_derivatives == "explicit"
-    if explicit:  # hand-written objective derivatives (module docstring), automatic ones for the constraints
-        grad_cost, hess_cost = _objective_derivatives(obj_blocks, xl.size, xl.blocks["durations"][0])
-        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
-        rest = regulariser if varying else ca.SX(0)
-        grad_f = P["objective_scale"] * grad_cost + ca.gradient(rest, w)
-        hess = ca.triu(ca.hessian(lam_f * rest + ca.dot(lam_g, g), w)[0]) + lam_f * P["objective_scale"] * hess_cost
-        opts["grad_f"] = ca.Function("grad_f", [w, p], [objective, grad_f])
-        opts["hess_lag"] = ca.Function("hess_lag", [w, p, lam_f, lam_g], [hess])
-    solver = ca.nlpsol(f"fit_{model}_{config.stiffness}", "ipopt", {"x": w, "p": p, "f": objective, "g": g}, opts)
-    outputs = ca.Function("fit_outputs", [w, p], [ca.horzcat(*times), cost])
+    solver = ca.nlpsol(f"fit_{model}_{config.stiffness}", "ipopt", nlp, opts)
+    w_mx, p_mx = nlp["x"], nlp["p"]
+    cost = sum(ca.sum2(blk(w_mx, p_mx)) for blk in objectives)
+    outputs = ca.Function("fit_outputs", [w_mx, p_mx], [ca.Function("times", [w], [ca.horzcat(*times)])(w_mx), cost])
     states = ca.Function("fit_states", [w], full)
     return CollocationNlp(
         config=config, solver=solver, x=xl, p=pl, g_bounds=(lbg, ubg), g_blocks=g_blocks,
