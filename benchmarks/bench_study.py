@@ -21,11 +21,10 @@ scaling efficiency ≥ 85%, peak RSS per worker ≤ 350 MB.
 
 ``--real --repeat K`` lists each real trial K times under its own id (a full-size study's share of solver builds).
 
-Last run (2026-12-16, quiet machine, load 0.9 → 1.7; ``--real --repeat 6``, 192 real fit tasks, 2 workers): median
-fit task 0.308 s (solve share 80%), per variant 0.270 / 0.245 / 0.353 / 0.408 s (B-SLIP C/V, VPP C/V), 768 fits
-3.0 min, scaling 99%, peak RSS 553 MB; baseline in the same run: median 0.549 s, 768 fits 5.4 min. With
-``--repeat 1`` (32 tasks): median 0.387 s (0.301 s without the solver-building tasks), 768 fits 3.7 min, scaling
-88%.
+Last run (2026-12-16, quiet machine, load 0.7 → 1.7; ``--real --repeat 6``, 192 real fit tasks, 2 workers): median
+fit task 0.222 s (solve share 88%), per variant 0.215 / 0.177 / 0.226 / 0.273 s (B-SLIP C/V, VPP C/V), 768 fits
+2.1 min, scaling 101%, peak RSS 285 MB; baseline in the same run: median 0.433 s, 768 fits 4.1 min. The commit
+before the element-wise NLP, right after on the same machine: median 0.238 s, 768 fits 2.3 min, RSS 556 MB.
 """
 
 from __future__ import annotations
