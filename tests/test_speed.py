@@ -58,6 +58,17 @@ def test_speed_ups_give_the_same_numbers(recording, model, stiffness):
         assert len(slow.timings_s["attempts"]) == slow.attempts
 
 
+@pytest.mark.parametrize("model, stiffness", [("vpp", "varying"), ("bslip", "constant")])
+def test_element_wise_derivatives_fit_as_casadi_own_derivatives_on_a_real_cycle(model, stiffness):
+    # the solver's Jacobian and Hessian are sums of per-element SX derivatives (nlp.py); the MX configuration lets
+    # CasADi differentiate the same NLP itself: the same iterations and the same fit
+    target = _target(shared_data("opensim_gait2354", "subject01_walk1.trc"), 72.6, 1.067)
+    ours = fit_template(target, model, stiffness)
+    casadi_own = fit_template(target, model, stiffness, FitOptions(symbolic="MX"))
+    _same_numbers(ours, casadi_own)
+    assert ours.iterations == casadi_own.iterations
+
+
 def test_fast_resimulation_hands_a_near_event_to_the_full_one():
     from gaitmodels.models.templates.fit import GUARD_MARGIN_M, _guard_fires_early
 

@@ -162,6 +162,8 @@ def test_metrics_on_known_inputs():
     f_m = np.array([[25.0 + 9.81 * 2, 50.0], [25.0, 50.0]])
     assert grf_error(t_m, f_m, t_h, f_h, 1.0, period_s=1.0) == pytest.approx(np.sqrt((2 * 9.81) ** 2 / 4) / 9.81)
     assert grf_error(np.array([1.0]), np.array([[100.0, 50.0]]), t_h, f_h, 1.0) == 0.0  # t = T is not wrapped
+    # nor is a rounding past T (the model's last point; the durations sum to T ± 1e-14): the metric is continuous
+    assert grf_error(np.array([1.0 + 4e-16]), np.array([[100.0, 50.0]]), t_h, f_h, 1.0) == 0.0
     assert timing_error([0.1, 0.4, 0.1, 0.4], [0.12, 0.4, 0.08, 0.4]) == pytest.approx(np.sqrt(2 * 0.02**2 / 4))
     with pytest.raises(InvalidParameterError):
         com_error(model, human[:5], 1.0)

@@ -98,7 +98,10 @@ def grf_error(
         raise InvalidParameterError(f"ε_G needs a positive body mass, got {mass_kg!r}")
     period = float(th[-1] if period_s is None else period_s)
     rel = t - th[0]
-    local = th[0] + np.where((rel >= 0) & (rel <= period), rel, np.mod(rel, period))
+    # wrap times past the cycle into it, except a rounding's worth past either end (the model's last point ends the
+    # cycle at the measured cycle time ± 1e-14: it takes the cycle's end, not its start)
+    slack = 1e-9 * period
+    local = th[0] + np.where((rel >= -slack) & (rel <= period + slack), np.clip(rel, 0, period), np.mod(rel, period))
     human = np.column_stack([np.interp(local, th, fh[:, k]) for k in range(fh.shape[1])])
     known = np.isfinite(human).all(axis=1)
     value = float(np.sqrt(np.mean((fm[known] - human[known]) ** 2)) / (mass_kg * g)) if known.any() else float("nan")
