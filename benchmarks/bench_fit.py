@@ -26,7 +26,8 @@ re-solves the constant fits from their own solution five times (their objectives
 formulation (element-end references, Δk̇ on its limit) needs 30–40 iterations where the gaitmodels one needs ~20.
 Issue 13 (load ≈ 1.2, median of 3, opensim): gaitmodels wall 0.138 / 0.170 / 0.187 / 0.340 s per fit against solve
 0.122 / 0.149 / 0.175 / 0.314 s (B-SLIP C/V, VPP C/V): the fast re-simulation takes 5–14 ms (kelly2024, full
-``solve_ivp``: 30–35 ms constant, 340–390 ms varying).
+``solve_ivp``: 30–35 ms constant, 340–390 ms varying). After the element-wise NLP (load ≈ 0.7, median of 3,
+opensim): builds 0.18 / 0.19 / 0.27 / 0.29 s, solves 0.090 / 0.129 / 0.133 / 0.216 s, the same iterations and ε_C.
 """
 
 from __future__ import annotations
