@@ -95,6 +95,19 @@ def test_gait2354_single_cycle_with_estimated_belt_speed(gait2354):
     assert est[0] == pytest.approx(72.6, rel=0.02)
 
 
+def test_one_cycle_has_no_sd_and_many_cycles_do(gait2354, camargo):
+    # one cycle has no spread: its SDs are NaN (None in JSON), never the 0 of a perfectly repeatable gait
+    one = average_cycle(gait2354[0], events=gait2354[1])
+    assert one.n_cycles == 1 and np.isnan(one.duration_sd_s) and np.isnan(one.phase_durations_sd_s).all()
+    assert np.isnan(one.com_z.sd).all() and np.isfinite(one.com_z.mean).all()
+    doc = one.to_dict()
+    assert doc["cycle_duration_sd_s"] is None and doc["phase_durations_sd_s"] == [None] * 4
+    many = average_cycle(camargo[0], events=camargo[1])
+    assert many.n_cycles > 20 and 0 < many.duration_sd_s < 0.05 and np.isfinite(many.com_z.sd).all()
+    stride = [camargo[1].cycles[i].duration_s for i in many.window.cycle_indices]
+    assert many.duration_sd_s == pytest.approx(np.std(stride, ddof=1), rel=1e-9)
+
+
 def test_cop_belt_speed_is_biased_low(gait2354):
     """The poorer COP estimate, measured against the foot-marker estimate on the same trial."""
     from gaitmodels.gait import com

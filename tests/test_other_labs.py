@@ -130,7 +130,7 @@ def test_there_and_back_averages_the_longest_straight_pass(round_trip, capsys):
     for w in out["windows"]:
         p = passes[w["pass"]]
         assert p["start_s"] <= w["start_s"] and w["end_s"] <= p["end_s"]
-        assert w["sd_stride_time_s"] < 0.02
+        assert (w["sd_stride_time_s"] is None) if w["cycles"] == 1 else w["sd_stride_time_s"] < 0.02  # 1: no SD
     # the default is the longest window: walk1's 2 cycles on the pass back, overground, forward speed > 0
     walk1 = average_cycle(_bmc("walk1.trc"))
     assert out["n_cycles"] == 2 and out["pass"]["index"] == 1
@@ -196,7 +196,7 @@ def test_standing_gives_no_cycle_and_a_pelvis_gap_no_treadmill(round_trip, capsy
     # the pass there, then standing and the turn: the cycles are the pass's only
     code, out = _cycles(capsys, str(trc), "--forces", str(mot), "--end", "6.5")
     assert code == 0 and len(out["passes"]) == 1 and out["pass"]["end_s"] < FIRST_PASS[1] + 0.5
-    assert out["n_cycles"] == 1 and out["cycle_duration_sd_s"] == 0.0
+    assert out["n_cycles"] == 1 and out["cycle_duration_sd_s"] is None  # one cycle: no SD (never 0)
     # the pelvis occluded for 0.6 s in the pass back: the feet carry the pass through the gap; still overground
     trial = gm.read_trial(trc, forces=mot, mass_kg=BMC_MASS_KG)
     m = trial.markers

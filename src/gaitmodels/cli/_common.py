@@ -26,6 +26,11 @@ def print_json(obj: Any) -> None:
     print(json.dumps(to_jsonable(obj), indent=2, allow_nan=False))
 
 
+def plus_minus(sd: float | None, unit: str) -> str:
+    """``± 0.012 s``, or ``(one cycle: no SD)`` where the SD is undefined (None in JSON, NaN in Python)."""
+    return "(one cycle: no SD)" if sd is None or sd != sd else f"± {sd:.3f} {unit}"
+
+
 def progress_printer(quiet: bool) -> Callable[[str], None] | None:
     """The progress callback of a long command: each step's name on stderr ("… templates"); None when ``quiet``
     (``--json``: stdout holds one JSON document, stderr stays clean)."""

@@ -13,7 +13,7 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
-from gaitmodels.cli._common import FormatOpt, console, print_json, write_summary
+from gaitmodels.cli._common import FormatOpt, console, plus_minus, print_json, write_summary
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.trial import HUMAN_RANGES, Subject, Trial
 
@@ -197,7 +197,7 @@ def register(app: typer.Typer) -> None:
                           f"{p['speed_m_s']:.2f} m/s (from the {p['velocity_from']})")
             for i, w in enumerate(ev["windows"]):
                 t.add_row(f"window {i}", f"{w['start_s']:.1f}–{w['end_s']:.1f} s, {w['cycles']} cycles, "
-                          f"stride {w['mean_stride_time_s']:.3f} ± {w['sd_stride_time_s']:.3f} s"
+                          f"stride {w['mean_stride_time_s']:.3f} s {plus_minus(w['sd_stride_time_s'], 's')}"
                           + ("" if w["pass"] is None else f", pass {w['pass']}"))
         for k, v in info["notes"].items():
             t.add_row(Text(k), Text(v))
@@ -262,7 +262,7 @@ def register(app: typer.Typer) -> None:
         t = Table(title=f"{path.name}: averaged cycle", show_header=False)
         t.add_row("cycles averaged", f"{avg.n_cycles} (window {avg.window_index} of {len(ev.windows)}"
                   + (f", pass {avg.window.pass_index} of {len(ev.passes)}" if ev.passes else "") + ")")
-        t.add_row("cycle duration", f"{avg.duration_s:.3f} ± {avg.duration_sd_s:.3f} s")
+        t.add_row("cycle duration", f"{avg.duration_s:.3f} s {plus_minus(avg.duration_sd_s, 's')}")
         t.add_row("phases DS1/SS1/DS2/SS2", " / ".join(f"{d:.3f}" for d in avg.phase_durations_s) + " s")
         t.add_row("duty factor", f"{avg.duty_factor:.3f}")
         t.add_row("speed",

@@ -21,7 +21,15 @@ from gaitmodels._repr import short_repr
 from gaitmodels._result import Plottable, jsonable
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait import com as com_mod
-from gaitmodels.gait.cycles import PHASES, CycleOptions, GaitCycle, GaitEvents, SteadyWindow, detect_gait_events
+from gaitmodels.gait.cycles import (
+    PHASES,
+    CycleOptions,
+    GaitCycle,
+    GaitEvents,
+    SteadyWindow,
+    detect_gait_events,
+    sample_sd,
+)
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
 from gaitmodels.markers import find_marker
 from gaitmodels.trial import Subject, Trial
@@ -31,8 +39,9 @@ ComMethod = Literal["auto", "pelvis", "grf"]
 
 @dataclass(frozen=True)
 class MeanSd:
-    """Mean and standard deviation (ddof=1) across cycles of one signal on the normalised cycle (NaN where no cycle
-    has the signal, e.g. a foot's force during a stance off the force plates)."""
+    """Mean and standard deviation (ddof=1) across cycles of one signal on the normalised cycle: the mean NaN where no
+    cycle has the signal (e.g. a foot's force during a stance off the force plates), the SD NaN where fewer than two
+    cycles have it (a one-cycle recording has no SD)."""
 
     mean: np.ndarray
     sd: np.ndarray
@@ -188,8 +197,8 @@ def _mean_sd(stack: np.ndarray) -> MeanSd:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         mean = np.nanmean(stack, axis=0)
-        sd = np.nanstd(stack, axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1:])
-    return MeanSd(mean, np.where(np.isfinite(mean), np.nan_to_num(sd), np.nan))
+        sd = np.nanstd(stack, axis=0, ddof=1)  # NaN where fewer than two cycles have the sample
+    return MeanSd(mean, sd)
 
 
 def _single_supports(cycles: list[GaitCycle], lead: str) -> dict[str, list[tuple[float, float]]]:
@@ -503,9 +512,9 @@ def average_cycle(
         n_cycles=len(cycles),
         time=time,
         duration_s=t_mean,
-        duration_sd_s=float(durations.std(ddof=1)) if len(cycles) > 1 else 0.0,
+        duration_sd_s=sample_sd(durations),
         phase_durations_s=phases.mean(axis=0),
-        phase_durations_sd_s=phases.std(axis=0, ddof=1) if len(cycles) > 1 else np.zeros(4),
+        phase_durations_sd_s=sample_sd(phases, axis=0),
         com_x=cx,
         com_z=cz,
         force_z=force_z,

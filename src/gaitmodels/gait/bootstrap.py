@@ -16,6 +16,7 @@ import numpy as np
 
 from gaitmodels.errors import InsufficientDataError
 from gaitmodels.gait.averaging import AverageCycle, _mean_sd, height_key  # the same mean ± SD as the average
+from gaitmodels.gait.cycles import sample_sd
 from gaitmodels.gait.fourier import fit_fourier
 
 
@@ -40,9 +41,9 @@ def resample_cycle(cycle: AverageCycle, rows: np.ndarray) -> AverageCycle:
             heights[name], counts[name] = _mean_sd(st[rows][seen].astype(float)), int(seen.sum())
     return replace(
         cycle, n_cycles=len(rows), time=time, duration_s=t_mean,
-        duration_sd_s=float(durations.std(ddof=1)) if len(rows) > 1 else 0.0,
+        duration_sd_s=sample_sd(durations),
         phase_durations_s=phases.mean(axis=0),
-        phase_durations_sd_s=phases.std(axis=0, ddof=1) if len(rows) > 1 else np.zeros(4),
+        phase_durations_sd_s=sample_sd(phases, axis=0),
         com_x=cx, com_z=cz, force_z=force_z | {f: v for f, v in cycle.force_z.items() if f not in force_z},
         heights=heights, marker_cycles=counts,
         com_fourier_x=fit_fourier(time, cx.mean, t_mean, 8, linear=True),

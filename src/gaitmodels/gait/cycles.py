@@ -22,6 +22,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -103,6 +104,15 @@ class GaitCycle:
         return np.diff(self.events_s)
 
 
+def sample_sd(values: np.ndarray, axis: int | None = None) -> Any:
+    """Sample standard deviation (ddof = 1), NaN with fewer than two values: one cycle has no spread to report, and
+    0 would claim a perfectly repeatable gait."""
+    values = np.asarray(values, float)
+    if (values.size if axis is None else values.shape[axis]) > 1:
+        return float(values.std(ddof=1)) if axis is None else values.std(axis=axis, ddof=1)
+    return float("nan") if axis is None else np.full(np.delete(values.shape, axis), np.nan)
+
+
 @dataclass(frozen=True)
 class SteadyWindow:
     """A run of consecutive cycles at near-constant stride time."""
@@ -126,7 +136,7 @@ class SteadyWindow:
             "end_s": self.end_s,
             "cycles": self.n_cycles,
             "mean_stride_time_s": self.mean_stride_s,
-            "sd_stride_time_s": self.sd_stride_s,
+            "sd_stride_time_s": None if np.isnan(self.sd_stride_s) else self.sd_stride_s,  # None: one cycle
             "pass": self.pass_index,
         }
 
@@ -445,7 +455,7 @@ def steady_windows(cycles: list[GaitCycle], *, rel_tol: float = 0.05, min_cycles
         if len(run) >= min_cycles:
             d = np.array([cycles[i].duration_s for i in run])
             windows.append(SteadyWindow(cycles[run[0]].start_s, cycles[run[-1]].end_s, tuple(run),
-                                        float(d.mean()), float(d.std(ddof=1)) if d.size > 1 else 0.0))
+                                        float(d.mean()), sample_sd(d)))
 
     def fits(i: int, med: float) -> bool:
         return abs(cycles[i].duration_s - med) <= rel_tol * med
@@ -584,7 +594,7 @@ def _windows(cycles: list[GaitCycle], passes: tuple[Pass, ...], opt: CycleOption
         if not found:
             d = np.array([c.duration_s for c in sub])
             found = [SteadyWindow(sub[0].start_s, sub[-1].end_s, tuple(range(len(sub))), float(d.mean()),
-                                  float(d.std(ddof=1)) if len(d) > 1 else 0.0)]
+                                  sample_sd(d))]
             notes.append(f"fewer than {opt.min_cycles} consecutive steady cycles: one window holds all {len(sub)} "
                          f"cycles" + ("" if k is None else f" of pass {k}"))
         windows += [replace(w, cycle_indices=tuple(idx[j] for j in w.cycle_indices), pass_index=k) for w in found]

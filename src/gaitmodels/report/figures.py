@@ -46,6 +46,13 @@ def mark_events(ax: Any, cycle: AverageCycle, *, label: bool) -> None:
                     transform=ax.get_xaxis_transform())
 
 
+def sd_band(axis: Any, x: np.ndarray, mean: np.ndarray, sd: np.ndarray, label: str, **style: Any) -> None:
+    """Shade mean ± SD labelled ``"<label> ± SD"``; a one-cycle average has no SD (NaN), and the legend says so."""
+    finite = np.isfinite(sd)
+    axis.fill_between(x, mean - sd, mean + sd, where=finite, lw=0,
+                      label=f"{label} ± SD" if finite.any() else f"{label} (one cycle: no SD)", **style)
+
+
 def panels(ax: Any, nrows: int, ncols: int = 1, *, figsize: tuple[float, float],
            **kwargs: Any) -> tuple[Figure, np.ndarray]:
     """The Figure and its ``nrows × ncols`` axes (flat) to draw on: new ones when ``ax`` is None, else the given
@@ -144,7 +151,7 @@ def average_cycle_figure(avg: AverageCycle, ax: Any = None, *, title_text: str |
         (axes[1], avg.com_z, avg.com_fourier_z(t), "CoM height [m]", 0.0),
     ):
         mean = ms.mean - off
-        axis.fill_between(pct, mean - ms.sd, mean + ms.sd, color="C0", alpha=0.25, lw=0, label="recording ± SD")
+        sd_band(axis, pct, mean, ms.sd, "recording", color="C0", alpha=0.25)
         axis.plot(pct, mean, color="C0", lw=1.5, label="recording mean")
         axis.plot(pct, fit, color="k", lw=0.8, ls=":", label="Fourier fit")
         axis.set_ylabel(label)

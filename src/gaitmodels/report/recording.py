@@ -43,7 +43,15 @@ from gaitmodels.models.templates.bootstrap import FitBootstrap, bootstrap_fits
 from gaitmodels.models.templates.fit import FitOptions, TemplateFits, fit_variants, protocol_cycle_options
 from gaitmodels.models.templates.target import FitTarget
 from gaitmodels.report import rocker_figures, stiffness_figures, template_figures
-from gaitmodels.report.figures import average_cycle_figure, legend_outside, mark_events, panels, save_figure, title
+from gaitmodels.report.figures import (
+    average_cycle_figure,
+    legend_outside,
+    mark_events,
+    panels,
+    save_figure,
+    sd_band,
+    title,
+)
 from gaitmodels.report.study_report import PAGE_CSS, embedded_png, html_table
 from gaitmodels.trial import ForcePlate, Markers, Trial
 
@@ -227,8 +235,8 @@ def overview_figure(rep: RecordingReport, ax: Any = None) -> Figure:
     pct = c.cycle_fraction * 100
     w = c.subject.weight_n or 1.0
     a_com, a_grf, a_knee, a_hip, a_rho, a_par = axes[0], axes[3], axes[1], axes[4], axes[2], axes[5]
-    a_com.fill_between(pct, c.com_z.mean - c.com_z.sd, c.com_z.mean + c.com_z.sd, color="0.85", lw=0)
-    a_com.plot(pct, c.com_z.mean, color="k", lw=1.3, label="human ± SD")
+    sd_band(a_com, pct, c.com_z.mean, c.com_z.sd, "human", color="0.85")
+    a_com.plot(pct, c.com_z.mean, color="k", lw=1.3, label="human")
     for i, foot in enumerate((c.lead_foot, c.other_foot)):
         if foot in c.force_z:
             a_grf.plot(pct, c.force_z[foot].mean / w, color="k", lw=1.1, ls="-" if i == 0 else "--",

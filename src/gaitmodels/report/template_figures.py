@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from gaitmodels.constants import G
 from gaitmodels.models.templates.fit import TemplateFit, TemplateFits
 from gaitmodels.models.templates.target import FitTarget
-from gaitmodels.report.figures import panels, title
+from gaitmodels.report.figures import panels, sd_band, title
 
 
 def fits_figure(fits: TemplateFits | list[TemplateFit] | TemplateFit, target: FitTarget | None = None,
@@ -45,7 +45,7 @@ def fits_figure(fits: TemplateFits | list[TemplateFit] | TemplateFit, target: Fi
         t = target.com_time_s
         for axis, k, off in ((axes[0], 0, trend(t)), (axes[1], 1, 0.0)):
             mean, sd = target.com_mean_m[:, k] - off, target.com_sd_m[:, k]
-            axis.fill_between(pct(t), mean - sd, mean + sd, color="0.85", label="human ± SD")
+            sd_band(axis, pct(t), mean, sd, "human", color="0.85")
             axis.plot(pct(t), mean, color="k", lw=1.2, label="human")
     elif fits:
         f0 = fits[0]
