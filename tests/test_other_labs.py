@@ -205,7 +205,7 @@ def test_standing_gives_no_cycle_and_a_pelvis_gap_no_treadmill(round_trip, capsy
     gappy = replace(trial, markers=Markers(m.time, pos, m.rate_hz))
     ev = detect_gait_events(gappy)
     assert [p.source for p in ev.passes] == ["pelvis", "pelvis and feet"]
-    avg = average_cycle(gappy, events=ev, com="grf", com_height_m=0.95)
+    avg = average_cycle(gappy, events=ev, com="pelvis", max_gap_s=1.0)  # a stance off the plates: no GRF CoM
     assert not avg.treadmill and avg.belt_speed is None and avg.window.pass_index == 1
     assert any("taken as overground (the window lies in straight pass 1" in n for n in avg.notes)
 

@@ -418,6 +418,14 @@ def average_cycle(
         ff = ev.foot_forces
         if ff is None:
             raise MissingDataError(f"{label}: the GRF CoM needs force plates; use --com pelvis")
+        unseen = [f"cycle {k} ({c.start_s:.2f}–{c.end_s:.2f} s, {foot} foot)" for k, c in enumerate(cycles)
+                  for foot, known in ff.complete.items()
+                  if not known[(ff.time >= c.start_s) & (ff.time <= c.end_s)].all()]
+        if unseen:  # integrating a force with a stance missing would give a CoM in free fall there
+            raise MissingDataError(
+                f"{label}: the GRF CoM needs every stance of the averaged cycles on a force plate, and a stance "
+                f"no plate saw falls in {'; '.join(unseen)}; use --com pelvis (markers), or a window whose cycles "
+                "are all on the plates (--window)")
         if com_height_m is None:
             if pelvis is not None:
                 com_height_m = float(np.nanmean(pelvis.position[:, 2]))
