@@ -110,7 +110,7 @@ def test_one_cycle_has_no_sd_and_many_cycles_do(gait2354, camargo):
 
 def test_grf_com_refuses_a_cycle_with_a_stance_no_plate_saw():
     # BMC walk1: the first of the window's two cycles has a right stance off the plates; integrating the force there
-    # put the CoM in free fall (vertical range 6.0 cm against the pelvis's 4 cm), silently
+    # put the CoM in free fall (vertical range 6.0 cm against the pelvis markers' 3.2 cm), silently
     trial = with_mass(read_trial(shared_data("bmc_walk", "walk1.trc"), forces=shared_data("bmc_walk", "walk1.forces")),
                       72.5)
     with pytest.raises(MissingDataError, match=r"cycle 0 \(0\.2\d–1\.3\d s, right foot\).*--com pelvis"):
