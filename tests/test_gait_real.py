@@ -111,8 +111,8 @@ def test_one_cycle_has_no_sd_and_many_cycles_do(gait2354, camargo):
 def test_grf_com_refuses_a_cycle_with_a_stance_no_plate_saw():
     # BMC walk1: the first of the window's two cycles has a right stance off the plates; integrating the force there
     # put the CoM in free fall (vertical range 6.0 cm against the pelvis markers' 3.2 cm), silently
-    trial = with_mass(read_trial(shared_data("bmc_walk", "walk1.trc"), forces=shared_data("bmc_walk", "walk1.forces")),
-                      72.5)
+    folder = "bmc_walk"
+    trial = with_mass(read_trial(shared_data(folder, "walk1.trc"), forces=shared_data(folder, "walk1.forces")), 72.5)
     with pytest.raises(MissingDataError, match=r"cycle 0 \(0\.2\d–1\.3\d s, right foot\).*--com pelvis"):
         average_cycle(trial, com="grf")
     assert average_cycle(trial).com_method == "pelvis"  # the default uses the markers
@@ -226,7 +226,7 @@ def test_a_pelvis_gap_never_makes_an_overground_trial_a_treadmill():
     trial = gm.read_trial(shared_data("addbio_subject4", "walking4.trc"), mass_kg=62.6, leg_length_m=0.89)
     trial = replace(trial, treadmill=None)  # as a source that does not say
     gappy = _with_pelvis_gap(trial, 0.3, 0.9)
-    # (its cycle has a stance off the plates, so no GRF CoM: the pelvis CoM bridges the gap; the verdict is the feet's)
+    # (its cycle has a stance off the plates, so no GRF CoM: the pelvis CoM bridges the gap; the verdict is the feet)
     cycle = gm.average_cycle(gappy, com="pelvis", max_gap_s=1.0)
     assert not cycle.treadmill and cycle.belt_speed is None
     note = next(n for n in cycle.notes if n.startswith("treadmill/overground"))

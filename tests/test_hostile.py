@@ -382,7 +382,8 @@ def test_a_run_killed_every_10_s_progresses_and_ends_with_the_uninterrupted_numb
 
     analyses = "cycles,fit-bslip-c,fit-bslip-v,fit-vpp-c,fit-vpp-v"
     wbds = tmp_path / "wbds"  # 3 subjects × 8 speeds, 120 tasks: more than a quiet 2-core machine finishes in 10 s
-    write_synthetic_wbds(wbds, subjects=SYNTHETIC_SUBJECTS[:3], speeds={f"T0{i}": 0.96 + 0.04 * i for i in range(1, 9)})
+    speeds = {f"T0{i}": 0.96 + 0.04 * i for i in range(1, 9)}
+    write_synthetic_wbds(wbds, subjects=SYNTHETIC_SUBJECTS[:3], speeds=speeds)
     db = tmp_path / "killed.sqlite"
 
     def finished() -> int:

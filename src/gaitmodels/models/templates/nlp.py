@@ -38,7 +38,7 @@ Speed and memory (exact Hessian, SX): the collocation residuals, stance-leg leng
 per element (:func:`_collocation_element`, :func:`_length_element`, :func:`_cost_element`), each with its own exact
 SX derivatives, and evaluated over the elements with ``casadi.Function.map``; an MX function sums them into the NLP's
 sparse Jacobian and Lagrangian Hessian (:func:`_assemble`). The same derivatives as one SX graph of the whole NLP
-(to rounding, tested), in a solver ~10× smaller (the four variants 313 MB → 47 MB) built ~6× faster
+(to rounding, tested), in a solver ~6× smaller (the four variants 313 MB → 47 MB) built ~6× faster
 (0.7–1.7 s → 0.13–0.24 s), with evaluations as fast or faster.
 """
 
