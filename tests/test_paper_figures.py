@@ -133,6 +133,16 @@ def figures(addbio_trial) -> dict[str, Figure]:
     return figs
 
 
+def test_a_one_cycle_band_says_it_has_no_sd(figures):
+    # addbio walking4 averages one cycle: no SD band, and the legend says so instead of "± SD"
+    texts = [t.get_text() for t in figures["cycle"].legends[0].get_texts()]
+    assert "recording (one cycle: no SD)" in texts and not any("± SD" in t for t in texts)
+    camargo = gm.read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot"), mass_kg=74.8,
+                            leg_length_m=0.95)
+    many = average_cycle_figure(gm.average_cycle(camargo))
+    assert "recording ± SD" in [t.get_text() for t in many.legends[0].get_texts()]
+
+
 #: Axes whose label is an ordinal, not a quantity (the steps in order of heel strike).
 ORDINAL = {"step (in order of heel strike)"}
 

@@ -46,11 +46,15 @@ def mark_events(ax: Any, cycle: AverageCycle, *, label: bool) -> None:
                     transform=ax.get_xaxis_transform())
 
 
-def sd_band(axis: Any, x: np.ndarray, mean: np.ndarray, sd: np.ndarray, label: str, **style: Any) -> None:
-    """Shade mean ± SD labelled ``"<label> ± SD"``; a one-cycle average has no SD (NaN), and the legend says so."""
-    finite = np.isfinite(sd)
-    axis.fill_between(x, mean - sd, mean + sd, where=finite, lw=0,
-                      label=f"{label} ± SD" if finite.any() else f"{label} (one cycle: no SD)", **style)
+def sd_label(label: str, sd: np.ndarray) -> str:
+    """``"<label> ± SD"``, or ``"<label> (one cycle: no SD)"`` when the SD is undefined (NaN) everywhere."""
+    return f"{label} ± SD" if np.isfinite(sd).any() else f"{label} (one cycle: no SD)"
+
+
+def sd_band(axis: Any, x: np.ndarray, mean: np.ndarray, sd: np.ndarray, label: str | None, **style: Any) -> None:
+    """Shade mean ± SD where the SD is defined, labelled :func:`sd_label` (no label: None)."""
+    axis.fill_between(x, mean - sd, mean + sd, where=np.isfinite(sd), lw=0,
+                      label=None if label is None else sd_label(label, sd), **style)
 
 
 def panels(ax: Any, nrows: int, ncols: int = 1, *, figsize: tuple[float, float],

@@ -50,6 +50,7 @@ from gaitmodels.report.figures import (
     panels,
     save_figure,
     sd_band,
+    sd_label,
     title,
 )
 from gaitmodels.report.study_report import PAGE_CSS, embedded_png, html_table
@@ -235,8 +236,8 @@ def overview_figure(rep: RecordingReport, ax: Any = None) -> Figure:
     pct = c.cycle_fraction * 100
     w = c.subject.weight_n or 1.0
     a_com, a_grf, a_knee, a_hip, a_rho, a_par = axes[0], axes[3], axes[1], axes[4], axes[2], axes[5]
-    sd_band(a_com, pct, c.com_z.mean, c.com_z.sd, "human", color="0.85")
-    a_com.plot(pct, c.com_z.mean, color="k", lw=1.3, label="human")
+    sd_band(a_com, pct, c.com_z.mean, c.com_z.sd, None, color="0.85")
+    a_com.plot(pct, c.com_z.mean, color="k", lw=1.3, label=sd_label("human", c.com_z.sd))
     for i, foot in enumerate((c.lead_foot, c.other_foot)):
         if foot in c.force_z:
             a_grf.plot(pct, c.force_z[foot].mean / w, color="k", lw=1.1, ls="-" if i == 0 else "--",
