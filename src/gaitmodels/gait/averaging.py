@@ -418,9 +418,10 @@ def average_cycle(
         ff = ev.foot_forces
         if ff is None:
             raise MissingDataError(f"{label}: the GRF CoM needs force plates; use --com pelvis")
-        unseen = [f"cycle {k} ({c.start_s:.2f}–{c.end_s:.2f} s, {foot} foot)" for k, c in enumerate(cycles)
-                  for foot, known in ff.complete.items()
-                  if not known[(ff.time >= c.start_s) & (ff.time <= c.end_s)].all()]
+        spans = [(np.searchsorted(ff.time, c.start_s, "left"), np.searchsorted(ff.time, c.end_s, "right"))
+                 for c in cycles]  # the samples in [start, end]
+        unseen = [f"cycle {k} ({c.start_s:.2f}–{c.end_s:.2f} s, {foot} foot)" for k, (c, (i0, i1))
+                  in enumerate(zip(cycles, spans)) for foot, known in ff.complete.items() if not known[i0:i1].all()]
         if unseen:  # integrating a force with a stance missing would give a CoM in free fall there
             raise MissingDataError(
                 f"{label}: the GRF CoM needs every stance of the averaged cycles on a force plate, and a stance "

@@ -161,8 +161,7 @@ def average_cycle_figure(avg: AverageCycle, ax: Any = None, *, title_text: str |
         axis.set_ylabel(label)
     w = avg.subject.weight_n or 1.0
     for i, (foot, ms) in enumerate(avg.force_z.items()):
-        axes[2].fill_between(pct, (ms.mean - ms.sd) / w, (ms.mean + ms.sd) / w, color=f"C{i + 1}", alpha=0.25,
-                             lw=0)
+        sd_band(axes[2], pct, ms.mean / w, ms.sd / w, None, color=f"C{i + 1}", alpha=0.25)
         label = f"{foot} foot" + (" (lead)" if foot == avg.lead_foot else "")
         axes[2].plot(pct, ms.mean / w, color=f"C{i + 1}", label=label)
     axes[2].set_ylabel("vertical GRF [BW]" if avg.subject.weight_n else "vertical GRF [N]")

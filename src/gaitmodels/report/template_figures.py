@@ -56,7 +56,7 @@ def fits_figure(fits: TemplateFits | list[TemplateFit] | TemplateFit, target: Fi
         tf = target.force_time_s
         for k in range(2):
             m, sd = target.force_z_n[:, k] / weight, target.force_z_sd_n[:, k] / weight
-            axes[3].fill_between(pct(tf), m - sd, m + sd, color="0.85")
+            sd_band(axes[3], pct(tf), m, sd, None, color="0.85")
             axes[3].plot(pct(tf), m, color="k", lw=1.0, ls="-" if k == 0 else "--")
     for fit in fits:
         off = trend(fit.time_s) if target is not None else np.polyval(

@@ -56,7 +56,15 @@ from gaitmodels.metrics import (
 )
 from gaitmodels.models.templates.diagnostics import bound_diagnostics, describe_bounds
 from gaitmodels.models.templates.dynamics import KN, TemplateParams, leg_function
-from gaitmodels.models.templates.nlp import PHASES, STANCE, SUPPORT, CollocationNlp, NlpConfig, build_solver
+from gaitmodels.models.templates.nlp import (
+    PHASES,
+    STANCE,
+    SUPPORT,
+    CollocationNlp,
+    NlpConfig,
+    build_solver,
+    feet_of_phase,
+)
 from gaitmodels.models.templates.options import (
     PROTOCOL_EVENT_SMOOTHING_S,
     PROTOCOLS,
@@ -594,7 +602,7 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
     times = np.concatenate([[0.0], np.asarray(nlp.outputs(w, p)[0]).ravel()])
     params = TemplateParams(mass_kg=target.mass_kg, rest_length_m=ell0, hip_offset_m=opts.hip_offset_m,
                             vp_ds_m=opts.vp_ds_m, vp_ss_m=opts.vp_ss_m, inertia_kg_m2=opts.inertia_kg_m2)
-    phase_feet = [(feet[1], feet[0]), (feet[1], 0.0), (feet[1], feet[2]), (0.0, feet[2])]
+    phase_feet = [feet_of_phase(feet, ph) for ph in range(4)]
 
     state = np.vstack([X[0][:, :1].T] + [X[ph][:, 1:].T for ph in range(4)])
     phase_index = np.concatenate([[0]] + [np.full(n_col - 1, ph) for ph in range(4)])

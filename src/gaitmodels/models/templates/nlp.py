@@ -196,6 +196,13 @@ FOOT_VARS: tuple[tuple[int, ...], ...] = ((1, 0), (1,), (1, 2), (2,))
 """Entries of the ``feet`` block (p_B trailing in DS1, p_A, p_B from DS2) under each phase's stance legs."""
 
 
+def feet_of_phase(feet: Any, ph: int) -> tuple[Any, Any]:
+    """(p_A, p_B) in phase ``ph`` from the ``feet`` block (:data:`FOOT_VARS`); 0 for a swing leg. Symbolic or
+    numeric."""
+    foot_a, foot_b = (feet[FOOT_VARS[ph][STANCE[ph].index(leg)]] if leg in STANCE[ph] else 0.0 for leg in (0, 1))
+    return foot_a, foot_b
+
+
 @dataclass(frozen=True)
 class _Elements:
     """``n`` copies of one SX element function ``r = f(z, e, p)`` (r a column): ``z`` gathered from the decision
@@ -525,8 +532,8 @@ def build_solver(config: NlpConfig) -> CollocationNlp:
             eq.append(rows(ca.vertcat(z_h - ell0 * ca.cos(theta[lead]), foot - x_h - ell0 * ca.sin(theta[lead]))))
         else:  # trailing leg lifted off at rest length: its length at the end of the previous DS
             trail = 1 if ph == 1 else 0
-            length = leg_function(model, "AB", config.psi)(full[ph - 1][:, -1], _phase_feet(
-                feet[list(FOOT_VARS[ph - 1])], ph - 1), _dynamics_params(pl, p, ell0, "AB"))[1]
+            length = leg_function(model, "AB", config.psi)(full[ph - 1][:, -1], ca.vertcat(
+                *feet_of_phase(feet, ph - 1)), _dynamics_params(pl, p, ell0, "AB"))[1]
             eq.append(rows(length[trail] - ell0))
         if ph > 0:  # continuity from the previous phase's end; k from the leg's previous stance phase
             links = [start[:n_mech] - full[ph - 1][:n_mech, -1]]
