@@ -9,7 +9,7 @@ from gaitmodels.constants import G
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError
 from gaitmodels.gait.com import com_from_grf, fill_gaps
 from gaitmodels.gait.cycles import GaitCycle, steady_windows
-from gaitmodels.gait.events import EventOptions, detect_stances, floor_contacts
+from gaitmodels.gait.events import EventOptions, detect_stances, floor_contacts, moving_mean
 from gaitmodels.gait.fourier import FourierSeries, fit_fourier
 
 MASS = 70.0
@@ -68,6 +68,27 @@ def test_short_dip_is_debounced_and_edges_are_open():
     assert np.isnan(st.touchdown_s[0]) and np.isfinite(st.liftoff_s[0])  # under way at the start
     assert np.isfinite(st.touchdown_s[2]) and np.isnan(st.liftoff_s[2])  # still under way at the end
     assert st.complete.tolist() == [False, True, False]
+
+
+def test_moving_mean_narrows_symmetrically_at_the_ends():
+    x = np.random.default_rng(2).normal(size=60)
+    m = moving_mean(x, 20)  # movmean's even window: 10 samples before, 9 after
+    assert m[[0, -1]] == pytest.approx(x[[0, -1]])  # the end samples as recorded
+    assert m[3] == pytest.approx(x[:7].mean()) and m[-4] == pytest.approx(x[-7:].mean())  # centred, narrowed
+    full = np.array([x[i - 10 : i + 10].mean() for i in range(10, 50)])
+    np.testing.assert_allclose(m[10:50], full, rtol=0, atol=1e-12)  # movmean half a window from the ends
+    np.testing.assert_allclose(moving_mean(np.arange(30.0), 7), np.arange(30.0), atol=1e-12)  # a ramp: no lead
+
+
+def test_smoothing_keeps_a_touchdown_just_after_the_record_start():
+    # swing at the start, touchdown 10 ms in (as addbio_subject4 walking4): a window truncated on the missing side
+    # only (MATLAB's movmean) lifted the first sample above 1% BW and lost the touchdown and the cycle
+    t = np.arange(0, 2.5, 1 / 300)
+    stances = [(0.01, 0.65), (1.11, 1.75)]
+    smooth = detect_stances(t, half_sine_force(t, stances), BW, EventOptions(smoothing_window_s=20 / 300))
+    assert smooth.complete.tolist() == [True, True]
+    first, second = (smooth.touchdown_s - [crossing(td, lo, 0.01 * BW)[0] for td, lo in stances]) * 1000
+    assert -4 < first < -3 and -18 < second < -17  # moved less near the end, where the window is narrower
 
 
 def test_no_walking_is_a_clear_error():

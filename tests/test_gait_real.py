@@ -12,7 +12,9 @@ from gaitmodels.constants import G
 from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import average_cycle
 from gaitmodels.gait.cycles import detect_gait_events, estimate_mass, mass_from_force
+from gaitmodels.gait.events import EventOptions, detect_stances
 from gaitmodels.io import read_trial
+from gaitmodels.models.templates.options import protocol_cycle_options
 
 
 def with_mass(trial, mass, leg=None):
@@ -149,6 +151,36 @@ def test_overground_cycles_mix_plate_and_marker_events(folder, name, mass, n_cyc
     assert np.all(avg.phase_durations_s[[0, 2]] / avg.duration_s < 0.2)
     assert 1.0 < avg.speed_m_s < 1.6
     assert 0.85 < np.mean(avg.com_z.mean) < 1.1
+
+
+def test_kelly2024_smoothing_keeps_the_one_cycle_of_a_short_recording():
+    """walking4 starts in swing 11 ms before a heel strike: the authors' 66.7 ms moving mean keeps its one cycle."""
+    trial = with_mass(read_trial(shared_data("addbio_subject4", "walking4.trc")), 62.6)
+    strikes = {}
+    for protocol in ("gaitmodels", "kelly2024"):
+        avg = average_cycle(trial, options=replace(protocol_cycle_options(protocol), min_cycles=1))
+        assert avg.n_cycles == 1
+        strikes[protocol] = np.array([avg.window.start_s, avg.window.end_s])
+    assert strikes["gaitmodels"] == pytest.approx([0.0114, 1.1309], abs=1e-4)
+    # the first heel strike, 4 ms into the record, moves less (window narrowed at the end) than the second, which
+    # moves as every interior touchdown does (unchanged by the end rule)
+    assert (strikes["kelly2024"] - strikes["gaitmodels"]) * 1000 == pytest.approx([-7.1, -23.3], abs=0.2)
+
+
+def test_kelly2024_smoothing_at_the_ends_leaves_the_camargo_events(camargo):
+    trial, _ = camargo
+    for plate in trial.plates:
+        # the old rule inline: MATLAB's movmean, the window truncated on the missing side at the ends
+        f = np.nan_to_num(plate.vertical)
+        k = int(round(20 / 300 / np.median(np.diff(plate.time))))
+        c, i = np.concatenate([[0.0], np.cumsum(f)]), np.arange(len(f))
+        lo, hi = np.maximum(i - k // 2, 0), np.minimum(i + (k - 1) // 2 + 1, len(f))
+        old = detect_stances(plate.time, (c[hi] - c[lo]) / (hi - lo), 74.8 * G)
+        new = detect_stances(plate.time, plate.vertical, 74.8 * G, EventOptions(smoothing_window_s=20 / 300))
+        assert len(new) == len(old) > 100 and new.threshold_n == old.threshold_n
+        # no camargo event lies within half a window of the record's ends: every one is unchanged, bit for bit
+        assert np.array_equal(new.touchdown_s, old.touchdown_s, equal_nan=True)
+        assert np.array_equal(new.liftoff_s, old.liftoff_s, equal_nan=True)
 
 
 def test_feet_are_assigned_by_marker_events():

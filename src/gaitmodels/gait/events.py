@@ -43,7 +43,8 @@ class EventOptions:
         Moving-mean window applied to the vertical force before detection [s], rounded to whole samples (0 = none,
         the default: hysteresis and debounce handle the noise). The authors of Kelly & Wensing 2024 smooth with
         MATLAB ``movmean(F, 20)`` on the 300 Hz WBDS force, i.e. 20/300 s = 66.7 ms; that lengthens double support
-        by 43–45 ms on camargo_treadmill.
+        by 43–45 ms on camargo_treadmill. At the record's ends the window narrows symmetrically, not as movmean's
+        (:func:`moving_mean`), so a touchdown just inside a short record is kept.
     """
 
     threshold_fraction: float = 0.01
@@ -96,14 +97,42 @@ class Stances:
 
 
 def moving_mean(x: np.ndarray, window: int) -> np.ndarray:
-    """MATLAB ``movmean(x, window)``: centred window (for an even window one more sample before than after),
-    shrinking at the ends (the mean of the samples that exist)."""
+    """Centred moving mean: MATLAB ``movmean(x, window)`` away from the record's ends, narrowed symmetrically near
+    them.
+
+    Parameters
+    ----------
+    x : (n,) array
+    window : int
+        Window length in samples (for an even window one more sample before than after, as ``movmean``); ≤ 1
+        returns ``x``.
+
+    Returns
+    -------
+    (n,) array
+
+    Notes
+    -----
+    Within half a window of an end the window shrinks on *both* sides to the distance from that end, so it stays
+    centred and the first and last samples are kept as recorded. MATLAB's ``movmean`` (default ``'Endpoints',
+    'shrink'``) truncates only the missing side: its first sample is the mean of the next half window (33 ms at
+    66.7 ms), which pulls the loading that follows onto it. On a record that starts in swing just before a
+    touchdown (addbio_subject4 walking4: unloaded until 0.011 s) the first sample is then above 1% BW, and the
+    touchdown, with it the only complete cycle, is lost. Padding does not help: holding the edge value (right for
+    a foot in swing, whose force stays unloaded before the record) puts the smoothed crossing 10 ms before the
+    record's start; mirroring reflects the loading ramp into a stance before the record that never happened and
+    loses the touchdown too. The symmetric window uses recorded samples only and keeps an unloaded end unloaded,
+    so an event the raw force has inside the record the smoothed force has too; such an event moves less than one
+    in the interior (walking4's first touchdown −7 ms instead of about −23 ms). Samples at least half a window from
+    both ends are ``movmean``'s.
+    """
     if window <= 1:
         return x
     before, after = window // 2, (window - 1) // 2
     c = np.concatenate([[0.0], np.cumsum(x)])
     i = np.arange(len(x))
-    lo, hi = np.maximum(i - before, 0), np.minimum(i + after + 1, len(x))
+    reach = np.minimum(i, len(x) - 1 - i)  # samples on the side of the nearer end
+    lo, hi = i - np.minimum(before, reach), i + np.minimum(after, reach) + 1
     return (c[hi] - c[lo]) / (hi - lo)
 
 
