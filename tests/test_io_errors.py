@@ -90,8 +90,10 @@ def test_upside_down_forces(tmp_path):
 
 
 def test_cop_in_mm_declared_as_m():
-    with pytest.raises(UnitsError, match=r"centre of pressure.*units='mm'"):
+    with pytest.raises(UnitsError, match=r"centre of pressure.*--units mm with a lone force file.*"
+                                         r"units=\{'cop': 'mm'\}"):
         read_trial(shared_data("bmc_walk", "walk1.forces"), units={"cop": "m"})
+    assert read_trial(shared_data("bmc_walk", "walk1.forces"), units={"cop": "mm"}).plates  # the advice works
 
 
 def test_bad_number_names_file(tmp_path):

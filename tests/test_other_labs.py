@@ -311,3 +311,121 @@ def test_slow_walking_window_keeps_its_fore_aft_axis_when_read_on_its_own(tmp_pa
     cycle = average_cycle(alone)
     assert cycle.n_cycles == first.n_cycles == 22
     assert cycle.speed_m_s == pytest.approx(0.35, abs=0.02)
+
+
+# ---- issue 22: the frame read from walking, not from marker medians --------------------------------------------
+
+#: model outputs that Vicon stores as POINT entries (parameter → label → (x, y, z) value scale: deg, N·mm/kg, W/kg,
+#: N/kg) and unlabelled points metres from the walkway [mm]
+MODEL_OUTPUTS = {"ANGLES": {"LKneeAngles": (30, 2, -5), "RKneeAngles": (30, -2, 5), "LHipAngles": (10, 3, 2)},
+                 "MOMENTS": {"RHipMoment": (800, -200, 50), "LKneeMoment": (300, 100, -20)},
+                 "POWERS": {"RHipPower": (0, 0, 1.2)}, "FORCES": {"RGroundReactionForce": (100, 50, 900)}}
+FAR_POINTS = {"*34": (6000.0, -4000.0, 300.0), "*35": (-3000.0, 5000.0, 2500.0)}
+
+
+def c3d_variant(path: Path, *, outputs: bool = True, processing: dict[str, float] | None = None) -> Path:
+    """c3d_gait/Gait.c3d written again by ezc3d with the model outputs of :data:`MODEL_OUTPUTS` (listed in their
+    POINT parameters) and the unlabelled :data:`FAR_POINTS` appended to its POINT block, and ``processing`` as
+    PROCESSING parameters (Vicon's subject parameters: kg, mm)."""
+    import ezc3d
+
+    c = ezc3d.c3d(str(shared_data("c3d_gait", "Gait.c3d")))
+    if outputs:
+        points = c["data"]["points"]
+        n = points.shape[2]
+        wave = 1 + 0.5 * np.sin(2 * np.pi * np.arange(n) / 100.0)
+        extra = {k: np.outer(v, wave) for group in MODEL_OUTPUTS.values() for k, v in group.items()}
+        extra |= {k: np.repeat(np.array(v)[:, None], n, axis=1) for k, v in FAR_POINTS.items()}
+        new = np.concatenate([points, np.ones((4, len(extra), n))], axis=1)
+        new[:3, points.shape[1]:] = np.stack(list(extra.values()), axis=1)
+        point = c["parameters"]["POINT"]
+        c["data"]["points"] = new
+        point["LABELS"]["value"] = list(point["LABELS"]["value"]) + list(extra)
+        point["DESCRIPTIONS"]["value"] = list(point["DESCRIPTIONS"]["value"]) + [""] * len(extra)
+        point["USED"]["value"][0] = new.shape[1]
+        for group, labels in MODEL_OUTPUTS.items():
+            c.add_parameter("POINT", group, list(labels))
+        del c["data"]["meta_points"]  # ezc3d rebuilds the residuals for the new point count
+    for name, value in (processing or {}).items():
+        c.add_parameter("PROCESSING", name, [float(value)])
+    c.write(str(path))
+    return path
+
+
+def long_overground_walk(directory: Path, *, strides: int = 4) -> tuple[Path, float, float]:
+    """A long overground walk from bmc_walk/walk1 (markers only, written as .trc): its first force-plate stride
+    (frames 32–197, heel strike to heel strike, 1.1 s) repeated ``strides`` times, each copy moved forward by the
+    stride's displacement (1.28 m), so the walk covers 5 m. The thigh markers and medial knees are seen in the first
+    stride only, the iliac crests and medial ankles in the last only (markers seen over different stretches: their
+    medians lie 3.8 m apart along the walkway). Returns the path, the stride time [s] and the stride's speed
+    [m/s]."""
+    m = _bmc("walk1.trc").markers
+    a, b = 32, 197
+    shift = np.nanmedian([p[b] - p[a] for p in m.positions.values()], axis=0) * [1, 1, 0]
+    pos = {k: np.vstack([p[a:b] + i * shift for i in range(strides)]) for k, p in m.positions.items()}
+    n = b - a
+    for k in ("R.HF", "R.TT", "L.HF", "L.TT", "R.Knee.Medial", "L.Knee.Medial"):
+        pos[k][n:] = np.nan
+    for k in ("L.Iliac.Crest", "R.Iliac.Crest", "R.Ankle.Medial", "L.Ankle.Medial"):
+        pos[k][: (strides - 1) * n] = np.nan
+    path = write_trc(directory / "long_walk.trc", Markers(np.arange(strides * n) / RATE_HZ, pos, RATE_HZ))
+    return path, n / RATE_HZ, float(np.hypot(*shift[:2]) / (n / RATE_HZ))
+
+
+def test_long_overground_trc_with_markers_seen_over_different_stretches(tmp_path):
+    path, stride_s, stride_speed = long_overground_walk(tmp_path)
+    medians = np.array([np.nanmedian(p, axis=0) for p in gm.read_trial(path).markers.positions.values()])
+    assert np.ptp(medians[:, 0]) > 3.5 * np.ptp(medians[:, 2])  # what set the former check off
+    trial = gm.read_trial(path, mass_kg=BMC_MASS_KG)
+    assert trial.notes["source_axes"] == "vertical +Y, forward +X" and trial.treadmill is False
+    assert trial.notes["vertical_axis"].startswith("+Y (detected: the pelvis markers (R.ASIS, L.ASIS, R.PSIS, "
+                                                   "L.PSIS) lie 0.97 m above the foot markers")
+    cycle = average_cycle(trial)
+    assert cycle.n_cycles == 3  # kinematic heel strikes; the first stride's opening strike is the record's start
+    assert cycle.duration_s == pytest.approx(stride_s, abs=0.01)
+    assert cycle.speed_m_s == pytest.approx(stride_speed, abs=0.005) == pytest.approx(1.161, abs=0.001)
+    # the unmodified walk1's markers: the same speed within 0.03 m/s (its cycle is a slightly faster stride)
+    walk1 = gm.read_trial(write_trc(tmp_path / "walk1_markers.trc", _bmc("walk1.trc").markers), mass_kg=BMC_MASS_KG)
+    assert cycle.speed_m_s == pytest.approx(average_cycle(walk1).speed_m_s, abs=0.03)
+
+
+def _z_up_trc(path: Path, markers: Markers) -> Path:
+    """Lab-frame markers written as a .trc whose own axes are X forward, Y left, Z up (write_trc writes OpenSim's
+    Y up: ``p_file = LAB_TO_OPENSIM @ p``, so it is given ``LAB_TO_OPENSIM.T @ p_lab``)."""
+    from gaitmodels.io.trc import LAB_TO_OPENSIM
+
+    return write_trc(path, Markers(markers.time, {k: p @ LAB_TO_OPENSIM for k, p in markers.positions.items()},
+                                   markers.rate_hz))
+
+
+def test_vertical_axis_override_and_refusals_name_the_flag(tmp_path, capsys):
+    """A wrong --vertical-axis is refused with the axis the data show, in the flag's own syntax, and that advice
+    works; where the data show no vertical (pelvis markers only, Z up) the refusal names the flag, which then
+    reads the file."""
+    c3d = c3d_variant(tmp_path / "gait_model_outputs.c3d")
+
+    def inspect(*args: str) -> tuple[int, str, dict]:
+        code = main(["inspect", *map(str, args), "--json"])
+        out = capsys.readouterr()
+        return code, " ".join(out.err.split()), json.loads(out.out) if code == 0 else {}
+
+    code, err, _ = inspect(c3d, "--vertical-axis", "x")
+    assert code == 2 and "Z looks vertical: the pelvis markers (RASI, LASI, VSAC) lie 0.833 m above" in err
+    assert err.endswith("pass --vertical-axis z (Python: vertical_axis='z')")
+    code, err, _ = inspect(c3d, "--vertical-axis", "-z")
+    assert code == 2 and "points down" in err and err.endswith("pass --vertical-axis +z (Python: vertical_axis='+z')")
+    code, _, out = inspect(c3d, "--vertical-axis", "z")
+    assert code == 0 and out["notes"]["vertical_axis"] == "+Z (given by --vertical-axis / vertical_axis=)"
+    # the pelvis alone, written Z up: nothing shows the vertical, the format's Y is refused, the flag reads it
+    m = _bmc("walk1.trc").markers
+    pelvis = Markers(m.time, {k: m.positions[k] for k in ("R.ASIS", "L.ASIS", "R.PSIS", "L.PSIS")}, m.rate_hz)
+    trc = _z_up_trc(tmp_path / "pelvis_z_up.trc", pelvis)
+    code, err, _ = inspect(trc)
+    assert code == 2 and "the vertical axis points down; nothing in the data shows the vertical" in err
+    assert err.endswith("pass the source axis pointing up, --vertical-axis x, y or z with an optional sign (Python: "
+                        "vertical_axis=)")
+    code, _, out = inspect(trc, "--vertical-axis", "z")
+    assert code == 0 and out["notes"]["source_axes"] == "vertical +Z, forward +X"
+    # with the feet it is detected: Z up, no flag needed
+    code, _, out = inspect(_z_up_trc(tmp_path / "walk1_z_up.trc", m))
+    assert code == 0 and out["notes"]["vertical_axis"].startswith("+Z (detected: the pelvis markers")

@@ -2,20 +2,26 @@
 
 Readers deliver SI values in the file's own axes (:class:`~gaitmodels.io._text.RawRecording`). This module
 
-1. checks that the stated vertical axis and units are plausible: the spread of the markers' median positions is
-   largest along the vertical; the pelvis markers' median height is 0.3–2.5 m (any marker: 0.05–2.5 m); the ground
-   reaction force is largest along the vertical and mostly positive while loaded; the COP lies within 50 m of the
-   origin. A failure is a :class:`~gaitmodels.errors.UnitsError` naming the file, the value found and the
-   ``units=`` / ``vertical_axis=`` fix;
-2. detects the walking direction from the data, never assuming it (``forward=`` overrides), in this order:
-   overground pelvis progression (linear fit of the pelvis markers' horizontal position, ≥ 0.3 m/s; without pelvis
-   markers all markers); on a treadmill the feet, which move backward in stance (median horizontal velocity of the
-   foot markers while each is in its lowest 40 % of heights); with forces only the ground reaction force
+1. decides the vertical axis from what walking does, unless it is given (``--vertical-axis`` / ``vertical_axis=``):
+   the pelvis lies above the feet (per frame, the pelvis markers' centroid minus the foot markers'; without pelvis
+   markers every other marker's; the median over the frames must lie along one source axis, at least
+   :data:`UP_DOMINANCE` times its other components) and the loaded force plates push along the vertical (the
+   median absolute force while loaded, as dominant). Both are per-frame or per-sample, so neither markers seen
+   over different stretches of a long walkway nor points far from it move them. When they disagree the recording
+   is refused; when neither shows anything the format's convention is used (the note says which);
+2. checks that the vertical axis and units are plausible: the pelvis markers' median height is 0.3–2.5 m (any
+   marker: 0.05–2.5 m); the ground reaction force is largest along the vertical and mostly positive while loaded;
+   the COP lies within 50 m of the origin. A failure is a :class:`~gaitmodels.errors.UnitsError` naming the file,
+   the value found and the fix in the command line's syntax and Python's (``--units mm (Python: units='mm')``);
+3. detects the walking direction from the data, never assuming it (``--forward`` / ``forward=`` overrides), in this
+   order: overground pelvis progression (linear fit of the pelvis markers' horizontal position, ≥ 0.3 m/s; without
+   pelvis markers all markers); on a treadmill the feet, which move backward in stance (median horizontal velocity
+   of the foot markers while each is in its lowest 40 % of heights); with forces only the ground reaction force
    (fore-aft = the horizontal axis with the larger GRF variation; per stance the late-minus-early fore-aft force
    points forward: braking then propulsion). The detected direction is snapped to the nearest signed source axis;
    if nothing shows a direction (a standing trial, a few samples) the source's first horizontal axis is used and
    the note says "assumed";
-3. rotates markers, forces, COP and moments about the vertical with one proper rotation (right-handed) — unless the
+4. rotates markers, forces, COP and moments about the vertical with one proper rotation (right-handed) — unless the
    right-side markers then lie left of the left-side ones (a left-handed source frame or swapped R/L labels, as in
    ``bmc_walk/walk1.trc`` but not ``walk2.trc``), where the lateral axis is mirrored and the note says so —, sets the
    COP to NaN where the plate is unloaded (vertical force < :data:`COP_MIN_FORCE_N`), and decides
@@ -36,26 +42,43 @@ from gaitmodels.io._text import LENGTH_UNITS, RawMarkers, RawPlate
 from gaitmodels.markers import find_marker
 from gaitmodels.trial import ForcePlate, Markers
 
-__all__ = ["COP_MIN_FORCE_N", "OVERGROUND_MIN_SPEED_M_S", "parse_axis", "to_lab", "rotation"]
+__all__ = ["COP_MIN_FORCE_N", "OVERGROUND_MIN_SPEED_M_S", "UP_DOMINANCE", "fix", "option", "parse_axis", "to_lab",
+           "rotation"]
 
 COP_MIN_FORCE_N = 10.0
 """Below this vertical force [N] a plate counts as unloaded and its COP is NaN."""
 OVERGROUND_MIN_SPEED_M_S = 0.3
 """Pelvis progression speed [m/s] separating overground walking from walking on a treadmill."""
 _FEET_MIN_SPEED_M_S = 0.2
+UP_DOMINANCE = 2.0
+"""The vertical shown by the data (pelvis above the feet, the plates' load) must be this many times any other
+component."""
 _PELVIS = ("RASI", "LASI", "RPSI", "LPSI", "SACR")
 _FEET = ("RHEE", "LHEE", "RTOE", "LTOE", "RMT1", "LMT1", "RMT5", "LMT5", "RANK", "LANK")
 _NAMES = "xyz"
 
 
 def parse_axis(spec: str, *, what: str) -> tuple[int, float]:
-    """``"y"``, ``"+y"``, ``"-z"`` (any case) → (axis index, sign)."""
+    """``"y"``, ``"+y"``, ``"-z"`` (any case) → (axis index, sign); ``what`` is the Python argument's name
+    (``"vertical_axis"``), named in the message with its command-line option."""
     text = str(spec).strip().lower()
     sign = -1.0 if text.startswith("-") else 1.0
     text = text.lstrip("+-")
     if text not in ("x", "y", "z"):
-        raise InvalidParameterError(f"{what}={spec!r}: use one of 'x', 'y', 'z' with an optional sign, e.g. '-z'")
+        raise InvalidParameterError(f"{option(what)} {spec!r} (Python: {what}={spec!r}): use one of x, y, z with "
+                                    "an optional sign, e.g. -z")
     return _NAMES.index(text), sign
+
+
+def option(name: str) -> str:
+    """The command-line option of a :func:`~gaitmodels.io.read_trial` argument: ``vertical_axis`` →
+    ``--vertical-axis``."""
+    return "--" + name.replace("_", "-")
+
+
+def fix(name: str, value: str) -> str:
+    """Advice in both syntaxes: ``--vertical-axis z (Python: vertical_axis='z')``."""
+    return f"{option(name)} {value} (Python: {name}='{value}')"
 
 
 def _fmt(idx: int, sign: float) -> str:
@@ -92,28 +115,106 @@ def _unit_hint(height_m: float, unit: str) -> str:
     raw = height_m / LENGTH_UNITS.get(unit.lower(), 1.0)
     for cand in ("mm", "cm", "m"):
         if 0.3 <= raw * LENGTH_UNITS[cand] <= 2.5:
-            return f"pass units='{cand}'"
-    return "check the units and the vertical axis"
+            return "pass " + fix("units", cand)
+    return "check the units and the vertical axis (--units, --vertical-axis; Python: units=, vertical_axis=)"
 
 
-def _check_markers(
-    markers: RawMarkers, vertical: tuple[int, float], path: Path, aliases: Mapping[str, Iterable[str]] | None
-) -> list[str]:
-    """Plausibility of the vertical axis and units of the markers; returns the pelvis marker names used."""
+def _centroid(trajectories: list[np.ndarray]) -> np.ndarray:
+    """Per-frame mean (n, 3) of the trajectories seen in that frame; NaN where none is."""
+    stack = np.stack(trajectories)
+    seen = np.isfinite(stack).all(axis=2)
+    count = seen.sum(axis=0)[:, None]
+    with np.errstate(all="ignore"):
+        return np.where(count > 0, np.where(seen[..., None], stack, 0.0).sum(axis=0) / np.maximum(count, 1), np.nan)
+
+
+def _dominant(v: np.ndarray) -> int | None:
+    """The index of the component of ``v`` at least :data:`UP_DOMINANCE` times each other one, else None."""
+    size = np.abs(v)
+    k = int(np.argmax(size))
+    return k if np.isfinite(size).all() and size[k] > UP_DOMINANCE * np.sort(size)[-2] else None
+
+
+def _body_up(
+    markers: RawMarkers, aliases: Mapping[str, Iterable[str]] | None
+) -> tuple[tuple[int, float], str] | None:
+    """The signed source axis pointing from the feet to the pelvis: per frame the pelvis markers' centroid minus the
+    foot markers' (without pelvis markers: every other marker's), the median over the frames where both are seen,
+    dominant along one axis. None when there are no feet, no other markers or no dominant axis."""
+    feet = [n for c in _FEET if (n := find_marker(markers.positions, c, aliases)) is not None]
+    pelvis = _pelvis(markers, aliases)
+    body = pelvis or [n for n in markers.positions if n not in feet]
+    if not feet or not body:
+        return None
+    d = _centroid([markers.positions[n] for n in body]) - _centroid([markers.positions[n] for n in feet])
+    d = d[np.isfinite(d).all(axis=1)]
+    if len(d) < 3:
+        return None
+    up = np.median(d, axis=0)
+    k = _dominant(up)
+    if k is None:
+        return None
+    axis = (k, float(np.sign(up[k])))
+    what = f"pelvis markers ({', '.join(pelvis)})" if pelvis else f"{len(body)} markers other than the feet"
+    return axis, (f"the {what} lie {abs(up[k]):.3g} m above the foot markers ({', '.join(feet[:4])}"
+                  f"{'…' if len(feet) > 4 else ''}) along {_fmt(*axis)}, median of {len(d)} frames")
+
+
+def _gravity_axis(plates: tuple[RawPlate, ...]) -> tuple[int, str] | None:
+    """The source axis along which the loaded plates push (the median absolute force over the samples above 20 %
+    of each plate's peak, dominant along one axis); None without loaded plates with all three components."""
+    loaded = []
+    for p in plates:
+        f = p.force[np.isfinite(p.force).all(axis=1)]
+        with np.errstate(all="ignore"):
+            norm = np.linalg.norm(f, axis=1)
+        if len(f) and norm.max() >= 50.0:
+            loaded.append(f[norm > max(20.0, 0.2 * norm.max())])
+    f = np.vstack(loaded) if loaded else np.empty((0, 3))
+    if len(f) < 5:
+        return None
+    size = np.median(np.abs(f), axis=0)
+    k = _dominant(size)
+    if k is None:
+        return None
+    others = " and ".join(f"{size[j]:.0f} N along {_NAMES[j].upper()}" for j in range(3) if j != k)
+    return k, f"the loaded force plates push along {_NAMES[k].upper()} (median {size[k]:.0f} N; {others})"
+
+
+def _detect_up(
+    markers: RawMarkers | None, plates: tuple[RawPlate, ...], path: Path,
+    aliases: Mapping[str, Iterable[str]] | None,
+) -> tuple[tuple[int, float] | None, str]:
+    """The vertical axis the data show (:func:`_body_up`, :func:`_gravity_axis`) and why; (None, "") when neither
+    shows one. UnitsError when the markers and the plates disagree."""
+    body = _body_up(markers, aliases) if markers is not None and markers.positions else None
+    gravity = _gravity_axis(plates)
+    if body and gravity and body[0][0] != gravity[0]:
+        raise UnitsError(f"{path}: the markers and the force plates are in different frames: {body[1]}, but "
+                         f"{gravity[1]}; export both in the lab's one frame")
+    if body:
+        return body[0], body[1] + (f"; {gravity[1]}" if gravity else "")
+    if gravity:  # the sign: the reaction force pushes up (a file storing the force on the plate is refused later)
+        return (gravity[0], 1.0), gravity[1]
+    return None, ""
+
+
+#: The fix when the format's convention fails and nothing in the data shows the vertical.
+_GIVE_VERTICAL = ("nothing in the data shows the vertical (no foot markers below the pelvis, no loaded force "
+                  "plates): pass the source axis pointing up, --vertical-axis x, y or z with an optional sign "
+                  "(Python: vertical_axis=)")
+
+
+def _marker_problem(
+    markers: RawMarkers, vertical: tuple[int, float], aliases: Mapping[str, Iterable[str]] | None, *, guessed: bool
+) -> tuple[str, str] | None:
+    """What is implausible about the markers' heights along ``vertical`` and its fix, or None. ``guessed``: the
+    vertical is the format's convention, shown by nothing in the data, so the fix is to give it."""
     medians = np.array([_nanmedian(p, axis=0) for p in markers.positions.values()]).reshape(-1, 3)
     medians = medians[np.all(np.isfinite(medians), axis=1)]
     if medians.shape[0] == 0:
-        return []
+        return None
     idx, sign = vertical
-    if medians.shape[0] >= 4:
-        spread = np.ptp(medians, axis=0)
-        best = int(np.argmax(spread))
-        if best != idx and spread[best] > 1.2 * spread[idx]:
-            raise UnitsError(
-                f"{path}: the markers span {spread[best]:.3g} m along {_NAMES[best].upper()} but only "
-                f"{spread[idx]:.3g} m along the stated vertical {_NAMES[idx].upper()}; {_NAMES[best].upper()} looks "
-                f"vertical — pass vertical_axis='{_NAMES[best]}'"
-            )
     pelvis = _pelvis(markers, aliases)
     if pelvis:
         heights = np.concatenate([markers.positions[n][:, idx] for n in pelvis]) * sign
@@ -123,19 +224,16 @@ def _check_markers(
         lo, hi, what = 0.05, 2.5, "markers"
     h = float(_nanmedian(heights))
     if not np.isfinite(h):
-        return pelvis
+        return None
     if h < 0 and lo <= -h <= hi:
-        raise UnitsError(
-            f"{path}: the median height of the {what} is {h:.3g} m along {_fmt(idx, sign)}: the vertical axis points "
-            f"down; pass vertical_axis='{'-' if sign > 0 else '+'}{_NAMES[idx]}'"
-        )
+        return (f"the median height of the {what} is {h:.3g} m along {_fmt(idx, sign)}: the vertical axis points "
+                "down", _GIVE_VERTICAL if guessed else "pass " + fix("vertical_axis",
+                                                                      f"{'-' if sign > 0 else '+'}{_NAMES[idx]}"))
     if not lo <= h <= hi:
-        raise UnitsError(
-            f"{path}: the median height of the {what} is {h:.4g} m (units read as '{markers.units}', vertical "
-            f"{_fmt(idx, sign)}), outside {lo}–{hi} m, so it cannot be right; {_unit_hint(h, markers.units)} "
-            "or vertical_axis='x'/'y'/'z' to read_trial"
-        )
-    return pelvis
+        return (f"the median height of the {what} is {h:.4g} m (units read as '{markers.units}', vertical "
+                f"{_fmt(idx, sign)}), outside {lo}–{hi} m, so it cannot be right",
+                _unit_hint(h, markers.units) + (f"; or {_GIVE_VERTICAL}" if guessed else ""))
+    return None
 
 
 def _loaded(plates: tuple[RawPlate, ...], idx: int, sign: float) -> list[tuple[RawPlate, np.ndarray]]:
@@ -152,44 +250,44 @@ def _loaded(plates: tuple[RawPlate, ...], idx: int, sign: float) -> list[tuple[R
 MAX_FORCE_N = 1e6
 
 
-def _check_forces(plates: tuple[RawPlate, ...], vertical: tuple[int, float], path: Path) -> None:
+def _check_force_size(plates: tuple[RawPlate, ...], path: Path) -> None:
     for p in plates:
         f = np.abs(p.force[np.isfinite(p.force)])
         if f.size and f.max() > MAX_FORCE_N:
             raise UnitsError(f"{path}: {p.name} holds a force of {f.max():.4g} N, beyond any walking force "
                              f"({MAX_FORCE_N:.0e} N); the file is corrupt or not in N — check the force columns")
+
+
+def _force_problem(plates: tuple[RawPlate, ...], vertical: tuple[int, float]) -> tuple[str, str] | None:
+    """What is implausible about the forces and COP along ``vertical`` and its fix, or None."""
     idx, sign = vertical
     loaded = _loaded(plates, idx, sign)
     if not loaded:
-        return
+        return None
     f = np.vstack([p.force[m] for p, m in loaded])
     if f.shape[0] == 0:  # loaded plates without a single loaded sample: nothing to check (no mean of nothing)
-        return
+        return None
     horizontal_known = np.isfinite(f).all(axis=1)
     if horizontal_known.sum() >= 5:
         size = _nanmedian(np.abs(f[horizontal_known]), axis=0)
         best = int(np.argmax(size))
         if best != idx:
-            raise UnitsError(
-                f"{path}: while loaded the ground reaction force is largest along {_NAMES[best].upper()} (median "
-                f"{size[best]:.0f} N) not along the stated vertical {_NAMES[idx].upper()} ({size[idx]:.0f} N); "
-                f"{_NAMES[best].upper()} looks vertical — pass vertical_axis='{_NAMES[best]}'"
-            )
+            return (f"while loaded the ground reaction force is largest along {_NAMES[best].upper()} (median "
+                    f"{size[best]:.0f} N) not along the vertical {_NAMES[idx].upper()} ({size[idx]:.0f} N)",
+                    f"{_NAMES[best].upper()} looks vertical — pass " + fix("vertical_axis", _NAMES[best]))
     fz = f[:, idx] * sign
     if np.mean(fz > 0) < 0.5:
-        raise UnitsError(
-            f"{path}: the vertical force along {_fmt(idx, sign)} is mostly negative while loaded; the file may store "
-            f"the force on the plate, or the axis points down — pass vertical_axis='{'-' if sign > 0 else '+'}"
-            f"{_NAMES[idx]}'"
-        )
+        return (f"the vertical force along {_fmt(idx, sign)} is mostly negative while loaded; the file may store "
+                "the force on the plate, or the axis points down",
+                "pass " + fix("vertical_axis", f"{'-' if sign > 0 else '+'}{_NAMES[idx]}"))
     cops = [p.cop[m] for p, m in loaded]
     cop = np.vstack(cops) if cops else np.empty((0, 3))
     cop = cop[np.isfinite(cop).all(axis=1)]
     if cop.size and np.max(np.abs(cop)) > 50.0:
-        raise UnitsError(
-            f"{path}: the centre of pressure reaches {np.max(np.abs(cop)):.4g} m from the origin, which cannot be "
-            "right; the COP is probably in mm — pass units='mm' (or the unit the file uses) to read_trial"
-        )
+        return (f"the centre of pressure reaches {np.max(np.abs(cop)):.4g} m from the origin, which cannot be right; "
+                "the COP is probably in mm",
+                "pass --units mm with a lone force file (Python: units={'cop': 'mm'}, or the unit the file uses)")
+    return None
 
 
 def _snap(v: np.ndarray, horizontal: list[int]) -> tuple[tuple[int, float], float]:
@@ -314,18 +412,21 @@ def to_lab(
     plates: tuple[RawPlate, ...],
     *,
     path: Path,
-    vertical_axis: str,
+    vertical_axis: str | None,
+    default_vertical: str = "y",
     forward: str | None = None,
     treadmill: bool | None = None,
     aliases: Mapping[str, Iterable[str]] | None = None,
 ) -> tuple[Markers | None, tuple[ForcePlate, ...], bool | None, dict[str, str]]:
-    """Check plausibility, detect the walking direction and rotate everything into the lab frame.
+    """Decide the vertical, check plausibility, detect the walking direction and rotate everything into the lab
+    frame.
 
     Parameters
     ----------
     markers, plates : source-axis data in SI units (from a reader)
     path : the file named in messages
-    vertical_axis : e.g. ``"y"`` or ``"-z"``: the source axis pointing up
+    vertical_axis : e.g. ``"y"`` or ``"-z"``: the source axis pointing up; None = decide from the data
+    default_vertical : the format's convention, used when the data show no vertical
     forward : e.g. ``"-z"``: the source axis of the walking direction; None = detect from the data
     treadmill : what the format states (WBDS walkT/walkO), None = decide from the data
 
@@ -333,11 +434,35 @@ def to_lab(
     -------
     markers, plates in the lab frame, the treadmill flag, notes (axes, direction evidence, treadmill evidence)
     """
-    vert = parse_axis(vertical_axis, what="vertical_axis")
-    horizontal = [i for i in range(3) if i != vert[0]]
+    _check_force_size(plates, path)
+    detected, why = _detect_up(markers, plates, path, aliases)
     notes: dict[str, str] = {}
-    pelvis = _check_markers(markers, vert, path, aliases) if markers is not None and markers.positions else []
-    _check_forces(plates, vert, path)
+    if vertical_axis is not None:
+        vert = parse_axis(vertical_axis, what="vertical_axis")
+        notes["vertical_axis"] = f"{_fmt(*vert)} (given by --vertical-axis / vertical_axis=)" + (
+            f"; the data say {_fmt(*detected)}: {why}" if detected is not None and detected != vert else "")
+    elif detected is not None:
+        vert = detected
+        notes["vertical_axis"] = (f"{_fmt(*vert)} (detected: {why}; override with --vertical-axis, Python: "
+                                  "vertical_axis=)")
+    else:
+        vert = parse_axis(default_vertical, what="vertical_axis")
+        notes["vertical_axis"] = (f"{_fmt(*vert)} (the format's convention: neither the markers (pelvis above the "
+                                  "feet) nor loaded force plates show the vertical; override with --vertical-axis, "
+                                  "Python: vertical_axis=)")
+    horizontal = [i for i in range(3) if i != vert[0]]
+    guessed = vertical_axis is None and detected is None
+    problem = (_marker_problem(markers, vert, aliases, guessed=guessed) if markers is not None and markers.positions
+               else None)
+    problem = problem or _force_problem(plates, vert)
+    if problem is not None:
+        found, remedy = problem
+        if vertical_axis is not None and detected is not None and detected != vert:
+            sign = "-" if detected[1] < 0 else ("+" if detected[0] == vert[0] else "")  # "+y" against a given "-y"
+            up = sign + _NAMES[detected[0]]
+            remedy = f"{_NAMES[detected[0]].upper()} looks vertical: {why} — pass {fix('vertical_axis', up)}"
+        raise UnitsError(f"{path}: {found}; {remedy}")
+    pelvis = _pelvis(markers, aliases) if markers is not None else []
 
     fwd: tuple[int, float] | None = None
     evidence = ""
@@ -346,7 +471,8 @@ def to_lab(
     if forward is not None:
         fwd = parse_axis(forward, what="forward")
         if fwd[0] == vert[0]:
-            raise InvalidParameterError(f"forward={forward!r} is the vertical axis; give a horizontal axis")
+            raise InvalidParameterError(f"--forward {forward} (Python: forward={forward!r}) is the vertical axis "
+                                        f"{_fmt(*vert)}; give a horizontal axis")
         evidence = "given by forward= argument"
     if markers is not None and markers.positions:
         prog = _progression(markers, pelvis, horizontal)
@@ -378,7 +504,7 @@ def to_lab(
         fwd = (horizontal[0], 1.0)
         evidence = (
             f"ASSUMED {_fmt(*fwd)}: the data show no walking direction (no progression, no moving feet, no usable "
-            "stance in the forces); pass forward='±x/±y/±z' to set it"
+            "stance in the forces); set it with --forward, e.g. --forward -z (Python: forward='-z')"
         )
     R = rotation(vert, fwd)
     notes["source_axes"] = f"vertical {_fmt(*vert)}, forward {_fmt(*fwd)}"

@@ -310,11 +310,9 @@ def read_trial(
         plates=(rec_m.plates if rec_m else ()) + (rec_f.plates if rec_f else ()),
         treadmill=next((r.treadmill for r in (rec_m, rec_f) if r is not None and r.treadmill is not None), None),
     )
-    vertical = vertical_axis or default_vertical
-    notes["vertical_axis"] = f"{vertical} ({'vertical_axis= argument' if vertical_axis else 'format default'})"
     markers, plates, treadmill, frame_notes = to_lab(
-        raw.markers, raw.plates, path=path, vertical_axis=vertical, forward=forward,
-        treadmill=raw.treadmill, aliases=aliases,
+        raw.markers, raw.plates, path=path, vertical_axis=vertical_axis, default_vertical=default_vertical,
+        forward=forward, treadmill=raw.treadmill, aliases=aliases,
     )  # fmt: skip
     notes.update(frame_notes)
 
