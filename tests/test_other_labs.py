@@ -352,6 +352,45 @@ def c3d_variant(path: Path, *, outputs: bool = True, processing: dict[str, float
     return path
 
 
+def test_c3d_model_outputs_and_unlabelled_points_are_left_out(tmp_path):
+    """Gait.c3d with angles, moments, powers and a force stored as points and two unlabelled points metres away
+    (the marker medians then spanned 9 m along X: "X looks vertical"): the model outputs and unlabelled points are
+    left out and counted, Z is found vertical, and the cycle is the unmodified file's."""
+    path = c3d_variant(tmp_path / "gait_model_outputs.c3d")
+    trial = gm.read_trial(path, mass_kg=70.0)
+    plain = gm.read_trial(shared_data("c3d_gait", "Gait.c3d"), mass_kg=70.0)
+    assert trial.markers.names == plain.markers.names and len(trial.markers.names) == 33
+    assert trial.notes["c3d_points"].startswith(
+        "33 labelled marker(s) read; left out 7 model output(s) (angles: LKneeAngles, RKneeAngles, LHipAngles; "
+        "moments: RHipMoment, LKneeMoment; powers: RHipPower; forces: RGroundReactionForce) and 2 unlabelled "
+        "point(s) (*34, *35)")
+    assert trial.notes["source_axes"] == plain.notes["source_axes"] == "vertical +Z, forward -X"
+    assert trial.notes["vertical_axis"].startswith("+Z (detected: the pelvis markers (RASI, LASI, VSAC) lie 0.833 m "
+                                                   "above the foot markers")
+    a, b = average_cycle(trial), average_cycle(plain)
+    assert a.n_cycles == b.n_cycles == 1
+    assert a.speed_m_s == pytest.approx(b.speed_m_s, abs=1e-6) and a.speed_m_s == pytest.approx(1.457, abs=1e-3)
+    assert a.duration_s == pytest.approx(b.duration_s, abs=1e-6)
+
+
+def test_c3d_processing_parameters_are_subject_defaults(tmp_path):
+    """Vicon's PROCESSING parameters (Bodymass kg, LLegLength/RLegLength and Height mm) are the subject's values,
+    with their source; an unset one (0) is not used; anything the user gives overrides them."""
+    path = c3d_variant(tmp_path / "gait_subject.c3d", outputs=False,
+                       processing={"Bodymass": 72.0, "LLegLength": 905.0, "RLegLength": 915.0, "Height": 0.0})
+    s = gm.read_trial(path).subject
+    assert (s.mass_kg, s.leg_length_m, s.height_m) == (72.0, pytest.approx(0.910), None)
+    assert dict(s.sources) == {"mass_kg": "C3D PROCESSING:Bodymass of gait_subject.c3d",
+                               "leg_length_m": "C3D PROCESSING:LLegLength/RLegLength (mean) of gait_subject.c3d"}
+    assert gm.read_trial(path).notes["c3d_processing"] == ("PROCESSING Height=0.0: unset or outside the human range, "
+                                                          "not used")
+    given = gm.read_trial(path, mass_kg=70.0).subject
+    assert given.mass_kg == 70.0 and given.sources["mass_kg"] == "given" and given.leg_length_m == pytest.approx(0.91)
+    one = c3d_variant(tmp_path / "gait_leg.c3d", outputs=False, processing={"LegLength": 930.0, "Height": 1780.0})
+    s = gm.read_trial(one).subject
+    assert (s.leg_length_m, s.height_m, s.mass_kg) == (pytest.approx(0.93), pytest.approx(1.78), None)
+
+
 def long_overground_walk(directory: Path, *, strides: int = 4) -> tuple[Path, float, float]:
     """A long overground walk from bmc_walk/walk1 (markers only, written as .trc): its first force-plate stride
     (frames 32–197, heel strike to heel strike, 1.1 s) repeated ``strides`` times, each copy moved forward by the

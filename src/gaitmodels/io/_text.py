@@ -15,6 +15,7 @@ import pandas as pd
 
 from gaitmodels.errors import DataFormatError, UnitsError
 from gaitmodels.io.files import check_columns, check_input_file
+from gaitmodels.trial import Subject
 
 #: Length unit name (lower case) → metres per unit.
 LENGTH_UNITS: dict[str, float] = {
@@ -55,6 +56,7 @@ class RawRecording:
     plates: tuple[RawPlate, ...] = ()
     notes: dict[str, str] = field(default_factory=dict)
     treadmill: bool | None = None  # when the format states it (WBDS walkT/walkO)
+    subject: Subject | None = None  # what the file states about the subject (C3D PROCESSING), with its sources
 
 
 def read_text(path: Path, *, what: str = "recording") -> str:

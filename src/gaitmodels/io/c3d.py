@@ -16,6 +16,7 @@ a :class:`~gaitmodels.errors.DataFormatError`.
 
 from __future__ import annotations
 
+import re
 import struct
 from pathlib import Path
 
@@ -24,8 +25,22 @@ import numpy as np
 from gaitmodels.errors import DataFormatError
 from gaitmodels.io._text import RawMarkers, RawPlate, RawRecording, length_scale
 from gaitmodels.io.files import check_input_file, limits
+from gaitmodels.trial import HUMAN_RANGES, Subject
 
-__all__ = ["read_c3d", "is_c3d"]
+__all__ = ["read_c3d", "is_c3d", "MODEL_OUTPUT_PARAMETERS", "PROCESSING_FIELDS"]
+
+#: POINT parameters that list the labels of points holding model outputs (joint angles, forces, moments, powers,
+#: scalars as Vicon Nexus and Workstation store them), which are no marker positions.
+MODEL_OUTPUT_PARAMETERS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS")
+#: A label named like a model output (``LKneeAngles``, ``RHipMoment``, ``RHipPower``, ``RGroundReactionForce``,
+#: ``RNormalisedGRF``), for files whose POINT group does not list them.
+_MODEL_OUTPUT_NAME = re.compile(r".+(angles?|forces?|moments?|powers?|grf)", re.IGNORECASE)
+#: An unlabelled point (Vicon writes ``*6``, ``*7``; others ``Unlabeled12``).
+_UNLABELLED = re.compile(r"\*\d+|unlabell?ed[ _]?\d*", re.IGNORECASE)
+#: PROCESSING parameter → (Subject field, metres or kg per unit): Vicon's subject parameters, mass in kg, lengths in
+#: mm. ``LegLength`` or the mean of ``LLegLength`` and ``RLegLength``.
+PROCESSING_FIELDS = {"Bodymass": ("mass_kg", 1.0), "Height": ("height_m", 1e-3), "LegLength": ("leg_length_m", 1e-3),
+                     "LLegLength": ("leg_length_m", 1e-3), "RLegLength": ("leg_length_m", 1e-3)}
 
 _MOMENT_UNITS = {"nmm": 1e-3, "n.mm": 1e-3, "n·mm": 1e-3, "nm": 1.0, "n.m": 1.0, "n·m": 1.0}
 
@@ -147,8 +162,9 @@ def _ezc3d_child(path: str, conn, memory_bytes: int) -> None:  # pragma: no cove
                 raise
             c = ezc3d.c3d(path)
             note = f"force platforms could not be extracted ({exc}); markers only"
-        point = {k: {"value": v["value"]} for k, v in c["parameters"]["POINT"].items()
-                 if isinstance(v, dict) and "value" in v}
+        parameters = {group: {k: {"value": v["value"]} for k, v in c["parameters"][group].items()
+                              if isinstance(v, dict) and "value" in v}
+                      for group in ("POINT", "PROCESSING") if group in c["parameters"]}
         platforms = [
             {"force": np.asarray(fp["force"]), "center_of_pressure": np.asarray(fp["center_of_pressure"]),
              "Tz": np.asarray(fp["Tz"]), "unit_position": str(fp.get("unit_position", "mm")),
@@ -156,7 +172,7 @@ def _ezc3d_child(path: str, conn, memory_bytes: int) -> None:  # pragma: no cove
             for fp in c["data"].get("platform", [])
         ]
         conn.send(("ok", {
-            "parameters": {"POINT": point}, "note": note, "platforms": platforms,
+            "parameters": parameters, "note": note, "platforms": platforms,
             "point_rate": float(c["header"]["points"]["frame_rate"]),
             "analog_rate": float(c["header"]["analogs"]["frame_rate"]),
             "points": np.asarray(c["data"]["points"]),
@@ -229,6 +245,69 @@ def _labels(params: dict, n: int) -> tuple[list[str], list[str]]:
     return labels, desc
 
 
+def _physical(labels: list[str], params: dict) -> tuple[np.ndarray, str | None]:
+    """Which points are labelled markers (True), not model outputs (listed in a POINT parameter of
+    :data:`MODEL_OUTPUT_PARAMETERS` or named like one) or unlabelled points (``*6``); and the note that counts
+    what was left out (None when nothing was)."""
+    listed = {str(lab).strip(): group.lower() for group in MODEL_OUTPUT_PARAMETERS
+              for lab in _value(params, "POINT", group, None) or []}
+    outputs: dict[str, list[str]] = {}
+    unlabelled = []
+    keep = np.ones(len(labels), dtype=bool)
+    for i, lab in enumerate(labels):
+        if _UNLABELLED.fullmatch(lab):
+            unlabelled.append(lab)
+        elif lab in listed or _MODEL_OUTPUT_NAME.fullmatch(lab):
+            outputs.setdefault(listed.get(lab, "named like a model output"), []).append(lab)
+        else:
+            continue
+        keep[i] = False
+    if keep.all():
+        return keep, None
+
+    def some(names: list[str]) -> str:
+        return ", ".join(names[:5]) + (f", … ({len(names)})" if len(names) > 5 else "")
+
+    left = []
+    if outputs:
+        n = sum(len(v) for v in outputs.values())
+        left.append(f"{n} model output(s) ({'; '.join(f'{g}: {some(v)}' for g, v in outputs.items())})")
+    if unlabelled:
+        left.append(f"{len(unlabelled)} unlabelled point(s) ({some(unlabelled)})")
+    return keep, (f"{int(keep.sum())} labelled marker(s) read; left out {' and '.join(left)}: the POINT block "
+                  "holds them beside the markers, and they are no marker positions")
+
+
+def _processing_subject(params: dict, path: Path) -> tuple[Subject | None, str | None]:
+    """Subject defaults from the C3D ``PROCESSING`` parameters (:data:`PROCESSING_FIELDS`, Vicon's units), each
+    with its source (``LegLength``, else the mean of ``LLegLength`` and ``RLegLength``); values unset (0) or
+    outside the human range are not used, which the note says."""
+    found = {k.lower(): k for k in params.get("PROCESSING", {})}
+    given: dict[str, dict[str, float]] = {}  # field → {parameter: value in kg or m}
+    ignored = []
+    for name, (field, scale) in PROCESSING_FIELDS.items():
+        key = found.get(name.lower())
+        raw = np.ravel(np.asarray(_value(params, "PROCESSING", key, []) if key else [], dtype=object))
+        try:
+            value = float(raw[0]) * scale
+        except (IndexError, TypeError, ValueError):
+            continue
+        lo, hi, _ = HUMAN_RANGES[field]
+        if np.isfinite(value) and lo <= value <= hi:
+            given.setdefault(field, {})[key] = value
+        else:
+            ignored.append(f"{key}={raw[0]}")
+    legs = given.get("leg_length_m", {})
+    if found.get("leglength") in legs:  # the one leg length wins over the sides'
+        given["leg_length_m"] = {found["leglength"]: legs[found["leglength"]]}
+    note = f"PROCESSING {', '.join(ignored)}: unset or outside the human range, not used" if ignored else None
+    if not given:
+        return None, note
+    sources = {f: f"C3D PROCESSING:{'/'.join(v)}{' (mean)' if len(v) > 1 else ''} of {path.name}"
+               for f, v in given.items()}
+    return Subject(**{f: float(np.mean(list(v.values()))) for f, v in given.items()}, sources=sources), note
+
+
 def _unique(labels: list[str], desc: list[str]) -> tuple[list[str], list[str]]:
     out, renamed = [], []
     for i, lab in enumerate(labels):
@@ -279,15 +358,20 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> RawRecording:
         unit = units or unit_field
         scale = length_scale(unit, path=path, field="POINT:UNITS" if units is None else "units=")
         notes["marker_units"] = f"{unit} (from {'units= argument' if units else 'POINT:UNITS'})"
-        labels, renamed = _unique(*_labels(params, n_points))
+        labels, desc = _labels(params, n_points)
+        keep, left_out = _physical(labels, params)
+        if left_out:
+            notes["c3d_points"] = left_out
+        labels, renamed = _unique([lab for lab, k in zip(labels, keep) if k], [d for d, k in zip(desc, keep) if k])
         if renamed:
             notes["c3d_labels"] = "duplicate labels renamed: " + ", ".join(renamed)
-        xyz = points[:3].transpose(1, 2, 0) * scale  # (points, frames, 3)
-        residual = np.asarray(c["residuals"], dtype=float)[0]
+        xyz = points[:3, keep].transpose(1, 2, 0) * scale  # (points, frames, 3)
+        residual = np.asarray(c["residuals"], dtype=float)[0, keep]
         missing = (residual < 0) | np.all(xyz == 0, axis=2)
         xyz[missing] = np.nan
         time = np.arange(n_frames) / rate
-        markers = RawMarkers(time, {lab: xyz[i] for i, lab in enumerate(labels)}, rate, unit)
+        if labels:
+            markers = RawMarkers(time, {lab: xyz[i] for i, lab in enumerate(labels)}, rate, unit)
     plates, empty = [], []
     for k, fp in enumerate(c["platforms"], start=1):
         force = np.asarray(fp["force"], dtype=float).T
@@ -312,4 +396,7 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> RawRecording:
         notes["force_units"] = "force, COP and Tz from ezc3d extract_forceplat_data, converted from the file's units"
     if markers is None and not plates:
         raise DataFormatError(f"{path}: the C3D file holds neither marker frames nor force platforms")
-    return RawRecording(markers=markers, plates=tuple(plates), notes=notes)
+    subject, ignored = _processing_subject(params, path)
+    if ignored:
+        notes["c3d_processing"] = ignored
+    return RawRecording(markers=markers, plates=tuple(plates), notes=notes, subject=subject)

@@ -199,14 +199,15 @@ def _subject_from_table(
     return subjects[key], speeds.get(key, {}), table_path
 
 
-def _merge_subject(base: Subject, given: Subject) -> Subject:
-    """Fields the caller gave override the table's; sources say so."""
+def _merge_subject(base: Subject, given: Subject, source: str = "given to read_trial (subject=)") -> Subject:
+    """The known fields of ``given`` override ``base``'s (the caller's over the table's, the table's over the
+    file's); sources say so (``source`` where ``given`` names none)."""
     vals, sources = {}, dict(base.sources)
     for f in ("mass_kg", "leg_length_m", "height_m", "sex", "foot_length_m", "subject_id"):
         v = getattr(given, f)
         if v is not None:
             vals[f] = v
-            sources[f] = given.sources.get(f, "given to read_trial (subject=)")
+            sources[f] = given.sources.get(f, source)
     return replace(base, **vals, sources=sources)
 
 
@@ -317,10 +318,11 @@ def read_trial(
     notes.update(frame_notes)
 
     files = [p for p in (marker_path, force_path) if p is not None]
-    subj = Subject()
+    subj = next((r.subject for r in (rec_m, rec_f) if r is not None and r.subject is not None), Subject())
     belt = None
-    if subjects_table is not None:
-        subj, speeds, table_path = _subject_from_table(subjects_table, path.name)
+    if subjects_table is not None:  # the table's values override the file's (C3D PROCESSING)
+        table_subj, speeds, table_path = _subject_from_table(subjects_table, path.name)
+        subj = _merge_subject(subj, table_subj, f"subjects table {table_path or '(mapping)'}")
         if table_path is not None:
             files.append(table_path)
         m = WBDS_NAME.search(path.name)
