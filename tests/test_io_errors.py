@@ -36,10 +36,17 @@ def test_empty_file(tmp_path):
 
 
 def test_truncated_trc_names_numframes(tmp_path):
+    """Rows cut mid-line, or a hole in the Time column, are a truncated file; whole rows fewer than NumFrames with
+    a complete Time column are read (tests/test_io_readers.py)."""
     lines = shared_data(*TRC).read_text().splitlines()
     p = tmp_path / "cut.trc"
-    p.write_text("\n".join(lines[:60]) + "\n")
-    with pytest.raises(DataFormatError, match=r"cut\.trc.*NumFrames says 151.*cut off"):
+    p.write_text("\n".join(lines[:60]) + "\n" + lines[60][:40])
+    with pytest.raises(DataFormatError, match=r"cut\.trc.*last marker data row has 5 of 125 columns.*cut off"):
+        read_trial(p)
+    p.write_text("\n".join(lines[:30] + lines[31:60]) + "\n")
+    with pytest.raises(DataFormatError, match=r"cut\.trc: header field NumFrames says 151 frames but the file "
+                                              r"holds 53 and its time column jumps from 0\.383 to 0\.417 s; the "
+                                              r"file was cut off — re-export it"):
         read_trial(p)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from conftest import shared_data
@@ -298,3 +300,64 @@ def test_a_lone_forces_file_with_another_name_is_paired_and_said(tmp_path):
     ambiguous = read_trial(tmp_path / "subject01_walk1.trc")
     assert not ambiguous.plates and "2 forces files beside" in ambiguous.notes["partner"]
     assert "--forces" in ambiguous.notes["partner"]
+
+
+# ---- issue 22: what is recoverable is read, and said ----
+
+
+def test_trc_with_fewer_rows_than_numframes_and_a_complete_time_column_is_read(tmp_path):
+    """addbio walking4.trc with its last 11 rows cut and NumFrames (139) kept: the 128 rows are read with a note,
+    and the cycle is the unmodified file's cropped to the same end (the refusal of a real cut is in
+    tests/test_io_errors.py)."""
+    import gaitmodels as gm
+
+    src = shared_data("addbio_subject4", "walking4.trc")
+    lines = src.read_text().split("\n")
+    assert lines[2].split("\t")[2] == "139" and lines[5] == ""  # NumFrames; a blank line before the rows
+    (tmp_path / "walking4.trc").write_text("\n".join(lines[: 6 + 128]) + "\n")
+    (tmp_path / "walking4_grf.mot").write_bytes(src.with_name("walking4_grf.mot").read_bytes())
+    cut = gm.read_trial(tmp_path / "walking4.trc", mass_kg=62.6)
+    assert len(cut.markers) == 128 and cut.markers.time[-1] == pytest.approx(1.27)
+    assert cut.notes["trc_frames"] == ("header field NumFrames says 139 frames but the file holds 128; their time "
+                                       "column is complete (0–1.27 s, no gap), so the 128 frames were read")
+    whole = gm.read_trial(src, mass_kg=62.6)
+    a, b = gm.average_cycle(cut), gm.average_cycle(whole.cropped(None, 1.27))
+    assert a.n_cycles == b.n_cycles == 1
+    assert a.speed_m_s == pytest.approx(b.speed_m_s, abs=1e-9) == pytest.approx(1.248, abs=1e-3)
+    assert a.duration_s == pytest.approx(b.duration_s, abs=1e-9)
+
+
+def _old_style_mot(src: Path, path: Path, *, sep: str) -> Path:
+    """``src`` (an OpenSim .mot) as older exporters wrote it: a blank line after ``endheader``, and every cell
+    right-aligned to 20 characters, tab-separated (``sep="\\t"``) or by the padding alone (``sep=""``)."""
+    lines = src.read_text().rstrip("\n").split("\n")
+    end = next(i for i, ln in enumerate(lines) if ln.strip() == "endheader")
+    body = [sep.join(f"{c.strip():>20s}" for c in ln.rstrip("\t").split("\t")) for ln in lines[end + 1:]]
+    path.write_text("\n".join([*lines[: end + 1], "", *body]) + "\n")
+    return path
+
+
+@pytest.mark.parametrize(("sep", "note"), [
+    ("\t", "1 blank line(s) after endheader skipped; cells padded with spaces (aligned columns): padding ignored"),
+    ("", "1 blank line(s) after endheader skipped; columns separated by spaces, not tabs: read as "
+         "whitespace-separated"),
+])
+def test_old_style_mot_with_a_blank_line_and_right_aligned_columns(tmp_path, sep, note):
+    import gaitmodels as gm
+
+    src = shared_data("opensim_gait2354", "subject01_walk1_grf.mot")
+    mot = _old_style_mot(src, tmp_path / "subject01_walk1_grf.mot", sep=sep)
+    blank, names = mot.read_text().split("\n")[6:8]
+    assert blank == "" and names.startswith(" " * 16 + "time" + sep + " " * 5 + "ground_force_vx")
+    old, new = read_mot(src), read_mot(mot)
+    assert new.notes["mot_layout"] == note
+    assert [p.name for p in new.plates] == [p.name for p in old.plates] == ["ground_force", "1_ground_force"]
+    for a, b in zip(old.plates, new.plates):
+        np.testing.assert_array_equal(a.time, b.time)
+        for x, y in ((a.force, b.force), (a.cop, b.cop), (a.moment, b.moment)):
+            np.testing.assert_array_equal(x, y)
+    (tmp_path / "subject01_walk1.trc").write_bytes(src.with_name("subject01_walk1.trc").read_bytes())
+    c_new = gm.average_cycle(gm.read_trial(tmp_path / "subject01_walk1.trc", mass_kg=72.6))
+    c_old = gm.average_cycle(gm.read_trial(src.with_name("subject01_walk1.trc"), mass_kg=72.6))
+    assert c_new.n_cycles == c_old.n_cycles == 1 and c_new.duration_s == c_old.duration_s
+    assert c_new.speed_m_s == c_old.speed_m_s

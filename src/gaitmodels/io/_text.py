@@ -87,15 +87,17 @@ def length_scale(unit: str, *, path: Path, field: str) -> float:
 def numeric_table(text: str, *, path: Path, what: str, sep: str = "\t", header: bool = False) -> pd.DataFrame:
     """Parse a delimited numeric table (C parser, float64; ``NaN`` and empty cells → NaN, ``-0`` → -0.0).
 
-    Trailing all-empty columns (trailing tabs) are dropped. A last row shorter than the others means the file was
-    cut off → DataFormatError. A first line wider than :attr:`~gaitmodels.io.files.Limits.max_columns` is refused
-    before parsing.
+    ``sep=" "`` splits on runs of whitespace (space-aligned columns). Trailing all-empty columns (trailing tabs) are
+    dropped. A last row shorter than the others means the file was cut off → DataFormatError. A first line wider
+    than :attr:`~gaitmodels.io.files.Limits.max_columns` is refused before parsing.
     """
     first = text.lstrip("\n").split("\n", 1)[0]
-    check_columns(first.count(sep) + 1, path=path, where=f"the first {what} line")
+    check_columns(len(first.split()) if sep == " " else first.count(sep) + 1, path=path,
+                  where=f"the first {what} line")
     try:
         df = pd.read_csv(
-            io.StringIO(text), sep=sep, header=0 if header else None, engine="c", dtype=np.float64,
+            io.StringIO(text), sep=r"\s+" if sep == " " else sep, header=0 if header else None, engine="c",
+            dtype=np.float64,
             skip_blank_lines=True, skipinitialspace=True,
         )  # fmt: skip
     except pd.errors.EmptyDataError as exc:
@@ -112,13 +114,35 @@ def numeric_table(text: str, *, path: Path, what: str, sep: str = "\t", header: 
             df = df.iloc[:, :-1]
     if df.shape[0] == 0:
         raise DataFormatError(f"{path}: no {what} rows; the file looks truncated")
-    last = text.rstrip("\n ").rsplit("\n", 1)[-1].split(sep)
+    last_line = text.rstrip("\n ").rsplit("\n", 1)[-1]
+    last = last_line.split() if sep == " " else last_line.split(sep)
     if df.shape[0] > 1 and len(last) < df.shape[1] and not df.iloc[:-1, len(last):].isna().all().all():
         raise DataFormatError(
             f"{path}: the last {what} row has {len(last)} of {df.shape[1]} columns; the file was cut off — "
             "re-export it or delete the incomplete last line"
         )
     return df
+
+
+def fewer_rows(declared: int, time: np.ndarray, *, path: Path, field: str, rows: str = "rows") -> str:
+    """A header that declares ``declared`` rows over a table of fewer: when the time column is complete (finite,
+    increasing, no step over 1.5 times the median step) the rows are trusted and the returned note says so; a time
+    column with a hole means rows are missing → DataFormatError (the file was cut)."""
+    n = time.size
+    step = np.diff(time)
+    hole = None
+    if not np.isfinite(time).all():
+        hole = f"its time column has {int(np.sum(~np.isfinite(time)))} empty or non-numeric cell(s)"
+    elif n >= 2 and not (step > 0).all():
+        hole = "its time column does not increase"
+    elif n >= 3 and step.max() > 1.5 * np.median(step):
+        i = int(np.argmax(step))
+        hole = f"its time column jumps from {time[i]:g} to {time[i + 1]:g} s"
+    if hole or n < 2:
+        raise DataFormatError(f"{path}: header field {field} says {declared} {rows} but the file holds {n}"
+                              f"{' and ' + hole if hole else ''}; the file was cut off — re-export it")
+    return (f"header field {field} says {declared} {rows} but the file holds {n}; their time column is complete "
+            f"({time[0]:g}–{time[-1]:g} s, no gap), so the {n} {rows} were read")
 
 
 def time_and_rate(time: np.ndarray, *, path: Path, column: str) -> tuple[np.ndarray, float]:

@@ -1,7 +1,9 @@
 """OpenSim ``.mot`` / ``.sto`` ground-reaction files: reader and writer.
 
-Header lines (``nRows=``, ``nColumns=``, ``version=``, ...) up to ``endheader``, then one tab-separated row of column
-names and the data. Columns are found by NAME and grouped into plates by prefix:
+Header lines (``nRows=``, ``nColumns=``, ``version=``, ...) up to ``endheader``, then (after any blank lines, as
+older exporters write) one tab-separated row of column names and the data; cells may be padded with spaces
+(right-aligned columns), and a file whose rows are separated by spaces only is read as whitespace-separated (both
+said in the notes). Columns are found by NAME and grouped into plates by prefix:
 
 * force ``<p>_vx <p>_vy <p>_vz``, centre of pressure ``<p>_px <p>_py <p>_pz``, e.g. ``ground_force_1_vx`` or
   ``ground_force_vx`` and ``1_ground_force_vx`` (one plate per prefix);
@@ -24,6 +26,7 @@ from gaitmodels.io._text import (
     RawPlate,
     RawRecording,
     check_delimiter,
+    fewer_rows,
     header_count,
     length_scale,
     numeric_table,
@@ -76,7 +79,8 @@ def read_mot(path: str | Path, *, units: str | None = None) -> RawRecording:
     Raises
     ------
     DataFormatError
-        No ``endheader``, no ``time`` or force columns, fewer rows than ``nRows``, comma-separated, bad numbers.
+        No ``endheader``, no ``time`` or force columns, rows missing (fewer than ``nRows`` with a hole in the time
+        column, or a last row cut short), comma-separated, bad numbers.
     """
     path = Path(path)
     text = read_text(path)
@@ -92,9 +96,22 @@ def read_mot(path: str | Path, *, units: str | None = None) -> RawRecording:
         if "=" in ln:
             k, _, v = ln.partition("=")
             header[k.strip().lower()] = v.strip().strip("\t").strip()
-    check_delimiter([lines[end + 1]], path=path, fmt=".mot")
-    check_columns(lines[end + 1].count("\t") + 1, path=path, where="the column-name row")
-    columns = [c.strip() for c in lines[end + 1].split("\t")]
+    names_at = next((i for i in range(end + 1, len(lines)) if lines[i].strip()), None)
+    if names_at is None:
+        raise DataFormatError(f"{path}: nothing but blank lines after 'endheader'; the row of column names and the "
+                              "data are missing")
+    names_line = lines[names_at]
+    layout = [f"{names_at - end - 1} blank line(s) after endheader skipped"] if names_at > end + 1 else []
+    sep = "\t"
+    if "\t" not in names_line and len(names_line.split()) >= 2 and not re.search(r"[,;]", names_line):
+        sep = " "
+        layout.append("columns separated by spaces, not tabs: read as whitespace-separated")
+    elif any(c != c.strip() for c in names_line.rstrip("\t").split("\t")):
+        layout.append("cells padded with spaces (aligned columns): padding ignored")
+    check_delimiter([names_line], path=path, sep=sep, fmt=".mot")
+    check_columns(len(names_line.split()) if sep == " " else names_line.count("\t") + 1, path=path,
+                  where="the column-name row")
+    columns = names_line.split() if sep == " " else [c.strip() for c in names_line.split("\t")]
     while columns and not columns[-1]:
         columns.pop()
     lower = [c.lower() for c in columns]
@@ -106,15 +123,14 @@ def read_mot(path: str | Path, *, units: str | None = None) -> RawRecording:
             f"{path}: no ground-force columns (<name>_vx, <name>_vy, <name>_vz); this .mot holds no forces "
             f"(columns: {', '.join(columns[:8])}{' ...' if len(columns) > 8 else ''})"
         )
-    table = numeric_table("\n".join(lines[end + 2 :]), path=path, what="force data")
+    table = numeric_table("\n".join(lines[names_at + 1 :]), path=path, what="force data", sep=sep)
     data = table.to_numpy()
     if data.shape[1] < len(columns):
         data = np.hstack([data, np.full((data.shape[0], len(columns) - data.shape[1]), np.nan)])
     n_rows = header.get("nrows")
+    rows_note = None
     if (n_expected := header_count(n_rows)) is not None and data.shape[0] < n_expected:
-        raise DataFormatError(
-            f"{path}: header field nRows says {n_rows} rows but the file holds {data.shape[0]}; the file was cut off"
-        )
+        rows_note = fewer_rows(n_expected, data[:, lower.index("time")], path=path, field="nRows")
     time, rate = time_and_rate(data[:, lower.index("time")], path=path, column="time")
     scale = length_scale(units or "m", path=path, field="units=" if units else "COP columns (OpenSim: m)")
     n = time.size
@@ -127,6 +143,8 @@ def read_mot(path: str | Path, *, units: str | None = None) -> RawRecording:
         moment = np.column_stack([data[:, mom[a]] if a in mom else np.zeros(n) for a in range(3)]) if mom else None
         plates.append(RawPlate(prefix, time, force, cop, rate, moment, _foot(prefix)))
     notes = {
+        **({"mot_layout": "; ".join(layout)} if layout else {}),
+        **({"mot_rows": rows_note} if rows_note else {}),
         "force_units": f"N; COP {units or 'm'} ({'units= argument' if units else 'OpenSim convention'}); torque N·m",
         "plates": ", ".join(f"{p.name} ({'with COP' if len(groups[p.name].get('p', {})) == 3 else 'no COP'})"
                             for p in plates),

@@ -11,7 +11,9 @@ Layout (tab separated)::
     1  0.000  617.2  1055.3  170.8 ...
 
 Trailing tabs, CRLF line ends and the blank line are tolerated; empty cells are missing markers (NaN). Units come
-from the ``Units`` field (mm, cm or m) unless ``units=`` is given. The files are Y-up (OpenSim convention).
+from the ``Units`` field (mm, cm or m) unless ``units=`` is given. Y up is the OpenSim convention (the vertical is
+decided from the data, :mod:`gaitmodels.io.frame`). Fewer rows than ``NumFrames`` are read when the Time column is
+complete (a note says so); a hole in it, or a last row cut short, is a truncated file.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from gaitmodels.io._text import (
     RawMarkers,
     RawRecording,
     check_delimiter,
+    fewer_rows,
     header_count,
     header_fields,
     length_scale,
@@ -59,7 +62,9 @@ def read_trc(path: str | Path, *, units: str | None = None) -> RawRecording:
     Raises
     ------
     DataFormatError
-        Not a TRC header, comma-separated, missing ``DataRate``/``Units``, fewer rows than ``NumFrames``, bad numbers.
+        Not a TRC header, comma-separated, missing ``DataRate``/``Units``, rows missing (fewer than ``NumFrames``
+        with a hole in the Time column, or a last row cut short), bad numbers. Fewer rows than ``NumFrames`` with a
+        complete Time column are read, and a note says so.
     UnitsError
         Unknown length unit.
     """
@@ -115,10 +120,7 @@ def read_trc(path: str | Path, *, units: str | None = None) -> RawRecording:
             raise DataFormatError(f"{path}: header field NumFrames={n_frames!r} is not a whole number of frames; "
                                   "correct the header or re-export the file") from exc
         if data.shape[0] < expected:
-            raise DataFormatError(
-                f"{path}: header field NumFrames says {expected} frames but the file holds {data.shape[0]}; the file "
-                "was cut off — re-export it"
-            )
+            notes["trc_frames"] = fewer_rows(expected, data[:, 1], path=path, field="NumFrames", rows="frames")
     n_markers = _field(fields, "NumMarkers")
     if header_count(n_markers) not in (None, len(names)):
         notes["trc_header"] = f"NumMarkers={n_markers} but {len(names)} names in the header; used the names"
