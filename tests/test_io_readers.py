@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -361,3 +362,36 @@ def test_old_style_mot_with_a_blank_line_and_right_aligned_columns(tmp_path, sep
     c_old = gm.average_cycle(gm.read_trial(src.with_name("subject01_walk1.trc"), mass_kg=72.6))
     assert c_new.n_cycles == c_old.n_cycles == 1 and c_new.duration_s == c_old.duration_s
     assert c_new.speed_m_s == c_old.speed_m_s
+
+
+def test_ground_force_r_and_l_columns_are_the_feet(tmp_path):
+    """subject01_walk1_grf.mot with its plates renamed ground_force_r_* / ground_torque_r_* (the right foot's, as the
+    markers assign them) and ground_force_l_*: each plate is that foot's, with its torque; read without markers the
+    feet come from the names, not from the lateral centre of pressure, and are the pair's."""
+    import gaitmodels as gm
+    from gaitmodels.gait.cycles import detect_gait_events
+
+    src = shared_data("opensim_gait2354", "subject01_walk1_grf.mot")
+    pair = gm.read_trial(src.with_name("subject01_walk1.trc"), mass_kg=72.6)
+    feet = {f.source: f.foot for f in detect_gait_events(pair).footfalls if f.source != "kinematic"}
+    assert feet == {"ground_force": "right", "1_ground_force": "left"}
+    mot = tmp_path / "renamed_grf.mot"  # ground_force_vx → ground_force_r_vx, 1_ground_torque_x → ground_torque_l_x
+    mot.write_text(re.sub(r"(?<=\t)(1_)?ground_(force|torque)_", lambda m: f"ground_{m[2]}_{'l' if m[1] else 'r'}_",
+                          src.read_text()))
+    rec = read_mot(mot)
+    assert {p.name: p.foot for p in rec.plates} == {"ground_force_r": "right", "ground_force_l": "left"}
+    assert all(p.moment is not None and np.abs(p.moment).max() > 1 for p in rec.plates)
+    alone = gm.read_trial(mot, mass_kg=72.6)
+    ev = detect_gait_events(alone)
+    on_plates = [f for f in detect_gait_events(pair).footfalls if f.source != "kinematic"]
+    found = [f.foot for f in ev.footfalls]
+    assert found == [f.foot for f in on_plates] == ["right", "left", "right", "left", "right"]
+    np.testing.assert_array_equal([(f.touchdown_s, f.liftoff_s) for f in ev.footfalls],
+                                  [(f.touchdown_s, f.liftoff_s) for f in on_plates])
+    assert not any("lateral centre of pressure" in n for n in ev.notes)
+
+
+def test_lateral_femoral_condyle_names_are_the_knee():
+    assert find_marker(["RLFC", "LLFC", "RMFC", "LMFC"], "RKNE") == "RLFC"
+    assert find_marker(["RLFC", "LLFC", "RMFC", "LMFC"], "LKNE") == "LLFC"
+    assert find_marker(["RLFC", "LLFC", "RMFC", "LMFC"], "LKNM") == "LMFC"

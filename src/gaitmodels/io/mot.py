@@ -11,7 +11,8 @@ said in the notes). Columns are found by NAME and grouped into plates by prefix:
   ``ground_force``, ``1_ground_torque_x`` with ``1_ground_force``).
 
 Units: N, m (COP) and N·m (OpenSim convention; ``units=`` overrides the COP unit). Y is vertical in OpenSim files.
-A prefix starting ``r_``/``l_`` (or containing ``right``/``left``) marks a per-foot signal.
+A prefix with an ``r``/``l`` part (``r_ground_force``, ``ground_force_r``) or containing ``right``/``left`` marks a
+per-foot signal; its torque is ``<q>_torque_r_x`` for ``<q>_force_r``.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from gaitmodels.trial import ForcePlate
 __all__ = ["read_mot", "write_mot"]
 
 _FORCE = re.compile(r"^(?P<p>.+)_(?P<q>[vpm])(?P<a>[xyz])$", re.IGNORECASE)
-_TORQUE = re.compile(r"^(?P<pre>.*?)_?torque(?P<suf>_\d+)?_(?P<a>[xyz])$", re.IGNORECASE)
+_TORQUE = re.compile(r"^(?P<pre>.*?)_?torque(?P<suf>_(?:\d+|[rl]|right|left))?_(?P<a>[xyz])$", re.IGNORECASE)
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
@@ -60,10 +61,13 @@ def _group(columns: list[str]) -> dict[str, dict[str, dict[int, int]]]:
 
 
 def _foot(prefix: str) -> str | None:
+    """The foot of a plate prefix: an ``r``/``l`` part (``r_ground_force``, ``ground_force_r``), or ``right``/``left``
+    in it; None for a plate (``ground_force_1``, ``1_ground_force``)."""
     low = prefix.lower()
-    if low.startswith("r_") or "right" in low:
+    parts = low.split("_")
+    if "r" in parts or "right" in low:
         return "right"
-    if low.startswith("l_") or "left" in low:
+    if "l" in parts or "left" in low:
         return "left"
     return None
 
