@@ -468,3 +468,26 @@ def test_vertical_axis_override_and_refusals_name_the_flag(tmp_path, capsys):
     # with the feet it is detected: Z up, no flag needed
     code, _, out = inspect(_z_up_trc(tmp_path / "walk1_z_up.trc", m))
     assert code == 0 and out["notes"]["vertical_axis"].startswith("+Z (detected: the pelvis markers")
+
+
+def test_force_on_the_plate_and_plates_in_another_frame_get_no_axis_advice(tmp_path):
+    """With the markers showing +Y up, a negative vertical force is the force on the plate (the advice is not an
+    axis, which the markers would refuse next); plates in another frame than the markers are named as such, also
+    when an axis is given."""
+    from gaitmodels.errors import UnitsError
+
+    src = shared_data("opensim_gait2354", "subject01_walk1.trc")
+    (tmp_path / "walk.trc").write_bytes(src.read_bytes())
+    grf = gm.read_trial(src).plates
+    write_mot(tmp_path / "walk_grf.mot", [replace(p, force=-p.force) for p in grf])
+    with pytest.raises(UnitsError, match=r"mostly negative while loaded, and the markers show \+Y up, so the file "
+                                         r"stores the force on the plate.*export the ground reaction force") as info:
+        gm.read_trial(tmp_path / "walk.trc")
+    assert "--vertical-axis" not in str(info.value)
+    # the plates written Z up (lab frame: x forward, y left, z up) beside markers Y up
+    swap = [replace(p, force=p.force[:, [0, 2, 1]] * [1, 1, -1], cop=p.cop[:, [0, 2, 1]] * [1, 1, -1]) for p in grf]
+    write_mot(tmp_path / "walk_grf.mot", swap)
+    for given in (None, "y", "z"):
+        with pytest.raises(UnitsError, match="the markers and the force plates are in different frames: the pelvis "
+                                             "markers .* along \\+Y, .* but the loaded force plates push along Z"):
+            gm.read_trial(tmp_path / "walk.trc", vertical_axis=given)

@@ -79,7 +79,7 @@ def length_scale(unit: str, *, path: Path, field: str) -> float:
     scale = LENGTH_UNITS.get(str(unit).strip().lower())
     if scale is None:
         raise UnitsError(
-            f"{path}: unknown length unit {unit!r} in {field}; pass units='mm', 'cm' or 'm' to read_trial"
+            f"{path}: unknown length unit {unit!r} in {field}; pass --units mm, cm or m (Python: units='mm')"
         )
     return scale
 

@@ -132,7 +132,8 @@ def _dominant(v: np.ndarray) -> int | None:
     """The index of the component of ``v`` at least :data:`UP_DOMINANCE` times each other one, else None."""
     size = np.abs(v)
     k = int(np.argmax(size))
-    return k if np.isfinite(size).all() and size[k] > UP_DOMINANCE * np.sort(size)[-2] else None
+    with np.errstate(all="ignore"):  # a corrupt file's 1e308 overflows; it is then no evidence
+        return k if np.isfinite(size).all() and size[k] > UP_DOMINANCE * np.sort(size)[-2] else None
 
 
 def _body_up(
@@ -146,7 +147,8 @@ def _body_up(
     body = pelvis or [n for n in markers.positions if n not in feet]
     if not feet or not body:
         return None
-    d = _centroid([markers.positions[n] for n in body]) - _centroid([markers.positions[n] for n in feet])
+    with np.errstate(all="ignore"):
+        d = _centroid([markers.positions[n] for n in body]) - _centroid([markers.positions[n] for n in feet])
     d = d[np.isfinite(d).all(axis=1)]
     if len(d) < 3:
         return None
@@ -182,21 +184,18 @@ def _gravity_axis(plates: tuple[RawPlate, ...]) -> tuple[int, str] | None:
 
 
 def _detect_up(
-    markers: RawMarkers | None, plates: tuple[RawPlate, ...], path: Path,
-    aliases: Mapping[str, Iterable[str]] | None,
-) -> tuple[tuple[int, float] | None, str]:
-    """The vertical axis the data show (:func:`_body_up`, :func:`_gravity_axis`) and why; (None, "") when neither
-    shows one. UnitsError when the markers and the plates disagree."""
-    body = _body_up(markers, aliases) if markers is not None and markers.positions else None
-    gravity = _gravity_axis(plates)
+    body: tuple[tuple[int, float], str] | None, gravity: tuple[int, str] | None
+) -> tuple[tuple[int, float] | None, str, str | None]:
+    """The vertical axis the data show (``body``: :func:`_body_up`, ``gravity``: :func:`_gravity_axis`), why, and
+    the conflict when the markers and the plates disagree (then no axis); (None, "", None) when neither shows one."""
     if body and gravity and body[0][0] != gravity[0]:
-        raise UnitsError(f"{path}: the markers and the force plates are in different frames: {body[1]}, but "
-                         f"{gravity[1]}; export both in the lab's one frame")
+        return None, "", (f"the markers and the force plates are in different frames: {body[1]}, but {gravity[1]}; "
+                          "export both in the lab's one frame")
     if body:
-        return body[0], body[1] + (f"; {gravity[1]}" if gravity else "")
+        return body[0], body[1] + (f"; {gravity[1]}" if gravity else ""), None
     if gravity:  # the sign: the reaction force pushes up (a file storing the force on the plate is refused later)
-        return (gravity[0], 1.0), gravity[1]
-    return None, ""
+        return (gravity[0], 1.0), gravity[1], None
+    return None, "", None
 
 
 #: The fix when the format's convention fails and nothing in the data shows the vertical.
@@ -258,8 +257,11 @@ def _check_force_size(plates: tuple[RawPlate, ...], path: Path) -> None:
                              f"({MAX_FORCE_N:.0e} N); the file is corrupt or not in N — check the force columns")
 
 
-def _force_problem(plates: tuple[RawPlate, ...], vertical: tuple[int, float]) -> tuple[str, str] | None:
-    """What is implausible about the forces and COP along ``vertical`` and its fix, or None."""
+def _force_problem(
+    plates: tuple[RawPlate, ...], vertical: tuple[int, float], *, markers_up: bool
+) -> tuple[str, str] | None:
+    """What is implausible about the forces and COP along ``vertical`` and its fix, or None. ``markers_up``: the
+    markers show ``vertical`` up (then a negative vertical force is the force on the plate, not a wrong axis)."""
     idx, sign = vertical
     loaded = _loaded(plates, idx, sign)
     if not loaded:
@@ -276,6 +278,10 @@ def _force_problem(plates: tuple[RawPlate, ...], vertical: tuple[int, float]) ->
                     f"{size[best]:.0f} N) not along the vertical {_NAMES[idx].upper()} ({size[idx]:.0f} N)",
                     f"{_NAMES[best].upper()} looks vertical — pass " + fix("vertical_axis", _NAMES[best]))
     fz = f[:, idx] * sign
+    if np.mean(fz > 0) < 0.5 and markers_up:
+        return (f"the vertical force along {_fmt(idx, sign)} is mostly negative while loaded, and the markers show "
+                f"{_fmt(idx, sign)} up, so the file stores the force on the plate, not the ground reaction force",
+                "export the ground reaction force (or negate the force columns)")
     if np.mean(fz > 0) < 0.5:
         return (f"the vertical force along {_fmt(idx, sign)} is mostly negative while loaded; the file may store "
                 "the force on the plate, or the axis points down",
@@ -435,7 +441,10 @@ def to_lab(
     markers, plates in the lab frame, the treadmill flag, notes (axes, direction evidence, treadmill evidence)
     """
     _check_force_size(plates, path)
-    detected, why = _detect_up(markers, plates, path, aliases)
+    body = _body_up(markers, aliases) if markers is not None and markers.positions else None
+    detected, why, conflict = _detect_up(body, _gravity_axis(plates))
+    if conflict and vertical_axis is None:
+        raise UnitsError(f"{path}: {conflict}")
     notes: dict[str, str] = {}
     if vertical_axis is not None:
         vert = parse_axis(vertical_axis, what="vertical_axis")
@@ -454,13 +463,15 @@ def to_lab(
     guessed = vertical_axis is None and detected is None
     problem = (_marker_problem(markers, vert, aliases, guessed=guessed) if markers is not None and markers.positions
                else None)
-    problem = problem or _force_problem(plates, vert)
+    problem = problem or _force_problem(plates, vert, markers_up=body is not None and body[0] == vert)
     if problem is not None:
         found, remedy = problem
         if vertical_axis is not None and detected is not None and detected != vert:
             sign = "-" if detected[1] < 0 else ("+" if detected[0] == vert[0] else "")  # "+y" against a given "-y"
             up = sign + _NAMES[detected[0]]
             remedy = f"{_NAMES[detected[0]].upper()} looks vertical: {why} — pass {fix('vertical_axis', up)}"
+        elif conflict:
+            remedy = conflict
         raise UnitsError(f"{path}: {found}; {remedy}")
     pelvis = _pelvis(markers, aliases) if markers is not None else []
 
