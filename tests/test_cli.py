@@ -232,7 +232,7 @@ def test_every_option_a_message_names_exists():
              for m in re.finditer(r"(?<![\w-])(--[a-z][a-z0-9-]*)", f.read_text(encoding="utf-8"))}
     assert not {o: str(f) for o, f in named.items() if o not in known}
     for command in (("inspect",), ("cycles",), ("fit",), ("stiffness",), ("rollfactor",)):
-        assert {"--units", "--vertical-axis", "--forward", "--alias", "--forces", "--start",
+        assert {"--units", "--vertical-axis", "--forward", "--mirror", "--alias", "--forces", "--start",
                 "--end"} <= per_command[command], command
 
 

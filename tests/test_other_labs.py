@@ -491,3 +491,25 @@ def test_force_on_the_plate_and_plates_in_another_frame_get_no_axis_advice(tmp_p
         with pytest.raises(UnitsError, match="the markers and the force plates are in different frames: the pelvis "
                                              "markers .* along \\+Y, .* but the loaded force plates push along Z"):
             gm.read_trial(tmp_path / "walk.trc", vertical_axis=given)
+
+
+def test_mirroring_is_decided_by_the_flag_when_given(capsys):
+    """bmc walk1.trc is read mirrored (its right-side markers lie left of the left-side ones), walk2.trc not; the
+    note names --no-mirror, and --mirror/--no-mirror decide it (the right ASIS then lies at y > 0 or y < 0)."""
+
+    def inspect(name: str, *flags: str) -> tuple[str, float]:
+        assert main(["inspect", str(shared_data("bmc_walk", name)), *flags, "--json"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        trial = gm.read_trial(shared_data("bmc_walk", name), mirror={"--mirror": True, "--no-mirror": False}.get(
+            next(iter(flags), ""), None))
+        y = np.nanmedian(trial.markers.positions["R.ASIS"][:, 1] - trial.markers.positions["L.ASIS"][:, 1])
+        return out["notes"]["lab_transform"], float(y)
+
+    note, y = inspect("walk1.trc")
+    assert "MIRRORED: read as right-handed" in note and "--no-mirror, Python: mirror=False, keeps it" in note
+    assert y == pytest.approx(-0.23, abs=0.02)
+    note, y = inspect("walk1.trc", "--no-mirror")
+    assert note.endswith("not mirrored, by --no-mirror / mirror=False, although the right-side markers lie left of "
+                         "the left-side ones") and y == pytest.approx(0.23, abs=0.02)
+    note, y = inspect("walk2.trc", "--mirror")
+    assert note.endswith("(source axes; MIRRORED by --mirror / mirror=True)") and y > 0.1

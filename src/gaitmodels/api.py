@@ -63,7 +63,7 @@ def read_trial(
     start_s, end_s : float, optional
         Keep only this part of the recording (the file's own time, s): a standing start, a turn.
     **reader_options
-        ``vertical_axis``, ``units``, ``forward`` of :func:`gaitmodels.io.read_trial`.
+        ``vertical_axis``, ``units``, ``forward``, ``mirror`` of :func:`gaitmodels.io.read_trial`.
 
     Returns
     -------

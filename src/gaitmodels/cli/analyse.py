@@ -21,6 +21,7 @@ from gaitmodels.cli.gait import (
     JsonOpt,
     LegOpt,
     MassOpt,
+    MirrorOpt,
     StartOpt,
     SubjectsOpt,
     UnitsOpt,
@@ -64,6 +65,7 @@ def register(app: typer.Typer) -> None:
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
+        mirror: MirrorOpt = None,
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
@@ -75,11 +77,12 @@ def register(app: typer.Typer) -> None:
         from gaitmodels.report.recording import analyse as run, write_report
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
-                           vertical_axis=vertical_axis, units=units, forward=forward, start=start, end=end)
+                           vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror, start=start,
+                           end=end)
 
         progress = progress_printer(json)
-        static_trial = load_trial(static, alias=alias, vertical_axis=vertical_axis, units=units, forward=forward) \
-            if static is not None else None
+        static_trial = load_trial(static, alias=alias, vertical_axis=vertical_axis, units=units, forward=forward,
+                                  mirror=mirror) if static is not None else None
         rep = run(trial, protocol=protocol.value, bootstrap=bootstrap, seed=seed, foot_length_m=foot_length,
                   static=static_trial, window=window, belt_speed_m_s=belt_speed, progress=progress)
         if progress is not None:

@@ -25,6 +25,7 @@ from gaitmodels.cli.gait import (
     JsonOpt,
     LegOpt,
     MassOpt,
+    MirrorOpt,
     StartOpt,
     SubjectsOpt,
     UnitsOpt,
@@ -89,6 +90,7 @@ def register(app: typer.Typer) -> None:
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
+        mirror: MirrorOpt = None,
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
@@ -107,7 +109,8 @@ def register(app: typer.Typer) -> None:
         from gaitmodels.report.template_figures import fits_figure
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
-                           vertical_axis=vertical_axis, units=units, forward=forward, start=start, end=end)
+                           vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror, start=start,
+                           end=end)
         avg = average_cycle(trial, options=protocol_cycle_options(protocol.value), window=window, com=com.value,
                             belt_speed_m_s=belt_speed)
         target = FitTarget.from_average_cycle(avg)

@@ -50,6 +50,12 @@ ForwardOpt = Annotated[
     Optional[str],
     typer.Option("--forward", help="Source axis of the walking direction, e.g. -z (default: detected)."),
 ]
+MirrorOpt = Annotated[
+    Optional[bool],
+    typer.Option("--mirror/--no-mirror", help="Mirror the lateral axis (a left-handed source frame or swapped R/L "
+                                              "labels), or not (default: when the right-side markers lie left of "
+                                              "the left-side ones)."),
+]
 StartOpt = Annotated[
     Optional[float], typer.Option("--start", help="Use the recording from this time on (s, the file's time).")
 ]
@@ -66,6 +72,7 @@ def load_trial(
     vertical_axis: str | None = None,
     units: str | None = None,
     forward: str | None = None,
+    mirror: bool | None = None,
     alias: Sequence[str] | None = None,
     start: float | None = None,
     end: float | None = None,
@@ -77,7 +84,7 @@ def load_trial(
 
     mapping = dict(parse_alias(a) for a in alias or ())
     trial = read_trial(path, forces=forces, subjects_table=subjects, vertical_axis=vertical_axis, units=units,
-                       forward=forward, aliases={c: [n] for c, n in mapping.items()})
+                       forward=forward, mirror=mirror, aliases={c: [n] for c, n in mapping.items()})
     trial = with_canonical_names(trial, mapping)
     if start is not None or end is not None:
         trial = trial.cropped(start, end)
@@ -159,6 +166,7 @@ def register(app: typer.Typer) -> None:
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
+        mirror: MirrorOpt = None,
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
@@ -166,8 +174,8 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Print what was found in a recording: markers, plates, rates, duration, detected cycles, subject."""
         info = inspect_trial(load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects,
-                                        vertical_axis=vertical_axis, units=units, forward=forward, alias=alias,
-                                        start=start, end=end))
+                                        vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror,
+                                        alias=alias, start=start, end=end))
         if json:
             print_json(info)
             return
@@ -225,6 +233,7 @@ def register(app: typer.Typer) -> None:
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
+        mirror: MirrorOpt = None,
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
@@ -236,8 +245,8 @@ def register(app: typer.Typer) -> None:
         from gaitmodels.gait.cycles import CycleOptions, detect_gait_events
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects,
-                           vertical_axis=vertical_axis, units=units, forward=forward, alias=alias, start=start,
-                           end=end)
+                           vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror, alias=alias,
+                           start=start, end=end)
         opt = CycleOptions(min_cycles=min_cycles)
         ev = detect_gait_events(trial, opt)
         avg = average_cycle(trial, options=opt, events=ev, window=window, com=com.value, belt_speed_m_s=belt_speed,

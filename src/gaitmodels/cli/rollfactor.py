@@ -25,6 +25,7 @@ from gaitmodels.cli.gait import (
     ForcesOpt,
     ForwardOpt,
     MassOpt,
+    MirrorOpt,
     StartOpt,
     SubjectsOpt,
     UnitsOpt,
@@ -198,7 +199,7 @@ def recording_command(
     start: float | None = None,
     end: float | None = None,
     formats: str | None = None,
-    **reader: str | None,
+    **reader: str | bool | None,
 ) -> tuple[RecordingAnalysis, dict[str, Any], list[Path]]:
     """Recording mode: read the trial (and static trial), analyse, optionally write outputs; returns the analysis,
     its JSON document and the files written."""
@@ -255,6 +256,7 @@ def rollfactor_command(
     vertical_axis: VerticalOpt = None,
     units: UnitsOpt = None,
     forward: ForwardOpt = None,
+    mirror: MirrorOpt = None,
     start: StartOpt = None,
     end: EndOpt = None,
     alias: AliasOpt = None,
@@ -275,7 +277,7 @@ def rollfactor_command(
             path, forces=forces, mass=mass, subjects=subjects, alias=alias, foot_length=foot_length,
             leg_length=leg_length, static=static, belt_speed=belt_speed,
             double_support_fraction=double_support_fraction, out=out, window=window, vertical_axis=vertical_axis,
-            units=units, forward=forward, start=start, end=end, formats=fmt)
+            units=units, forward=forward, mirror=mirror, start=start, end=end, formats=fmt)
         if as_json:
             print_json(doc)
         else:
@@ -283,7 +285,8 @@ def rollfactor_command(
         return
     given = {"--forces": forces, "--mass": mass, "--subjects": subjects, "--static": static, "--window": window,
              "--belt-speed": belt_speed, "--out": out, "--alias": alias, "--vertical-axis": vertical_axis,
-             "--units": units, "--forward": forward, "--start": start, "--end": end, "--format": fmt}
+             "--units": units, "--forward": forward, "--mirror": mirror, "--start": start, "--end": end,
+             "--format": fmt}
     extra = [k for k, v in given.items() if v is not None]
     if extra:
         raise InvalidParameterError(f"{', '.join(extra)} need(s) a recording PATH; the model-only mode takes "

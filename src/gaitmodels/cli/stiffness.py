@@ -28,6 +28,7 @@ from gaitmodels.cli.gait import (
     JsonOpt,
     LegOpt,
     MassOpt,
+    MirrorOpt,
     StartOpt,
     SubjectsOpt,
     UnitsOpt,
@@ -194,7 +195,7 @@ def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_lengt
                subjects: Path | None, alias: list[str] | None, sex: str | None, window: int | None,
                paper_literal: bool, table: Mapping[str, HarmonicCoefficients], out: Path | None,
                as_json: bool, symmetry: str = "paper", formats: str | None = None,
-               **reader: str | None) -> None:  # fmt: skip
+               **reader: str | bool | None) -> None:  # fmt: skip
     from gaitmodels.models.mass_spring.recording import recording_stiffness
 
     trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
@@ -276,6 +277,7 @@ def register(app: typer.Typer) -> None:
         vertical_axis: VerticalOpt = None,
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
+        mirror: MirrorOpt = None,
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
@@ -296,6 +298,7 @@ def register(app: typer.Typer) -> None:
             _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias, sex=sex,
                        window=window, paper_literal=paper_literal, table=table, out=out, as_json=as_json,
                        symmetry=symmetry, formats=fmt, vertical_axis=vertical_axis, units=units, forward=forward,
+                       mirror=mirror,
                        start=start, end=end)  # fmt: skip
             return
         if symmetry != "paper":
@@ -304,6 +307,7 @@ def register(app: typer.Typer) -> None:
                                         "is its half-cycle shift (eqs. 9 and 11)")
         given = (("--forces", forces), ("--subjects", subjects), ("--window", window), ("--alias", alias),
                  ("--vertical-axis", vertical_axis), ("--units", units), ("--forward", forward),
+                 ("--mirror", mirror),
                  ("--start", start), ("--end", end))
         extra = [n for n, v in given if v is not None]
         if extra:

@@ -23,7 +23,8 @@ Readers deliver SI values in the file's own axes (:class:`~gaitmodels.io._text.R
    the note says "assumed";
 4. rotates markers, forces, COP and moments about the vertical with one proper rotation (right-handed) — unless the
    right-side markers then lie left of the left-side ones (a left-handed source frame or swapped R/L labels, as in
-   ``bmc_walk/walk1.trc`` but not ``walk2.trc``), where the lateral axis is mirrored and the note says so —, sets the
+   ``bmc_walk/walk1.trc`` but not ``walk2.trc``), where the lateral axis is mirrored and the note says so
+   (``--mirror/--no-mirror``, ``mirror=`` decide it) —, sets the
    COP to NaN where the plate is unloaded (vertical force < :data:`COP_MIN_FORCE_N`), and decides
    ``Trial.treadmill`` (format statement, else pelvis progression < 0.3 m/s with moving feet → treadmill, else for
    forces only ≥ 4 stances on one plate → treadmill belt), recording the evidence in the notes.
@@ -423,6 +424,7 @@ def to_lab(
     forward: str | None = None,
     treadmill: bool | None = None,
     aliases: Mapping[str, Iterable[str]] | None = None,
+    mirror: bool | None = None,
 ) -> tuple[Markers | None, tuple[ForcePlate, ...], bool | None, dict[str, str]]:
     """Decide the vertical, check plausibility, detect the walking direction and rotate everything into the lab
     frame.
@@ -435,6 +437,8 @@ def to_lab(
     default_vertical : the format's convention, used when the data show no vertical
     forward : e.g. ``"-z"``: the source axis of the walking direction; None = detect from the data
     treadmill : what the format states (WBDS walkT/walkO), None = decide from the data
+    mirror : mirror the lateral axis (True), keep the source's handedness (False), or None = mirror when the
+        right-side markers lie left of the left-side ones
 
     Returns
     -------
@@ -542,16 +546,20 @@ def to_lab(
             notes["treadmill"] = "unknown: forces only, too few stances per plate to tell"
 
     lab_markers = None
+    right_on_left = markers is not None and _right_markers_on_left(
+        {n: _apply(R, p) for n, p in markers.positions.items()}, aliases)
+    if (right_on_left if mirror is None else mirror):
+        R = np.diag([1.0, -1.0, 1.0]) @ R
+        notes["lab_transform"] = _describe(R) + (
+            " (source axes; MIRRORED by --mirror / mirror=True)" if mirror else
+            " (source axes; MIRRORED: read as right-handed, the right-side markers lay left of the left-side ones — "
+            "a left-handed source frame or swapped R/L labels — so the lateral axis is mirrored to put the right "
+            "side at y < 0; --no-mirror, Python: mirror=False, keeps it)")
+    elif mirror is False and right_on_left:
+        notes["lab_transform"] += (" — not mirrored, by --no-mirror / mirror=False, although the right-side markers "
+                                   "lie left of the left-side ones")
     if markers is not None:
         pos = {n: _apply(R, p) for n, p in markers.positions.items()}
-        if _right_markers_on_left(pos, aliases):
-            R = np.diag([1.0, -1.0, 1.0]) @ R
-            pos = {n: _apply(R, p) for n, p in markers.positions.items()}
-            notes["lab_transform"] = _describe(R) + (
-                " (source axes; MIRRORED: read as right-handed, the right-side markers lay left of the left-side "
-                "ones — a left-handed source frame or swapped R/L labels — so the lateral axis is mirrored to put "
-                "the right side at y < 0)"
-            )
         lab_markers = Markers(time=markers.time, positions=pos, rate_hz=markers.rate_hz)
     lab_plates = []
     for p in plates:

@@ -221,6 +221,7 @@ def read_trial(
     subject: Subject | None = None,
     subjects_table: str | Path | Mapping[str, Subject] | None = None,
     aliases: Mapping[str, Iterable[str]] | None = None,
+    mirror: bool | None = None,
 ) -> Trial:
     """Read a walking recording (or a markers + forces pair) into a lab-frame, SI :class:`Trial`.
 
@@ -238,6 +239,8 @@ def read_trial(
         the ``Tyy`` column sets ``belt_speed_m_s``
     aliases : extra marker names per canonical name (see :mod:`gaitmodels.markers`); used for the plausibility
         checks and direction detection
+    mirror : mirror the lateral axis (True) or not (False); default: when the right-side markers lie left of the
+        left-side ones (a left-handed source frame or swapped R/L labels)
 
     Raises
     ------
@@ -313,7 +316,7 @@ def read_trial(
     )
     markers, plates, treadmill, frame_notes = to_lab(
         raw.markers, raw.plates, path=path, vertical_axis=vertical_axis, default_vertical=default_vertical,
-        forward=forward, treadmill=raw.treadmill, aliases=aliases,
+        forward=forward, treadmill=raw.treadmill, aliases=aliases, mirror=mirror,
     )  # fmt: skip
     notes.update(frame_notes)
 
