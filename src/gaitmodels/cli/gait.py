@@ -36,7 +36,8 @@ SubjectsOpt = Annotated[
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout instead of tables.")]
 VerticalOpt = Annotated[
-    Optional[str], typer.Option("--vertical-axis", help="Source axis pointing up, e.g. y or -z (default per format).")
+    Optional[str], typer.Option("--vertical-axis", help="Source axis pointing up, e.g. y or -z (default: read from "
+                                                        "the walking, else the format's).")
 ]
 UnitsOpt = Annotated[
     Optional[str], typer.Option("--units", help="Marker length unit mm/cm/m when the header lacks or misstates it.")

@@ -13,9 +13,10 @@ markers                     forces
 ==========================  ==================================================
 
 A lone force file (``.mot``, ``.forces``, WBDS grf, CSV) gives a forces-only Trial; a C3D holds both.
-Per-format defaults: vertical axis Y for .trc/.mot/.forces/WBDS, Z for C3D and the CSV's single force column;
-units from the header where the format has them (TRC ``Units``, C3D ``POINT:UNITS``), else the format's convention
-(WBDS and Cortex mm, OpenSim .mot m).
+The vertical axis is read from the data (:mod:`gaitmodels.io.frame`: the pelvis above the feet, the plates'
+load); the formats' conventions, Y for .trc/.mot/.forces/WBDS and Z for C3D and the CSV's single force column,
+serve only where the data show none. Units from the header where the format has them (TRC ``Units``, C3D
+``POINT:UNITS``), else the format's convention (WBDS and Cortex mm, OpenSim .mot m).
 """
 
 from __future__ import annotations
@@ -229,7 +230,8 @@ def read_trial(
     ----------
     path : the markers file, the forces file of a pair, a C3D, or a lone force file
     forces : the forces file to pair with ``path`` (overrides the naming convention)
-    vertical_axis : ``"x"``, ``"y"``, ``"z"`` with optional sign: the source axis pointing up (default per format)
+    vertical_axis : ``"x"``, ``"y"``, ``"z"`` with optional sign: the source axis pointing up (default: read from the
+        data, else the format's convention)
     units : length unit of the source (``"mm"``, ``"cm"``, ``"m"``), overriding the header; a str applies to the
         markers (or, for a forces-only trial, the COP); a mapping ``{"markers": "mm", "cop": "m"}`` sets both
     forward : source axis of the walking direction, e.g. ``"-z"``; default: detected from the data
