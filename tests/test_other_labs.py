@@ -311,3 +311,205 @@ def test_slow_walking_window_keeps_its_fore_aft_axis_when_read_on_its_own(tmp_pa
     cycle = average_cycle(alone)
     assert cycle.n_cycles == first.n_cycles == 22
     assert cycle.speed_m_s == pytest.approx(0.35, abs=0.02)
+
+
+# ---- issue 22: the frame read from walking, not from marker medians --------------------------------------------
+
+#: model outputs that Vicon stores as POINT entries (parameter → label → (x, y, z) value scale: deg, N·mm/kg, W/kg,
+#: N/kg) and unlabelled points metres from the walkway [mm]
+MODEL_OUTPUTS = {"ANGLES": {"LKneeAngles": (30, 2, -5), "RKneeAngles": (30, -2, 5), "LHipAngles": (10, 3, 2)},
+                 "MOMENTS": {"RHipMoment": (800, -200, 50), "LKneeMoment": (300, 100, -20)},
+                 "POWERS": {"RHipPower": (0, 0, 1.2)}, "FORCES": {"RGroundReactionForce": (100, 50, 900)}}
+FAR_POINTS = {"*34": (6000.0, -4000.0, 300.0), "*35": (-3000.0, 5000.0, 2500.0)}
+
+
+def c3d_variant(path: Path, *, outputs: bool = True, processing: dict[str, float] | None = None) -> Path:
+    """c3d_gait/Gait.c3d written again by ezc3d with the model outputs of :data:`MODEL_OUTPUTS` (listed in their
+    POINT parameters) and the unlabelled :data:`FAR_POINTS` appended to its POINT block, and ``processing`` as
+    PROCESSING parameters (Vicon's subject parameters: kg, mm)."""
+    import ezc3d
+
+    c = ezc3d.c3d(str(shared_data("c3d_gait", "Gait.c3d")))
+    if outputs:
+        points = c["data"]["points"]
+        n = points.shape[2]
+        wave = 1 + 0.5 * np.sin(2 * np.pi * np.arange(n) / 100.0)
+        extra = {k: np.outer(v, wave) for group in MODEL_OUTPUTS.values() for k, v in group.items()}
+        extra |= {k: np.repeat(np.array(v)[:, None], n, axis=1) for k, v in FAR_POINTS.items()}
+        new = np.concatenate([points, np.ones((4, len(extra), n))], axis=1)
+        new[:3, points.shape[1]:] = np.stack(list(extra.values()), axis=1)
+        point = c["parameters"]["POINT"]
+        c["data"]["points"] = new
+        point["LABELS"]["value"] = list(point["LABELS"]["value"]) + list(extra)
+        point["DESCRIPTIONS"]["value"] = list(point["DESCRIPTIONS"]["value"]) + [""] * len(extra)
+        point["USED"]["value"][0] = new.shape[1]
+        for group, labels in MODEL_OUTPUTS.items():
+            c.add_parameter("POINT", group, list(labels))
+        del c["data"]["meta_points"]  # ezc3d rebuilds the residuals for the new point count
+    for name, value in (processing or {}).items():
+        c.add_parameter("PROCESSING", name, [float(value)])
+    c.write(str(path))
+    return path
+
+
+def test_c3d_model_outputs_and_unlabelled_points_are_left_out(tmp_path):
+    """Gait.c3d with angles, moments, powers and a force stored as points and two unlabelled points metres away
+    (the marker medians then spanned 9 m along X: "X looks vertical"): the model outputs and unlabelled points are
+    left out and counted, Z is found vertical, and the cycle is the unmodified file's."""
+    path = c3d_variant(tmp_path / "gait_model_outputs.c3d")
+    trial = gm.read_trial(path, mass_kg=70.0)
+    plain = gm.read_trial(shared_data("c3d_gait", "Gait.c3d"), mass_kg=70.0)
+    assert trial.markers.names == plain.markers.names and len(trial.markers.names) == 33
+    assert trial.notes["c3d_points"].startswith(
+        "33 labelled marker(s) read; left out 7 model output(s) (angles: LKneeAngles, RKneeAngles, LHipAngles; "
+        "moments: RHipMoment, LKneeMoment; powers: RHipPower; forces: RGroundReactionForce) and 2 unlabelled "
+        "point(s) (*34, *35)")
+    assert trial.notes["source_axes"] == plain.notes["source_axes"] == "vertical +Z, forward -X"
+    assert trial.notes["vertical_axis"].startswith("+Z (detected: the pelvis markers (RASI, LASI, VSAC) lie 0.833 m "
+                                                   "above the foot markers")
+    a, b = average_cycle(trial), average_cycle(plain)
+    assert a.n_cycles == b.n_cycles == 1
+    assert a.speed_m_s == pytest.approx(b.speed_m_s, abs=1e-6) and a.speed_m_s == pytest.approx(1.457, abs=1e-3)
+    assert a.duration_s == pytest.approx(b.duration_s, abs=1e-6)
+
+
+def test_c3d_processing_parameters_are_subject_defaults(tmp_path):
+    """Vicon's PROCESSING parameters (Bodymass kg, LLegLength/RLegLength and Height mm) are the subject's values,
+    with their source; an unset one (0) is not used; anything the user gives overrides them."""
+    path = c3d_variant(tmp_path / "gait_subject.c3d", outputs=False,
+                       processing={"Bodymass": 72.0, "LLegLength": 905.0, "RLegLength": 915.0, "Height": 0.0})
+    s = gm.read_trial(path).subject
+    assert (s.mass_kg, s.leg_length_m, s.height_m) == (72.0, pytest.approx(0.910), None)
+    assert dict(s.sources) == {"mass_kg": "C3D PROCESSING:Bodymass of gait_subject.c3d",
+                               "leg_length_m": "C3D PROCESSING:LLegLength/RLegLength (mean) of gait_subject.c3d"}
+    assert gm.read_trial(path).notes["c3d_processing"] == ("PROCESSING Height=0.0: unset or outside the human range, "
+                                                          "not used")
+    given = gm.read_trial(path, mass_kg=70.0).subject
+    assert given.mass_kg == 70.0 and given.sources["mass_kg"] == "given" and given.leg_length_m == pytest.approx(0.91)
+    one = c3d_variant(tmp_path / "gait_leg.c3d", outputs=False, processing={"LegLength": 930.0, "Height": 1780.0})
+    s = gm.read_trial(one).subject
+    assert (s.leg_length_m, s.height_m, s.mass_kg) == (pytest.approx(0.93), pytest.approx(1.78), None)
+
+
+def long_overground_walk(directory: Path, *, strides: int = 4) -> tuple[Path, float, float]:
+    """A long overground walk from bmc_walk/walk1 (markers only, written as .trc): its first force-plate stride
+    (frames 32–197, heel strike to heel strike, 1.1 s) repeated ``strides`` times, each copy moved forward by the
+    stride's displacement (1.28 m), so the walk covers 5 m. The thigh markers and medial knees are seen in the first
+    stride only, the iliac crests and medial ankles in the last only (markers seen over different stretches: their
+    medians lie 3.8 m apart along the walkway). Returns the path, the stride time [s] and the stride's speed
+    [m/s]."""
+    m = _bmc("walk1.trc").markers
+    a, b = 32, 197
+    shift = np.nanmedian([p[b] - p[a] for p in m.positions.values()], axis=0) * [1, 1, 0]
+    pos = {k: np.vstack([p[a:b] + i * shift for i in range(strides)]) for k, p in m.positions.items()}
+    n = b - a
+    for k in ("R.HF", "R.TT", "L.HF", "L.TT", "R.Knee.Medial", "L.Knee.Medial"):
+        pos[k][n:] = np.nan
+    for k in ("L.Iliac.Crest", "R.Iliac.Crest", "R.Ankle.Medial", "L.Ankle.Medial"):
+        pos[k][: (strides - 1) * n] = np.nan
+    path = write_trc(directory / "long_walk.trc", Markers(np.arange(strides * n) / RATE_HZ, pos, RATE_HZ))
+    return path, n / RATE_HZ, float(np.hypot(*shift[:2]) / (n / RATE_HZ))
+
+
+def test_long_overground_trc_with_markers_seen_over_different_stretches(tmp_path):
+    path, stride_s, stride_speed = long_overground_walk(tmp_path)
+    medians = np.array([np.nanmedian(p, axis=0) for p in gm.read_trial(path).markers.positions.values()])
+    assert np.ptp(medians[:, 0]) > 3.5 * np.ptp(medians[:, 2])  # what set the former check off
+    trial = gm.read_trial(path, mass_kg=BMC_MASS_KG)
+    assert trial.notes["source_axes"] == "vertical +Y, forward +X" and trial.treadmill is False
+    assert trial.notes["vertical_axis"].startswith("+Y (detected: the pelvis markers (R.ASIS, L.ASIS, R.PSIS, "
+                                                   "L.PSIS) lie 0.97 m above the foot markers")
+    cycle = average_cycle(trial)
+    assert cycle.n_cycles == 3  # kinematic heel strikes; the first stride's opening strike is the record's start
+    assert cycle.duration_s == pytest.approx(stride_s, abs=0.01)
+    assert cycle.speed_m_s == pytest.approx(stride_speed, abs=0.005) == pytest.approx(1.161, abs=0.001)
+    # the unmodified walk1's markers: the same speed within 0.03 m/s (its cycle is a slightly faster stride)
+    walk1 = gm.read_trial(write_trc(tmp_path / "walk1_markers.trc", _bmc("walk1.trc").markers), mass_kg=BMC_MASS_KG)
+    assert cycle.speed_m_s == pytest.approx(average_cycle(walk1).speed_m_s, abs=0.03)
+
+
+def _z_up_trc(path: Path, markers: Markers) -> Path:
+    """Lab-frame markers written as a .trc whose own axes are X forward, Y left, Z up (write_trc writes OpenSim's
+    Y up: ``p_file = LAB_TO_OPENSIM @ p``, so it is given ``LAB_TO_OPENSIM.T @ p_lab``)."""
+    from gaitmodels.io.trc import LAB_TO_OPENSIM
+
+    return write_trc(path, Markers(markers.time, {k: p @ LAB_TO_OPENSIM for k, p in markers.positions.items()},
+                                   markers.rate_hz))
+
+
+def test_vertical_axis_override_and_refusals_name_the_flag(tmp_path, capsys):
+    """A wrong --vertical-axis is refused with the axis the data show, in the flag's own syntax, and that advice
+    works; where the data show no vertical (pelvis markers only, Z up) the refusal names the flag, which then
+    reads the file."""
+    c3d = c3d_variant(tmp_path / "gait_model_outputs.c3d")
+
+    def inspect(*args: str) -> tuple[int, str, dict]:
+        code = main(["inspect", *map(str, args), "--json"])
+        out = capsys.readouterr()
+        return code, " ".join(out.err.split()), json.loads(out.out) if code == 0 else {}
+
+    code, err, _ = inspect(c3d, "--vertical-axis", "x")
+    assert code == 2 and "Z looks vertical: the pelvis markers (RASI, LASI, VSAC) lie 0.833 m above" in err
+    assert err.endswith("pass --vertical-axis z (Python: vertical_axis='z')")
+    code, err, _ = inspect(c3d, "--vertical-axis", "-z")
+    assert code == 2 and "points down" in err and err.endswith("pass --vertical-axis +z (Python: vertical_axis='+z')")
+    code, _, out = inspect(c3d, "--vertical-axis", "z")
+    assert code == 0 and out["notes"]["vertical_axis"] == "+Z (given by --vertical-axis / vertical_axis=)"
+    # the pelvis alone, written Z up: nothing shows the vertical, the format's Y is refused, the flag reads it
+    m = _bmc("walk1.trc").markers
+    pelvis = Markers(m.time, {k: m.positions[k] for k in ("R.ASIS", "L.ASIS", "R.PSIS", "L.PSIS")}, m.rate_hz)
+    trc = _z_up_trc(tmp_path / "pelvis_z_up.trc", pelvis)
+    code, err, _ = inspect(trc)
+    assert code == 2 and "the vertical axis points down; nothing in the data shows the vertical" in err
+    assert err.endswith("pass the source axis pointing up, --vertical-axis x, y or z with an optional sign (Python: "
+                        "vertical_axis=)")
+    code, _, out = inspect(trc, "--vertical-axis", "z")
+    assert code == 0 and out["notes"]["source_axes"] == "vertical +Z, forward +X"
+    # with the feet it is detected: Z up, no flag needed
+    code, _, out = inspect(_z_up_trc(tmp_path / "walk1_z_up.trc", m))
+    assert code == 0 and out["notes"]["vertical_axis"].startswith("+Z (detected: the pelvis markers")
+
+
+def test_force_on_the_plate_and_plates_in_another_frame_get_no_axis_advice(tmp_path):
+    """With the markers showing +Y up, a negative vertical force is the force on the plate (the advice is not an
+    axis, which the markers would refuse next); plates in another frame than the markers are named as such, also
+    when an axis is given."""
+    from gaitmodels.errors import UnitsError
+
+    src = shared_data("opensim_gait2354", "subject01_walk1.trc")
+    (tmp_path / "walk.trc").write_bytes(src.read_bytes())
+    grf = gm.read_trial(src).plates
+    write_mot(tmp_path / "walk_grf.mot", [replace(p, force=-p.force) for p in grf])
+    with pytest.raises(UnitsError, match=r"mostly negative while loaded, and the markers show \+Y up, so the file "
+                                         r"stores the force on the plate.*export the ground reaction force") as info:
+        gm.read_trial(tmp_path / "walk.trc")
+    assert "--vertical-axis" not in str(info.value)
+    # the plates written Z up (lab frame: x forward, y left, z up) beside markers Y up
+    swap = [replace(p, force=p.force[:, [0, 2, 1]] * [1, 1, -1], cop=p.cop[:, [0, 2, 1]] * [1, 1, -1]) for p in grf]
+    write_mot(tmp_path / "walk_grf.mot", swap)
+    for given in (None, "y", "z"):
+        with pytest.raises(UnitsError, match="the markers and the force plates are in different frames: the pelvis "
+                                             "markers .* along \\+Y, .* but the loaded force plates push along Z"):
+            gm.read_trial(tmp_path / "walk.trc", vertical_axis=given)
+
+
+def test_mirroring_is_decided_by_the_flag_when_given(capsys):
+    """bmc walk1.trc is read mirrored (its right-side markers lie left of the left-side ones), walk2.trc not; the
+    note names --no-mirror, and --mirror/--no-mirror decide it (the right ASIS then lies at y > 0 or y < 0)."""
+
+    def inspect(name: str, *flags: str) -> tuple[str, float]:
+        assert main(["inspect", str(shared_data("bmc_walk", name)), *flags, "--json"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        trial = gm.read_trial(shared_data("bmc_walk", name), mirror={"--mirror": True, "--no-mirror": False}.get(
+            next(iter(flags), ""), None))
+        y = np.nanmedian(trial.markers.positions["R.ASIS"][:, 1] - trial.markers.positions["L.ASIS"][:, 1])
+        return out["notes"]["lab_transform"], float(y)
+
+    note, y = inspect("walk1.trc")
+    assert "MIRRORED: read as right-handed" in note and "--no-mirror, Python: mirror=False, keeps it" in note
+    assert y == pytest.approx(-0.23, abs=0.02)
+    note, y = inspect("walk1.trc", "--no-mirror")
+    assert note.endswith("not mirrored, by --no-mirror / mirror=False, although the right-side markers lie left of "
+                         "the left-side ones") and y == pytest.approx(0.23, abs=0.02)
+    note, y = inspect("walk2.trc", "--mirror")
+    assert note.endswith("(source axes; MIRRORED by --mirror / mirror=True)") and y > 0.1

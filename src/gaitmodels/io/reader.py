@@ -13,9 +13,10 @@ markers                     forces
 ==========================  ==================================================
 
 A lone force file (``.mot``, ``.forces``, WBDS grf, CSV) gives a forces-only Trial; a C3D holds both.
-Per-format defaults: vertical axis Y for .trc/.mot/.forces/WBDS, Z for C3D and the CSV's single force column;
-units from the header where the format has them (TRC ``Units``, C3D ``POINT:UNITS``), else the format's convention
-(WBDS and Cortex mm, OpenSim .mot m).
+The vertical axis is read from the data (:mod:`gaitmodels.io.frame`: the pelvis above the feet, the plates'
+load); the formats' conventions, Y for .trc/.mot/.forces/WBDS and Z for C3D and the CSV's single force column,
+serve only where the data show none. Units from the header where the format has them (TRC ``Units``, C3D
+``POINT:UNITS``), else the format's convention (WBDS and Cortex mm, OpenSim .mot m).
 """
 
 from __future__ import annotations
@@ -199,14 +200,15 @@ def _subject_from_table(
     return subjects[key], speeds.get(key, {}), table_path
 
 
-def _merge_subject(base: Subject, given: Subject) -> Subject:
-    """Fields the caller gave override the table's; sources say so."""
+def _merge_subject(base: Subject, given: Subject, source: str = "given to read_trial (subject=)") -> Subject:
+    """The known fields of ``given`` override ``base``'s (the caller's over the table's, the table's over the
+    file's); sources say so (``source`` where ``given`` names none)."""
     vals, sources = {}, dict(base.sources)
     for f in ("mass_kg", "leg_length_m", "height_m", "sex", "foot_length_m", "subject_id"):
         v = getattr(given, f)
         if v is not None:
             vals[f] = v
-            sources[f] = given.sources.get(f, "given to read_trial (subject=)")
+            sources[f] = given.sources.get(f, source)
     return replace(base, **vals, sources=sources)
 
 
@@ -220,6 +222,7 @@ def read_trial(
     subject: Subject | None = None,
     subjects_table: str | Path | Mapping[str, Subject] | None = None,
     aliases: Mapping[str, Iterable[str]] | None = None,
+    mirror: bool | None = None,
 ) -> Trial:
     """Read a walking recording (or a markers + forces pair) into a lab-frame, SI :class:`Trial`.
 
@@ -227,7 +230,8 @@ def read_trial(
     ----------
     path : the markers file, the forces file of a pair, a C3D, or a lone force file
     forces : the forces file to pair with ``path`` (overrides the naming convention)
-    vertical_axis : ``"x"``, ``"y"``, ``"z"`` with optional sign: the source axis pointing up (default per format)
+    vertical_axis : ``"x"``, ``"y"``, ``"z"`` with optional sign: the source axis pointing up (default: read from the
+        data, else the format's convention)
     units : length unit of the source (``"mm"``, ``"cm"``, ``"m"``), overriding the header; a str applies to the
         markers (or, for a forces-only trial, the COP); a mapping ``{"markers": "mm", "cop": "m"}`` sets both
     forward : source axis of the walking direction, e.g. ``"-z"``; default: detected from the data
@@ -237,6 +241,8 @@ def read_trial(
         the ``Tyy`` column sets ``belt_speed_m_s``
     aliases : extra marker names per canonical name (see :mod:`gaitmodels.markers`); used for the plausibility
         checks and direction detection
+    mirror : mirror the lateral axis (True) or not (False); default: when the right-side markers lie left of the
+        left-side ones (a left-handed source frame or swapped R/L labels)
 
     Raises
     ------
@@ -310,19 +316,18 @@ def read_trial(
         plates=(rec_m.plates if rec_m else ()) + (rec_f.plates if rec_f else ()),
         treadmill=next((r.treadmill for r in (rec_m, rec_f) if r is not None and r.treadmill is not None), None),
     )
-    vertical = vertical_axis or default_vertical
-    notes["vertical_axis"] = f"{vertical} ({'vertical_axis= argument' if vertical_axis else 'format default'})"
     markers, plates, treadmill, frame_notes = to_lab(
-        raw.markers, raw.plates, path=path, vertical_axis=vertical, forward=forward,
-        treadmill=raw.treadmill, aliases=aliases,
+        raw.markers, raw.plates, path=path, vertical_axis=vertical_axis, default_vertical=default_vertical,
+        forward=forward, treadmill=raw.treadmill, aliases=aliases, mirror=mirror,
     )  # fmt: skip
     notes.update(frame_notes)
 
     files = [p for p in (marker_path, force_path) if p is not None]
-    subj = Subject()
+    subj = next((r.subject for r in (rec_m, rec_f) if r is not None and r.subject is not None), Subject())
     belt = None
-    if subjects_table is not None:
-        subj, speeds, table_path = _subject_from_table(subjects_table, path.name)
+    if subjects_table is not None:  # the table's values override the file's (C3D PROCESSING)
+        table_subj, speeds, table_path = _subject_from_table(subjects_table, path.name)
+        subj = _merge_subject(subj, table_subj, f"subjects table {table_path or '(mapping)'}")
         if table_path is not None:
             files.append(table_path)
         m = WBDS_NAME.search(path.name)
