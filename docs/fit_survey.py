@@ -34,8 +34,8 @@ def _with(trial: Trial, **subject: float) -> Trial:
     return trial.with_subject(replace(trial.subject, **subject))
 
 
-def recordings() -> Iterator[tuple[str, Trial, dict]]:
-    """(name, trial, average_cycle kwargs) of every shared recording a template can be fitted to."""
+def recordings() -> Iterator[tuple[str, Trial | str, dict]]:
+    """(name, trial or why there is none, average_cycle kwargs) of every shared recording with a CoM."""
     camargo = _with(read_trial(DATA / "camargo_treadmill" / "treadmill_01_01_grf.mot"), mass_kg=74.8,
                     leg_length_m=0.95)
     n_windows = len(detect_gait_events(camargo, CycleOptions(min_cycles=12)).windows)
@@ -56,8 +56,8 @@ def recordings() -> Iterator[tuple[str, Trial, dict]]:
                                           mass_kg=62.6), {}
     c3d = read_trial(DATA / "c3d_gait" / "Gait.c3d")
     c3d_mass = estimate_mass(c3d, CycleOptions(min_cycles=1))
-    if c3d_mass is not None:
-        yield "c3d Gait", _with(c3d, mass_kg=c3d_mass[0]), {}
+    yield "c3d Gait", (_with(c3d, mass_kg=c3d_mass[0]) if c3d_mass is not None else
+                       "no cycle: no body mass given or estimable from its force"), {}
 
 
 def synthetic_targets() -> Iterator[tuple[str, FitTarget]]:
@@ -72,6 +72,9 @@ def synthetic_targets() -> Iterator[tuple[str, FitTarget]]:
 def targets(protocol: str) -> Iterator[tuple[str, FitTarget | str]]:
     """(name, target) per recording under ``protocol``; the target is the reason text when none can be made."""
     for name, trial, kw in recordings():
+        if isinstance(trial, str):
+            yield name, trial
+            continue
         kw = dict(kw)
         opts = protocol_cycle_options(protocol)
         if "min_cycles" in kw:
@@ -79,12 +82,73 @@ def targets(protocol: str) -> Iterator[tuple[str, FitTarget | str]]:
         else:
             opts = replace(opts, min_cycles=1)
         try:
-            yield name, FitTarget.from_average_cycle(average_cycle(trial, options=opts, **kw))
+            target = FitTarget.from_average_cycle(average_cycle(trial, options=opts, **kw))
+            yield (f"{name} ({target.speed_m_s:.2f} m/s)" if name.startswith("camargo") else name), target
         except GaitModelsError as exc:
             yield name, f"no cycle: {exc}".splitlines()[0]
     for name, trial in synthetic_targets():
         opts = replace(protocol_cycle_options(protocol), min_cycles=1)
         yield name, FitTarget.from_average_cycle(average_cycle(trial, options=opts))
+
+
+VARIANTS = (("bslip", "constant"), ("bslip", "varying"), ("vpp", "constant"), ("vpp", "varying"))
+
+
+def table(protocols: tuple[str, ...] = ("gaitmodels", "kelly2024")) -> None:
+    """Every variant on every target: status, metrics, stiffness (with its bound), bounds, multi-start."""
+    from gaitmodels.models.templates.fit import fit_variants
+
+    print("| target | protocol | variant | status | ε_C | ε_G | ε_tp [s] | k [kN/m] | ℓ0 [m] | Δk̇ at limit | "
+          "\\|k̇\\| > 100 | starts (optima) | ε_C C→V |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for protocol in protocols:
+        for name, t in targets(protocol):
+            if isinstance(t, str):
+                print(f"| {name} | {protocol} | — | {t[:80]} |" + " |" * 9)
+                continue
+            fits = {(f.model, f.stiffness): f for f in fit_variants(t, options=FitOptions(protocol=protocol))}
+            for (model, law), f in fits.items():
+                a = f.bounds_active
+                red = ""
+                if law == "varying":
+                    red = f"{100 * (1 - f.eps_com / fits[model, 'constant'].eps_com):.0f}%"
+                print(f"| {name} | {protocol} | {f.label} | {f.status} | {f.eps_com:.4f} | {f.eps_grf:.3f} | "
+                      f"{f.eps_timing_s:.4f} | {f.stiffness_text()} | {f.rest_length_text()} | "
+                      f"{100 * a['kdot_step_limit_fraction']:.0f}% | {100 * a['kdot_beyond_paper_fraction']:.0f}% | "
+                      f"{f.n_starts} ({f.n_distinct_optima}) | {red} |", flush=True)
+
+
+def starts(n_random: int = 20, protocols: tuple[str, ...] = ("gaitmodels",)) -> None:
+    """Every fit's optimum against the best of ``n_random`` random starts (:func:`random_starts`): which starts of
+    the design reach the best known optimum (within 1%), per fit, and the fewest that reach it everywhere."""
+    from gaitmodels.models.templates.fit import START_DESIGN, fit_template, objectives_from, random_starts
+
+    rows = []
+    print("| target | protocol | variant | J fit | J best random | fit/best | starts within 1% of the best |")
+    print("|---|---|---|---|---|---|---|")
+    for protocol in protocols:
+        opts = FitOptions(protocol=protocol)
+        for name, t in targets(protocol):
+            if isinstance(t, str):
+                continue
+            for model, law in VARIANTS:
+                f = fit_template(t, model, law, opts)
+                rand = objectives_from(t, model, law, random_starts(n_random, opts, seed=1), opts)
+                ours = {k: v for k, v in f.start_objectives.items() if v is not None}
+                theirs = [v for v in rand.values() if v is not None]
+                known = min([*ours.values(), *theirs])
+                found = [k for k, v in ours.items() if v <= known * 1.01]
+                rows.append(found)
+                best_random = min(theirs, default=float("nan"))
+                print(f"| {name} | {protocol} | {f.label} | {min(ours.values()):.5g} | {best_random:.5g} | "
+                      f"{min(ours.values()) / known:.4f} | {', '.join(found) or 'none'} |", flush=True)
+    labels = ["guess", *(s.label for s in START_DESIGN), "twin"]
+    print()
+    print("| start | fits where it reaches the best known optimum |")
+    print("|---|---|")
+    for label in labels:
+        print(f"| {label} | {sum(label in r for r in rows)} / {len(rows)} |")
+    print(f"| any start of the design | {sum(bool(r) for r in rows)} / {len(rows)} |")
 
 
 def main(argv: list[str]) -> None:
@@ -93,6 +157,12 @@ def main(argv: list[str]) -> None:
         for protocol in ("gaitmodels", "kelly2024"):
             for name, t in targets(protocol):
                 print(protocol, name, t if isinstance(t, str) else f"T {t.cycle_time_s:.3f} s")
+    elif what == "table":
+        table()
+    elif what == "starts":
+        starts(int(argv[1]) if len(argv) > 1 else 20)
+    else:
+        raise SystemExit(f"unknown command {what!r}: list, table or starts")
 
 
 if __name__ == "__main__":

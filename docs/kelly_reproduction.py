@@ -36,7 +36,6 @@ def main() -> None:
             target = FitTarget.from_average_cycle(average_cycle(trial, options=protocol_cycle_options(protocol)))
             fits = {(f.model, f.stiffness): f for f in fit_variants(target, options=FitOptions(protocol=protocol))}
             for (model, stiffness), f in fits.items():
-                k0, k1 = f.stiffness_range_kn_per_m()
                 a = f.bounds_active
                 share = (f"k̇ {100 * a['kdot_bound_fraction']:.0f}%, Δk̇ {100 * a['kdot_step_limit_fraction']:.0f}%"
                          if stiffness == "varying" else "—")
@@ -48,7 +47,7 @@ def main() -> None:
                 else:
                     red = ""
                 print(f"| {name} | {protocol} | {f.label} | {f.status} | {f.eps_com:.4f} | {f.eps_com_authors:.4f} | "
-                      f"{f.eps_grf:.3f} | {f.eps_grf_authors:.3f} | {f.eps_timing_s:.4f} | {k0:.1f}–{k1:.1f} | "
+                      f"{f.eps_grf:.3f} | {f.eps_grf_authors:.3f} | {f.eps_timing_s:.4f} | {f.stiffness_text()} | "
                       f"{share}; timing {timing} | {red} |")
 
 

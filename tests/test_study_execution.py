@@ -298,7 +298,7 @@ def test_failed_fit_is_recorded_with_its_solver_status_and_the_study_carries_on(
         solver = s.solver_frame().set_index("key")
         inc = inclusion_map(fit_table(s))
     fit = w.loc[("WBDS01walkT05mkr", "fit-bslip-v")]
-    assert fit.status == "failed" and fit.reason.startswith("Maximum_Iterations_Exceeded")
+    assert fit.status == "failed" and fit.reason.startswith("solver_failed (Maximum_Iterations_Exceeded)")
     assert json.loads(fit.options)["max_iter"] == 3
     stats = solver.loc[fit.key]
     assert stats.status == "Maximum_Iterations_Exceeded" and not stats.success

@@ -13,7 +13,14 @@ from gaitmodels.errors import InsufficientDataError, InvalidParameterError, Miss
 from gaitmodels.gait.fourier import FourierSeries
 from gaitmodels.metrics import com_error, grf_error, timing_error
 from gaitmodels.models.templates import STATE_NAMES, TemplateParams, find_periodic_gait, synthesize_recording
-from gaitmodels.models.templates.fit import FitOptions, FitTarget, fit_template, fit_variants
+from gaitmodels.models.templates.fit import (
+    START_DESIGN,
+    FitOptions,
+    FitTarget,
+    clear_fit_cache,
+    fit_template,
+    fit_variants,
+)
 
 PARAMS = TemplateParams(mass_kg=80.0, rest_length_m=1.0)
 K_TRUE, THETA = 20.0, np.deg2rad(21.0)
@@ -128,6 +135,7 @@ def test_same_input_same_numbers_whatever_ran_before(synthetic):
     _, target, constant, varying = synthetic
     shifted = replace(target, leg_length_m=target.leg_length_m * 1.02)
     fit_template(shifted, "bslip", "constant")
+    clear_fit_cache()  # solve again (a fit of the same target and options is otherwise the cached one)
     again = fit_template(target, "bslip", "constant")
     assert again.build_time_s == 0.0  # the solver was reused
     assert again.objective == constant.objective and again.iterations == constant.iterations
@@ -140,15 +148,20 @@ def test_same_input_same_numbers_whatever_ran_before(synthetic):
 def test_failed_check_is_not_success(synthetic):
     _, target, _, _ = synthetic
     strict = fit_template(target, "bslip", "constant", FitOptions(resim_tolerance_m=0.0, max_retries=0))
-    assert not strict.success and not strict.checks["resimulation"]
+    assert not strict.success and not strict.checks["resimulation"] and strict.checks["converged"]
+    assert strict.status == "failed_checks" and strict.to_dict()["success"] is False
     assert any("re-simulation" in r for r in strict.reasons)
 
 
 def test_iteration_cap_reports_failure(synthetic):
     _, target, _, _ = synthetic
-    capped = fit_template(target, "bslip", "constant", FitOptions(max_iter=3, max_retries=1))
-    assert not capped.success and capped.attempts == 2
+    capped = fit_template(target, "bslip", "constant", FitOptions(max_iter=3, max_retries=1, multistart=False))
+    assert not capped.success and capped.attempts == 2 and capped.status == "solver_failed"
     assert any("did not converge" in r for r in capped.reasons)
+    # with the multi-start: the guess, its retry and the design, no twin (it did not converge either)
+    every = fit_template(target, "bslip", "constant", FitOptions(max_iter=3, max_retries=1, multistart=True))
+    assert every.attempts == 2 + len(START_DESIGN) and every.n_starts == 1 + len(START_DESIGN)
+    assert every.status == "solver_failed" and not every.success
 
 
 # --- metrics -----------------------------------------------------------------------------------------------------
@@ -264,7 +277,8 @@ def test_real_cycle_constraints_hold_on_the_solution(real_fits, name, protocol):
         else:  # the authors' formulation may yield a gait the forward simulation does not reproduce: said, not hidden
             assert all(ok for name, ok in fit.checks.items() if name != "resimulation"), (fit.label, fit.checks)
             assert fit.success == fit.checks["resimulation"] and fit.success == (not fit.reasons)
-        assert fit.protocol == protocol and fit.status in ("converged", "converged_at_bounds")
+        assert fit.protocol == protocol and fit.status in ("converged", "converged_at_bounds", "failed_checks")
+        assert fit.success == (fit.status != "failed_checks")
         assert fit.com[0, 0] == pytest.approx(0.0, abs=1e-9)  # x(0) = 0
         assert abs(fit.state[0, STATE_NAMES[model].index("xdot")] - target.speed_m_s) <= 0.2 + 1e-6
         zdot = fit.state[:, STATE_NAMES[model].index("zdot")]
@@ -282,8 +296,10 @@ def test_real_cycle_constraints_hold_on_the_solution(real_fits, name, protocol):
         k = fit.stiffness_kn_per_m
         if stiffness == "constant":  # one stiffness for both legs, within the authors' 0.001 kN/m
             assert np.nanmax(k) - np.nanmin(k) <= 0.001 + 1e-7
-            assert k[0, 1] >= 10.0 - 1e-6  # the trailing leg's initial stiffness ≥ 10 kN/m (the tie: A within 1 N/m)
+            # kelly2024: the trailing leg's initial stiffness ≥ 10 kN/m (the tie: A within 1 N/m); gaitmodels: 5–50
+            assert k[0, 1] >= (10.0 if protocol == "kelly2024" else 5.0) - 1e-6
         else:
+            assert k[0, 1] >= 10.0 - 1e-6  # the trailing leg's initial stiffness
             kdot, phase = _kdot_per_element(fit, opts)
             for leg in (0, 1):
                 for ph in range(4):
@@ -332,16 +348,15 @@ def test_bound_diagnostics_agree_with_the_solution(real_fits):
         k = fit.stiffness_kn_per_m[np.isfinite(fit.stiffness_kn_per_m)]
         assert (active["k_floor_fraction"] > 0) == bool(np.any(k < 5.0 + 1e-3))
         assert (fit.status == "converged_at_bounds") == active["any"]
-        if active["any"]:
-            assert fit.notes[0].startswith("converged at bounds: ")
+        if active["any"]:  # after "set by a bound, not by the data: …" when a parameter is
+            assert fit.notes[int(bool(fit.bound_determined))].startswith("converged at bounds: ")
         d = fit.to_dict()
         assert d["bounds_active"] == active and d["status"] == fit.status and d["protocol"] == "gaitmodels"
         json.dumps(d)
-    # the constant fit's one stiffness sits on the trailing leg's 10 kN/m floor at t = 0: said, not hidden
+    # the tied constant stiffness takes the whole 5–50 kN/m range (the trailing floor is the varying fits'): off it
     constant = fits[("bslip", "constant")]
-    assert np.nanmin(constant.stiffness_kn_per_m) < 10.0 + 1e-4
-    assert constant.bounds_active["trailing_k_at_floor"] and constant.status == "converged_at_bounds"
-    assert "trailing leg's initial k at its floor" in constant.notes[0]
+    assert 5.0 < np.nanmin(constant.stiffness_kn_per_m) < 10.0 - 0.1
+    assert not constant.bounds_active["trailing_k_at_floor"] and not constant.bound_determined
 
 
 def test_cli_fit_json_and_missing_leg_length(capsys):
@@ -365,15 +380,21 @@ def test_cli_protocol_and_bound_warnings(capsys):
 
     path = str(shared_data("opensim_gait2354", "subject01_walk1.trc"))
     args = ["fit", path, "--mass", "72.6", "--leg-length", "1.067", "--stiffness", "constant"]
-    assert main([*args, "--protocol", "kelly2024", "--json"]) == 0
+    # kelly2024's B-SLIP (C): k on the authors' 10 kN/m trailing floor, and a gait its re-simulation leaves: exit 1
+    assert main([*args, "--protocol", "kelly2024", "--json"]) == 1
     out = json.loads(capsys.readouterr().out)
-    assert out["protocol"] == "kelly2024" and out["status"] == "converged_at_bounds"
-    assert out["bounds_active"]["trailing_k_at_floor"] and out["notes"][0].startswith("converged at bounds")
+    assert out["protocol"] == "kelly2024" and out["status"] == "failed_checks" and out["success"] is False
+    assert out["bound_determined"] == ["k"] and out["notes"][0].startswith("set by a bound, not by the data: k = 10.0")
+    assert out["bounds_active"]["trailing_k_at_floor"] and out["notes"][1].startswith("converged at bounds")
+    assert any("re-simulation" in r for r in out["reasons"])
     assert out["eps_com_authors"] > 0 and out["eps_grf_coverage"] == 1.0
     assert any("belt speed" in n for n in out["cycle_notes"])  # the notes the table prints are in the JSON too
-    assert main(args) == 0
+    assert main([*args, "--protocol", "kelly2024"]) == 1
     text = capsys.readouterr().out
-    assert "yes, at bounds" in text and "B-SLIP (C): converged at bounds: trailing leg's initial k" in text
+    assert "no: failed" in " ".join(text.split()) and "on its floor" in " ".join(text.split())
+    assert "B-SLIP (C): converged at bounds: trailing leg's initial k" in text
+    assert main(args) == 0
+    assert "yes, at bounds" in capsys.readouterr().out
     assert main([*args, "--per-leg-stiffness", "--json"]) == 0
     untied = json.loads(capsys.readouterr().out)
     assert untied["stiffness_kn_per_m"]["max"] - untied["stiffness_kn_per_m"]["min"] > 0.01  # two stiffnesses

@@ -22,7 +22,7 @@ from typing import Any
 from gaitmodels.errors import InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import AverageCycle
 from gaitmodels.gait.cycles import CycleOptions, GaitEvents
-from gaitmodels.models.templates.fit import FitOptions, TemplateFit, protocol_cycle_options
+from gaitmodels.models.templates.fit import FitOptions, TemplateFits, protocol_cycle_options
 from gaitmodels.trial import Sex, Trial
 
 __all__ = ["read_trial", "detect_gait_events", "average_cycle", "fit_templates", "universal_stiffness",
@@ -147,7 +147,7 @@ def fit_templates(
     stiffness: Sequence[str] = ("constant", "varying"),
     options: FitOptions | None = None,
     protocol: str | None = None,
-) -> list[TemplateFit]:
+) -> TemplateFits:
     """Fit the Kelly & Wensing 2024 templates (B-SLIP, VPP; constant, varying stiffness) to an averaged cycle.
 
     Parameters
@@ -162,9 +162,12 @@ def fit_templates(
 
     Returns
     -------
-    list of TemplateFit
-        One per (model, stiffness), each varying fit warm-started from its constant twin; ``status`` says
-        "converged_at_bounds" when the optimum sits on a bound (``bounds_active``).
+    TemplateFits
+        A sequence of :class:`~gaitmodels.models.templates.fit.TemplateFit`, one per (model, stiffness), also
+        indexed by label (``fits["VPP (V)"]``). Each is the best optimum of its multi-start (the protocol's guess, a
+        small design and the twin variant's solution: ``n_starts``, ``n_distinct_optima``, ``guess_gap``), the same
+        numbers as a fit of that variant alone; ``status`` is "converged", "converged_at_bounds"
+        (``bounds_active``, ``bound_determined``), "failed_checks" or "solver_failed".
 
     Examples
     --------

@@ -49,13 +49,15 @@ def _blas_threads() -> int | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; returns the process exit status (0 success, 2 a gaitmodels error, click's codes otherwise)."""
+    """Run the CLI; returns the process exit status (0 success, 1 a result not to be trusted, e.g. a template fit
+    that failed its checks, 2 a gaitmodels error, click's codes otherwise)."""
     from threadpoolctl import threadpool_limits
 
     try:
         command = guard_output_options(typer.main.get_command(app))
         with threadpool_limits(limits=_blas_threads(), user_api="blas"):
-            command.main(args=argv, prog_name="gaitmodels", standalone_mode=False)
+            # click returns a typer.Exit's code itself when not standalone (a command's verdict, e.g. fit's 1)
+            code = command.main(args=argv, prog_name="gaitmodels", standalone_mode=False)
     except (GaitModelsError, OSError) as exc:
         exc = os_failure(exc, action="read or write") if isinstance(exc, OSError) else exc  # unguarded I/O
         # the message names files and markers: plain text (a '[' in a name must not be read as markup)
@@ -69,4 +71,4 @@ def main(argv: list[str] | None = None) -> int:
     except typer.TyperException as exc:  # usage errors (bad option, missing argument): click-style message
         exc.show()
         return int(getattr(exc, "exit_code", 2))
-    return 0
+    return code if isinstance(code, int) and not isinstance(code, bool) else 0

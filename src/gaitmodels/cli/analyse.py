@@ -96,12 +96,13 @@ def register(app: typer.Typer) -> None:
         console.print(f"{trial.name}: {c.n_cycles} cycles, {c.duration_s:.3f} s, {c.speed_m_s:.2f} m/s "
                       f"({c.com_method} CoM)", highlight=False)
         for f in rep.fits or ():
-            k_lo, k_hi = f.stiffness_range_kn_per_m()
             b = rep.bootstrap.get(f.label)
             ci = (f"  ℓ0 95% CI {b.ci95['rest_length_m'][0]:.3f}–{b.ci95['rest_length_m'][1]:.3f} m "
-                  f"({b.n_converged}/{b.n_resamples} resamples)" if b is not None and b.n_converged else "")
+                  f"({b.n_converged}/{b.n_resamples} resamples"
+                  + (f", {b.n_other_basin} in another basin" if b.n_other_basin else "") + ")"
+                  if b is not None and b.n_converged else "")
             console.print(f"  {f.label:11s} {f.status:20s} ε_C {f.eps_com:.4f}  ε_tp {f.eps_timing_s:.4f} s  "
-                          f"k {k_lo:.1f}–{k_hi:.1f} kN/m  ℓ0 {f.rest_length_m:.3f} m{ci}", highlight=False)
+                          f"k {f.stiffness_text()} kN/m  {f.parameter_text('rest_length')}{ci}", highlight=False)
         if rep.subject is not None:
             console.print(f"  stiffness: pelvis E_pp {rep.subject.validation['subject'].e_pp:.3f} (subject), "
                           f"{rep.subject.validation['universal'].e_pp:.3f} (universal)", highlight=False)

@@ -90,8 +90,8 @@ def run_demo(out: Path, *, workers: int = 2, progress: Callable[[str], None] | N
         "| variant | success | ε_C | ε_G | ε_tp [s] | k [kN/m] | ℓ0 [m] |",
         "|---|---|---|---|---|---|---|",
         *(f"| {f.label} | {ok_cell(f).plain} | {f.eps_com:.4f} | {f.eps_grf:.3f} | "
-          f"{f.eps_timing_s:.4f} | {f.stiffness_range_kn_per_m()[0]:.1f}–{f.stiffness_range_kn_per_m()[1]:.1f} | "
-          f"{f.rest_length_m:.3f} |" for f in rep.fits),
+          f"{f.eps_timing_s:.4f} | {f.stiffness_text()} | "
+          f"{f.rest_length_text()} |" for f in rep.fits),
         "",
         "## A whole study (`study/`)",
         "3 synthetic subjects × 3 speeds in the WBDS layout, every analysis and the four fits per trial, stored in "

@@ -46,16 +46,26 @@ class ProtocolChoice(str, Enum):
 SUMMARY_KEYS = ("model", "stiffness", "protocol", "status", "solver_status", "success", "notes", "iterations",
                 "attempts", "solve_time_s", "build_time_s", "objective", "eps_com", "eps_com_authors", "eps_grf",
                 "eps_grf_authors", "eps_grf_coverage", "eps_timing_s", "bounds_active", "stiffness_kn_per_m",
-                "rest_length_m")
+                "rest_length_m", "bound_determined", "bound_determined_side", "bound_sensitivity", "n_starts",
+                "n_distinct_optima", "guess_gap", "start_objectives", "relaxations")
 
 
 def ok_cell(fit) -> Text:
-    """The table's verdict: "yes" only for a converged fit with no active bound."""
-    if not fit.success:
-        return Text("no", style="red")
-    if fit.at_bounds:
-        return Text("yes, at bounds", style="yellow")
-    return Text("yes")
+    """The table's verdict from ``fit.status``: "yes" only for a converged fit with no active bound, "yes, at
+    bounds", "no: failed checks" (converged, a check failed) or "no: solver failed"; ", N optima" when the
+    multi-start's starts reached more than one optimum."""
+    optima = f", {fit.n_distinct_optima} optima" if fit.n_distinct_optima > 1 else ""
+    text, style = {"converged": ("yes", ""), "converged_at_bounds": ("yes, at bounds", "yellow"),
+                   "failed_checks": ("no: failed checks", "red"),
+                   "solver_failed": ("no: solver failed", "red")}[fit.status]
+    return Text(text + optima, style=style)
+
+
+def _exit_unless_trusted(fits) -> None:
+    """Exit 1 when a fit failed its checks or its solver (everything is printed and written first): exit 0 means
+    every fit can be used."""
+    if not all(fit.success for fit in fits):
+        raise typer.Exit(1)
 
 
 def _cell(value: float, fmt: str) -> str:
@@ -84,6 +94,14 @@ def register(app: typer.Typer) -> None:
         protocol: Annotated[ProtocolChoice, typer.Option(
             "--protocol", help="gaitmodels (corrected choices) or kelly2024 (the authors' formulation, to reproduce "
                                "the paper); see docs/methods.md.")] = ProtocolChoice.gaitmodels,
+        multistart: Annotated[bool, typer.Option(
+            "--multistart", help="Fit from the protocol's guess, a small design and the twin variant's solution and "
+                                 "keep the best optimum (4–9× the solves; docs/methods.md, 'Multi-start').")] = False,
+        relax_bound: Annotated[Optional[list[str]], typer.Option(
+            "--relax-bound", help="Also re-solve from the optimum with this bound relaxed and report what it costs "
+                                  "(repeatable): k_floor, k_ceiling, trailing_k_floor, kdot, kdot_step, timing, "
+                                  "total_duration, zdot, zdot_start, xdot, trunk, rest_length, touchdown_angle.")]
+        = None,
         per_leg_stiffness: Annotated[bool, typer.Option(
             "--per-leg-stiffness", help="Constant variant: each leg its own constant k (not the paper's one k).")]
         = False,
@@ -96,7 +114,8 @@ def register(app: typer.Typer) -> None:
         alias: AliasOpt = None,
         json: JsonOpt = False,
     ) -> None:
-        """Fit B-SLIP/VPP templates (Kelly & Wensing 2024) to the averaged cycle; print ε_C, ε_G, ε_tp."""
+        """Fit B-SLIP/VPP templates (Kelly & Wensing 2024) to the averaged cycle; print ε_C, ε_G, ε_tp. Exit 1 when a
+        fit failed its checks or its solver (status failed_checks / solver_failed), 2 on bad input."""
         from gaitmodels.gait.averaging import average_cycle
         from gaitmodels.models.templates.fit import (
             FitOptions,
@@ -114,7 +133,8 @@ def register(app: typer.Typer) -> None:
         avg = average_cycle(trial, options=protocol_cycle_options(protocol.value), window=window, com=com.value,
                             belt_speed_m_s=belt_speed)
         target = FitTarget.from_average_cycle(avg)
-        options = FitOptions(protocol=protocol.value, tie_constant_stiffness=not per_leg_stiffness)
+        options = FitOptions(protocol=protocol.value, tie_constant_stiffness=not per_leg_stiffness,
+                             relax=tuple(relax_bound or ()), multistart=multistart)
         if model == ModelChoice.all:
             fits = fit_variants(target, options=options, progress=progress_printer(json))
         else:
@@ -142,6 +162,7 @@ def register(app: typer.Typer) -> None:
             written.append(str(write_summary(out, trial.name, "fit", doc)))
         if json:
             print_json(doc)
+            _exit_unless_trusted(fits)
             return
         from rich import box
 
@@ -150,11 +171,16 @@ def register(app: typer.Typer) -> None:
         for col in ("variant", "ok", "iter", "solve s", "ε_C", "ε_C authors", "ε_G", "ε_tp s", "k kN/m", "ℓ0 m"):
             table.add_column(col, no_wrap=True)
         for fit in fits:
-            k_min, k_max = fit.stiffness_range_kn_per_m()
             table.add_row(fit.label, ok_cell(fit), str(fit.iterations), f"{fit.solve_time_s:.2f}",
                           f"{fit.eps_com:.4f}", f"{fit.eps_com_authors:.4f}", _cell(fit.eps_grf, ".3f"),
-                          f"{fit.eps_timing_s:.4f}", f"{k_min:.1f}–{k_max:.1f}", f"{fit.rest_length_m:.3f}")
+                          f"{fit.eps_timing_s:.4f}", fit.stiffness_text(),
+                          fit.rest_length_text())
         console.print(table)
+        for fit in fits:
+            for name, r in fit.relaxations.items():
+                change = ", ".join(f"{key} {value:+.4g}" for key, value in r["moved"].items()) or "no parameter moved"
+                console.print(f"{fit.label}: with {name} relaxed: objective {fit.objective:.4g} → {r['objective']:.4g}"
+                              f", ε_C {fit.eps_com:.4f} → {r['eps_com']:.4f} ({r['status']}); {change}")
         for fit in fits:
             for reason in fit.reasons:
                 console.print(Text(f"{fit.label}: {reason}", style="yellow"))
@@ -165,3 +191,4 @@ def register(app: typer.Typer) -> None:
         if out is not None:
             for w in written:
                 console.print(f"wrote {w}")
+        _exit_unless_trusted(fits)

@@ -106,7 +106,9 @@ class RecordingReport(Plottable):
         for f in self.fits or ():
             k_lo, k_hi = f.stiffness_range_kn_per_m()
             ci = self.bootstrap[f.label].ci95 if f.label in self.bootstrap else {}
-            rows += [(f.label, "status", f.status), (f.label, "eps_com", f.eps_com, *ci.get("eps_com", ())),
+            rows += [(f.label, "status", f.status), (f.label, "stiffness_text", f.stiffness_text()),
+                     (f.label, "n_distinct_optima", f.n_distinct_optima),
+                     (f.label, "eps_com", f.eps_com, *ci.get("eps_com", ())),
                      (f.label, "eps_grf", f.eps_grf, *ci.get("eps_grf", ())),
                      (f.label, "eps_timing_s", f.eps_timing_s),
                      (f.label, "rest_length_m", f.rest_length_m, *ci.get("rest_length_m", ())),
@@ -413,11 +415,10 @@ def _page(rep: RecordingReport, folder: Path, stem: str, made: dict[str, str], s
 
         rows = [(f.label, f.status, f"{f.eps_com:.4f}" + ci(f.label, "eps_com", ".4f"),
                  ("—" if not np.isfinite(f.eps_grf) else f"{f.eps_grf:.3f}") + ci(f.label, "eps_grf", ".3f"),
-                 f"{f.eps_timing_s:.4f}", f"{f.rest_length_m:.3f}" + ci(f.label, "rest_length_m", ".3f"),
-                 "{:.1f}–{:.1f}".format(*f.stiffness_range_kn_per_m()) + ci(f.label, "k_min_kn_per_m", ".1f")
-                 + ci(f.label, "k_max_kn_per_m", ".1f"),
-                 (f"{rep.bootstrap[f.label].n_converged}/{rep.bootstrap[f.label].n_resamples}"
-                  if f.label in rep.bootstrap else "—")) for f in rep.fits]
+                 f"{f.eps_timing_s:.4f}", f.rest_length_text()
+                 + ci(f.label, "rest_length_m", ".3f"),
+                 f.stiffness_text() + ci(f.label, "k_min_kn_per_m", ".1f") + ci(f.label, "k_max_kn_per_m", ".1f"),
+                 _resamples_text(rep.bootstrap[f.label]) if f.label in rep.bootstrap else "—") for f in rep.fits]
         t = pd.DataFrame(rows, columns=["variant", "status", "ε_C [95% CI]", "ε_G [95% CI]", "ε_tp [s]",
                                         "ℓ0 [m] [95% CI]", "k [kN/m] (min [CI], max [CI])",
                                         "resamples converged"])
@@ -482,3 +483,9 @@ def _page(rep: RecordingReport, folder: Path, stem: str, made: dict[str, str], s
 
 
 __all__ = ["RecordingReport", "analyse", "export_fit", "overview_figure", "write_report", "STEPS"]
+
+
+def _resamples_text(b: Any) -> str:
+    """"converged/drawn", and how many resamples' best optimum lies in another basin than the full fit's."""
+    other = f" ({b.n_other_basin} in another basin: the interval mixes basins)" if b.n_other_basin else ""
+    return f"{b.n_converged}/{b.n_resamples}{other}"

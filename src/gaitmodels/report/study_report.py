@@ -200,9 +200,15 @@ def _bounds_warning(inc: pd.DataFrame) -> str:
     per = hit.groupby("variant").size().reindex(order).fillna(0).astype(int)
     total = kept.groupby("variant").size()
     parts = ", ".join(f"{v} {n} of {total[v]}" for v, n in per.items())
-    return (f'<p class="warn">Converged at bounds: {len(hit)} of {len(kept)} included fits sit on a bound or limit '
+    text = (f'<p class="warn">Converged at bounds: {len(hit)} of {len(kept)} included fits sit on a bound or limit '
             f"({html.escape(parts)}). Which bounds: tables/inclusion.csv (at_bounds, k_floor_fraction, "
             "kdot_bound_fraction, kdot_step_limit_fraction, timing_at_bound) and each task's notes below.</p>")
+    if "k_bound_determined" in kept.columns and (kept["k_bound_determined"] == 1).any():
+        set_by = kept[kept["k_bound_determined"] == 1].groupby("variant").size().reindex(order).fillna(0).astype(int)
+        text += ('<p class="warn">Stiffness set by its bound, not by the data: '
+                 + html.escape(", ".join(f"{v} {n} of {total[v]}" for v, n in set_by.items()))
+                 + ' included fits (tables/inclusion.csv, stiffness_text: "on its floor/ceiling").</p>')
+    return text
 
 
 def _speeds_m_s(wide: pd.DataFrame) -> dict[str, float]:
@@ -260,10 +266,12 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         inc = st.inclusion_map(fits)
         cmp = st.compare(inc)
         inc_cols = [c for c in ("trial_id", "subject_id", "speed_label", "variant", "protocol", "status",
-                                "inclusion", "outlier_rule", "reason", "eps_com", "eps_com_authors", "eps_grf",
-                                "eps_grf_authors", "eps_grf_coverage", "eps_timing_s", "at_bounds",
-                                "k_floor_fraction", "k_ceiling_fraction", "kdot_bound_fraction",
-                                "kdot_step_limit_fraction", "timing_at_bound") if c in inc.columns]
+                                "fit_status", "inclusion", "outlier_rule", "reason", "eps_com", "eps_com_authors",
+                                "eps_grf", "eps_grf_authors", "eps_grf_coverage", "eps_timing_s", "stiffness_text",
+                                "at_bounds", "k_bound_determined", "k_floor_fraction", "k_ceiling_fraction",
+                                "kdot_bound_fraction", "kdot_beyond_paper_fraction", "kdot_step_limit_fraction",
+                                "timing_at_bound", "n_starts", "n_distinct_optima", "guess_gap")
+                    if c in inc.columns]
         written += _write_table(inc[inc_cols], tables, "inclusion", index=False)
         written += _write_table(cmp, tables, "comparisons", index=False)
         t2 = st.paired_counts_table(cmp)

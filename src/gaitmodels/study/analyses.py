@@ -402,7 +402,10 @@ def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:
             "eps_timing_s": fit.eps_timing_s, "objective": fit.objective,
             "at_bounds": float(fit.at_bounds),
             **{key: float(active[key]) for key in ("k_floor_fraction", "k_ceiling_fraction", "kdot_bound_fraction",
-                                                   "kdot_step_limit_fraction")},
+                                                   "kdot_beyond_paper_fraction", "kdot_step_limit_fraction")},
+            "k_bound_determined": float(any(n in fit.bound_determined for n in ("k", "k_min", "k_max"))),
+            "n_starts": float(fit.n_starts), "n_distinct_optima": float(fit.n_distinct_optima),
+            "guess_gap": fit.guess_gap,
             "timing_at_bound": float(bool(active["timing_at_bound"])),
             "stiffness_min_kn_per_m": k_min, "stiffness_max_kn_per_m": k_max, "rest_length_m": fit.rest_length_m,
             "touchdown_angle_a_deg": float(np.rad2deg(fit.touchdown_angles_rad[0])),
@@ -410,12 +413,15 @@ def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:
             "solver": {"status": fit.solver_status, "fit_status": fit.status, "protocol": fit.protocol,
                        "bounds_active": active, "success": fit.success, "iterations": fit.iterations,
                        "attempts": fit.attempts, "build_time_s": fit.build_time_s, "solve_time_s": fit.solve_time_s,
-                       "objective": fit.objective, "reasons": list(fit.reasons), "checks": dict(fit.checks)},
+                       "objective": fit.objective, "reasons": list(fit.reasons), "checks": dict(fit.checks),
+                       "bound_determined": dict(fit.bound_determined), "stiffness_text": fit.stiffness_text(),
+                       "bound_sensitivity": dict(fit.bound_sensitivity),
+                       "start_objectives": dict(fit.start_objectives)},
             "arrays": arrays,
             "notes": list(fit.notes),
         }
         if not fit.success:
-            out["failure"] = f"{fit.solver_status}: " + ("; ".join(fit.reasons) or "not successful")
+            out["failure"] = f"{fit.status} ({fit.solver_status}): " + ("; ".join(fit.reasons) or "not successful")
         # where the task's time went (bench_study.py splits a study's fit time with it) and the worker's memory
         out["solver"]["timings_s"] = {"average": t_avg, "build": fit.build_time_s, **fit.timings_s,
                                       "output": time.perf_counter() - t_fit, "cpu": time.process_time() - cpu0}
@@ -475,6 +481,8 @@ def fit_options(options: Mapping[str, Any]) -> Any:
                 vals[k] = float(v)
             elif kind is str:
                 vals[k] = str(v)
+            elif kind is tuple:  # relax: "k_floor,zdot" or a list of names
+                vals[k] = tuple(n.strip() for n in v.split(",") if n.strip()) if isinstance(v, str) else tuple(v)
             else:
                 vals[k] = v
         except (TypeError, ValueError) as exc:
@@ -505,7 +513,7 @@ def _register_fits() -> None:
     defaults = CYCLE_DEFAULTS | {f.name: f.default for f in fields(FitOptions)}  # None: the protocol decides
     for name, (model, stiffness, label) in FIT_VARIANTS.items():
         register_analysis(name, defaults=defaults, description=f"{label} template fit (Kelly & Wensing 2024)",
-                          version="3", variant=label, normalise=_normalise_fit)(_fit_analysis(model, stiffness))
+                          version="4", variant=label, normalise=_normalise_fit)(_fit_analysis(model, stiffness))
 
 
 _register_fits()

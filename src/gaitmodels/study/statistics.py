@@ -259,6 +259,10 @@ def fit_table(store: object) -> pd.DataFrame:
     df["variant"] = df["analysis"].map({k: v[2] for k, v in FIT_VARIANTS.items()})
     if "options" in df.columns:  # the fit protocol of each task (stored resolved in its options)
         df["protocol"] = [_options_protocol(o) for o in df["options"]]
+    solver = store.solver_frame()  # type: ignore[attr-defined]
+    for col in ("fit_status", "stiffness_text"):  # the fit's own verdict and its k as the reader must see it
+        values = dict(zip(solver["key"], solver[col])) if col in solver.columns else {}
+        df[col] = [values.get(k) for k in df["key"]]
     for m in METRICS:
         if m not in df.columns:
             df[m] = np.nan

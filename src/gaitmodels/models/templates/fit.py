@@ -32,6 +32,8 @@ authors' code and both protocols point by point. Details of this module:
 
 from __future__ import annotations
 
+import hashlib
+import pickle
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
@@ -43,7 +45,7 @@ import pandas as pd
 from scipy.optimize import brentq
 
 from gaitmodels._repr import short_repr
-from gaitmodels._result import Plottable
+from gaitmodels._result import Plottable, jsonable
 from gaitmodels.constants import G
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.metrics import (
@@ -54,7 +56,7 @@ from gaitmodels.metrics import (
     grf_error_authors,
     timing_error,
 )
-from gaitmodels.models.templates.diagnostics import bound_diagnostics, describe_bounds
+from gaitmodels.models.templates.diagnostics import bound_diagnostics, bound_sensitivity, describe_bounds
 from gaitmodels.models.templates.dynamics import KN, TemplateParams, leg_function
 from gaitmodels.models.templates.nlp import (
     PHASES,
@@ -70,6 +72,7 @@ from gaitmodels.models.templates.options import (
     PROTOCOLS,
     FitOptions,
     protocol_cycle_options,
+    relaxed,
 )
 from gaitmodels.models.templates.simulate import PiecewiseRate, simulate
 from gaitmodels.models.templates.target import FitTarget
@@ -93,9 +96,11 @@ class TemplateFit(Plottable):
     Attributes
     ----------
     model, stiffness : the variant ("bslip"/"vpp", "constant"/"varying"); protocol : the fit protocol.
-    status : "converged", "converged_at_bounds" (converged, with a bound or limit active: see ``bounds_active``)
-        or "failed"; solver_status : IPOPT's return status of the kept attempt.
-    success : converged and every check passed (also when converged at bounds).
+    status : "converged"; "converged_at_bounds" (converged, with a bound or limit active: see ``bounds_active``);
+        "failed_checks" (IPOPT converged, but a re-simulation, tension, bound or timing check failed: named in
+        ``reasons``); "solver_failed" (IPOPT did not converge). solver_status : IPOPT's return status of the kept
+        attempt.
+    success : True exactly for "converged" and "converged_at_bounds".
     reasons : why it is not a success (empty when it is); notes : what the reader must know about the numbers
         (an active bound, ε_G over part of the cycle, why a metric is missing).
     iterations : IPOPT iterations summed over attempts; attempts : number of solves.
@@ -120,6 +125,16 @@ class TemplateFit(Plottable):
     resim_status, resim_max_deviation_m : forward re-simulation result and its largest CoM deviation
         from the collocation solution over their common span; resim_phase_durations_s.
     checks : name → bool.
+    bound_sensitivity : per active bound group (:data:`~.options.RELAXATIONS` names) the objective's sensitivity to
+        the bound, ∂J/∂b from IPOPT's multipliers, in objective units per bound unit
+        (:func:`~.diagnostics.bound_sensitivity`).
+    bound_determined : the fitted parameters a bound sets ("k", "k_min", "k_max", "rest_length",
+        "touchdown_angle") → "floor" / "ceiling": printed "k = 10.0 kN/m, on its floor", never as a plain value.
+    n_starts, n_distinct_optima : starts of the multi-start (the guess, the design, the twin, a given seed) and the
+        distinct optima they reached (objectives more than 1% apart); guess_gap : (J_guess − J_best)/J_best of what
+        IPOPT minimised, the protocol guess's optimum against the kept one (0: the guess found the best; NaN: it did
+        not converge); start_objectives : start → that objective (None: no convergence).
+    relaxations : per bound of ``FitOptions.relax``: the re-solve with that bound relaxed (:func:`_relaxations`).
     timings_s : where the fit's wall time went [s]: ``guess`` (bounds, parameters, initial guess), ``attempts``
         (IPOPT, one entry per solve), ``result`` (trajectories, metrics, checks, bound diagnostics) and
         ``resimulation`` (the forward check); ``resimulation_path`` says which check ran ("fast" or "full");
@@ -170,7 +185,14 @@ class TemplateFit(Plottable):
     resim_max_deviation_m: float
     resim_phase_durations_s: np.ndarray
     checks: dict[str, bool]
-    solution: np.ndarray = field(repr=False)
+    bound_sensitivity: dict[str, float] = field(default_factory=dict)
+    bound_determined: dict[str, str] = field(default_factory=dict)
+    n_starts: int = 1
+    n_distinct_optima: int = 1
+    guess_gap: float = 0.0
+    start_objectives: dict[str, float | None] = field(default_factory=dict, repr=False)
+    relaxations: dict[str, dict[str, Any]] = field(default_factory=dict)
+    solution: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
     timings_s: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -202,11 +224,35 @@ class TemplateFit(Plottable):
              "max": float(np.rad2deg(self.trunk_angle_rad.max()))},
             "resim_status": self.resim_status, "resim_max_deviation_m": self.resim_max_deviation_m,
             "checks": dict(self.checks),
+            "bound_determined": list(self.bound_determined), "bound_determined_side": dict(self.bound_determined),
+            "bound_sensitivity": dict(self.bound_sensitivity),
+            "n_starts": self.n_starts, "n_distinct_optima": self.n_distinct_optima,
+            "guess_gap": _finite_or_none(self.guess_gap),
+            "start_objectives": dict(self.start_objectives), "relaxations": jsonable(self.relaxations),
         }
 
     @property
     def at_bounds(self) -> bool:
         return self.status == "converged_at_bounds"
+
+    def parameter_text(self, name: str) -> str:
+        """A fitted parameter as text, with ", on its floor/ceiling" when a bound sets it (``bound_determined``),
+        e.g. "k = 10.0 kN/m, on its floor"; ``name`` one of "k", "k_min", "k_max", "rest_length",
+        "touchdown_angle"."""
+        return parameter_text(name, self.bound_determined.get(name), self.stiffness_kn_per_m, self.rest_length_m,
+                              self.touchdown_angles_rad)
+
+    def rest_length_text(self) -> str:
+        """ℓ0 [m] for a table cell, with "on its floor/ceiling" where a bound sets it."""
+        return self.parameter_text("rest_length").removeprefix("ℓ0 = ").replace(" m", "", 1)
+
+    def stiffness_text(self) -> str:
+        """k [kN/m] for a table cell: the constant k, or "min – max" of k(t), each with "on its floor/ceiling" where
+        a bound sets it."""
+        if not variant(self.model, self.stiffness).law.rate_control:
+            return self.parameter_text("k").removeprefix("k = ").replace(" kN/m", "")
+        low, high = (self.parameter_text(n).split(" = ")[1] for n in ("k_min", "k_max"))
+        return f"{low.replace(' kN/m', '')} – {high.replace(' kN/m', '')}"
 
     def to_dataframe(self) -> pd.DataFrame:
         """One row per point: time, phase, CoM (model, human), per-leg k, k̇, GRF, leg length (SI, k in kN/m)."""
@@ -324,11 +370,12 @@ def _rest_length_guess(target: FitTarget, model: TemplateBody, options: FitOptio
     return float(np.clip(ell0, target.leg_length_m - window + 1e-3, target.leg_length_m + window - 1e-3))
 
 
-def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, k_scale: float = 1.0,
-                   style: str | None = None) -> np.ndarray:
-    """The guess ``style`` (default ``options.initial_guess``): "data" (module docstring) or "authors" (ℓ0 = leg
-    length, θ_TD = 20°, k = 20 kN/m, trunk 10°); CoM position and velocity from the Fourier fits in both; ``k_scale``
-    scales the stiffness guess."""
+def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions,
+                   start: Start | None = None) -> np.ndarray:
+    """The guess of ``start`` (default: ``options.initial_guess`` as it is): "data" (module docstring) or "authors"
+    (ℓ0 = leg length, θ_TD = 20°, k = 20 kN/m, trunk 10°), with the start's changes (:class:`Start`); CoM position
+    and velocity from the Fourier fits in every guess."""
+    start = start or Start("guess")
     cfg = nlp.config
     model = body(cfg.model)
     names = model.states
@@ -336,17 +383,27 @@ def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, 
     d = target.phase_durations_s
     k_lo, k_hi = options.k_min_kn_per_m, options.k_max_kn_per_m
     theta_lo, theta_hi = np.deg2rad(options.theta_min_deg), np.deg2rad(options.theta_max_deg)
-    authors = (style or options.initial_guess) == "authors"
+    style = start.style or options.initial_guess
+    if style == "other":
+        style = "authors" if options.initial_guess == "data" else "data"
+    authors = style == "authors"
     if authors:
         phi = np.deg2rad(AUTHORS_GUESS["trunk_deg"])
         ell0 = target.leg_length_m
-        k0 = float(np.clip(k_scale * AUTHORS_GUESS["k_kn_per_m"], k_lo, k_hi))
+        k0 = AUTHORS_GUESS["k_kn_per_m"]
     else:
         phi = TRUNK_GUESS_RAD
         ell0 = _rest_length_guess(target, model, options, phi if model.trunk else 0.0)
         z_range = float(np.ptp(target.com_fourier_z(np.linspace(0, target.cycle_time_s, 201))))
-        k0 = float(np.clip(k_scale * target.mass_kg * G / (z_range + 0.01) / KN, k_lo, k_hi))
-    k0_trailing = max(k0, options.trailing_k_min_kn_per_m)
+        k0 = target.mass_kg * G / (z_range + 0.01) / KN
+    k0 = float(np.clip(start.k_scale * k0 if start.k_kn_per_m is None else start.k_kn_per_m, k_lo, k_hi))
+    window = options.rest_length_window_m - 1e-3
+    ell0 = float(np.clip(ell0 + start.rest_length_shift_m, target.leg_length_m - window, target.leg_length_m + window))
+    if start.trunk_deg is not None:
+        phi = np.deg2rad(start.trunk_deg)
+    floor = options.trailing_k_min_kn_per_m if (cfg.variant.law.rate_control or options.constant_trailing_floor) \
+        else k_lo
+    k0_trailing = max(k0, floor)
     fx, fz = target.com_fourier_x, target.com_fourier_z
     scheme_nodes = np.concatenate([[0.0], _radau_nodes(cfg.degree)])
     times = _node_times(d, cfg.n_elements, scheme_nodes)
@@ -367,8 +424,8 @@ def _initial_guess(nlp: CollocationNlp, target: FitTarget, options: FitOptions, 
     p_phi = phi if model.trunk else 0.0
     tt = np.array([0.0, d[:2].sum(), d[0]])  # TD of A, TD of B, LO of B
     xh, zh = model.hip(fx(tt) - (fx(0.0) if options.start_at_origin else 0.0), fz(tt), p_phi, options.hip_offset_m)
-    if authors:
-        theta = np.full(2, np.deg2rad(AUTHORS_GUESS["theta_deg"]))
+    if start.theta_deg is not None or authors:
+        theta = np.full(2, np.deg2rad(start.theta_deg if start.theta_deg is not None else AUTHORS_GUESS["theta_deg"]))
     else:
         zh = np.minimum(zh, ell0 * np.cos(theta_lo))
         theta = np.clip(np.arccos(zh[:2] / ell0), theta_lo + 1e-3, theta_hi - 1e-3)
@@ -448,9 +505,10 @@ def _bounds(nlp: CollocationNlp, target: FitTarget, options: FitOptions) -> tupl
             bound = options.kdot_max_ds_kn_per_m_s if SUPPORT[ph] == "AB" else options.kdot_max_ss_kn_per_m_s
             nlp.x.put(lb, f"U{ph}", -bound)
             nlp.x.put(ub, f"U{ph}", bound)
-    k0_lb = nlp.x.get(lb, "K0")
-    k0_lb[1, 0] = max(options.trailing_k_min_kn_per_m, options.k_min_kn_per_m)  # trailing leg B at t = 0
-    nlp.x.put(lb, "K0", k0_lb)
+    if cfg.variant.law.rate_control or options.constant_trailing_floor:
+        k0_lb = nlp.x.get(lb, "K0")
+        k0_lb[1, 0] = max(options.trailing_k_min_kn_per_m, options.k_min_kn_per_m)  # trailing leg B at t = 0
+        nlp.x.put(lb, "K0", k0_lb)
     return lb, ub
 
 
@@ -468,15 +526,149 @@ def _constraint_bounds(nlp: CollocationNlp, target: FitTarget, options: FitOptio
     return lbg, ubg
 
 
-def _solve_once(nlp: CollocationNlp, w0: np.ndarray, p: np.ndarray, lb: np.ndarray, ub: np.ndarray,
-                lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, str, int, float, float, np.ndarray]:
-    start = time.perf_counter()
-    sol = nlp.solver(x0=w0, p=p, lbx=lb, ubx=ub, lbg=lbg, ubg=ubg)
-    elapsed = time.perf_counter() - start
-    stats = nlp.solver.stats()
-    w = np.asarray(sol["x"]).ravel()
-    cost = float(nlp.outputs(w, p)[1])
-    return w, str(stats["return_status"]), int(stats["iter_count"]), elapsed, cost, np.asarray(sol["g"]).ravel()
+@dataclass(frozen=True)
+class Start:
+    """One initial guess of a fit: the guess of ``style`` ("data", "authors", "other": the one the protocol does not
+    use; None: the protocol's ``FitOptions.initial_guess``) with its stiffness guess scaled by ``k_scale`` (or set to ``k_kn_per_m``), ℓ0
+    shifted by ``rest_length_shift_m`` and, when given, θ_TD of both legs and the VPP trunk angle set [deg]."""
+
+    label: str
+    style: str | None = None
+    k_scale: float = 1.0
+    k_kn_per_m: float | None = None
+    rest_length_shift_m: float = 0.0
+    theta_deg: float | None = None
+    trunk_deg: float | None = None
+
+
+START_DESIGN: tuple[Start, ...] = (
+    Start("k 35, ℓ0+8cm, θ 12°", k_kn_per_m=35.0, rest_length_shift_m=0.08, theta_deg=12.0, trunk_deg=8.0),
+    Start("k 35, ℓ0−8cm, θ 28°", k_kn_per_m=35.0, rest_length_shift_m=-0.08, theta_deg=28.0, trunk_deg=0.0),
+    Start("other protocol's guess", "other"),
+)
+"""The multi-start design beside the protocol's own guess and the twin variant's solution (docs/methods.md,
+"Multi-start"): two stiff starts (k 35 kN/m) at opposite corners of ℓ0 (the data guess ± 8 cm), θ_TD (12°, 28°) and
+the VPP trunk angle (8°, 0°), and the other protocol's guess (gaitmodels: the authors' k 20 kN/m, ℓ0 = L, θ 20°,
+trunk 10°; kelly2024: the data guess); the data guess covers
+the soft corner (k = m g / (Δz + 1 cm), 8–20 kN/m on the shared cycles). Measured on every shared recording and
+SYNTHETIC gait against 20 random starts per fit (``python docs/fit_survey.py starts``); soft starts at the ℓ0 and θ
+corners (k 10 kN/m) found no better optimum there and sent MUMPS into 30 s solves."""
+RESEEDS = (Start("authors' guess", "authors"), Start("k×1.5", "data", 1.5), Start("k×0.67", "data", 0.67),
+           Start("k×2", "data", 2.0))
+"""The gaitmodels retries' re-seeds of a converged attempt above the retry threshold, in this order."""
+
+
+def random_starts(n: int, options: FitOptions, seed: int = 0) -> tuple[Start, ...]:
+    """``n`` seeded random starts over the whole box: k uniform in the k bounds, ℓ0 the data guess ± 0.15 m,
+    θ_TD uniform in its bounds, the VPP trunk uniform in its bounds (the reference the multi-start design is
+    measured against, ``docs/fit_survey.py starts``)."""
+    rng = np.random.default_rng(seed)
+    return tuple(Start(f"random {i}", "data", k_kn_per_m=float(rng.uniform(options.k_min_kn_per_m,
+                                                                            options.k_max_kn_per_m)),
+                       rest_length_shift_m=float(rng.uniform(-0.15, 0.15)),
+                       theta_deg=float(rng.uniform(options.theta_min_deg, options.theta_max_deg)),
+                       trunk_deg=float(rng.uniform(options.trunk_min_deg, options.trunk_max_deg)))
+                 for i in range(n))
+DISTINCT_OPTIMA_RTOL = 0.01
+"""Two optima whose objectives differ by more than this share are distinct (``TemplateFit.n_distinct_optima``)."""
+
+
+@dataclass(frozen=True)
+class _Attempt:
+    """One IPOPT solve: from which start, its solution, status, cost and multipliers."""
+
+    start: str
+    w: np.ndarray
+    status: str
+    iterations: int
+    time_s: float
+    objective: float  # the unscaled CoM cost Σ w_j ‖y_j − y_hum‖²
+    nlp_objective: float  # what IPOPT minimised: the scaled cost plus the varying fits' regulariser
+    g: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+
+    @property
+    def converged(self) -> bool:
+        return self.status in CONVERGED
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """One fit's solver, parameters and bounds."""
+
+    nlp: CollocationNlp
+    p: np.ndarray
+    bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    build_time_s: float
+
+    def solve(self, w0: np.ndarray, start: str) -> _Attempt:
+        nlp = self.nlp
+        lb, ub, lbg, ubg = self.bounds
+        t0 = time.perf_counter()
+        sol = nlp.solver(x0=w0, p=self.p, lbx=lb, ubx=ub, lbg=lbg, ubg=ubg)
+        elapsed = time.perf_counter() - t0
+        stats = nlp.solver.stats()
+        w = np.asarray(sol["x"]).ravel()
+        return _Attempt(start, w, str(stats["return_status"]), int(stats["iter_count"]), elapsed,
+                        float(nlp.outputs(w, self.p)[1]), float(sol["f"]), np.asarray(sol["g"]).ravel(),
+                        np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+
+
+def _problem(target: FitTarget, model: str, stiffness: str, opts: FitOptions) -> _Problem:
+    cfg = opts.nlp_config(model, stiffness)
+    fresh = cfg not in _built
+    nlp = build_solver(cfg)
+    _built.add(cfg)
+    lb, ub = _bounds(nlp, target, opts)
+    lbg, ubg = _constraint_bounds(nlp, target, opts)
+    return _Problem(nlp, _parameters(nlp, target, opts), (lb, ub, lbg, ubg), nlp.build_time_s if fresh else 0.0)
+
+
+def _retried(problem: _Problem, target: FitTarget, opts: FitOptions, w0: np.ndarray, label: str) -> list[_Attempt]:
+    """The protocol's retries from one start (``FitOptions`` retry_rule, retry_seed, max_retries)."""
+    attempts: list[_Attempt] = []
+    for attempt in range(1 + opts.max_retries):
+        a = problem.solve(w0, label if attempt == 0 else f"{label}, retry {attempt}")
+        attempts.append(a)
+        if a.converged and (a.objective <= opts.retry_threshold
+                            or (opts.retry_rule == "converged" and a.status == CONVERGED[0])):
+            break
+        earlier = [e.objective for e in attempts[:-1] if e.converged]
+        if attempt == opts.max_retries or (opts.stop_on_repeated_optimum and a.converged and earlier
+                                           and abs(min(earlier) - a.objective) <= 1e-6 * abs(min(earlier))):
+            break
+        if opts.retry_seed == "previous" or not a.converged:
+            w0 = a.w
+        else:
+            w0 = _initial_guess(problem.nlp, target, opts, RESEEDS[attempt % len(RESEEDS)])
+    return attempts
+
+
+def objectives_from(target: FitTarget, model: str, stiffness: str, starts: tuple[Start, ...],
+                    options: FitOptions | None = None) -> dict[str, float | None]:
+    """What IPOPT minimised at the optimum reached from each start (one solve each; None: no convergence), in the
+    units of ``TemplateFit.start_objectives``: to check a fit against other starts (e.g. :func:`random_starts`)."""
+    opts = options or FitOptions()
+    problem = _problem(target, model, stiffness, opts)
+    out = {}
+    for s in starts:
+        a = problem.solve(_initial_guess(problem.nlp, target, opts, s), s.label)
+        out[s.label] = a.nlp_objective if a.converged else None
+    return out
+
+
+def _base_attempts(problem: _Problem, target: FitTarget, opts: FitOptions, initial: Any) -> list[_Attempt]:
+    """With ``opts.multistart``: the given seed (if any), the protocol's guess with its retries and one solve from
+    each start of :data:`START_DESIGN`; without: the given seed, else the protocol's guess, with its retries."""
+    nlp = problem.nlp
+    if initial is not None and not opts.multistart:  # the given seed alone, with the protocol's retries
+        return _retried(problem, target, opts, _seed(nlp, target, opts, initial), "given")
+    attempts = [] if initial is None else [problem.solve(_seed(nlp, target, opts, initial), "given")]
+    attempts += _retried(problem, target, opts, _initial_guess(nlp, target, opts), "guess")
+    if opts.multistart:
+        attempts += [problem.solve(_initial_guess(nlp, target, opts, s), s.label) for s in START_DESIGN]
+    return attempts
 
 
 def fit_template(
@@ -489,6 +681,11 @@ def fit_template(
 ) -> TemplateFit:
     """Fit one template variant to a human gait cycle (Kelly & Wensing 2024 eq. 8 with the constraints of §2.4).
 
+    With ``options.multistart`` (default) the fit is the best optimum over the protocol's guess (with its retries),
+    the starts of :data:`START_DESIGN` and the twin variant's solution (C → V, V → C: the twin's own multi-start
+    without a twin start, so a variant's numbers are the same whichever others are fitted); the result says how
+    many starts ran, how many distinct optima they found and how far the guess's optimum is from the best.
+
     Parameters
     ----------
     target : FitTarget
@@ -496,51 +693,109 @@ def fit_template(
     stiffness : {"constant", "varying"}
     options : FitOptions
         The protocol, bounds and solver settings (default ``FitOptions()``, the gaitmodels protocol).
-    initial : a previous fit (e.g. the constant-stiffness twin, for a warm start) or a raw solution vector of the
-        same configuration; default the protocol's initial guess.
+    initial : a previous fit (e.g. the full average's fit, for a bootstrap resample) or a raw solution vector of
+        the same configuration: one more start, solved first.
 
     Returns
     -------
     TemplateFit
-        ``success`` is False, with ``reasons``, when the solver did not converge or a physical check failed;
-        ``status`` is "converged_at_bounds" when the optimum sits on a bound (``bounds_active``).
+        ``status`` "converged", "converged_at_bounds" (``bounds_active``), "failed_checks" (IPOPT converged, a
+        check in ``reasons`` failed) or "solver_failed"; ``success`` is True exactly for the first two.
     """
     opts = options or FitOptions()
-    cfg = opts.nlp_config(model, stiffness)
-    fresh = cfg not in _built
-    nlp = build_solver(cfg)
-    _built.add(cfg)
+    problem, attempts, fit = _base_fit(target, model, stiffness, opts, initial)
+    if opts.multistart:
+        twin = _base_fit(target, model, next(law for law in STIFFNESS_NAMES if law != stiffness), opts, None)[2]
+        if twin.checks["converged"]:
+            extra = problem.solve(_convert_solution(twin, problem.nlp), "twin")
+            best = min((a.nlp_objective for a in attempts if a.converged), default=np.inf)
+            attempts = [*attempts, extra]
+            fit = (_fit_from(problem, target, opts, attempts) if extra.converged and extra.nlp_objective < best
+                   else _with_starts(fit, attempts, opts))
+    if opts.relax:
+        fit = replace(fit, relaxations=_relaxations(fit, target, opts))
+    return fit
+
+
+_BASE_CACHE: dict[tuple, tuple[_Problem, list[_Attempt], TemplateFit]] = {}
+_BASE_CACHE_SIZE = 16
+
+
+def _base_fit(target: FitTarget, model: str, stiffness: str, opts: FitOptions,
+              initial: Any) -> tuple[_Problem, list[_Attempt], TemplateFit]:
+    """The problem, attempts and fit of the base starts (:func:`_base_attempts`); cached per (target, variant,
+    options) without a given seed, so a variant's twin start costs one solve when the twin was fitted in the same
+    process."""
+    key = None
+    if initial is None:
+        key = (hashlib.sha1(pickle.dumps(target)).hexdigest(), model, stiffness, replace(opts, relax=()))
+        if key in _BASE_CACHE:  # nothing is built or solved again
+            problem, attempts, fit = _BASE_CACHE[key]
+            return problem, attempts, replace(fit, build_time_s=0.0)
+    build_solver(opts.nlp_config(model, stiffness))  # (cached) outside the guess time
     t_guess = time.perf_counter()
-    p = _parameters(nlp, target, opts)
-    lb, ub = _bounds(nlp, target, opts)
-    lbg, ubg = _constraint_bounds(nlp, target, opts)
-    w0 = _seed(nlp, target, opts, initial)
-    timings: dict[str, Any] = {"guess": time.perf_counter() - t_guess}
-    attempts: list[tuple] = []
-    reseeds = (("authors", 1.0), ("data", 1.5), ("data", 0.67), ("data", 2.0))  # other basins, in this order
-    for attempt in range(1 + opts.max_retries):
-        result = _solve_once(nlp, w0, p, lb, ub, lbg, ubg)
-        attempts.append(result)
-        w, status, _, _, cost, _ = result
-        if status in CONVERGED and (cost <= opts.retry_threshold
-                                    or (opts.retry_rule == "converged" and status == CONVERGED[0])):
-            break
-        earlier = [a[4] for a in attempts[:-1] if a[1] in CONVERGED]
-        if attempt == opts.max_retries or (opts.stop_on_repeated_optimum and status in CONVERGED and earlier
-                                           and abs(min(earlier) - cost) <= 1e-6 * abs(min(earlier))):
-            break
-        if opts.retry_seed == "previous" or status not in CONVERGED:
-            w0 = w
-        else:
-            style, k_scale = reseeds[attempt % len(reseeds)]
-            w0 = _initial_guess(nlp, target, opts, k_scale, style)
-    converged = [a for a in attempts if a[1] in CONVERGED]
-    best = min(converged, key=lambda a: a[4]) if converged else attempts[-1]
-    timings["attempts"] = [a[3] for a in attempts]
-    timings["attempt_objectives"] = [a[4] for a in attempts]
-    timings["attempt_status"] = [a[1] for a in attempts]
-    return _result(nlp, target, opts, best, attempts, nlp.build_time_s if fresh else 0.0, p,
-                   (lb, ub, lbg, ubg), timings)
+    problem = _problem(target, model, stiffness, opts)
+    t_guess = time.perf_counter() - t_guess
+    attempts = _base_attempts(problem, target, opts, initial)
+    out = problem, attempts, _fit_from(problem, target, opts, attempts, guess_s=t_guess)
+    if key is not None:
+        if len(_BASE_CACHE) >= _BASE_CACHE_SIZE:
+            _BASE_CACHE.pop(next(iter(_BASE_CACHE)))
+        _BASE_CACHE[key] = out
+    return out
+
+
+def clear_fit_cache() -> None:
+    """Forget the cached base fits (the solvers stay built): the next fit solves from its starts again."""
+    _BASE_CACHE.clear()
+
+
+def _fit_from(problem: _Problem, target: FitTarget, opts: FitOptions, attempts: list[_Attempt],
+              guess_s: float = 0.0) -> TemplateFit:
+    """The result of the best converged attempt (least NLP objective; the last attempt when none converged)."""
+    converged = [a for a in attempts if a.converged]
+    best = min(converged, key=lambda a: a.nlp_objective) if converged else attempts[-1]
+    timings: dict[str, Any] = {"guess": guess_s, "attempts": [a.time_s for a in attempts],
+                               "attempt_objectives": [a.objective for a in attempts],
+                               "attempt_status": [a.status for a in attempts]}
+    fit = _result(problem.nlp, target, opts, best, attempts, problem.build_time_s, problem.p, problem.bounds,
+                  timings)
+    return _with_starts(fit, attempts, opts)
+
+
+def _with_starts(fit: TemplateFit, attempts: list[_Attempt], opts: FitOptions) -> TemplateFit:
+    """``fit`` with the multi-start fields of ``attempts`` and the notes a reader needs about them: starts that
+    reached other optima, starts stopped at the solve time limit."""
+    fields = _multistart_fields(attempts)
+    notes = [n for n in fit.notes if not n.startswith(("multi-start:", "stopped at the"))]
+    if fields["n_distinct_optima"] > 1 or (np.isfinite(fields["guess_gap"]) and fields["guess_gap"] > 0.01):
+        gap = fields["guess_gap"]
+        notes.append(f"multi-start: {fields['n_distinct_optima']} distinct optima over {fields['n_starts']} starts"
+                     + (f"; the protocol's guess alone reached an objective {100 * gap:.0f}% above the best"
+                        if np.isfinite(gap) and gap > 0.01 else "; the protocol's guess reached the best"))
+    slow = sorted({a.start for a in attempts if a.status == "Maximum_WallTime_Exceeded"})
+    if slow:
+        notes.append(f"stopped at the {opts.max_solve_s:g} s solve time limit (not converged): " + ", ".join(slow))
+    return replace(fit, notes=tuple(notes), **fields)
+
+
+def _multistart_fields(attempts: list[_Attempt]) -> dict[str, Any]:
+    """``n_starts``, ``n_distinct_optima``, ``guess_gap``, ``start_objectives`` and the attempt totals of a fit's
+    attempts (objectives: what IPOPT minimised, by start; None where it did not converge)."""
+    firsts = [a for a in attempts if ", retry" not in a.start]
+    by_start: dict[str, float | None] = {}
+    for a in attempts:
+        label = a.start.split(", retry")[0]
+        if a.converged and (by_start.get(label) is None or a.nlp_objective < by_start[label]):
+            by_start[label] = a.nlp_objective
+        by_start.setdefault(label, None)
+    values = sorted(v for v in by_start.values() if v is not None)
+    distinct = sum(1 for i, v in enumerate(values) if i == 0 or v > values[i - 1] * (1 + DISTINCT_OPTIMA_RTOL))
+    best = values[0] if values else float("nan")
+    guess = by_start.get("guess", by_start.get("given"))
+    gap = float((guess - best) / abs(best)) if guess is not None and values and best != 0 else float("nan")
+    return {"n_starts": len(firsts), "n_distinct_optima": distinct, "guess_gap": gap,
+            "start_objectives": by_start, **_attempt_totals(attempts)}
 
 
 _built: set[NlpConfig] = set()
@@ -584,14 +839,15 @@ def _phase_start(fit: TemplateFit, ph: int) -> int:
     return 0 if ph == 0 else int(np.flatnonzero(fit.phase_index == ph - 1)[-1])
 
 
-def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tuple, attempts: list, build_s: float,
+def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: _Attempt, attempts: list[_Attempt],
+            build_s: float,
             p: np.ndarray, bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
             timings: dict[str, Any] | None = None) -> TemplateFit:
     t_result = time.perf_counter()
     cfg = nlp.config
     model, names = cfg.model, body(cfg.model).states
     nx, n_col = len(names), cfg.n_points + 1
-    w, solver_status, _, _, cost, g = best
+    w, solver_status, cost, g = best.w, best.status, best.objective, best.g
     X = [np.asarray(v) for v in nlp.states(w)]
     U = [nlp.x.get(w, f"U{ph}") if cfg.variant.law.rate_control else
          np.zeros((len(STANCE[ph]), cfg.n_elements)) for ph in range(4)]
@@ -686,18 +942,26 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
         reasons.append(f"forward re-simulation {resim_status!r} deviates {1000 * deviation:.2f} mm from the "
                        f"collocation solution (tolerance {1000 * opts.resim_tolerance_m:.1f} mm){why}")
     active = bound_diagnostics(nlp, w, g, bounds)
+    scale = float(nlp.p.get(p, "objective_scale")[0, 0])
+    sensitivity = bound_sensitivity(nlp, w, g, bounds, best.lam_x, best.lam_g, scale)
+    determined = _bound_determined(nlp, w, bounds, active)
     if not checks["converged"]:
-        status = "failed"
+        status = "solver_failed"
+    elif reasons:
+        status = "failed_checks"
     elif active["any"]:
         status = "converged_at_bounds"
-        notes.insert(0, "converged at bounds: " + describe_bounds(active))
     else:
         status = "converged"
+    if checks["converged"] and active["any"]:
+        notes.insert(0, "converged at bounds: " + describe_bounds(active))
+    if determined:
+        notes.insert(0, "set by a bound, not by the data: " + "; ".join(
+            parameter_text(name, side, k, ell0, theta) for name, side in determined.items()))
     return TemplateFit(
         model=model, stiffness=cfg.stiffness, protocol=opts.protocol, status=status, solver_status=solver_status,
-        success=not reasons, reasons=tuple(reasons), notes=tuple(notes),
-        iterations=sum(a[2] for a in attempts), attempts=len(attempts), build_time_s=build_s,
-        solve_time_s=sum(a[3] for a in attempts), objective=cost, time_s=times, phase_index=phase_index,
+        success=status in SUCCESS_STATUSES, reasons=tuple(reasons), notes=tuple(notes),
+        **_attempt_totals(attempts), build_time_s=build_s, objective=cost, time_s=times, phase_index=phase_index,
         state=state, com=com, human_com=human, stiffness_kn_per_m=k, stiffness_rate_kn_per_m_s=kdot,
         grf_x=grf_x, grf_z=grf_z, leg_length=lengths,
         trunk_angle_rad=state[:, names.index("phi")] if body(model).trunk else None,
@@ -706,10 +970,78 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: tupl
         mass_kg=target.mass_kg, eps_com=eps_c, eps_com_authors=eps_c_authors, eps_grf=eps_g,
         eps_grf_authors=eps_g_authors,
         eps_grf_coverage=coverage, eps_timing_s=eps_t, bounds_active=active, resim_status=resim_status,
-        resim_max_deviation_m=deviation, resim_phase_durations_s=resim_durations, checks=checks, solution=w,
+        resim_max_deviation_m=deviation, resim_phase_durations_s=resim_durations, checks=checks,
+        bound_sensitivity=sensitivity, bound_determined=determined, solution=w,
         timings_s=dict(timings or {}) | {"result": time.perf_counter() - t_result - resim_s,
                                          "resimulation": resim_s, "resimulation_path": resim_path},
     )
+
+
+RELAX_CHANGE_RTOL = 0.01
+"""A relaxed re-solve changes the fit when k_min, k_max, ℓ0 or a touchdown angle moves by more than this share."""
+
+
+def _relaxations(fit: TemplateFit, target: FitTarget, opts: FitOptions) -> dict[str, dict[str, Any]]:
+    """Per bound of ``opts.relax``: one re-solve from the fit's optimum with that bound relaxed
+    (:func:`~.options.relaxed`), with its objective, ε_C, parameters and whether they moved (``changed``: by more
+    than ``RELAX_CHANGE_RTOL``); the multiplier-based sensitivity of the bound beside it."""
+    out = {}
+    before = _summary(fit)
+    for name in opts.relax:
+        problem = _problem(target, fit.model, fit.stiffness, relaxed(opts, name))
+        after = _fit_from(problem, target, relaxed(opts, name),
+                          [problem.solve(_seed(problem.nlp, target, opts, fit.solution), "relaxed")])
+        now = _summary(after)
+        moved = {key: now[key] - before[key] for key in before
+                 if abs(now[key] - before[key]) > RELAX_CHANGE_RTOL * max(abs(before[key]), 1e-9)}
+        out[name] = {"status": after.status, "objective": after.objective,
+                     "objective_change": after.objective - fit.objective, "eps_com": after.eps_com,
+                     "eps_grf": after.eps_grf, **now, "changed": bool(moved) and after.checks["converged"],
+                     "moved": moved, "sensitivity": fit.bound_sensitivity.get(name)}
+    return out
+
+
+def _summary(fit: TemplateFit) -> dict[str, float]:
+    k_min, k_max = fit.stiffness_range_kn_per_m()
+    theta = np.rad2deg(fit.touchdown_angles_rad)
+    return {"k_min_kn_per_m": k_min, "k_max_kn_per_m": k_max, "rest_length_m": fit.rest_length_m,
+            "touchdown_angle_a_deg": float(theta[0]), "touchdown_angle_b_deg": float(theta[1])}
+
+
+SUCCESS_STATUSES = ("converged", "converged_at_bounds")
+"""The statuses of a fit whose numbers can be used (``TemplateFit.success``)."""
+
+
+def _attempt_totals(attempts: list[_Attempt]) -> dict[str, Any]:
+    return {"iterations": sum(a.iterations for a in attempts), "attempts": len(attempts),
+            "solve_time_s": sum(a.time_s for a in attempts)}
+
+
+def _bound_determined(nlp: CollocationNlp, w: np.ndarray, bounds: tuple, active: dict[str, Any]) -> dict[str, str]:
+    """The fitted parameters an active bound sets, each with "floor" or "ceiling": the constant variant's ``k``
+    (also on the kelly2024 trailing-leg floor), the varying variant's ``k_min`` / ``k_max``, ``rest_length``,
+    ``touchdown_angle``."""
+    lb, ub = bounds[0], bounds[1]
+    varying = nlp.config.variant.law.rate_control
+    out: dict[str, str] = {}
+    if active["k_floor_fraction"] or (active["trailing_k_at_floor"] and not varying):
+        out["k_min" if varying else "k"] = "floor"
+    if active["k_ceiling_fraction"]:
+        out["k_max" if varying else "k"] = "ceiling"
+    for name, block in (("rest_length", "rest_length"), ("touchdown_angle", "theta_td")):
+        if active[f"{name}_at_bound"]:
+            value, low, high = (nlp.x.get(v, block).ravel() for v in (w, lb, ub))
+            out[name] = "floor" if np.any(value - low < high - value) else "ceiling"
+    return out
+
+
+def parameter_text(name: str, side: str | None, k: np.ndarray, rest_length_m: float, theta_rad: np.ndarray) -> str:
+    """A parameter as a reader must see it: "k = 10.0 kN/m", with ", on its floor" when ``side`` names the bound
+    that sets it."""
+    value = {"k": f"k = {np.nanmin(k):.1f} kN/m", "k_min": f"min k = {np.nanmin(k):.1f} kN/m",
+             "k_max": f"max k = {np.nanmax(k):.1f} kN/m", "rest_length": f"ℓ0 = {rest_length_m:.3f} m",
+             "touchdown_angle": "θ_TD = " + "/".join(f"{a:.1f}" for a in np.rad2deg(theta_rad)) + "°"}[name]
+    return value if side is None else f"{value}, on its {side}"
 
 
 def _resimulate(model: str, cfg: NlpConfig, opts: FitOptions, params: TemplateParams, X: list, U: list,

@@ -23,7 +23,8 @@ Constraints (paper §2.4, SPEC_NOTES §3.3 items 7, 8, 10 and §5 where the pape
 - liftoff at rest length (Geyer 2006 / the authors' code: the trailing leg is back at ℓ0 at the start of SS);
 - no tension: ``ℓ_i ≤ ℓ0`` for every stance leg at every collocation point; no foot slip (one foot position per
   stance);
-- ``ż ≤ −1 mm/s`` at the start of each DS (the paper's "CoM vertical velocity negative at the start of DS");
+- ``ż ≤ −zdot_start_min_m_s`` (5 mm/s, the authors' DS2 value) at the start of each DS (the paper's "CoM vertical
+  velocity negative at the start of DS") and ``ż ≥ +5 mm/s`` at the start of each SS (the authors' code);
 - the four durations sum to the measured cycle time and each lies within ±δ of the human value (bounds).
 
 Variants: ``"varying"`` has k̇ (kN/m/s) piecewise constant per element for every stance leg (0 for a swing leg);

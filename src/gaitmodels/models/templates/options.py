@@ -9,7 +9,7 @@ averaged (:data:`PROTOCOL_EVENT_SMOOTHING_S`, :func:`protocol_cycle_options`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from gaitmodels.errors import InvalidParameterError
@@ -20,14 +20,34 @@ from gaitmodels.models.templates.nlp import NlpConfig
 PROTOCOLS: dict[str, dict[str, Any]] = {
     "gaitmodels": {"weighting": "absolute", "reference_times": "own", "retry_seed": "reseed",
                    "initial_guess": "data", "stop_on_repeated_optimum": True, "kdot_change_penalty": 1e-5,
-                   "total_duration_tolerance_s": 0.0, "retry_rule": "converged", "resimulation": "fast"},
+                   "total_duration_tolerance_s": 0.0, "retry_rule": "converged", "resimulation": "fast",
+                   "constant_trailing_floor": False},
     "kelly2024": {"weighting": "normalised", "reference_times": "element_end", "retry_seed": "previous",
                   "initial_guess": "authors",
                   "stop_on_repeated_optimum": False, "kdot_change_penalty": 0.0, "total_duration_tolerance_s": 0.005,
-                  "retry_rule": "paper", "resimulation": "full"},
+                  "retry_rule": "paper", "resimulation": "full", "constant_trailing_floor": True},
 }
 """The choices that differ between the two fit protocols (docs/methods.md, "Fit protocols"); every other option
 (bounds, constraints) is the authors' in both. A :class:`FitOptions` field left at None takes its protocol's value."""
+
+RELAXATIONS: dict[str, dict[str, float]] = {
+    "k_floor": {"k_min_kn_per_m": 0.5},
+    "k_ceiling": {"k_max_kn_per_m": 200.0},
+    "trailing_k_floor": {"trailing_k_min_kn_per_m": 0.0},  # down to the k floor
+    "kdot": {"kdot_max_ds_kn_per_m_s": 5000.0, "kdot_max_ss_kn_per_m_s": 5000.0},
+    "kdot_step": {"kdot_step_limit_kn_per_m_s": float("inf")},
+    "timing": {"duration_tolerance_s": 0.1},  # never below half the human value (``_duration_bounds``)
+    "total_duration": {"total_duration_tolerance_s": 0.05},
+    "zdot": {"zdot_max_m_s": 2.0},
+    "zdot_start": {"zdot_start_min_m_s": 0.0},
+    "xdot": {"xdot_window_m_s": 2.0, "xdot_start_window_m_s": 2.0},
+    "trunk": {"trunk_min_deg": -45.0, "trunk_max_deg": 45.0, "trunk_rate_max_deg_s": 500.0},
+    "rest_length": {"rest_length_window_m": 0.8},
+    "touchdown_angle": {"theta_min_deg": 1.0, "theta_max_deg": 80.0},
+}
+"""The bounds ``FitOptions(relax=...)`` / ``gaitmodels fit --relax-bound NAME`` can relax, and the option values of
+the relaxed re-solve (:func:`relaxed`). The same names key ``TemplateFit.bound_sensitivity`` (docs/methods.md,
+"Bound diagnostics")."""
 
 #: Moving-mean window [s] applied to the vertical GRF before the 1% BW events: the authors' ``movmean(F, 20)`` on
 #: the 300 Hz WBDS force is 20/300 s; the gaitmodels protocol detects events on the raw force with hysteresis
@@ -90,6 +110,18 @@ class FitOptions:
         "previous" (every retry starts from the previous solution, authors).
     stop_on_repeated_optimum : end the retries when an attempt converges to the best objective so far.
     max_iter, tol : IPOPT settings per attempt.
+    max_solve_s : wall-time limit of one IPOPT solve (30 s; IPOPT ``max_wall_time``). Normal solves take 0.1–3 s;
+        from some starts MUMPS spends up to a second per factorisation and a solve would run for minutes. A solve
+        stopped there did not converge and is named in the fit's notes: only then can a fit depend on the machine.
+    constant_trailing_floor : the trailing leg's t = 0 floor also bounds the constant variant (kelly2024, the
+        authors: tied, it floors the one k at 10 kN/m); gaitmodels: the constant k takes the whole k range and the
+        floor belongs to the varying fits' initial stiffness.
+    multistart : fit from the protocol's guess, a small design of other guesses and the twin variant's solution and
+        keep the best optimum (:data:`~.fit.START_DESIGN`, docs/methods.md "Multi-start"; ``gaitmodels fit
+        --multistart``); False (default until it is affordable: 4–9× the solves): the one guess with the protocol's
+        retries, still reporting ``n_starts`` = 1.
+    relax : bounds (:data:`RELAXATIONS`) to relax in a diagnostic re-solve from the optimum; the fit reports
+        what each costs (``TemplateFit.relaxations``), its own numbers stay those of the bounded problem.
     kdot_penalty : weight of ∫k̇² dt (varying only, scaled objective); 0 = the paper.
     kdot_change_penalty : weight of Σ(Δk̇)²/N over neighbouring elements (varying only, scaled objective;
         gaitmodels 1e-5, kelly2024 0).
@@ -135,9 +167,13 @@ class FitOptions:
     initial_guess: str | None = None
     stop_on_repeated_optimum: bool | None = None
     max_iter: int = 500
+    max_solve_s: float = 30.0
     tol: float = 1e-8
     kdot_penalty: float = 0.0
     kdot_change_penalty: float | None = None
+    constant_trailing_floor: bool | None = None
+    multistart: bool = False
+    relax: tuple[str, ...] = ()
     hip_offset_m: float = 0.1
     vp_ds_m: float = 0.0
     vp_ss_m: float = 0.25
@@ -166,6 +202,12 @@ class FitOptions:
         if not 0 < self.duration_tolerance_s < 0.5 or not 0 <= self.total_duration_tolerance_s < 0.5:
             raise InvalidParameterError("need 0 < duration_tolerance_s < 0.5 s and 0 ≤ total_duration_tolerance_s "
                                         "< 0.5 s")
+        unknown = [name for name in self.relax if name not in RELAXATIONS]
+        if unknown or isinstance(self.relax, str):
+            raise InvalidParameterError(f"relax names bounds among {', '.join(RELAXATIONS)}; got "
+                                        f"{self.relax!r} (a tuple of names, e.g. relax=('k_floor',))")
+        if not self.max_solve_s > 0:
+            raise InvalidParameterError(f"max_solve_s must be positive, got {self.max_solve_s!r}")
         if self.max_retries < 0 or self.kdot_penalty < 0 or self.kdot_change_penalty < 0:
             raise InvalidParameterError("need max_retries ≥ 0, kdot_penalty ≥ 0 and kdot_change_penalty ≥ 0")
         if not 0 < self.k_min_kn_per_m < self.k_max_kn_per_m:
@@ -186,4 +228,12 @@ class FitOptions:
     def nlp_config(self, model: str, stiffness: str) -> NlpConfig:
         return NlpConfig(model=model, stiffness=stiffness, n_elements=self.n_elements, degree=self.degree,
                          symbolic=self.symbolic, hessian=self.hessian, max_iter=self.max_iter, tol=self.tol,
-                         mu_strategy=self.mu_strategy, mu_oracle=self.mu_oracle, ipopt_options=self.ipopt_options)
+                         mu_strategy=self.mu_strategy, mu_oracle=self.mu_oracle,
+                         ipopt_options=(("max_wall_time", float(self.max_solve_s)), *self.ipopt_options))
+
+
+def relaxed(options: FitOptions, name: str) -> FitOptions:
+    """``options`` with the bound ``name`` of :data:`RELAXATIONS` relaxed (and nothing to relax further)."""
+    if name not in RELAXATIONS:
+        raise InvalidParameterError(f"no bound {name!r} to relax; bounds: {', '.join(RELAXATIONS)}")
+    return replace(options, relax=(), **RELAXATIONS[name])
