@@ -25,8 +25,13 @@ authors' code and both protocols point by point. Details of this module:
   stance geometry ``x(t_LO) − x(t_TD) = √(ℓ0² − z_h,TD²) + √(ℓ0² − z_h,LO²)`` of both legs (the pelvis CoM can sit
   above the measured leg length); θ_TD and the feet from the same geometry; k = m g / (vertical CoM range + 1 cm)
   (≈ 15 kN/m on the real cycles); k̇ = 0; VPP trunk 0.05 rad;
-- bound diagnostics (:func:`bound_diagnostics`): which bounds the optimum sits on; a converged fit with any is
-  ``status="converged_at_bounds"``, said first in its notes;
+- the multi-start (``FitOptions.multistart``, opt-in): the guess with its retries, :data:`START_DESIGN` and the
+  twin variant's solution, the best optimum kept (:func:`fit_template`); base fits are cached per (target, variant,
+  options) so a twin's starts are solved once per process (:func:`clear_fit_cache`);
+- status: "converged", "converged_at_bounds", "failed_checks" (a check failed, named in the reasons) or
+  "solver_failed"; bound diagnostics (:func:`bound_diagnostics`), IPOPT's multipliers per active bound group
+  (:func:`~.diagnostics.bound_sensitivity`), the parameters a bound sets (``bound_determined``) and, for
+  ``FitOptions.relax``, a re-solve with the bound relaxed (:func:`_relaxations`);
 - the objective is scaled internally by ``1e4/(T L²)`` (order one); the reported objective is unscaled.
 """
 
