@@ -99,7 +99,8 @@ def _count(entry: tuple) -> int:
     return int(sum(int(np.sum(m)) for m in entry if m is not None))
 
 
-def bound_diagnostics(nlp: CollocationNlp, w: np.ndarray, g: np.ndarray, bounds: Bounds) -> dict[str, Any]:
+def bound_diagnostics(nlp: CollocationNlp, w: np.ndarray, g: np.ndarray, bounds: Bounds,
+                      groups: dict[str, tuple] | None = None) -> dict[str, Any]:
     """Which bounds and limits a solution sits on.
 
     Returns
@@ -118,7 +119,7 @@ def bound_diagnostics(nlp: CollocationNlp, w: np.ndarray, g: np.ndarray, bounds:
         :func:`active_bounds`; ``any``: any of these.
     """
     cfg = nlp.config
-    groups = active_bounds(nlp, w, g, bounds)
+    groups = active_bounds(nlp, w, g, bounds) if groups is None else groups
     n_k = sum(nlp.x.get(w, f"K{ph}").size for ph in range(4))
     out: dict[str, Any] = {
         "k_floor_fraction": _count(groups["k_floor"]) / n_k,
@@ -144,15 +145,15 @@ def bound_diagnostics(nlp: CollocationNlp, w: np.ndarray, g: np.ndarray, bounds:
     return out
 
 
-def bound_sensitivity(nlp: CollocationNlp, w: np.ndarray, g: np.ndarray, bounds: Bounds, lam_x: np.ndarray,
-                      lam_g: np.ndarray, objective_scale: float) -> dict[str, float]:
+def bound_sensitivity(groups: dict[str, tuple], lam_x: np.ndarray, lam_g: np.ndarray,
+                      objective_scale: float) -> dict[str, float]:
     """The objective's sensitivity to each active bound group: IPOPT's multipliers at the optimum summed over the
     group's active entries, ``∂J/∂b = −Σ λ`` (CasADi's sign: λ > 0 on an upper bound, < 0 on a lower one), divided
     by the internal objective scale — in the reported objective's units (m²·s with absolute weighting) per unit of
     the bound (kN/m, kN/m/s, s, m/s, rad, m), for moving every bound of the group together. Positive: raising the
     bound raises the objective (an active floor); negative: raising it lowers the objective (an active ceiling)."""
     out = {}
-    for name, (x_mask, g_mask) in active_bounds(nlp, w, g, bounds).items():
+    for name, (x_mask, g_mask) in groups.items():  # the groups of :func:`active_bounds`
         total = (0.0 if x_mask is None else float(np.sum(lam_x[x_mask]))) + (
             0.0 if g_mask is None else float(np.sum(lam_g[g_mask])))
         if (x_mask is not None and x_mask.any()) or (g_mask is not None and g_mask.any()):

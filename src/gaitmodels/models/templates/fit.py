@@ -61,7 +61,12 @@ from gaitmodels.metrics import (
     grf_error_authors,
     timing_error,
 )
-from gaitmodels.models.templates.diagnostics import bound_diagnostics, bound_sensitivity, describe_bounds
+from gaitmodels.models.templates.diagnostics import (
+    active_bounds,
+    bound_diagnostics,
+    bound_sensitivity,
+    describe_bounds,
+)
 from gaitmodels.models.templates.dynamics import KN, TemplateParams, leg_function
 from gaitmodels.models.templates.nlp import (
     PHASES,
@@ -946,9 +951,9 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: _Att
                "its touchdown height early, ends the phase)") if len(early) else ""
         reasons.append(f"forward re-simulation {resim_status!r} deviates {1000 * deviation:.2f} mm from the "
                        f"collocation solution (tolerance {1000 * opts.resim_tolerance_m:.1f} mm){why}")
-    active = bound_diagnostics(nlp, w, g, bounds)
-    scale = float(nlp.p.get(p, "objective_scale")[0, 0])
-    sensitivity = bound_sensitivity(nlp, w, g, bounds, best.lam_x, best.lam_g, scale)
+    groups = active_bounds(nlp, w, g, bounds)  # once, for the shares and flags and for the multipliers
+    active = bound_diagnostics(nlp, w, g, bounds, groups)
+    sensitivity = bound_sensitivity(groups, best.lam_x, best.lam_g, float(nlp.p.get(p, "objective_scale")[0, 0]))
     determined = _bound_determined(nlp, w, bounds, active)
     if not checks["converged"]:
         status = "solver_failed"
@@ -993,8 +998,9 @@ def _relaxations(fit: TemplateFit, target: FitTarget, opts: FitOptions) -> dict[
     out = {}
     before = _summary(fit)
     for name in opts.relax:
-        problem = _problem(target, fit.model, fit.stiffness, relaxed(opts, name))
-        after = _fit_from(problem, target, relaxed(opts, name),
+        loose = relaxed(opts, name)
+        problem = _problem(target, fit.model, fit.stiffness, loose)
+        after = _fit_from(problem, target, loose,
                           [problem.solve(_seed(problem.nlp, target, opts, fit.solution), "relaxed")])
         now = _summary(after)
         moved = {key: now[key] - before[key] for key in before
