@@ -3,7 +3,7 @@ docs/methods.md ("Template models"). Run from the project root with ../shared be
 
     python docs/fit_survey.py table                 # every variant on every target, both protocols (Markdown)
     python docs/fit_survey.py starts                # multi-start design against 20 random starts per fit
-    python docs/fit_survey.py regulariser           # k̇ regulariser / DS k̇ bound trade-off of the varying fits
+    python docs/fit_survey.py solves                # every IPOPT solve of the multi-start: iterations, CPU, inf_du
 
 Targets (:func:`targets`): camargo_treadmill's steady windows (74.8 kg, L 0.95 m, GRF CoM), opensim_gait2354 walk1
 (72.6 kg, L from the static trial), bmc_walk walk1/walk2 (mass ESTIMATED from walk1's force), addbio_subject4
@@ -127,7 +127,7 @@ def starts(n_random: int = 20, protocols: tuple[str, ...] = ("gaitmodels",)) -> 
     print("| target | protocol | variant | J fit | J best random | fit/best | starts within 1% of the best |")
     print("|---|---|---|---|---|---|---|")
     for protocol in protocols:
-        opts = FitOptions(protocol=protocol)
+        opts = FitOptions(protocol=protocol, multistart=True)
         for name, t in targets(protocol):
             if isinstance(t, str):
                 continue
@@ -151,6 +151,40 @@ def starts(n_random: int = 20, protocols: tuple[str, ...] = ("gaitmodels",)) -> 
     print(f"| any start of the design | {sum(bool(r) for r in rows)} / {len(rows)} |")
 
 
+def solves(protocols: tuple[str, ...] = ("gaitmodels", "kelly2024"), out: str | None = None) -> None:
+    """Every IPOPT solve of every multi-start fit (guess with its retries, the design, the twin) on every target:
+    status, iterations, CPU and wall time, IPOPT's peak scaled dual infeasibility; then the distribution of the
+    converged solves and of the others (the measurement behind the fail-fast limits of ``FitOptions``). ``out``: a
+    CSV of the rows."""
+    import pandas as pd
+
+    from gaitmodels.models.templates.fit import clear_fit_cache
+
+    rows = []
+    for protocol in protocols:
+        opts = FitOptions(protocol=protocol, multistart=True)
+        for name, t in targets(protocol):
+            if isinstance(t, str):
+                continue
+            clear_fit_cache()
+            for model, law in VARIANTS:
+                f = fit_template(t, model, law, opts)
+                tm = f.timings_s
+                for i, start in enumerate(tm["attempt_starts"]):
+                    rows.append(dict(target=name, protocol=protocol, variant=f.label, start=start,
+                                     status=tm["attempt_status"][i], iterations=tm["attempt_iterations"][i],
+                                     cpu_s=tm["attempt_cpu"][i], wall_s=tm["attempts"][i],
+                                     peak_inf_du=tm["attempt_peak_inf_du"][i]))
+                    print(*rows[-1].values(), sep=" | ", flush=True)
+    frame = pd.DataFrame(rows)
+    if out:
+        frame.to_csv(out, index=False)
+    ok = frame.status.isin(("Solve_Succeeded", "Solved_To_Acceptable_Level"))
+    for label, part in (("converged", frame[ok]), ("not converged", frame[~ok])):
+        print(f"\n{label}: {len(part)} solves")
+        print(part[["iterations", "cpu_s", "wall_s", "peak_inf_du"]].describe(percentiles=[0.5, 0.9, 0.99]).to_string())
+
+
 def main(argv: list[str]) -> None:
     what = argv[0] if argv else "table"
     if what == "list":
@@ -161,8 +195,10 @@ def main(argv: list[str]) -> None:
         table()
     elif what == "starts":
         starts(int(argv[1]) if len(argv) > 1 else 20)
+    elif what == "solves":
+        solves(out=argv[1] if len(argv) > 1 else None)
     else:
-        raise SystemExit(f"unknown command {what!r}: list, table or starts")
+        raise SystemExit(f"unknown command {what!r}: list, table, starts or solves")
 
 
 if __name__ == "__main__":

@@ -212,9 +212,13 @@ def test_unfollowable_data_is_not_a_silent_success():
     # a pure 2nd-harmonic bounce at 15 cm amplitude with almost no double support: honest failure or clear error
     wild = FourierSeries(1.0, 0.95, np.r_[0.0, 0.15, np.zeros(6)], np.zeros(8))
     target = _target(com_fourier_z=wild, phase_durations_s=np.array([0.011, 0.489, 0.011, 0.489]))
-    fit = fit_template(target, "bslip", "constant", FitOptions(max_retries=0, max_iter=200))
+    fit = fit_template(target, "bslip", "constant", FitOptions(max_retries=0, max_iter=200, max_solve_s=2.0))
     assert not fit.success or fit.eps_com > 0.02
     assert fit.success == (not fit.reasons)
+    # here IPOPT diverges into ever slower MUMPS factorisations (~0.1–0.5 s of CPU each): the CPU limit ends it
+    assert fit.status == "solver_failed" and fit.solver_status == "Maximum_CpuTime_Exceeded"
+    assert "max_solve_s = 2 s of CPU" in fit.reasons[0]
+    assert 2.0 <= fit.timings_s["attempt_cpu"][0] < 6.0  # checked between iterations, and the last ones are slow
 
 
 # --- real cycles -------------------------------------------------------------------------------------------------

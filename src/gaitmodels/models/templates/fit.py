@@ -146,9 +146,11 @@ class TemplateFit(Plottable):
         not converge); start_objectives : start → that objective (None: no convergence).
     relaxations : per bound of ``FitOptions.relax``: the re-solve with that bound relaxed (:func:`_relaxations`).
     timings_s : where the fit's wall time went [s]: ``guess`` (bounds, parameters, initial guess), ``attempts``
-        (IPOPT, one entry per solve), ``result`` (trajectories, metrics, checks, bound diagnostics) and
+        (IPOPT wall time, one entry per solve), ``result`` (trajectories, metrics, checks, bound diagnostics) and
         ``resimulation`` (the forward check); ``resimulation_path`` says which check ran ("fast" or "full");
-        ``attempt_objectives`` and ``attempt_status`` per solve.
+        ``attempt_cpu`` (CPU seconds), ``attempt_iterations``, ``attempt_peak_inf_du`` (IPOPT's largest scaled
+        dual infeasibility), ``attempt_starts``, ``attempt_objectives`` and
+        ``attempt_status`` per solve.
     """
 
     __repr__ = short_repr
@@ -591,7 +593,9 @@ class _Attempt:
     w: np.ndarray
     status: str
     iterations: int
-    time_s: float
+    time_s: float  # wall time of the solve [s]
+    cpu_s: float  # this process's CPU time in the solve [s]
+    peak_dual_infeasibility: float  # IPOPT's largest inf_du over the iterations (scaled)
     objective: float  # the unscaled CoM cost Σ w_j ‖y_j − y_hum‖²
     nlp_objective: float  # what IPOPT minimised: the scaled cost plus the varying fits' regulariser
     g: np.ndarray
@@ -615,12 +619,14 @@ class _Problem:
     def solve(self, w0: np.ndarray, start: str) -> _Attempt:
         nlp = self.nlp
         lb, ub, lbg, ubg = self.bounds
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sol = nlp.solver(x0=w0, p=self.p, lbx=lb, ubx=ub, lbg=lbg, ubg=ubg)
-        elapsed = time.perf_counter() - t0
+        elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
         stats = nlp.solver.stats()
         w = np.asarray(sol["x"]).ravel()
-        return _Attempt(start, w, str(stats["return_status"]), int(stats["iter_count"]), elapsed,
+        inf_du = stats["iterations"]["inf_du"] if "iterations" in stats else []
+        return _Attempt(start, w, str(stats["return_status"]), int(stats["iter_count"]), elapsed, cpu,
+                        float(max(inf_du, default=np.nan)),
                         float(nlp.outputs(w, self.p)[1]), float(sol["f"]), np.asarray(sol["g"]).ravel(),
                         np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
 
@@ -766,6 +772,10 @@ def _fit_from(problem: _Problem, target: FitTarget, opts: FitOptions, attempts: 
     converged = [a for a in attempts if a.converged]
     best = min(converged, key=lambda a: a.nlp_objective) if converged else attempts[-1]
     timings: dict[str, Any] = {"guess": guess_s, "attempts": [a.time_s for a in attempts],
+                               "attempt_cpu": [a.cpu_s for a in attempts],
+                               "attempt_iterations": [a.iterations for a in attempts],
+                               "attempt_peak_inf_du": [a.peak_dual_infeasibility for a in attempts],
+                               "attempt_starts": [a.start for a in attempts],
                                "attempt_objectives": [a.objective for a in attempts],
                                "attempt_status": [a.status for a in attempts]}
     fit = _result(problem.nlp, target, opts, best, attempts, problem.build_time_s, problem.p, problem.bounds,
@@ -783,9 +793,9 @@ def _with_starts(fit: TemplateFit, attempts: list[_Attempt], opts: FitOptions) -
         notes.append(f"multi-start: {fields['n_distinct_optima']} distinct optima over {fields['n_starts']} starts"
                      + (f"; the protocol's guess alone reached an objective {100 * gap:.0f}% above the best"
                         if np.isfinite(gap) and gap > 0.01 else "; the protocol's guess reached the best"))
-    slow = sorted({a.start for a in attempts if a.status == "Maximum_WallTime_Exceeded"})
+    slow = sorted({a.start for a in attempts if a.status == "Maximum_CpuTime_Exceeded"})
     if slow:
-        notes.append(f"stopped at the {opts.max_solve_s:g} s solve time limit (not converged): " + ", ".join(slow))
+        notes.append(f"stopped at the {opts.max_solve_s:g} s CPU limit of a solve (not converged): " + ", ".join(slow))
     return replace(fit, notes=tuple(notes), **fields)
 
 
@@ -937,7 +947,10 @@ def _result(nlp: CollocationNlp, target: FitTarget, opts: FitOptions, best: _Att
     }
     reasons = []
     if not checks["converged"]:
-        reasons.append(f"IPOPT did not converge: {solver_status}")
+        reasons.append(f"IPOPT did not converge: {solver_status}" + (
+            f" (stopped at FitOptions.max_solve_s = {opts.max_solve_s:g} s of CPU: the data or the start leads the "
+            "solver into a diverging, ever slower factorisation)" if solver_status == "Maximum_CpuTime_Exceeded"
+            else ""))
     if not checks["no_tension"]:
         reasons.append(f"a stance leg is longer than ℓ0 by {1000 * stance_over:.3f} mm (tension)")
     if not checks["within_bounds"]:

@@ -110,9 +110,11 @@ class FitOptions:
         "previous" (every retry starts from the previous solution, authors).
     stop_on_repeated_optimum : end the retries when an attempt converges to the best objective so far.
     max_iter, tol : IPOPT settings per attempt.
-    max_solve_s : wall-time limit of one IPOPT solve (30 s; IPOPT ``max_wall_time``). Normal solves take 0.1–3 s;
-        from some starts MUMPS spends up to a second per factorisation and a solve would run for minutes. A solve
-        stopped there did not converge and is named in the fit's notes: only then can a fit depend on the machine.
+    max_solve_s : CPU-time limit of one IPOPT solve [s] (IPOPT ``max_cpu_time``, checked between iterations; 10 s).
+        Converged solves on every shared recording take 0.1–8 s of CPU (median 0.6 s; ``python docs/fit_survey.py
+        solves``); from some starts MUMPS spends up to half a second per factorisation and a solve would run for
+        minutes. CPU time rather than wall time, so that a loaded machine stops at the same point. A solve stopped
+        there did not converge (``solver_failed`` when no other attempt did) and is named in the fit's notes.
     constant_trailing_floor : the trailing leg's t = 0 floor also bounds the constant variant (kelly2024, the
         authors: tied, it floors the one k at 10 kN/m); gaitmodels: the constant k takes the whole k range and the
         floor belongs to the varying fits' initial stiffness.
@@ -167,7 +169,7 @@ class FitOptions:
     initial_guess: str | None = None
     stop_on_repeated_optimum: bool | None = None
     max_iter: int = 500
-    max_solve_s: float = 30.0
+    max_solve_s: float = 10.0
     tol: float = 1e-8
     kdot_penalty: float = 0.0
     kdot_change_penalty: float | None = None
@@ -229,7 +231,7 @@ class FitOptions:
         return NlpConfig(model=model, stiffness=stiffness, n_elements=self.n_elements, degree=self.degree,
                          symbolic=self.symbolic, hessian=self.hessian, max_iter=self.max_iter, tol=self.tol,
                          mu_strategy=self.mu_strategy, mu_oracle=self.mu_oracle,
-                         ipopt_options=(("max_wall_time", float(self.max_solve_s)), *self.ipopt_options))
+                         ipopt_options=(("max_cpu_time", float(self.max_solve_s)), *self.ipopt_options))
 
 
 def relaxed(options: FitOptions, name: str) -> FitOptions:
