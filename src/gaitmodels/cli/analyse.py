@@ -21,6 +21,7 @@ from gaitmodels.cli.gait import (
     JsonOpt,
     LegOpt,
     MassOpt,
+    MaxGapOpt,
     MirrorOpt,
     StartOpt,
     SubjectsOpt,
@@ -69,6 +70,7 @@ def register(app: typer.Typer) -> None:
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
+        max_gap: MaxGapOpt = None,
         json: JsonOpt = False,
     ) -> None:
         """One recording through the three models: cycles, the four template fits, both stiffness analyses, the
@@ -84,7 +86,8 @@ def register(app: typer.Typer) -> None:
         static_trial = load_trial(static, alias=alias, vertical_axis=vertical_axis, units=units, forward=forward,
                                   mirror=mirror) if static is not None else None
         rep = run(trial, protocol=protocol.value, bootstrap=bootstrap, seed=seed, foot_length_m=foot_length,
-                  static=static_trial, window=window, belt_speed_m_s=belt_speed, progress=progress)
+                  static=static_trial, window=window, belt_speed_m_s=belt_speed, progress=progress,
+                  max_gap_s=max_gap)
         if progress is not None:
             progress("report")
         command = "gaitmodels " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""

@@ -25,6 +25,7 @@ from gaitmodels.cli.gait import (
     JsonOpt,
     LegOpt,
     MassOpt,
+    MaxGapOpt,
     MirrorOpt,
     StartOpt,
     SubjectsOpt,
@@ -112,6 +113,7 @@ def register(app: typer.Typer) -> None:
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
+        max_gap: MaxGapOpt = None,
         json: JsonOpt = False,
     ) -> None:
         """Fit B-SLIP/VPP templates (Kelly & Wensing 2024) to the averaged cycle; print ε_C, ε_G, ε_tp. Exit 1 when a
@@ -131,7 +133,7 @@ def register(app: typer.Typer) -> None:
                            vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror, start=start,
                            end=end)
         avg = average_cycle(trial, options=protocol_cycle_options(protocol.value), window=window, com=com.value,
-                            belt_speed_m_s=belt_speed)
+                            belt_speed_m_s=belt_speed, max_gap_s=max_gap)
         target = FitTarget.from_average_cycle(avg)
         options = FitOptions(protocol=protocol.value, tie_constant_stiffness=not per_leg_stiffness,
                              relax=tuple(relax_bound or ()), multistart=multistart)

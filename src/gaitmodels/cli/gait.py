@@ -61,6 +61,10 @@ StartOpt = Annotated[
     Optional[float], typer.Option("--start", help="Use the recording from this time on (s, the file's time).")
 ]
 EndOpt = Annotated[Optional[float], typer.Option("--end", help="Use the recording up to this time (s).")]
+MaxGapOpt = Annotated[
+    Optional[float], typer.Option("--max-gap", help="Longest marker gap (s) interpolated by a cubic spline (default "
+                                                    "0.1); a longer gap leaves out the cycles it falls in.", min=0.0)
+]
 
 
 def load_trial(
@@ -238,6 +242,7 @@ def register(app: typer.Typer) -> None:
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
+        max_gap: MaxGapOpt = None,
         json: JsonOpt = False,
     ) -> None:
         """Average the gait cycles of one steady-state window; write CSV + Parquet + the figure (PNG 300 dpi + SVG,
@@ -251,7 +256,7 @@ def register(app: typer.Typer) -> None:
         opt = CycleOptions(min_cycles=min_cycles)
         ev = detect_gait_events(trial, opt)
         avg = average_cycle(trial, options=opt, events=ev, window=window, com=com.value, belt_speed_m_s=belt_speed,
-                           required_cycles=require)
+                           required_cycles=require, max_gap_s=max_gap)
         summary = avg.to_dict() | {"windows": [w.to_dict() for w in ev.windows],
                                    "passes": [p.to_dict() for p in ev.passes]}
         if out is not None:

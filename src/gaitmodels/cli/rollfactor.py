@@ -25,6 +25,7 @@ from gaitmodels.cli.gait import (
     ForcesOpt,
     ForwardOpt,
     MassOpt,
+    MaxGapOpt,
     MirrorOpt,
     StartOpt,
     SubjectsOpt,
@@ -199,6 +200,7 @@ def recording_command(
     start: float | None = None,
     end: float | None = None,
     formats: str | None = None,
+    max_gap_s: float | None = None,
     **reader: str | bool | None,
 ) -> tuple[RecordingAnalysis, dict[str, Any], list[Path]]:
     """Recording mode: read the trial (and static trial), analyse, optionally write outputs; returns the analysis,
@@ -215,7 +217,8 @@ def recording_command(
                        start=start, end=end, **reader)
     static_trial = load_trial(static, alias=alias, **reader) if static is not None else None
     a = analyse_recording(trial, static=static_trial, foot_length_m=foot_length, belt_speed_m_s=belt_speed,
-                          double_support_fraction=double_support_fraction, window=window)
+                          double_support_fraction=double_support_fraction, window=window,
+                          max_gap_s=max_gap_s)
     doc = a.to_dict()
     outputs = write_recording_outputs(a, out, trial.name, formats=formats) if out is not None else []
     if outputs:
@@ -260,6 +263,7 @@ def rollfactor_command(
     start: StartOpt = None,
     end: EndOpt = None,
     alias: AliasOpt = None,
+    max_gap: MaxGapOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document.")] = False,
 ) -> None:
     """Roll factor ρ = S_l/(S_l − f), walking style and the model's cadence, speed and CoM excursion — for given
@@ -277,7 +281,7 @@ def rollfactor_command(
             path, forces=forces, mass=mass, subjects=subjects, alias=alias, foot_length=foot_length,
             leg_length=leg_length, static=static, belt_speed=belt_speed,
             double_support_fraction=double_support_fraction, out=out, window=window, vertical_axis=vertical_axis,
-            units=units, forward=forward, mirror=mirror, start=start, end=end, formats=fmt)
+            units=units, forward=forward, mirror=mirror, start=start, end=end, formats=fmt, max_gap_s=max_gap)
         if as_json:
             print_json(doc)
         else:
@@ -286,7 +290,7 @@ def rollfactor_command(
     given = {"--forces": forces, "--mass": mass, "--subjects": subjects, "--static": static, "--window": window,
              "--belt-speed": belt_speed, "--out": out, "--alias": alias, "--vertical-axis": vertical_axis,
              "--units": units, "--forward": forward, "--mirror": mirror, "--start": start, "--end": end,
-             "--format": fmt}
+             "--format": fmt, "--max-gap": max_gap}
     extra = [k for k, v in given.items() if v is not None]
     if extra:
         raise InvalidParameterError(f"{', '.join(extra)} need(s) a recording PATH; the model-only mode takes "

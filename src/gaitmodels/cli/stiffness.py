@@ -27,6 +27,7 @@ from gaitmodels.cli.gait import (
     ForwardOpt,
     JsonOpt,
     LegOpt,
+    MaxGapOpt,
     MassOpt,
     MirrorOpt,
     StartOpt,
@@ -194,14 +195,14 @@ def read_table(path: Path) -> Mapping[str, HarmonicCoefficients]:
 def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_length: float | None,
                subjects: Path | None, alias: list[str] | None, sex: str | None, window: int | None,
                paper_literal: bool, table: Mapping[str, HarmonicCoefficients], out: Path | None,
-               as_json: bool, symmetry: str = "paper", formats: str | None = None,
+               as_json: bool, symmetry: str = "paper", formats: str | None = None, max_gap_s: float | None = None,
                **reader: str | bool | None) -> None:  # fmt: skip
     from gaitmodels.models.mass_spring.recording import recording_stiffness
 
     trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
                        **reader)
     res = recording_stiffness(trial, window=window, sex=sex, paper_literal=paper_literal,  # type: ignore[arg-type]
-                              table=table, symmetry=symmetry)  # type: ignore[arg-type]
+                              table=table, symmetry=symmetry, max_gap_s=max_gap_s)  # type: ignore[arg-type]
     report = recording_report(res)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -281,6 +282,7 @@ def register(app: typer.Typer) -> None:
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
+        max_gap: MaxGapOpt = None,
         as_json: JsonOpt = False,
     ) -> None:
         """Knee and hip vertical stiffness of both legs over the gait cycle (Zhao, Cao & Liao 2023).
@@ -298,7 +300,7 @@ def register(app: typer.Typer) -> None:
             _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias, sex=sex,
                        window=window, paper_literal=paper_literal, table=table, out=out, as_json=as_json,
                        symmetry=symmetry, formats=fmt, vertical_axis=vertical_axis, units=units, forward=forward,
-                       mirror=mirror,
+                       mirror=mirror, max_gap_s=max_gap,
                        start=start, end=end)  # fmt: skip
             return
         if symmetry != "paper":
@@ -308,7 +310,7 @@ def register(app: typer.Typer) -> None:
         given = (("--forces", forces), ("--subjects", subjects), ("--window", window), ("--alias", alias),
                  ("--vertical-axis", vertical_axis), ("--units", units), ("--forward", forward),
                  ("--mirror", mirror),
-                 ("--start", start), ("--end", end))
+                 ("--start", start), ("--end", end), ("--max-gap", max_gap))
         extra = [n for n, v in given if v is not None]
         if extra:
             raise InvalidParameterError(f"{', '.join(extra)} need a recording PATH (universal mode takes none)")

@@ -10,7 +10,7 @@ term plus 8 harmonics (fore-aft).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -83,8 +83,17 @@ class AverageCycle(Plottable):
     com_method : str
     notes : tuple of str
     marker_cycles : dict marker → int
-        Cycles each marker's height was averaged over: those where it is seen over the whole cycle (a gap leaves
-        the cycle out of that marker's average only; a marker seen in fewer than half the cycles has no height).
+        Cycles each marker's height was averaged over: those where it is seen over the whole cycle once the gaps of
+        at most ``max_gap_s`` are bridged (a longer gap leaves the cycle out of that marker's average only; a marker
+        seen in fewer than half the cycles has no height).
+    max_gap_s : float
+        Longest marker gap bridged by a cubic spline [s] (``--max-gap``).
+    interpolated_gaps : dict marker → dict
+        The bridged gaps inside the averaged cycles, per marker: ``spans``, ``frames``, ``longest_s`` (also said in
+        the notes).
+    derived_markers : dict name → str
+        Markers computed rather than recorded (a hip-joint centre from the pelvis markers,
+        :func:`~gaitmodels.gait.kinematics.derive_hip_centres`), with how.
     per_cycle : dict name → (n_cycles, n) array
         Every cycle on the normalised time (0–100% of its own duration, the same grid as ``time``): ``com_x_m``,
         ``com_z_m``, ``force_z_<foot>_n`` (NaN inside stances no plate saw), ``height_<marker>_m`` (float32; a row
@@ -93,7 +102,8 @@ class AverageCycle(Plottable):
     events : GaitEvents
         The events the cycles came from (the models reuse them: no event is detected twice).
     trial : Trial
-        The recording the cycle was averaged from (the models that need more than the averaged signals read it).
+        The recording the cycle was averaged from, with its marker gaps of at most ``max_gap_s`` bridged and the
+        derived markers added (the models that need more than the averaged signals read it).
     """
 
     __repr__ = short_repr
@@ -123,6 +133,9 @@ class AverageCycle(Plottable):
     notes: tuple[str, ...] = field(default=())
     per_cycle: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
     marker_cycles: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
+    max_gap_s: float = 0.1
+    interpolated_gaps: dict[str, dict[str, float]] = field(default_factory=dict, repr=False, compare=False)
+    derived_markers: dict[str, str] = field(default_factory=dict, repr=False, compare=False)
     events: GaitEvents | None = field(default=None, repr=False, compare=False)
     trial: Trial | None = field(default=None, repr=False, compare=False)
 
@@ -176,6 +189,9 @@ class AverageCycle(Plottable):
             "pass": None if self.events is None or self.window.pass_index is None
             else self.events.passes[self.window.pass_index].to_dict() | {"index": self.window.pass_index},
             "marker_cycles": dict(self.marker_cycles),
+            "max_gap_s": self.max_gap_s,
+            "interpolated_gaps": dict(self.interpolated_gaps),
+            "derived_markers": dict(self.derived_markers),
             "subject": {k: v for k, v in vars(self.subject).items() if k != "sources"}
             | {"sources": dict(self.subject.sources)},
             "notes": list(self.notes),
@@ -314,6 +330,49 @@ def _marker_heights(trial: Trial, cycles: list[GaitCycle], n_points: int, notes:
     return heights, counts
 
 
+def _interpolated_in(bridged: com_mod.BridgedMarkers | None, cycles: list[GaitCycle], notes: list[str]
+                     ) -> dict[str, dict[str, float]]:
+    """Per marker, the bridged gaps inside the averaged cycles (spans, frames, longest [s]); a note saying so."""
+    out: dict[str, dict[str, float]] = {}
+    if bridged is None:
+        return out
+    for g in bridged.bridged:
+        if any(g.start_s < c.end_s and g.end_s > c.start_s for c in cycles):
+            d = out.setdefault(g.marker, {"spans": 0, "frames": 0, "longest_s": 0.0})
+            d["spans"] += 1
+            d["frames"] += g.frames
+            d["longest_s"] = max(d["longest_s"], round(g.duration_s, 6))
+    if out:
+        notes.append(f"marker gaps interpolated by a cubic spline inside the averaged cycles (≤ --max-gap "
+                     f"{bridged.max_gap_s:g} s): " + ", ".join(
+                         f"{m} {int(d['spans'])} span(s), {int(d['frames'])} frame(s), longest {d['longest_s']:.3f} s"
+                         for m, d in out.items()))
+    return out
+
+
+def _com_fix(com: str, cycles: list[GaitCycle], why: dict[int, str], pelvis: Any, ev: GaitEvents, trial: Trial
+             ) -> str:
+    """What to do when no cycle of the window has the CoM: only the advice that can help."""
+    fixes = []
+    if com == "pelvis" and pelvis is not None and pelvis.long_gaps and why:
+        longest = max(g.duration_s for g in pelvis.long_gaps if any(g.describe() in w for w in why.values()))
+        fixes.append(f"accept a spline over the gap with --max-gap {com_mod._above(longest)} (Python: "
+                     f"max_gap_s={com_mod._above(longest)})")
+        ff = ev.foot_forces
+        if ff is not None and any(all(known[(ff.time >= c.start_s) & (ff.time <= c.end_s)].all()
+                                      for known in ff.complete.values()) for c in cycles):
+            fixes.append("use the GRF CoM (--com grf)")  # only where a cycle is whole on the plates
+    if com == "grf" and trial.markers is not None:
+        fixes.append("use the pelvis-marker CoM (--com pelvis)")
+    if len(ev.windows) > 1:
+        fixes.append("pick another window (--window; `gaitmodels cycles --json` → windows)")
+    return "; or ".join(fixes) if fixes else "record the cycles whole (no other window or CoM method can help)"
+
+
+MAX_GAP_S = 0.1
+"""Longest marker gap bridged by a cubic spline by default [s] (``--max-gap``; docs/methods.md, "Gait cycles and
+averaging")."""
+
 MAX_BELT_SPEED_M_S = 5.0
 """Fastest belt speed accepted [m/s] (walking and slow running; a larger value is almost surely another unit)."""
 
@@ -328,7 +387,7 @@ def average_cycle(
     belt_speed_m_s: float | None = None,
     com_height_m: float | None = None,
     n_points: int = 1001,
-    max_gap_s: float = 0.1,
+    max_gap_s: float | None = None,
     required_cycles: int = 1,
 ) -> AverageCycle:
     """Average the cycles of one steady-state window of ``trial``.
@@ -349,12 +408,15 @@ def average_cycle(
         Mean CoM height for the GRF method; default the mean pelvis-marker height, else the leg length (noted).
     n_points : int
         Samples of the normalised cycle.
-    max_gap_s : float
-        Longest marker gap bridged by a spline [s].
+    max_gap_s : float, optional
+        Default :data:`MAX_GAP_S`. Longest marker gap bridged by a cubic spline [s] (``--max-gap``), in every marker. A longer gap matters
+        only inside the window's cycles: such a cycle is left out of the CoM (pelvis method) or of that marker's
+        height; the bridged gaps inside the averaged cycles are counted (``interpolated_gaps``) and noted.
     required_cycles : int
         Fewest cycles the average must hold (:class:`InsufficientDataError` otherwise).
     """
     opt = options or CycleOptions()
+    max_gap_s = MAX_GAP_S if max_gap_s is None else max_gap_s
     if isinstance(required_cycles, bool) or int(required_cycles) != required_cycles or required_cycles < 1:
         raise InvalidParameterError(
             f"required_cycles (--require) must be a whole number ≥ 1, got {required_cycles!r}")
@@ -374,6 +436,14 @@ def average_cycle(
     cycles = [ev.cycles[i] for i in win.cycle_indices]
     notes = list(ev.notes)
     label = str(trial.source)
+    bridged, derived = None, {}
+    if trial.markers is not None:  # short gaps bridged once, for every use below and the models reading the trial
+        from gaitmodels.gait.kinematics import derive_hip_centres
+
+        bridged = com_mod.bridge_gaps(trial.markers, max_gap_s)
+        markers, derived = derive_hip_centres(bridged.markers)
+        trial = replace(trial, markers=markers)
+        notes += [f"{name} derived: {how}" for name, how in derived.items()]
     u = ev.direction(win)  # fore-aft: the heading of the window's pass (lab +x without passes)
     if len(ev.passes) > 1:
         notes.append(f"averaged: window {window} in pass {win.pass_index} ({ev.passes[win.pass_index].describe()})"
@@ -384,7 +454,7 @@ def average_cycle(
     pelvis = None
     if trial.markers is not None and (com == "pelvis" or com_height_m is None):
         try:
-            pelvis = com_mod.pelvis_centroid(trial.markers, max_gap_s=max_gap_s, label=label)
+            pelvis = com_mod.pelvis_centroid(trial.markers, max_gap_s=max_gap_s, label=label)  # gaps > max: NaN
         except (MissingDataError, InsufficientDataError):
             if com == "pelvis":
                 raise
@@ -405,10 +475,15 @@ def average_cycle(
 
     # --- per-cycle signals on the normalised time ---
     comx, comz = [], []
+    why_dropped: dict[int, str] = {}  # cycle index in the window → why its CoM is unknown
     if com == "pelvis":
         if pelvis is None:
             raise MissingDataError(f"{label}: the pelvis CoM needs a markers file with pelvis markers; use --com grf")
-        for c in cycles:
+        for k, c in enumerate(cycles):
+            inside = [g for g in pelvis.long_gaps if g.start_s < c.end_s and g.end_s > c.start_s]
+            if inside:
+                why_dropped[k] = "a pelvis-marker gap longer than the --max-gap " + f"{max_gap_s:g} s (" + "; ".join(
+                    g.describe() for g in inside) + ")"
             p = _resample(pelvis.time, pelvis.position, c.start_s, c.end_s, n_points)
             rel_t = np.linspace(0.0, c.duration_s, n_points)
             comx.append((p[:, :2] - p[0, :2]) @ u + (belt.value_m_s * rel_t if belt else 0.0))
@@ -420,13 +495,11 @@ def average_cycle(
             raise MissingDataError(f"{label}: the GRF CoM needs force plates; use --com pelvis")
         spans = [(np.searchsorted(ff.time, c.start_s, "left"), np.searchsorted(ff.time, c.end_s, "right"))
                  for c in cycles]  # the samples in [start, end]
-        unseen = [f"cycle {k} ({c.start_s:.2f}–{c.end_s:.2f} s, {foot} foot)" for k, (c, (i0, i1))
-                  in enumerate(zip(cycles, spans)) for foot, known in ff.complete.items() if not known[i0:i1].all()]
-        if unseen:  # integrating a force with a stance missing would give a CoM in free fall there
-            raise MissingDataError(
-                f"{label}: the GRF CoM needs every stance of the averaged cycles on a force plate, and a stance "
-                f"no plate saw falls in {'; '.join(unseen)}; use --com pelvis (markers), or a window whose cycles "
-                "are all on the plates (--window)")
+        # a cycle with a stance no plate saw cannot be integrated (its CoM would fall freely there): left out
+        unseen = {k: [foot for foot, known in ff.complete.items() if not known[i0:i1].all()]
+                  for k, (i0, i1) in enumerate(spans)}
+        unseen = {k: feet for k, feet in unseen.items() if feet}
+        why_dropped = {k: f"a {' and '.join(feet)} foot stance no force plate saw" for k, feet in unseen.items()}
         if com_height_m is None:
             if pelvis is not None:
                 com_height_m = float(np.nanmean(pelvis.position[:, 2]))
@@ -448,7 +521,11 @@ def average_cycle(
                                        "or a heel/toe marker of the lead foot, and the trial has neither")
             notes.append(f"GRF CoM: walking speed of each cycle from {progression[0]}")
         worst = 0.0
-        for c in cycles:
+        for k, c in enumerate(cycles):
+            if k in unseen:
+                comx.append(np.full(n_points, np.nan))
+                comz.append(np.full(n_points, np.nan))
+                continue
             # integrate over the samples bracketing the cycle, then sample the exact cycle interval
             i0 = max(int(np.searchsorted(ff.time, c.start_s)) - 1, 0)
             i1 = min(int(np.searchsorted(ff.time, c.end_s)) + 1, len(ff.time))
@@ -474,11 +551,15 @@ def average_cycle(
 
     comx, comz = np.array(comx), np.array(comz)
     bad = ~(np.isfinite(comx).all(axis=1) & np.isfinite(comz).all(axis=1))
+    reasons = [f"cycle {k} ({cycles[k].start_s:.2f}–{cycles[k].end_s:.2f} s): "
+               + why_dropped.get(k, "the CoM is not seen over the whole cycle") for k in np.flatnonzero(bad)]
     if bad.any():
-        notes.append(f"{int(bad.sum())} cycle(s) dropped: CoM not available over the whole cycle")
+        notes.append(f"{int(bad.sum())} cycle(s) dropped from the {com} CoM: " + "; ".join(reasons))
     keep = ~bad
     if keep.sum() == 0:
-        raise InsufficientDataError(f"{label}: no cycle has the CoM over its whole duration")
+        fix = _com_fix(com, cycles, why_dropped, pelvis, ev, trial)
+        raise InsufficientDataError(f"{label}: no cycle of window {window} has the {com} CoM over its whole duration"
+                                    f" — {'; '.join(reasons)}; {fix}")
     cycles = [c for c, k in zip(cycles, keep) if k]
     comx, comz = comx[keep], comz[keep]
     if len(cycles) < required_cycles:
@@ -505,6 +586,7 @@ def average_cycle(
                 notes.append(f"{foot} foot force unknown over {np.isnan(force_z[foot].mean).mean():.0%} of the cycle "
                              "(a stance off the force plates): NaN there")
     heights, marker_cycles = _marker_heights(trial, cycles, n_points, notes, per_cycle)
+    interpolated = _interpolated_in(bridged, cycles, notes)
 
     cx, cz = _mean_sd(comx), _mean_sd(comz)
     per_cycle |= {"com_x_m": comx, "com_z_m": comz, "phase_durations_s": phases}
@@ -530,6 +612,9 @@ def average_cycle(
         force_x=force_x,
         heights=heights,
         marker_cycles=marker_cycles,
+        max_gap_s=float(max_gap_s),
+        interpolated_gaps=interpolated,
+        derived_markers=derived,
         com_fourier_x=fit_fourier(time, cx.mean, t_mean, 8, linear=True),
         com_fourier_z=fit_fourier(time, cz.mean, t_mean, 8),
         speed_m_s=float(speed_m_s),

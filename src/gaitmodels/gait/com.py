@@ -45,6 +45,8 @@ class PelvisCentroid:
         Frames filled by the spline across all markers.
     method : str
         ``"4 markers"`` or ``"ASIS + sacrum substitute"``.
+    long_gaps : tuple of Gap
+        The gaps longer than ``max_gap_s``, left NaN in ``position``.
     """
 
     time: np.ndarray
@@ -52,14 +54,50 @@ class PelvisCentroid:
     markers_used: tuple[str, ...]
     filled_frames: int
     method: str
+    long_gaps: tuple[Gap, ...] = ()
+
+
+@dataclass(frozen=True)
+class Gap:
+    """An interior run of missing frames of one marker: from the last frame seen before it to the first seen after
+    (``duration_s`` is the time a spline has to span)."""
+
+    marker: str
+    start_s: float
+    end_s: float
+    frames: int
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+    def describe(self) -> str:
+        return f"{self.marker} {self.duration_s:.3f} s from t = {self.start_s:.3f} s"
+
+
+def interior_gaps(time: np.ndarray, xyz: np.ndarray, marker: str = "marker") -> list[Gap]:
+    """The interior gaps of ``xyz`` (n, 3) (a frame is missing when any coordinate is NaN); leading and trailing
+    runs are not gaps (nothing to interpolate between)."""
+    t = np.asarray(time, dtype=float)
+    ok = np.all(np.isfinite(xyz), axis=1)
+    if not ok.any():
+        return []
+    first, last = np.flatnonzero(ok)[[0, -1]]
+    inner = ~ok
+    inner[:first] = False
+    inner[last + 1:] = False
+    d = np.diff(np.concatenate(([0], inner.astype(np.int8), [0])))
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+    return [Gap(marker, float(t[a - 1]), float(t[b]), int(b - a)) for a, b in zip(starts, ends)]
 
 
 def fill_gaps(
-    time: np.ndarray, xyz: np.ndarray, max_gap_s: float, *, label: str = "marker"
+    time: np.ndarray, xyz: np.ndarray, max_gap_s: float, *, label: str = "marker", longer: str = "refuse"
 ) -> tuple[np.ndarray, int]:
-    """Bridge interior NaN gaps of at most ``max_gap_s`` with a cubic spline; refuse longer ones.
+    """Bridge interior NaN gaps of at most ``max_gap_s`` with a cubic spline (through every frame seen).
 
-    Leading and trailing gaps stay NaN (nothing to interpolate between).
+    Leading and trailing gaps stay NaN (nothing to interpolate between). ``longer``: ``"refuse"`` raises on a
+    longer interior gap, ``"keep"`` leaves it NaN (for the caller to judge where it matters).
 
     Returns
     -------
@@ -70,7 +108,7 @@ def fill_gaps(
     Raises
     ------
     InsufficientDataError
-        An all-NaN marker, or an interior gap longer than ``max_gap_s``.
+        An all-NaN marker, or (``longer="refuse"``) an interior gap longer than ``max_gap_s``.
     """
     t = np.asarray(time, dtype=float)
     xyz = np.asarray(xyz, dtype=float)
@@ -80,34 +118,86 @@ def fill_gaps(
             f"{label} has {int(ok.sum())} valid frames of {len(t)} (all or nearly all NaN); "
             "check the marker name or use another CoM method (--com grf)"
         )
-    first, last = np.flatnonzero(ok)[[0, -1]]
-    inner = ~ok.copy()
-    inner[:first] = False
-    inner[last + 1 :] = False
-    if not inner.any():
+    gaps = interior_gaps(t, xyz, label)
+    if not gaps:
         return xyz.copy(), 0
-    d = np.diff(np.concatenate(([0], inner.astype(np.int8), [0])))
-    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-    lengths = t[ends] - t[starts - 1]  # time between the valid frames around each gap
-    worst = int(np.argmax(lengths))
-    if lengths[worst] > max_gap_s:
+    worst = max(gaps, key=lambda g: g.duration_s)
+    if longer == "refuse" and worst.duration_s > max_gap_s:
         raise InsufficientDataError(
-            f"{label} has a gap of {lengths[worst]:.3f} s from t = {t[starts[worst]]:.3f} s "
+            f"{label} has a gap of {worst.duration_s:.3f} s from t = {worst.start_s:.3f} s "
             f"(longest bridgeable: {max_gap_s} s). Use another CoM method (--com grf), or, if you accept a spline "
-            "over that span, raise it (Python: average_cycle(..., max_gap_s=...))"
+            f"over that span, raise the limit: --max-gap {_above(worst.duration_s)} (Python: max_gap_s=...)"
         )
+    fill = np.zeros(len(t), dtype=bool)
+    for g in gaps:
+        if g.duration_s <= max_gap_s:
+            fill |= (t > g.start_s) & (t < g.end_s)
     out = xyz.copy()
-    out[inner] = CubicSpline(t[ok], xyz[ok], axis=0)(t[inner])
-    return out, int(inner.sum())
+    if fill.any():
+        out[fill] = CubicSpline(t[ok], xyz[ok], axis=0)(t[fill])
+    return out, int(fill.sum())
+
+
+def _above(seconds: float) -> str:
+    """A ``--max-gap`` value just above a gap of ``seconds`` (rounded up to 10 ms)."""
+    return f"{np.ceil(seconds * 100 + 1e-6) / 100:.2f}"
+
+
+@dataclass(frozen=True)
+class BridgedMarkers:
+    """Markers with every interior gap of at most ``max_gap_s`` bridged by a cubic spline (:func:`bridge_gaps`).
+
+    Attributes
+    ----------
+    markers : Markers
+        The positions; a longer gap stays NaN.
+    max_gap_s : float
+    bridged : tuple of Gap
+        The gaps filled (each marker's, in time order).
+    longer : tuple of Gap
+        The interior gaps left NaN (longer than ``max_gap_s``).
+    """
+
+    markers: Markers
+    max_gap_s: float
+    bridged: tuple[Gap, ...]
+    longer: tuple[Gap, ...]
+
+
+def bridge_gaps(markers: Markers, max_gap_s: float) -> BridgedMarkers:
+    """Every marker's interior gaps of at most ``max_gap_s`` [s] bridged by a cubic spline; longer gaps (and the
+    markers seen in fewer than 4 frames) left as they are. Where a gap matters is the caller's to judge."""
+    if not (np.isfinite(max_gap_s) and max_gap_s >= 0):
+        from gaitmodels.errors import InvalidParameterError
+
+        raise InvalidParameterError(f"the longest marker gap to interpolate (--max-gap) must be ≥ 0 s, got "
+                                    f"{max_gap_s!r}")
+    pos, bridged, longer = {}, [], []
+    for name, p in markers.positions.items():
+        gaps = interior_gaps(markers.time, p, name)
+        short = [g for g in gaps if g.duration_s <= max_gap_s]
+        longer += [g for g in gaps if g.duration_s > max_gap_s]
+        if short and np.isfinite(p).all(axis=1).sum() >= 4:
+            pos[name] = fill_gaps(markers.time, p, max_gap_s, label=name, longer="keep")[0]
+            bridged += short
+        else:
+            pos[name] = p
+    return BridgedMarkers(Markers(markers.time, pos, markers.rate_hz), float(max_gap_s), tuple(bridged),
+                          tuple(longer))
 
 
 def pelvis_centroid(markers: Markers, *, max_gap_s: float = 0.1, aliases=None, label: str = "") -> PelvisCentroid:
     """CoM as the centroid of the pelvis markers (Kelly & Wensing 2024 §2.2; SPEC_NOTES §3.3 item 5).
 
+    Gaps up to ``max_gap_s`` are bridged (:func:`fill_gaps`); the centroid is NaN over a longer one (listed in
+    ``long_gaps``; the caller judges whether it falls where the centroid is used).
+
     Raises
     ------
     MissingDataError
         Neither both ASIS with both PSIS nor both ASIS with a sacral marker are present.
+    InsufficientDataError
+        A pelvis marker seen in fewer than 4 frames.
     """
     from gaitmodels.markers import find_marker
 
@@ -123,14 +213,16 @@ def pelvis_centroid(markers: Markers, *, max_gap_s: float = 0.1, aliases=None, l
             f"not found: {', '.join(missing)}. Markers present: {', '.join(markers.names)}. Add your names to the "
             "alias table (gaitmodels.markers) or use the GRF CoM (--com grf)"
         )
-    filled, n_filled = [], 0
+    filled, n_filled, long_gaps = [], 0, []
     for name in use:
-        arr, n = fill_gaps(markers.time, markers.positions[name], max_gap_s, label=f"{label} marker {name}".strip())
+        arr, n = fill_gaps(markers.time, markers.positions[name], max_gap_s, label=f"{label} marker {name}".strip(),
+                           longer="keep")
         filled.append(arr)
         n_filled += n
+        long_gaps += [g for g in interior_gaps(markers.time, arr, name)]
     w = np.asarray(weights, dtype=float)
     pos = np.tensordot(w / w.sum(), np.stack(filled), axes=1)
-    return PelvisCentroid(markers.time, pos, tuple(use), n_filled, method)
+    return PelvisCentroid(markers.time, pos, tuple(use), n_filled, method, tuple(long_gaps))
 
 
 @dataclass(frozen=True)

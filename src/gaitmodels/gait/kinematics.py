@@ -15,7 +15,8 @@ length from markers, and the markers that give each leg's joint centres.
   z = 0. The stiffness model (Zhao et al. 2023) and the roll-factor model use this one length.
   None when nothing gives it (the models then ask for it; never a guessed length).
 * **Joint centres** (:class:`LegMarkers`): hip = HJC marker, else the greater-trochanter marker (a skin marker over
-  the trochanter, ~at hip-centre height); knee = midpoint of the lateral and medial knee markers, else the lateral
+  the trochanter, ~at hip-centre height), else the hip-joint centre derived from the pelvis markers by the
+  Harrington et al. 2007 regression (:func:`derive_hip_centres`; the averaged cycle adds it, noted as derived); knee = midpoint of the lateral and medial knee markers, else the lateral
   one; ankle = midpoint of the malleoli, else the lateral malleolus; foot = heel → toe marker (the midpoint of the
   1st and 5th metatarsal heads where there is no toe marker). Thigh/shank cluster markers are not used.
 """
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
+from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -132,6 +134,75 @@ def leg_markers(
         ankle_medial=got["MED"], heel=got["HEE"] if foot else None, toe=toe[0] if foot else None,
         hip_is_trochanter=got["HJC"] is None, toe_mt5=toe[1] if foot and len(toe) == 2 else None,
     ), []  # fmt: skip
+
+
+#: Harrington et al. 2007 (J Biomech 40:595–602), the regression on pelvis width and depth only: hip-joint centre
+#: in the pelvis frame [mm] = coefficient × PD or PW [mm] + constant, per axis (x anterior, y superior, z lateral).
+HARRINGTON_2007_MM = MappingProxyType({"x": (-0.24, "PD", -9.9), "y": (-0.30, "PW", -10.9), "z": (0.33, "PW", 7.3)})
+
+
+def harrington_hip_centres(rasi: np.ndarray, lasi: np.ndarray, mid_psis: np.ndarray) -> dict[str, np.ndarray]:
+    """Hip-joint centres (n, 3) [m] per side from the pelvis markers, by the Harrington et al. 2007 regression.
+
+    The pelvis frame (ISB): origin O = mid-ASIS; z = unit(RASI − LASI) (to the right); x = the unit component of
+    O − mid-PSIS normal to z (anterior); y = z × x (superior). With the pelvis width PW = |RASI − LASI| and depth
+    PD = |O − mid-PSIS| in mm, per frame (Harrington et al. 2007, J Biomech 40:595–602, the equations on PW and PD
+    only, without leg length)::
+
+        x = −0.24·PD − 9.9 mm      y = −0.30·PW − 10.9 mm      z = ±(0.33·PW + 7.3) mm  (+ right, − left)
+
+    i.e. behind, below and lateral of mid-ASIS. Checked on the shared addbio_subject4 recordings against their
+    hip-joint-centre markers (docs/methods.md, Kinematics). NaN in a frame where a marker is missing.
+
+    Parameters
+    ----------
+    rasi, lasi, mid_psis : (n, 3) arrays, m (lab frame; ``mid_psis`` the PSIS midpoint, or a sacral marker)
+    """
+    origin = 0.5 * (rasi + lasi)
+    width = np.linalg.norm(rasi - lasi, axis=1)
+    z = (rasi - lasi) / width[:, None]
+    back = origin - mid_psis
+    depth = np.linalg.norm(back, axis=1)
+    x = back - np.sum(back * z, axis=1)[:, None] * z
+    x /= np.linalg.norm(x, axis=1)[:, None]
+    y = np.cross(z, x)
+    pd_mm, pw_mm = 1e3 * depth, 1e3 * width
+    k = HARRINGTON_2007_MM
+    hx = 1e-3 * (k["x"][0] * pd_mm + k["x"][2])
+    hy = 1e-3 * (k["y"][0] * pw_mm + k["y"][2])
+    hz = 1e-3 * (k["z"][0] * pw_mm + k["z"][2])
+    return {side: origin + hx[:, None] * x + hy[:, None] * y + sign * hz[:, None] * z
+            for side, sign in (("right", 1.0), ("left", -1.0))}
+
+
+def derive_hip_centres(markers: Markers, aliases: Mapping[str, Iterable[str]] | None = None
+                       ) -> tuple[Markers, dict[str, str]]:
+    """``markers`` with ``RHJC``/``LHJC`` added from the pelvis markers (:func:`harrington_hip_centres`) for each
+    side that has neither a hip-joint-centre nor a greater-trochanter marker, and how each was derived (name →
+    words, for the notes and the JSON). Needs RASI and LASI with RPSI + LPSI (their midpoint), else a sacral marker
+    SACR standing for it; unchanged otherwise."""
+    need = [side for side, p in SIDE_PREFIX.items()
+            if find_marker(markers, p + "HJC", aliases) is None and find_marker(markers, p + "GTR", aliases) is None]
+    if not need:
+        return markers, {}
+    got = {c: find_marker(markers, c, aliases) for c in ("RASI", "LASI", "RPSI", "LPSI", "SACR")}
+    if not (got["RASI"] and got["LASI"]):
+        return markers, {}
+    pos = markers.positions
+    if got["RPSI"] and got["LPSI"]:
+        back, used = 0.5 * (pos[got["RPSI"]] + pos[got["LPSI"]]), f"mid-PSIS {got['RPSI']}/{got['LPSI']}"
+    elif got["SACR"]:
+        back, used = pos[got["SACR"]], f"{got['SACR']} for mid-PSIS"
+    else:
+        return markers, {}
+    hjc = harrington_hip_centres(pos[got["RASI"]], pos[got["LASI"]], back)
+    added, how = {}, {}
+    for side in need:
+        name = SIDE_PREFIX[side] + "HJC"
+        added[name] = hjc[side]
+        how[name] = (f"{side} hip-joint centre from the pelvis markers ({got['RASI']}, {got['LASI']}, {used}) by the "
+                     "Harrington et al. 2007 regression on pelvis width and depth (no HJC or GTR marker)")
+    return replace(markers, positions={**pos, **added}), how
 
 
 def marker_pair(m: Markers | None, canon: str) -> dict[str, str | None]:

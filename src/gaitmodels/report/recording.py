@@ -147,7 +147,7 @@ def _run(name: str, skipped: dict[str, str], progress: Progress | None, job: Cal
 def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptions | None = None,
             bootstrap: int = 0, seed: int = 0, foot_length_m: float | None = None, static: Trial | None = None,
             window: int | None = None, belt_speed_m_s: float | None = None,
-            progress: Progress | None = None) -> RecordingReport:
+            progress: Progress | None = None, max_gap_s: float | None = None) -> RecordingReport:
     """One recording through the three models, on one averaged cycle (module docstring).
 
     Parameters
@@ -172,6 +172,8 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
         (:func:`~gaitmodels.models.rocker.recording.analyse_recording`).
     progress : callable, optional
         Called with each analysis's name as it starts (:data:`STEPS`).
+    max_gap_s : float, optional
+        Longest marker gap interpolated (:func:`~gaitmodels.gait.averaging.average_cycle`, default 0.1 s).
 
     Raises
     ------
@@ -181,10 +183,11 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
     options = fit_options or FitOptions(protocol=protocol)
     if progress is not None:
         progress("cycle")
-    cycle = average_cycle(trial, window=window, belt_speed_m_s=belt_speed_m_s)
+    cycle = average_cycle(trial, window=window, belt_speed_m_s=belt_speed_m_s, max_gap_s=max_gap_s)
     skipped: dict[str, str] = {}
     fit_cycle = cycle if options.protocol == "gaitmodels" else average_cycle(
-        trial, options=protocol_cycle_options(options.protocol), window=window, belt_speed_m_s=belt_speed_m_s)
+        trial, options=protocol_cycle_options(options.protocol), window=window, belt_speed_m_s=belt_speed_m_s,
+        max_gap_s=max_gap_s)
     fits = _run("templates", skipped, progress, lambda: fit_variants(
         FitTarget.from_average_cycle(fit_cycle), options=options,
         progress=None if progress is None else lambda label: progress(f"templates: {label}")))

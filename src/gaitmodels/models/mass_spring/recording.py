@@ -721,14 +721,14 @@ def _coefficients(
 
 
 def pelvis_cycle(trial: Trial, cycle: AverageCycle | None = None, *, window: int | None = None,
-                 options: CycleOptions | None = None) -> AverageCycle:
+                 options: CycleOptions | None = None, max_gap_s: float | None = None) -> AverageCycle:
     """The averaged cycle of ``trial`` with the pelvis-marker CoM that the model needs: ``cycle`` itself when it is
     one, else averaged again with ``cycle``'s events and window (or detected afresh without a ``cycle``)."""
     if cycle is not None and cycle.com_method == "pelvis" and cycle.events is not None:
         return cycle
     ev = cycle.events if cycle is not None and cycle.events is not None else detect_gait_events(trial, options)
     window = cycle.window_index if cycle is not None and window is None else window
-    return average_cycle(trial, options=options, events=ev, window=window, com="pelvis")
+    return average_cycle(trial, options=options, events=ev, window=window, com="pelvis", max_gap_s=max_gap_s)
 
 
 def recording_stiffness(
@@ -747,6 +747,7 @@ def recording_stiffness(
     cycle: AverageCycle | None = None,
     symmetry: Symmetry = "paper",
     budget: bool = True,
+    max_gap_s: float | None = None,
 ) -> RecordingStiffness:
     """Subject's own stiffness, harmonics and pelvis validation from a recording (issue 4 items 4–5).
 
@@ -760,7 +761,8 @@ def recording_stiffness(
     ``symmetry``: ``"paper"`` (default, reproduction) fills a stance no plate saw from the other foot half a cycle
     later (eq. 11); ``"measured"`` takes it from the same foot one stride away (:func:`own_stride_vgrf`; samples no
     stride covers fall back to the half-cycle shift, said in the notes). Both legs' displacements are always the
-    measured ones. ``budget``: compute the :class:`PelvisErrorBudget` (default True).
+    measured ones. ``budget``: compute the :class:`PelvisErrorBudget` (default True). ``max_gap_s``: the longest
+    marker gap interpolated in the averaged cycle (:func:`~gaitmodels.gait.averaging.average_cycle`).
 
     ``cycle``: an averaged cycle of ``trial`` with the pelvis CoM (:func:`~gaitmodels.gait.averaging.average_cycle`
     with ``com="pelvis"``) to use as it is — its events and window — instead of detecting and averaging again.
@@ -781,7 +783,7 @@ def recording_stiffness(
         )
     if n_harmonics < 1:
         raise InvalidParameterError(f"n_harmonics must be at least 1, got {n_harmonics}")
-    avg = pelvis_cycle(trial, cycle, window=window, options=options)
+    avg = pelvis_cycle(trial, cycle, window=window, options=options, max_gap_s=max_gap_s)
     ev = avg.events
     check_symmetry(symmetry)
     rs = recording_signals(avg, sex=sex, leg_length_m=leg_length_m, shank_com=shank_com, aliases=aliases)

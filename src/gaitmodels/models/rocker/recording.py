@@ -156,7 +156,7 @@ def foot_length(trial: Trial, *, static: Trial | None = None, given_m: float | N
 
 
 def own_cycle(trial: Trial, belt_speed_m_s: float | None = None,
-              window: int | None = None) -> tuple[AverageCycle | None, GaitEvents, list[str]]:
+              window: int | None = None, max_gap_s: float | None = None) -> tuple[AverageCycle | None, GaitEvents, list[str]]:
     """The averaged cycle and events of a trial analysed on its own (no cycle given), detected once with the gait
     layer: :func:`~gaitmodels.gait.averaging.average_cycle` of the trial; without a body mass (the force's 1%
     threshold needs it) of its markers alone, which the roll factor needs no force for; when no cycle can be
@@ -180,7 +180,7 @@ def own_cycle(trial: Trial, belt_speed_m_s: float | None = None,
             used = trial.with_subject(replace(trial.subject, mass_kg=est[0], sources=sources))
             notes.append(f"body mass {est[0]:.1f} kg estimated from the force (touchdown threshold only)")
     try:
-        cycle = average_cycle(used, belt_speed_m_s=belt_speed_m_s, window=window)
+        cycle = average_cycle(used, belt_speed_m_s=belt_speed_m_s, window=window, max_gap_s=max_gap_s)
     except GaitModelsError as exc:
         if window is not None:  # a window asked for is that window's cycle, or an error — never the events alone
             raise
@@ -425,6 +425,7 @@ def analyse_recording(
     belt_speed_m_s: float | None = None,
     double_support_fraction: float = rocker.DEFAULT_DOUBLE_SUPPORT_FRACTION,
     window: int | None = None,
+    max_gap_s: float | None = None,
 ) -> RecordingAnalysis:
     """Step-by-step roll factor, styles, measured vs predicted gait parameters and characteristic points of a trial.
 
@@ -447,6 +448,8 @@ def analyse_recording(
         ξ of eq. 9 for the predictions.
     window : int, optional
         The steady window of the trial's own averaged cycle (no ``cycle`` given); default the longest.
+    max_gap_s : float, optional
+        Longest marker gap interpolated in that cycle (:func:`~gaitmodels.gait.averaging.average_cycle`).
 
     Raises
     ------
@@ -460,7 +463,7 @@ def analyse_recording(
     if cycle is not None and cycle.events is not None:
         events, notes = cycle.events, []
     else:
-        cycle, events, notes = own_cycle(trial, belt_speed_m_s, window)
+        cycle, events, notes = own_cycle(trial, belt_speed_m_s, window, max_gap_s)
     within = None
     if len(events.passes) > 1:  # the steps of one straight pass: the averaged one, else the longest
         k = cycle.window.pass_index if cycle is not None and cycle.window.pass_index is not None else int(
