@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -110,13 +111,15 @@ def test_one_cycle_has_no_sd_and_many_cycles_do(gait2354, camargo):
     assert many.duration_sd_s == pytest.approx(np.std(stride, ddof=1), rel=1e-9)
 
 
-def test_grf_com_refuses_a_cycle_with_a_stance_no_plate_saw():
-    # BMC walk1: the first of the window's two cycles has a right stance off the plates; integrating the force there
-    # put the CoM in free fall (vertical range 6.0 cm against the pelvis markers' 3.2 cm), silently
+def test_grf_com_leaves_out_a_cycle_with_a_stance_no_plate_saw():
+    # BMC walk1: the first of the window's two cycles has a right stance off the plates (its force cannot be
+    # integrated); the GRF CoM averages the other cycle, and says so
     folder = "bmc_walk"
     trial = with_mass(read_trial(shared_data(folder, "walk1.trc"), forces=shared_data(folder, "walk1.forces")), 72.5)
-    with pytest.raises(MissingDataError, match=r"cycle 0 \(0\.2\d–1\.3\d s, right foot\).*--com pelvis"):
-        average_cycle(trial, com="grf")
+    grf = average_cycle(trial, com="grf")
+    assert grf.n_cycles == 1 and grf.window.cycle_indices == (0, 1)
+    assert any(re.search(r"cycle 0 \(0\.2\d–1\.3\d s\): a right foot stance no force plate saw", n) for n in grf.notes)
+    assert grf.duration_s == pytest.approx(grf.events.cycles[1].duration_s, abs=1e-12)
     assert average_cycle(trial).com_method == "pelvis"  # the default uses the markers
 
 

@@ -134,8 +134,10 @@ def test_gait2354_treadmill_belt_speed_and_static_lengths(gait2354, static):
     # the walking trial's own 3-D heel-to-toe distance agrees with the standing foot length (rigid-marker invariance)
     walking = analyse_recording(trial)
     assert walking.foot.value_m == pytest.approx(a.foot.value_m, abs=0.01)
-    assert walking.leg is None and walking.predicted is None  # no hip/knee markers while walking: said, not guessed
-    assert any("--leg-length" in n and "--static" in n for n in walking.notes)
+    # no hip marker while walking: the hip-joint centres derived from the pelvis markers (Harrington et al. 2007),
+    # said; their height agrees with the standing ASIS-to-malleolus length within 2 cm
+    assert "hip-joint-centre height" in walking.leg.source and "Harrington et al. 2007" in walking.leg.source
+    assert walking.leg.value_m == pytest.approx(par["leg_length_m"], abs=0.02)
     # step length in the belt frame: heel displacement + belt speed × step time, > 2 foot lengths
     assert np.all(a.steps.step_length_m > 2 * a.foot.value_m)
     # joint angles need knee/ankle markers this trial does not have

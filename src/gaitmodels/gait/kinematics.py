@@ -339,4 +339,8 @@ def leg_length(subject: Subject, *, cycle: AverageCycle | None = None, trial: Tr
         trial, events, window = cycle.trial, cycle.events, (cycle.window.start_s, cycle.window.end_s)
     if found is None and trial is not None and events is not None:
         found = _from_walking(trial, events, window)
+        derived = [] if cycle is None else [n for n in cycle.derived_markers if f"{n}" in found.source] if found else []
+        if found is not None and derived:  # say it: a regression's centre, not a marker
+            found = replace(found, source=f"{found.source}; {', '.join(derived)} derived from the pelvis markers "
+                                          "(Harrington et al. 2007)")
     return found

@@ -83,8 +83,11 @@ _MT2 = {normalise(n) for n in ("RMT2", "R.MT2", "R_2meta", "LMT2", "L.MT2", "L_2
 
 
 def _require_leg_markers(
-    names: Markers | Iterable[str], where: str, shank_com: ShankCom, aliases: Mapping[str, Iterable[str]] | None
+    names: Markers | Iterable[str], where: str, shank_com: ShankCom, aliases: Mapping[str, Iterable[str]] | None,
+    gappy: Sequence[str] = (),
 ) -> dict[str, LegMarkers]:
+    """The leg markers of both sides, or a MissingDataError naming the missing ones and the markers present
+    (``gappy``: markers in the recording left out of the averaged heights by gaps, listed as present with gaps)."""
     out, missing = {}, []
     for side in SIDES:
         lm, miss = leg_markers(names, side, foot=shank_com == "shank_foot", aliases=aliases)
@@ -100,10 +103,12 @@ def _require_leg_markers(
         present = list(names.names if isinstance(names, Markers) else names)
         foot = any(m[1:4] in ("HEE", "TOE") for m in missing)
         hint = " (or use shank_com='shank' to do without the foot markers)" if foot else ""
+        gaps = (f"; present with gaps longer than --max-gap in the averaged cycles (raise it to interpolate them): "
+                f"{', '.join(gappy)}" if gappy else "")
         raise MissingDataError(
             f"{where}: the segment centres of mass of the stiffness model need markers that are missing: "
-            f"{', '.join(missing)}{hint}. Markers present: {', '.join(present) or 'none'}. Joint-centre markers are "
-            "required (thigh/shank cluster markers alone are not used); map your names with --alias RKNE=NAME "
+            f"{', '.join(missing)}{hint}. Markers present: {', '.join(present) or 'none'}{gaps}. Joint-centre markers "
+            "are required (thigh/shank cluster markers alone are not used); map your names with --alias RKNE=NAME "
             "(Python: aliases=)"
         )
     return out
@@ -214,7 +219,9 @@ def recording_signals(
             f"{where}: the measured pelvis is the pelvis-marker centroid, but the cycle was averaged with the "
             f"{avg.com_method!r} CoM; average it with com='pelvis' (needs RASI, LASI and RPSI+LPSI or SACR)"
         )
-    legs = _require_leg_markers(list(avg.heights), f"{where} (averaged cycle)", shank_com, aliases)
+    recorded = avg.trial.markers.names if avg.trial is not None and avg.trial.markers is not None else ()
+    legs = _require_leg_markers(list(avg.heights), f"{where} (averaged cycle)", shank_com, aliases,
+                                gappy=[n for n in recorded if n not in avg.heights])
     if not avg.force_z or all(np.isnan(avg.force_z[f].mean).all() for f in SIDES if f in avg.force_z):
         raise MissingDataError(
             f"{where}: per-foot vertical GRF is missing (no force plates or no stance on them); the stiffness model "
