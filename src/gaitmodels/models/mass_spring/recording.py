@@ -83,8 +83,11 @@ _MT2 = {normalise(n) for n in ("RMT2", "R.MT2", "R_2meta", "LMT2", "L.MT2", "L_2
 
 
 def _require_leg_markers(
-    names: Markers | Iterable[str], where: str, shank_com: ShankCom, aliases: Mapping[str, Iterable[str]] | None
+    names: Markers | Iterable[str], where: str, shank_com: ShankCom, aliases: Mapping[str, Iterable[str]] | None,
+    gappy: Sequence[str] = (),
 ) -> dict[str, LegMarkers]:
+    """The leg markers of both sides, or a MissingDataError naming the missing ones and the markers present
+    (``gappy``: markers in the recording left out of the averaged heights by gaps, listed as present with gaps)."""
     out, missing = {}, []
     for side in SIDES:
         lm, miss = leg_markers(names, side, foot=shank_com == "shank_foot", aliases=aliases)
@@ -100,10 +103,12 @@ def _require_leg_markers(
         present = list(names.names if isinstance(names, Markers) else names)
         foot = any(m[1:4] in ("HEE", "TOE") for m in missing)
         hint = " (or use shank_com='shank' to do without the foot markers)" if foot else ""
+        gaps = (f"; present with gaps longer than --max-gap in the averaged cycles (raise it to interpolate them): "
+                f"{', '.join(gappy)}" if gappy else "")
         raise MissingDataError(
             f"{where}: the segment centres of mass of the stiffness model need markers that are missing: "
-            f"{', '.join(missing)}{hint}. Markers present: {', '.join(present) or 'none'}. Joint-centre markers are "
-            "required (thigh/shank cluster markers alone are not used); map your names with --alias RKNE=NAME "
+            f"{', '.join(missing)}{hint}. Markers present: {', '.join(present) or 'none'}{gaps}. Joint-centre markers "
+            "are required (thigh/shank cluster markers alone are not used); map your names with --alias RKNE=NAME "
             "(Python: aliases=)"
         )
     return out
@@ -214,7 +219,9 @@ def recording_signals(
             f"{where}: the measured pelvis is the pelvis-marker centroid, but the cycle was averaged with the "
             f"{avg.com_method!r} CoM; average it with com='pelvis' (needs RASI, LASI and RPSI+LPSI or SACR)"
         )
-    legs = _require_leg_markers(list(avg.heights), f"{where} (averaged cycle)", shank_com, aliases)
+    recorded = avg.trial.markers.names if avg.trial is not None and avg.trial.markers is not None else ()
+    legs = _require_leg_markers(list(avg.heights), f"{where} (averaged cycle)", shank_com, aliases,
+                                gappy=[n for n in recorded if n not in avg.heights])
     if not avg.force_z or all(np.isnan(avg.force_z[f].mean).all() for f in SIDES if f in avg.force_z):
         raise MissingDataError(
             f"{where}: per-foot vertical GRF is missing (no force plates or no stance on them); the stiffness model "
@@ -721,14 +728,14 @@ def _coefficients(
 
 
 def pelvis_cycle(trial: Trial, cycle: AverageCycle | None = None, *, window: int | None = None,
-                 options: CycleOptions | None = None) -> AverageCycle:
+                 options: CycleOptions | None = None, max_gap_s: float | None = None) -> AverageCycle:
     """The averaged cycle of ``trial`` with the pelvis-marker CoM that the model needs: ``cycle`` itself when it is
     one, else averaged again with ``cycle``'s events and window (or detected afresh without a ``cycle``)."""
     if cycle is not None and cycle.com_method == "pelvis" and cycle.events is not None:
         return cycle
     ev = cycle.events if cycle is not None and cycle.events is not None else detect_gait_events(trial, options)
     window = cycle.window_index if cycle is not None and window is None else window
-    return average_cycle(trial, options=options, events=ev, window=window, com="pelvis")
+    return average_cycle(trial, options=options, events=ev, window=window, com="pelvis", max_gap_s=max_gap_s)
 
 
 def recording_stiffness(
@@ -747,6 +754,7 @@ def recording_stiffness(
     cycle: AverageCycle | None = None,
     symmetry: Symmetry = "paper",
     budget: bool = True,
+    max_gap_s: float | None = None,
 ) -> RecordingStiffness:
     """Subject's own stiffness, harmonics and pelvis validation from a recording (issue 4 items 4–5).
 
@@ -760,7 +768,8 @@ def recording_stiffness(
     ``symmetry``: ``"paper"`` (default, reproduction) fills a stance no plate saw from the other foot half a cycle
     later (eq. 11); ``"measured"`` takes it from the same foot one stride away (:func:`own_stride_vgrf`; samples no
     stride covers fall back to the half-cycle shift, said in the notes). Both legs' displacements are always the
-    measured ones. ``budget``: compute the :class:`PelvisErrorBudget` (default True).
+    measured ones. ``budget``: compute the :class:`PelvisErrorBudget` (default True). ``max_gap_s``: the longest
+    marker gap interpolated in the averaged cycle (:func:`~gaitmodels.gait.averaging.average_cycle`).
 
     ``cycle``: an averaged cycle of ``trial`` with the pelvis CoM (:func:`~gaitmodels.gait.averaging.average_cycle`
     with ``com="pelvis"``) to use as it is — its events and window — instead of detecting and averaging again.
@@ -781,7 +790,7 @@ def recording_stiffness(
         )
     if n_harmonics < 1:
         raise InvalidParameterError(f"n_harmonics must be at least 1, got {n_harmonics}")
-    avg = pelvis_cycle(trial, cycle, window=window, options=options)
+    avg = pelvis_cycle(trial, cycle, window=window, options=options, max_gap_s=max_gap_s)
     ev = avg.events
     check_symmetry(symmetry)
     rs = recording_signals(avg, sex=sex, leg_length_m=leg_length_m, shank_com=shank_com, aliases=aliases)
