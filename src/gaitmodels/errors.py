@@ -42,3 +42,13 @@ class DownloadError(GaitModelsError):
 class OutputError(GaitModelsError):
     """An output folder, file or the study database cannot be written: a file in the way, a missing or read-only
     folder, no permission, a full disk. The message names the path, the cause and the fix."""
+
+
+class RunningError(InsufficientDataError):
+    """The recording is of running (flight phases between the stances), which no walking model describes; the
+    message gives the evidence (:mod:`gaitmodels.gait.gait_type`). ``gait`` holds the
+    :class:`~gaitmodels.gait.gait_type.GaitType`."""
+
+    def __init__(self, message: str, gait: object = None) -> None:
+        super().__init__(message)
+        self.gait = gait

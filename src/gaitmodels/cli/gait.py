@@ -115,7 +115,7 @@ def _subject_dict(s: Subject) -> dict:
 
 def inspect_trial(trial: Trial) -> dict:
     """Everything found in a trial, as a JSON-ready dict (events are attempted, their failure reported)."""
-    from gaitmodels.errors import GaitModelsError
+    from gaitmodels.errors import GaitModelsError, RunningError
     from gaitmodels.gait.cycles import detect_gait_events
 
     out: dict = {
@@ -139,10 +139,15 @@ def inspect_trial(trial: Trial) -> dict:
     if trial.subject.mass_kg is None:
         from gaitmodels.gait.cycles import estimate_mass
 
-        est = estimate_mass(trial)
+        try:
+            est = estimate_mass(trial)
+        except RunningError:  # said below, as the events' error and the gait type
+            est = None
         out["mass_estimate_kg"] = None if est is None else {"value": est[0], "whole_cycles_on_plates": est[1]}
+    out["gait"] = None
     try:
         ev = detect_gait_events(trial)
+        out["gait"] = None if ev.gait is None else ev.gait.to_dict()
         out["events"] = {
             "lead_foot": ev.lead_foot,
             "footfalls": {f: len(ev.foot_footfalls(f)) for f in ("right", "left")},
@@ -153,6 +158,8 @@ def inspect_trial(trial: Trial) -> dict:
         }
     except GaitModelsError as exc:
         out["events"] = {"error": str(exc)}
+        if isinstance(exc, RunningError) and exc.gait is not None:
+            out["gait"] = exc.gait.to_dict()
     return out
 
 
@@ -196,6 +203,10 @@ def register(app: typer.Typer) -> None:
         if est:
             t.add_row("mass estimate", f"{est['value']:.1f} kg (mean vertical GRF / g over "
                       f"{est['whole_cycles_on_plates']} whole cycle(s) on the plates; pass --mass to use it)")
+        gait = info["gait"]
+        if gait:
+            t.add_row("gait", Text(f"{gait['kind']}: {gait['evidence']}",
+                                   style="bold red" if gait["kind"] == "running" else ""))
         ev = info["events"]
         if "error" in ev:
             t.add_row("events", Text(ev["error"], style="yellow"))

@@ -28,8 +28,9 @@ import numpy as np
 
 from gaitmodels._repr import short_repr
 from gaitmodels.constants import G
-from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
+from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError, RunningError
 from gaitmodels.gait.events import EventOptions, Stances, detect_stances, floor_contacts
+from gaitmodels.gait.gait_type import GaitType, classify_gait
 from gaitmodels.gait.passes import Pass, detect_passes, heading_per_frame
 from gaitmodels.trial import ForcePlate, Markers, Trial
 
@@ -161,6 +162,8 @@ class GaitEvents:
     passes: tuple[Pass, ...] = ()
     """The straight passes of an overground trial (:func:`~gaitmodels.gait.passes.detect_passes`); the cycles all
     lie inside one of them. Empty on a treadmill or without markers (then the cycles are not restricted)."""
+    gait: GaitType | None = None
+    """Walking, with the evidence (:func:`~gaitmodels.gait.gait_type.classify_gait`; a running trial raises)."""
 
     def direction(self, window: SteadyWindow) -> np.ndarray:
         """Unit fore-aft vector (x, y) of a window: its pass's axis (:attr:`~gaitmodels.gait.passes.Pass.axis`),
@@ -543,6 +546,7 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None, *,
         notes += ["no force plates: events from heel (touchdown) and toe (liftoff) markers", KINEMATIC_BIAS_NOTE]
     else:
         raise MissingDataError(f"{trial.source}: neither force plates nor markers — nothing to find gait events in")
+    gait = _walking_or_raise(trial, footfalls, passes)
 
     by_foot = {f: build_cycles(footfalls, f) for f in FEET}
     outside = {f: 0 for f in FEET}
@@ -560,7 +564,7 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None, *,
     if not cycles and not require_cycle:
         notes.append(f"no complete gait cycle in {len(footfalls)} footfalls: footfalls only")
         return GaitEvents(lead, tuple(footfalls), (), (), foot_forces, bw, stances, tuple(notes), tuple(kin),
-                          passes)
+                          passes, gait)
     if not cycles:
         where = (f" inside a straight pass ({outside[lead]} reach into standing or a turn; passes: "
                  + "; ".join(p.describe() for p in passes) + ")") if outside[lead] else ""
@@ -571,7 +575,22 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None, *,
         )
     windows = _windows(cycles, passes, opt, notes)
     return GaitEvents(lead, tuple(footfalls), tuple(cycles), tuple(windows), foot_forces, bw, stances, tuple(notes),
-                      tuple(kin), passes)
+                      tuple(kin), passes, gait)
+
+
+def _walking_or_raise(trial: Trial, footfalls: list[Footfall], passes: tuple[Pass, ...]) -> GaitType:
+    """The trial's :class:`~gaitmodels.gait.gait_type.GaitType`; a running trial raises RunningError (every walking
+    model gets its events here, so none of them reports numbers for running)."""
+    speed = float(np.median([p.speed_m_s for p in passes])) if passes else trial.belt_speed_m_s
+    gait = classify_gait(footfalls, speed_m_s=speed)
+    if gait.running:
+        raise RunningError(
+            f"{trial.source}: this is running, not walking — {gait.evidence()}. Walking has double support (both "
+            "feet on the ground between the stances); running has flight phases instead, so the walking models "
+            "(template fits, the Zhao mass-spring stiffness, the roll factor) do not describe it and give no numbers "
+            "for it. Give a walking trial, or crop this one to its walking part (--start/--end; Python: "
+            "Trial.cropped(start_s, end_s))", gait)
+    return gait
 
 
 def _pass_sources(passes: tuple[Pass, ...]) -> str:
@@ -619,12 +638,15 @@ def mass_from_force(events: GaitEvents) -> tuple[float, int] | None:
 
 def estimate_mass(trial: Trial, options: CycleOptions | None = None) -> tuple[float, int] | None:
     """Mass estimate for a trial without one: events with a provisional body weight (the 99th percentile of the
-    largest plate's vertical force / 1.15, a typical first-peak height), then :func:`mass_from_force`."""
+    largest plate's vertical force / 1.15, a typical first-peak height), then :func:`mass_from_force`. A running
+    trial raises :class:`~gaitmodels.errors.RunningError`."""
     if not trial.plates:
         return None
     peak = max(float(np.nanpercentile(p.vertical, 99)) for p in trial.plates)
     provisional = trial.with_subject(replace(trial.subject, mass_kg=peak / 1.15 / G))
     try:
         return mass_from_force(detect_gait_events(provisional, options))
+    except RunningError:  # running is said as such, not as an unknown mass
+        raise
     except (InsufficientDataError, MissingDataError):
         return None

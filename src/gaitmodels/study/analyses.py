@@ -370,7 +370,8 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
            "roll_factor_per_step": float(rec is not None and np.isfinite(rec.median_roll_factor))}  # fmt: skip
     out |= {f"cp_{name}_deg": v for name, v in (cp["median"] if cp else {}).items()}
     if rec is not None:  # the step-by-step classification (the report scores it against labelled styles)
-        out |= {f"steps_{style}": float(np.sum(rec.steps.style == style)) for style in rocker.STYLES}
+        out |= {f"steps_{style}": float(np.sum((rec.steps.style == style) & rec.steps.included))
+                for style in rocker.STYLES}  # end steps (closing, edge of the volume) not counted
     return out | {"notes": notes}
 
 

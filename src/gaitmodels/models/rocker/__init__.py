@@ -64,8 +64,10 @@ from gaitmodels.models.rocker.equations import (
     step_length,
 )
 from gaitmodels.models.rocker.steps import (
+    END_STEP_FRACTION,
     StepAnalysis,
     analyse_steps,
+    end_steps,
     foot_length_from_markers,
 )
 from gaitmodels.models.rocker.styles import (
@@ -80,6 +82,7 @@ __all__ = [
     "CharacteristicPoints",
     "DEFAULT_DOUBLE_SUPPORT_FRACTION",
     "DEFAULT_WINDOWS",
+    "END_STEP_FRACTION",
     "Dynamics",
     "ExcursionForm",
     "FloatOrArray",
@@ -96,6 +99,7 @@ __all__ = [
     "characteristic_points",
     "classify_steps",
     "com_excursion_m",
+    "end_steps",
     "equivalent_rocker_radius",
     "foot_length_from_markers",
     "gard_roll_factor",

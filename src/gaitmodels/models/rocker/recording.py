@@ -18,6 +18,9 @@ The model lives in :mod:`gaitmodels.models.rocker`; this module only measures it
   distance, median over frames, mean of both feet); the walking trial itself (3-D heel-to-toe distance, invariant to
   foot tilt). The toe marker is the toe tip where the marker set has one; the 2nd-metatarsal-head substitute (MT2,
   BMC/WBDS sets) underestimates f by ~3–5 cm and so overestimates ρ — a note says so.
+* **End steps** (:func:`rocker.end_steps`): a first or last step much shorter or slower than the others (a closing
+  step, a heel strike at the edge of the capture volume) is listed and flagged, but kept out of the median ρ, the
+  style shares and every measured value below; the notes and ``end_steps`` of the JSON say which.
 * **Measured values** beside the predictions for the trial's median ρ: step length = median per-step step length;
   cadence = 60 × steps / their total time (the paper's counting definition); speed = total step length / total
   time (belt frame on a treadmill); CoM vertical excursion = median over steps of the peak-to-peak height of the
@@ -349,9 +352,12 @@ class RecordingAnalysis(Plottable):
 
     @property
     def measured(self) -> dict[str, float]:
-        exc = self.com_excursion_per_step_m
+        """Measured step length (median), cadence, speed and CoM excursion (median) over the steps that are not end
+        steps (:func:`rocker.end_steps`)."""
+        kept = self.steps.included
+        exc = self.com_excursion_per_step_m[kept]
         return {
-            "step_length_m": float(np.median(self.steps.step_length_m)),
+            "step_length_m": float(np.median(self.steps.step_length_m[kept])),
             "cadence_steps_per_min": self.steps.mean_cadence_steps_per_min,
             "speed_m_s": self.steps.mean_speed_m_s,
             "com_excursion_m": float(np.nanmedian(exc)) if np.isfinite(exc).any() else float("nan"),
@@ -385,7 +391,7 @@ class RecordingAnalysis(Plottable):
                     "equivalent_rocker_radius_m": p.equivalent_rocker_radius_m}
 
         s = self.steps
-        rho = s.roll_factor[np.isfinite(s.roll_factor)]
+        rho = s.roll_factor[s.included & np.isfinite(s.roll_factor)]  # the range of the counted steps
         p = self.predicted
         return {
             "source": self.source,
@@ -394,6 +400,14 @@ class RecordingAnalysis(Plottable):
                             "max": float(rho.max()) if rho.size else None},
             "n_steps": s.n_steps,
             "n_skipped": s.n_skipped,
+            "end_steps": {"count": int(np.sum(s.end_step)),
+                          "strike_time_s": s.strike_time_s[s.end_step].tolist(),
+                          "step_length_m": s.step_length_m[s.end_step].tolist(),
+                          "speed_m_s": s.speed_m_s[s.end_step].tolist(),
+                          "rule": f"a first or last step shorter or slower than {rocker.END_STEP_FRACTION:.0%} of "
+                                  "the other steps' median (a closing step, a step at the edge of the capture "
+                                  "volume): kept out of the median ρ, the style shares and the measured cadence, "
+                                  "speed, step length and CoM excursion"},
             "steps": self.to_dataframe().to_dict(orient="list"),
             "style_shares": s.style_shares(),
             "predicted": pred(p),

@@ -18,6 +18,34 @@ from gaitmodels.models.rocker.styles import classify_steps, style_shares
 
 # --- array-level step analysis ------------------------------------------------------------------------------------
 
+END_STEP_FRACTION = 0.5
+"""A step at either end of the walk is an *end step* — a closing step (the feet brought together to stop), a first
+step from standing, or a heel strike at the edge of the capture volume — when its length or its speed is below this
+fraction of the median of the other steps (:func:`end_steps`). Steady steps vary by about 10% from step to step (the first
+and last steps of the shared recordings are 0.88–1.08 of the other steps' median length and speed), so only a grossly
+short or slow end step is flagged; a walk of short steps throughout (small broken steps) keeps them all."""
+
+
+def end_steps(step_length_m: npt.ArrayLike, speed_m_s: npt.ArrayLike) -> np.ndarray:
+    """Mask of the end steps (:data:`END_STEP_FRACTION`): peeled from either end of the time-ordered steps while the
+    first or last remaining step is shorter or slower than that fraction of the median of the other remaining ones.
+    Interior steps are never flagged, and at least one step remains."""
+    length = np.asarray(step_length_m, dtype=float)
+    speed = np.asarray(speed_m_s, dtype=float)
+    out = np.zeros(length.size, dtype=bool)
+    lo, hi = 0, length.size - 1
+    while hi > lo:
+        for k in (lo, hi):
+            others = [j for j in range(lo, hi + 1) if j != k]
+            if (length[k] < END_STEP_FRACTION * np.median(length[others])
+                    or speed[k] < END_STEP_FRACTION * np.median(speed[others])):
+                out[k] = True
+                lo, hi = (lo + 1, hi) if k == lo else (lo, hi - 1)
+                break
+        else:
+            break
+    return out
+
 
 def foot_length_from_markers(
     heel: npt.ArrayLike, toe: npt.ArrayLike, *, distance: Literal["horizontal", "3d"] = "horizontal"
@@ -62,6 +90,8 @@ class StepAnalysis:
     n_skipped : intervals between two strikes of the same foot (a missed strike) and steps of zero or negative
         length (standing, turning), not counted as steps.
     notes : hints for the user (e.g. steps shorter than the foot with no belt speed given).
+    end_step : True for the end steps (:func:`end_steps`: closing steps, steps at the edge of the capture volume):
+        listed with the others, but kept out of the median ρ, the style shares and the mean cadence and speed.
     """
 
     __repr__ = short_repr
@@ -78,36 +108,47 @@ class StepAnalysis:
     belt_speed_m_s: float
     n_skipped: int = 0
     notes: tuple[str, ...] = field(default=())
+    end_step: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.end_step is None:
+            object.__setattr__(self, "end_step", np.zeros(self.step_length_m.size, dtype=bool))
 
     @property
     def n_steps(self) -> int:
         return int(self.step_length_m.size)
 
     @property
+    def included(self) -> np.ndarray:
+        """Mask of the steps that enter the medians, shares and means (all but the end steps)."""
+        return ~np.asarray(self.end_step, dtype=bool)
+
+    @property
     def median_roll_factor(self) -> float:
-        """Median per-step ρ over steps inside the model domain (NaN if none)."""
-        rho = self.roll_factor[np.isfinite(self.roll_factor)]
+        """Median per-step ρ over the included steps inside the model domain (NaN if none)."""
+        rho = self.roll_factor[self.included & np.isfinite(self.roll_factor)]
         return float(np.median(rho)) if rho.size else float("nan")
 
     @property
     def mean_cadence_steps_per_min(self) -> float:
-        """Steps counted over the time they took, ×60 (the paper's counting definition)."""
-        return float(60.0 * self.n_steps / np.sum(self.step_time_s))
+        """Included steps counted over the time they took, ×60 (the paper's counting definition)."""
+        return float(60.0 * np.sum(self.included) / np.sum(self.step_time_s[self.included]))
 
     @property
     def mean_speed_m_s(self) -> float:
-        """Total step length over total step time."""
-        return float(np.sum(self.step_length_m) / np.sum(self.step_time_s))
+        """Total length of the included steps over their total time."""
+        return float(np.sum(self.step_length_m[self.included]) / np.sum(self.step_time_s[self.included]))
 
     def style_shares(self) -> dict[WalkingStyle, float]:
-        return style_shares(self.style)
+        """Share of each style among the included steps."""
+        return style_shares(self.style[self.included])
 
     def to_dataframe(self) -> pd.DataFrame:
-        """One row per step."""
+        """One row per step (``end_step``: kept out of the medians, shares and means)."""
         import pandas as pd
 
         cols = ("strike_time_s", "leading_foot", "step_length_m", "step_time_s", "cadence_steps_per_min",
-                "speed_m_s", "roll_factor", "style")
+                "speed_m_s", "roll_factor", "style", "end_step")
         return pd.DataFrame({c: getattr(self, c) for c in cols})
 
     def to_dict(self) -> dict[str, object]:
@@ -145,7 +186,8 @@ def analyse_steps(
     All strikes are merged in time order; each interval between strikes of opposite feet is one step, ending at the
     later strike. Intervals between two strikes of the same foot (a missed strike) are skipped and counted, and so
     are steps of zero or negative length (standing, turning; they are not a walking style); strikes with a NaN time
-    or heel position are dropped first (so they show up as skipped intervals).
+    or heel position are dropped first (so they show up as skipped intervals). End steps (:func:`end_steps`) are kept
+    in the per-step arrays, flagged in ``end_step`` and said in ``notes``.
     """
     f = float(_positive(foot_length_m, "foot_length_m"))
     v = float(belt_speed_m_s)
@@ -186,6 +228,15 @@ def analyse_steps(
     if v == 0.0 and np.median(length) <= f:
         notes.append(f"median step length {np.median(length):.3f} m is not longer than the foot ({f:.3f} m): small "
                      "broken steps, or a treadmill recording analysed without its belt speed (--belt-speed)")
+    end = end_steps(length, length / dt)
+    if end.any():
+        ref_l, ref_v = np.median(length[~end]), np.median((length / dt)[~end])
+        notes.append(
+            f"{int(end.sum())} end step(s) kept out of the median ρ, the style shares and the measured cadence and "
+            "speed (a closing step or a step at the edge of the capture volume: shorter or slower than "
+            f"{END_STEP_FRACTION:.0%} of the other steps' median, {ref_l:.3f} m and {ref_v:.2f} m/s): "
+            + "; ".join(f"the step ending at {ends[k]:.2f} s, {length[k]:.3f} m in {dt[k]:.2f} s "
+                        f"({length[k] / dt[k]:.3f} m/s)" for k in np.flatnonzero(end)))
     return StepAnalysis(
         strike_time_s=ends,
         leading_foot=leading,
@@ -199,4 +250,5 @@ def analyse_steps(
         belt_speed_m_s=v,
         n_skipped=int(np.sum(~alternate)) + int(np.sum(~moving)),
         notes=tuple(notes),
+        end_step=end,
     )
