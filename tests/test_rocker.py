@@ -279,7 +279,7 @@ def test_analyse_steps_overground():
     assert a.leading_foot.tolist()[:2] == ["right", "left"]
     assert a.style_shares()["inverted_pendulum"] == 1.0
     assert a.median_roll_factor == pytest.approx(0.70 / 0.45, abs=2e-3)
-    assert a.to_dataframe().shape == (10, 8)
+    assert a.to_dataframe().shape == (10, 9) and not a.to_dataframe().end_step.any()  # 8 measures + end_step
     assert json.loads(json.dumps(a.to_dict()))["median_roll_factor"] == pytest.approx(a.median_roll_factor)
 
 

@@ -128,22 +128,22 @@ def _print_recording(a: RecordingAnalysis, outputs: list[Path]) -> None:
     d = a.to_dict()
     par, rho = d["parameters"], d["roll_factor"]
     steps = Table(title=f"{Path(a.source).name}: steps (heel strikes from {par['heel_strikes']})")
-    for col in ("strike (s)", "foot", "S_l (m)", "S_l/f", "ρ", "style", "step time (s)", "CoM exc. (cm)"):
+    for col in ("strike (s)", "foot", "S_l (m)", "S_l/f", "ρ", "style", "step time (s)", "CoM exc. (cm)", "counted"):
         steps.add_column(col)
     st = d["steps"]
     for k in range(a.steps.n_steps):
         steps.add_row(f"{st['strike_time_s'][k]:.3f}", st["leading_foot"][k], f"{st['step_length_m'][k]:.3f}",
                       f"{st['step_to_foot_ratio'][k]:.2f}", _fmt(st["roll_factor"][k], ".3f"),
-                      st["style"][k].replace("_", " ") + (" (end step: not counted)" if st["end_step"][k] else ""),
-                      f"{st['step_time_s'][k]:.3f}",
-                      _fmt(100 * st["com_excursion_m"][k], ".2f"))
+                      st["style"][k].replace("_", " "), f"{st['step_time_s'][k]:.3f}",
+                      _fmt(100 * st["com_excursion_m"][k], ".2f"), "no: end step" if st["end_step"][k] else "yes")
     console.print(steps)
     shares = ", ".join(f"{k.replace('_', ' ')} {100 * v:.0f}%" for k, v in d["style_shares"].items())
     n_end = d["end_steps"]["count"]
     console.print(
         f"ρ median {_fmt(rho['median'], '.3f')} (range {_fmt(rho['min'], '.3f')}–{_fmt(rho['max'], '.3f')}); "
-        f"styles: {shares}" + (f" ({n_end} end step(s) not counted in the median, shares, cadence and speed)"
-                                if n_end else "") + "\nfoot length {par['foot_length_m']:.3f} m ({par['foot_length_source']})\n"
+        f"styles: {shares}"
+        + (f" ({n_end} end step(s) not counted in the median, shares, cadence and speed)" if n_end else "")
+        + f"\nfoot length {par['foot_length_m']:.3f} m ({par['foot_length_source']})\n"
         f"leg length {_fmt(par['leg_length_m'], '.3f')} m ({par['leg_length_source'] or 'unknown'})"
         + (f"\nbelt speed {par['belt_speed_m_s']:.3f} m/s ({par['belt_speed_source']})" if par["treadmill"] else ""),
         highlight=False,
