@@ -63,9 +63,10 @@ def running_from(trial: Trial, directory: Path, name: str, *, cut_s: float, spee
             at = p.time if st is None else _shrunk_time(p.time, st.touchdown_s, st.liftoff_s, cut_s)
             cop = np.where(np.isfinite(p.cop), p.cop, 0.0)
             loaded = _resample(p.time, at, np.isfinite(p.cop[:, 0]).astype(float)) > 0.999
+            moment = None if p.free_moment is None else _resample(p.time, at, p.free_moment)
             plates.append(ForcePlate(p.name, p.time / speed_up, _resample(p.time, at, p.force),
-                                     np.where(loaded[:, None], _resample(p.time, at, cop), np.nan), p.rate_hz * speed_up,
-                                     None if p.free_moment is None else _resample(p.time, at, p.free_moment), p.foot))
+                                     np.where(loaded[:, None], _resample(p.time, at, cop), np.nan),
+                                     p.rate_hz * speed_up, moment, p.foot))
     trc = None
     if markers:
         m = trial.markers
@@ -131,6 +132,7 @@ def with_closing_step(directory: Path, step_m: float) -> tuple[Path, float]:
 #: (folder, file, mass) of the shared walking recordings; every one is walking, from force and from markers
 WALKS = (("camargo_treadmill", "treadmill_01_01_grf.mot", 74.8), ("opensim_gait2354", "subject01_walk1.trc", 72.6),
          ("bmc_walk", "walk1.trc", BMC_MASS_KG), ("bmc_walk", "walk2.trc", BMC_MASS_KG),
+         ("addbio_subject4", "walking1.trc", 62.6), ("addbio_subject4", "walking2.trc", 62.6),
          ("addbio_subject4", "walking4.trc", 62.6), ("c3d_gait", "Gait.c3d", 70.0))
 
 

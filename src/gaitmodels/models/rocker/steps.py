@@ -21,9 +21,9 @@ from gaitmodels.models.rocker.styles import classify_steps, style_shares
 END_STEP_FRACTION = 0.5
 """A step at either end of the walk is an *end step* — a closing step (the feet brought together to stop), a first
 step from standing, or a heel strike at the edge of the capture volume — when its length or its speed is below this
-fraction of the median of the other steps (:func:`end_steps`). Steady steps vary by about 10% from step to step (the first
-and last steps of the shared recordings are 0.88–1.08 of the other steps' median length and speed), so only a grossly
-short or slow end step is flagged; a walk of short steps throughout (small broken steps) keeps them all."""
+fraction of the median of the other steps (:func:`end_steps`). Steady steps vary by about 10% from step to step
+(the first and last steps of the shared recordings are 0.88–1.06 of the other steps' median length and speed), so
+only a grossly short or slow end step is flagged; a walk of short steps throughout (small broken steps) keeps them all."""
 
 
 def end_steps(step_length_m: npt.ArrayLike, speed_m_s: npt.ArrayLike) -> np.ndarray:
