@@ -120,6 +120,20 @@ def html_table(df: pd.DataFrame, *, index: bool = True, text_columns: tuple[str,
     return "".join(out)
 
 
+#: The column of the trials without a speed label beside labelled ones (manifest column ``speed_label`` empty).
+NO_SPEED_LABEL = "no speed_label"
+
+
+def _speed_columns(table: pd.DataFrame) -> pd.DataFrame:
+    """A per-speed table without an empty column header: the column of trials with no ``speed_label`` is dropped
+    when every trial has none (its "All Trials" column holds the same numbers), else named :data:`NO_SPEED_LABEL`."""
+    if "" not in table.columns:
+        return table
+    if set(table.columns) <= {"", st.ALL_TRIALS}:
+        return table.drop(columns=[""])
+    return table.rename(columns={"": NO_SPEED_LABEL})
+
+
 def _section(title: str, note: str, body: str) -> str:
     """An HTML section: heading, an explanatory note (our own text, may hold markup) and its body."""
     return f'<h2>{html.escape(title)}</h2><p class="note">{note}</p>{body}'
@@ -274,7 +288,7 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
                     if c in inc.columns]
         written += _write_table(inc[inc_cols], tables, "inclusion", index=False)
         written += _write_table(cmp, tables, "comparisons", index=False)
-        t2 = st.paired_counts_table(cmp)
+        t2 = _speed_columns(st.paired_counts_table(cmp))
         written += _write_table(t2, tables, "table2_paired_counts")
         head = cmp[cmp["speed_label"] == st.ALL_TRIALS][["comparison", "metric", "n_pairs", "mean_reduction_pct",
                                                          "wilcoxon_p", "wilcoxon_stars", "sd_reduction_pct", "f_p",
@@ -301,7 +315,7 @@ def build_study_report(db: str | Path, out: str | Path, *, title: str | None = N
         for name, metric, caption in _TABLES:
             if metric not in inc.columns:
                 continue
-            t = st.summary_table(inc, metric)
+            t = _speed_columns(st.summary_table(inc, metric))
             written += _write_table(t, tables, name)
             body = _bounds_warning(inc) + html_table(t)
             if not inc.loc[inc["inclusion"] == "included", metric].notna().any():

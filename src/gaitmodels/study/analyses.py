@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from gaitmodels.errors import InvalidParameterError, MissingDataError
+from gaitmodels.errors import DataFormatError, InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.models.templates.variants import VARIANTS
 from gaitmodels.trial import Trial
 
@@ -180,22 +180,35 @@ def cycles_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-@register_analysis("stiffness", defaults=CYCLE_DEFAULTS | {"sex": None, "n_points": 1000},
+@register_analysis("stiffness", defaults=CYCLE_DEFAULTS | {"sex": None, "n_points": 1000}, version="2",
                    description="Zhao 2023 universal knee/hip stiffness at the measured stride frequency")
 def stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
     """Universal-equation stiffness (Zhao et al. 2023, Table 1) for the subject's mass and leg length and the
-    measured stride frequency 1/T. ``sex`` None = the subject's, else "male" (the paper's Table 1 subject; the
-    choice is stored as the metric ``sex_male``)."""
+    measured stride frequency 1/T: the numbers of ``gaitmodels analyse`` (``stiffness.universal``). ``sex`` None =
+    the subject's, else "male" (the paper's Table 1 subject; the choice is stored as the metric ``sex_male``).
+
+    The leg length is the subject's (manifest ``leg_m``), else derived from the averaged cycle's markers exactly as
+    ``analyse`` does (:func:`~gaitmodels.gait.kinematics.leg_length`: hip-joint-centre or trochanter height, else
+    ASIS to malleolus), said in a note and the metrics ``leg_length_from_markers`` = 1 and ``leg_length_used_m``.
+    """
+    from gaitmodels.gait.kinematics import leg_length
     from gaitmodels.models.mass_spring import universal_stiffness_profile
 
     s = trial.subject
-    if s.mass_kg is None or s.leg_length_m is None:
-        raise MissingDataError(f"{trial.source}: the stiffness model needs the subject's mass and leg length")
+    if s.mass_kg is None:
+        raise MissingDataError(f"{trial.source}: the universal stiffness equations need the body mass; add the "
+                               "manifest column mass_kg")
     avg = average_cycle_cached(trial, options)
+    leg = leg_length(s, cycle=avg)  # the subject's, else the markers' (the rule of `gaitmodels analyse`)
+    if leg is None:
+        raise MissingDataError(f"{trial.source}: the universal stiffness equations need the leg length, and no HJC, "
+                               "GTR or ASIS + malleolus markers give it; add the manifest column leg_m")
     sex = options["sex"] or s.sex or "male"
-    prof = universal_stiffness_profile(s.mass_kg, s.leg_length_m, 1.0 / avg.duration_s, sex=sex,
+    prof = universal_stiffness_profile(s.mass_kg, leg.value_m, 1.0 / avg.duration_s, sex=sex,
                                        n_points=int(options["n_points"]))
-    out: dict[str, Any] = {"stride_frequency_hz": 1.0 / avg.duration_s, "sex_male": float(sex == "male")}
+    derived = s.leg_length_m is None
+    out: dict[str, Any] = {"stride_frequency_hz": 1.0 / avg.duration_s, "sex_male": float(sex == "male"),
+                           "leg_length_used_m": leg.value_m, "leg_length_from_markers": float(derived)}
     for joint, sides in prof.summary().items():
         for side, summ in sides.items():
             for window, value in asdict(summ).items():
@@ -203,6 +216,8 @@ def stiffness_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, An
     out["arrays"] = {"cycle_fraction": prof.cycle_fraction,
                      **{f"{j}_{sd}_n_per_m": np.ma.filled(prof.stiffness(j, sd).astype(float), np.nan)
                         for j in ("knee", "hip") for sd in ("left", "right")}}  # fmt: skip
+    out["notes"] = [f"leg length {leg.value_m:.4f} m derived from {leg.source} (no leg_m in the manifest)"
+                    ] if derived else []
     return out
 
 
@@ -290,31 +305,38 @@ def _normalise_rollfactor(options: dict[str, Any]) -> dict[str, Any]:
 
 
 @register_analysis("rollfactor", defaults=CYCLE_DEFAULTS | {"dynamics": "printed", "foot_length_from_height": False},
-                   version="5", normalise=_normalise_rollfactor,
+                   version="6", normalise=_normalise_rollfactor,
                    description="Xiang 2023 roll factor from the measured step length and the foot length, "
                                "joint-angle characteristic points")
 def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, Any]:
-    """ρ = S_l/(S_l − f) (Xiang et al. 2023 eq. 2): ``roll_factor`` is the median of the per-step ρ of
-    :func:`~gaitmodels.models.rocker.recording.analyse_recording` (the number ``gaitmodels rollfactor PATH`` and
-    ``gaitmodels.roll_factor`` give; ``step_length_m`` the median step), or, without per-step heel strikes, the ρ of
-    the mean step (``roll_factor_per_step`` = 0 then); ``roll_factor_mean_step`` is always the ρ of S_l = speed ×
-    cycle time / 2 (the mean step in the belt frame); model cadence and speed for ρ (eqs. 9–10, ``dynamics``
-    "printed" (2 − ρ) or "exact" (1/ρ)); and, where the markers allow, the median joint-angle characteristic points
+    """ρ = S_l/(S_l − f) (Xiang et al. 2023 eq. 2), step by step as ``gaitmodels rollfactor PATH``: ``roll_factor``
+    is the median of the per-step ρ of :func:`~gaitmodels.models.rocker.recording.analyse_recording` (the number
+    the CLI and ``gaitmodels.roll_factor`` give; ``step_length_m`` the median step), or, without per-step heel
+    strikes, the ρ of the mean step (``roll_factor_per_step`` = 0 then); ``roll_factor_mean_step`` is the ρ of
+    S_l = speed × cycle time / 2 (the mean step in the belt frame; NaN without an averaged cycle). The steps come
+    from the averaged cycle's events; where no cycle can be averaged with the study's cycle options (one stride with
+    both double supports, a body mass for the force threshold) the trial is analysed as the CLI does
+    (:func:`~gaitmodels.models.rocker.recording.own_cycle`: the markers' cycle, else the events alone), noted.
+    ``cadence_steps_per_min`` is the measured cadence of the CLI's JSON (``measured.cadence_steps_per_min``):
+    60 × steps / their total time; model cadence and speed for ρ (eqs. 9–10, ``dynamics`` "printed" (2 − ρ) or
+    "exact" (1/ρ)); and, where the markers allow, the median joint-angle characteristic points
     ``cp_{Hmax,…,Amin2}_deg`` of the trial's cycles (Xiang Fig. 3), which the study report regresses on ρ over the
     trials (Figs. 7–9), and the number of steps classified as each walking style ``steps_<style>`` (per-step ρ),
     which the report scores against the manifest's ``style`` labels (Table 1).
 
-    f and the leg length come from the subject (subjects table / manifest). Where one is unknown it is derived from
-    the markers by :func:`~gaitmodels.models.rocker.recording.analyse_recording` (f: heel-to-toe marker distance;
-    leg: hip-marker height, see that module), the source kept in the task notes and the metrics
+    f and the leg length come from the subject (manifest ``foot_length_m``, ``leg_m``). Where one is unknown it is
+    derived from the markers by :func:`~gaitmodels.models.rocker.recording.analyse_recording` (f: heel-to-toe
+    marker distance; leg: hip-marker height, see that module), the source kept in the task notes and the metrics
     ``foot_length_from_markers`` / ``leg_length_from_markers`` = 1 (the values used: ``foot_length_used_m``,
-    ``leg_length_used_m``); with no markers to derive it from the task is unprocessable with that module's message,
-    unless ``foot_length_from_height`` (default False) allows the anthropometric estimate 0.152 × body height
+    ``leg_length_used_m``). Without a foot length the task is unprocessable with that module's message, unless
+    ``foot_length_from_height`` (default False) allows the anthropometric estimate 0.152 × body height
     (:func:`~gaitmodels.models.rocker.recording.foot_length_from_height`; metric ``foot_length_from_height`` = 1) —
     for data sets such as WBDS, whose marker set has no toe marker and which give the height but no foot length.
+    Without a leg length ρ is still measured and the model's predictions are NaN, with a note naming ``leg_m``.
     Characteristic points that cannot be found (no joint markers) are left out with a note.
     """
     from gaitmodels.errors import GaitModelsError
+    from gaitmodels.gait.kinematics import leg_length
     from gaitmodels.models import rocker
     from gaitmodels.models.rocker import recording as rocker_recording
     from gaitmodels.models.rocker.recording import analyse_recording
@@ -335,39 +357,52 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
             length, source = rocker_recording.foot_length_from_height(s.height_m), "height"
         foot = length.value_m
         notes.append(f"foot length {foot:.4f} m {length.source if source == 'height' else 'from ' + length.source}")
-    avg = average_cycle_cached(trial, options)
+    try:
+        avg = average_cycle_cached(trial, options)
+    except (DataFormatError, MissingDataError, InsufficientDataError):
+        if options["window"] is not None:  # a window asked for is that window's cycle, or an error
+            raise
+        # what `gaitmodels rollfactor PATH` does: the cycle of the markers alone, else the trial's events alone
+        avg, _, more = rocker_recording.own_cycle(trial)
+        notes += more
     rec = None
     try:  # the step-by-step analysis of the CLI's `rollfactor PATH` (the same numbers whichever way asked)
         rec = analyse_recording(trial, cycle=avg, foot_length_m=foot)
     except GaitModelsError as exc:
-        if leg is None:  # needed for the leg length: a data error makes the task unprocessable
+        if avg is None:  # neither steps nor a mean step: unprocessable, as on the CLI
             raise
         notes.append(f"no step-by-step analysis ({exc}): roll factor from the averaged cycle's mean step")
-    if leg is None:
-        if rec.leg is None:
-            raise MissingDataError(f"{trial.source}: the roll-factor model needs the leg length (subjects table "
-                                   "column leg_m) and no HJC, GTR or ASIS + malleolus markers to derive it")
-        leg = rec.leg.value_m
-        notes.append(f"leg length {leg:.4f} m from {rec.leg.source}")
+    derived = rec.leg if rec is not None else leg_length(s, cycle=avg)
+    if leg is None and derived is not None:
+        leg = derived.value_m
+        notes.append(f"leg length {leg:.4f} m from {derived.source}")
+    elif leg is None:  # ρ needs no leg length; the model's predictions do (the CLI omits them the same way)
+        notes.append("leg length unknown and not derivable from the markers (no HJC, GTR or ASIS + malleolus "
+                     "markers): no model cadence, speed or CoM excursion; add the manifest column leg_m")
     cp = rec.characteristic_points_deg() if rec is not None else None
     if rec is not None and cp is None:
         notes += [n for n in rec.notes if "characteristic points" in n] or ["no joint-angle characteristic points"]
-    mean_step = avg.speed_m_s * avg.duration_s / 2
-    rho_mean = float(rocker.roll_factor(mean_step, foot, invalid="nan"))
-    if rec is not None and np.isfinite(rec.median_roll_factor):
+    nan = float("nan")
+    mean_step = avg.speed_m_s * avg.duration_s / 2 if avg is not None else nan
+    rho_mean = float(rocker.roll_factor(mean_step, foot, invalid="nan")) if avg is not None else nan
+    per_step = rec is not None and bool(np.isfinite(rec.median_roll_factor))
+    if per_step:
         rho, step = float(rec.median_roll_factor), float(rec.measured["step_length_m"])
     else:
         rho, step = rho_mean, mean_step
-    pred = rocker.predict(rho, foot, leg, dynamics=options["dynamics"], invalid="nan")
+    pred = rocker.predict(rho, foot, leg, dynamics=options["dynamics"], invalid="nan") if leg is not None else None
     out = {"step_length_m": step, "roll_factor": rho, "step_length_mean_m": mean_step,
-           "roll_factor_mean_step": rho_mean, "measured_cadence_steps_per_min": 120.0 / avg.duration_s,
-           "model_cadence_steps_per_min": float(pred.cadence_steps_per_min),
-           "model_speed_m_s": float(pred.speed_m_s),
-           "com_excursion_m": float(pred.com_excursion_m), "foot_length_used_m": foot, "leg_length_used_m": leg,
+           "roll_factor_mean_step": rho_mean,
+           # one cadence: 60 × steps / their time (the CLI's and the API's measured.cadence_steps_per_min)
+           "cadence_steps_per_min": float(rec.measured["cadence_steps_per_min"]) if rec is not None else nan,
+           "model_cadence_steps_per_min": nan if pred is None else float(pred.cadence_steps_per_min),
+           "model_speed_m_s": nan if pred is None else float(pred.speed_m_s),
+           "com_excursion_m": nan if pred is None else float(pred.com_excursion_m),
+           "foot_length_used_m": foot, "leg_length_used_m": nan if leg is None else leg,
            "foot_length_from_markers": float(source == "markers"),
            "foot_length_from_height": float(source == "height"),
-           "leg_length_from_markers": float(s.leg_length_m is None),
-           "roll_factor_per_step": float(rec is not None and np.isfinite(rec.median_roll_factor))}  # fmt: skip
+           "leg_length_from_markers": float(s.leg_length_m is None and leg is not None),
+           "roll_factor_per_step": float(per_step)}  # fmt: skip
     out |= {f"cp_{name}_deg": v for name, v in (cp["median"] if cp else {}).items()}
     if rec is not None:  # the step-by-step classification (the report scores it against labelled styles)
         out |= {f"steps_{style}": float(np.sum(rec.steps.style == style)) for style in rocker.STYLES}

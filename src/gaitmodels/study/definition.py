@@ -19,7 +19,11 @@ Data sources:
   ``belt_speed_m_s``), ``condition``, ``style`` (the walking style the subject was asked to walk in —
   ``small_broken_steps``, ``inefficient`` or ``inverted_pendulum`` — against which the report scores the
   roll-factor classification, Xiang et al. 2023 Table 1) and ``aliases`` (the lab's own marker names,
-  ``RASI=Hip_R_Front; LASI=Hip_L_Front``, as ``--alias`` on the command line). Empty cells are unknown.
+  ``RASI=Hip_R_Front; LASI=Hip_L_Front``, as ``--alias`` on the command line), ``sex`` (``male``/``female``, the
+  Zhao models' segment fractions; as ``--sex``) and the reader's frame overrides ``vertical_axis`` (``z``, ``-y``),
+  ``units`` (``mm``, ``cm``, ``m``), ``forward`` (``-z``) and ``mirror`` (``true``/``false``), as the command
+  line's ``--vertical-axis``, ``--units``, ``--forward`` and ``--mirror``/``--no-mirror``. Empty cells are unknown
+  (or: detected from the data). A task's reason names the column that fixes it (:mod:`gaitmodels.study.advice`).
 """
 
 from __future__ import annotations
@@ -59,6 +63,9 @@ class TrialSpec:
         task key (it does not change any result, only how the report scores them).
     aliases : ``(canonical, source name)`` pairs: markers renamed to canonical names when the trial is read (part
         of the task key).
+    sex : ``"male"``, ``"female"`` or None (the subject's; part of the task key when given).
+    reader : ``(name, value)`` frame overrides of :func:`~gaitmodels.io.read_trial` (``vertical_axis``, ``units``,
+        ``forward``, ``mirror``), as text; part of the task key when given.
     problem : why the trial cannot be processed, found while defining the study (e.g. no subject row); its tasks
         are recorded as unprocessable with this reason.
     """
@@ -77,11 +84,14 @@ class TrialSpec:
     style: str = ""
     aliases: tuple[tuple[str, str], ...] = ()
     height_m: float | None = None
+    sex: str | None = None
+    reader: tuple[tuple[str, str], ...] = ()
 
-    def subject_values(self) -> dict[str, float | None]:
+    def subject_values(self) -> dict[str, float | str | None]:
         """The values that enter the task key (they change the result)."""
         return {"mass_kg": self.mass_kg, "leg_length_m": self.leg_length_m, "foot_length_m": self.foot_length_m,
-                "speed_m_s": self.speed_m_s} | ({"height_m": self.height_m} if self.height_m is not None else {})
+                "speed_m_s": self.speed_m_s} | ({"height_m": self.height_m} if self.height_m is not None else {}) | (
+                    {"sex": self.sex} if self.sex is not None else {})
 
     def to_row(self) -> dict[str, Any]:
         d = asdict(self)
@@ -147,7 +157,11 @@ class StudyDefinition:
         ids = [t.trial_id for t in self.trials]
         dup = sorted({i for i in ids if ids.count(i) > 1})
         if dup:
-            raise InvalidParameterError(f"{self.source}: trial ids must be unique in a study; repeated: {dup[:5]}")
+            files = "; ".join(f"{i!r}: " + ", ".join(str(t.path) for t in self.trials if t.trial_id == i)
+                              for i in dup[:5])
+            raise InvalidParameterError(
+                f"{self.source}: trial ids must be unique in a study; repeated: {files}. Add a trial_id column to the "
+                "manifest with one id per row (the id defaults to the file name without its extension)")
         from gaitmodels.study.analyses import get_analysis
 
         for name in self.analyses:
@@ -174,7 +188,8 @@ class StudyDefinition:
                     "trial_id": t.trial_id, "trial": digests[t.path], "partner": digests[t.forces],
                     "subject": t.subject_values(),
                     "analysis": name, "version": get_analysis(name).version, "options": opts,
-                } | ({"aliases": [list(a) for a in t.aliases]} if t.aliases else {}))
+                } | ({"aliases": [list(a) for a in t.aliases]} if t.aliases else {})
+                  | ({"reader": [list(r) for r in t.reader]} if t.reader else {}))
                 key = hashlib.sha256(payload.encode()).hexdigest()
                 out.append(Task(key, t, name, opts))
         return out
@@ -252,9 +267,12 @@ def discover_wbds(directory: str | Path, *, subjects_table: str | Path | None = 
 
 
 # --- manifest --------------------------------------------------------------------------------------------------
+_READER_COLUMNS = ("vertical_axis", "units", "forward", "mirror")
 _MANIFEST_COLUMNS = {"trial", "forces", "subject", "mass_kg", "leg_m", "leg_length_m", "foot_length_m", "height_m",
                      "speed_label", "speed_m_s", "belt_speed_m_s", "condition", "trial_id", "style",
-                     "aliases"}  # fmt: skip
+                     "aliases", "sex", *_READER_COLUMNS}  # fmt: skip
+_READER_VALUES = {"vertical_axis": re.compile(r"[+-]?[xyz]"), "forward": re.compile(r"[+-]?[xyz]"),
+                  "units": re.compile(r"mm|cm|m"), "mirror": re.compile(r"true|false")}
 
 
 def _cell(row: pd.Series, *names: str) -> str | None:
@@ -287,6 +305,26 @@ def _style(row: pd.Series, path: Path, line: int) -> str:
         raise DataFormatError(f"{path}, row {line}: style is {style!r}; it must be one of {', '.join(STYLES)} "
                               "(or empty)")
     return style
+
+
+def _sex(row: pd.Series, path: Path, line: int) -> str | None:
+    sex = _cell(row, "sex")
+    if sex is not None and sex.lower() not in ("male", "female"):
+        raise DataFormatError(f"{path}, row {line}: sex is {sex!r}; it must be male or female (or empty)")
+    return None if sex is None else sex.lower()
+
+
+def _reader(row: pd.Series, path: Path, line: int) -> tuple[tuple[str, str], ...]:
+    out = []
+    for name in _READER_COLUMNS:
+        value = _cell(row, name)
+        if value is None:
+            continue
+        if not _READER_VALUES[name].fullmatch(value.lower()):
+            raise DataFormatError(f"{path}, row {line}: {name} is {value!r}; it must match "
+                                  f"{_READER_VALUES[name].pattern} (or be empty: detected from the data)")
+        out.append((name, value.lower()))
+    return tuple(out)
 
 
 def _aliases(row: pd.Series, path: Path, line: int) -> tuple[tuple[str, str], ...]:
@@ -351,7 +389,7 @@ def read_manifest(path: str | Path) -> list[TrialSpec]:
             height_m=_positive(row, path, line, "height_m"),
             speed_m_s=_positive(row, path, line, "speed_m_s", "belt_speed_m_s"),
             condition=_cell(row, "condition") or "", style=_style(row, path, line),
-            aliases=_aliases(row, path, line),
+            aliases=_aliases(row, path, line), sex=_sex(row, path, line), reader=_reader(row, path, line),
         ))  # fmt: skip
     if not out:
         raise MissingDataError(f"{path}: the manifest lists no trials")

@@ -45,6 +45,7 @@ from gaitmodels.errors import (
     InvalidParameterError,
     MissingDataError,
 )
+from gaitmodels.study.advice import study_advice
 from gaitmodels.study.definition import StudyDefinition, Task, TrialSpec
 from gaitmodels.study.store import FINAL_STATUSES, RunnerLock, StudyStore, TaskResult, pack_arrays
 
@@ -81,13 +82,14 @@ def load_trial_spec(spec: TrialSpec) -> Any:
         raise DataFormatError(f"{spec.path}: trial file not found")
     src = "study definition"
     given = {k: v for k, v in (("mass_kg", spec.mass_kg), ("leg_length_m", spec.leg_length_m),
-                               ("foot_length_m", spec.foot_length_m), ("height_m", spec.height_m))
+                               ("foot_length_m", spec.foot_length_m), ("height_m", spec.height_m), ("sex", spec.sex))
              if v is not None}  # fmt: skip
     named = {"subject_id": src} if spec.subject_id else {}
     subject = Subject(**given, subject_id=spec.subject_id or None, sources={k: src for k in given} | named)
+    reader: dict[str, Any] = {k: (v == "true" if k == "mirror" else v) for k, v in spec.reader}
     trial = with_canonical_names(
-        read_trial(spec.path, forces=spec.forces, subject=subject, aliases={c: [n] for c, n in spec.aliases}),
-        dict(spec.aliases))
+        read_trial(spec.path, forces=spec.forces, subject=subject, aliases={c: [n] for c, n in spec.aliases},
+                   **reader), dict(spec.aliases))
     if spec.speed_m_s is not None:
         trial = replace(trial, belt_speed_m_s=float(spec.speed_m_s), notes=dict(trial.notes) | {
             "belt_speed": f"{spec.speed_m_s} m/s from the study definition"})
@@ -111,8 +113,9 @@ def trial_info(trial: Any) -> dict[str, Any]:
 
 
 def _reason(exc: BaseException) -> str:
+    """A task's reason: the error's message, its command-line advice in manifest columns (:func:`study_advice`)."""
     if isinstance(exc, GaitModelsError):
-        return str(exc)
+        return study_advice(str(exc))
     tb = traceback.extract_tb(exc.__traceback__)
     where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
     return f"{type(exc).__name__}: {exc}{where}"
@@ -123,7 +126,7 @@ def _split(out: Any) -> tuple[dict[str, float], dict[str, Any] | None, bytes | N
 
     out = dict(out)
     arrays, solver, failure = out.pop("arrays", None), out.pop("solver", None), out.pop("failure", None)
-    notes = tuple(str(n) for n in out.pop("notes", None) or ())
+    notes = tuple(study_advice(str(n)) for n in out.pop("notes", None) or ())
     metrics = {}
     for k, v in out.items():
         try:
@@ -159,7 +162,7 @@ def iter_chunk(tasks: Sequence[Task]) -> Iterator[TaskResult]:
                     out = get_analysis(task.analysis).func(trial, task.options)
                     metrics, solver, blob, failure, notes = _split(out)
                     if failure:
-                        status, reason = "failed", str(failure)
+                        status, reason = "failed", study_advice(str(failure))
                 except _DATA_ERRORS as exc:
                     status, reason = "unprocessable", _reason(exc)
                 except FitFailedError as exc:
