@@ -23,7 +23,7 @@ FLAG_FIXES: dict[str, tuple[str, str]] = {
     "--alias": ("column", "aliases"),
     "--sex": ("column", "sex"),
     "--subjects": ("column", "mass_kg, leg_m, foot_length_m, height_m, sex"),
-    "--static": ("column", "leg_m and foot_length_m (measured on the standing trial)"),
+    "--static": ("column", "leg_m and foot_length_m"),  # the lengths a standing trial would give
     "--vertical-axis": ("column", "vertical_axis"),
     "--units": ("column", "units"),
     "--forward": ("column", "forward"),
