@@ -214,6 +214,8 @@ def test_a_frame_override_column_reaches_the_reader(tmp_path):
     with StudyStore(tmp_path / "a.sqlite") as s:
         info = s.trial_info()
     assert "given" in info["given"]["notes"]["vertical_axis"] and "detected" in info["auto"]["notes"]["vertical_axis"]
+    assert "the manifest column vertical_axis" in info["auto"]["notes"]["vertical_axis"]  # the override, study-side
+    assert "--" not in info["auto"]["notes"]["vertical_axis"]
     bad = tmp_path / "bad.csv"
     bad.write_text(f"trial,vertical_axis,sex\n{trc},up,\n")
     with pytest.raises(Exception, match=r"bad\.csv, row 2: vertical_axis is 'up'"):

@@ -462,7 +462,8 @@ def test_manifest_aliases_rename_a_lab_s_markers_and_enter_the_key(tmp_path):
         info = s.trial_info()
     assert w.loc["lab", "knee_left_median_n_per_m"] == w.loc["orig", "knee_left_median_n_per_m"]
     assert "missing: LKNE, RKNE" in w.loc["lab_plain", "reason"]
-    assert info["lab"]["notes"]["aliases"] == "renamed by --alias: KneeLatRight → RKNE, KneeLatLeft → LKNE"
+    assert info["lab"]["notes"]["aliases"] == ("renamed by the manifest column aliases: KneeLatRight → RKNE, "
+                                               "KneeLatLeft → LKNE")
     manifest.write_text("trial,aliases\nlab.trc,RKNE:KneeLatRight\n")
     with pytest.raises(DataFormatError, match=r"m\.csv, row 2, aliases: .*CANONICAL=YOUR_NAME.*';'"):
         load_definition(manifest)

@@ -42,7 +42,7 @@ FLAG_FIXES: dict[str, tuple[str, str]] = {
 _VALUE = r"(?:[ =](?!--)(?P<value>[^\s,;)]+))?"
 _FLAG = re.compile(r"--(?P<flag>[a-z][a-z-]*)" + _VALUE)
 _ALIASES = re.compile(r"--alias[ =][^\s,;)]*=[^\s,;)]+(?:\s+--alias[ =][^\s,;)]*=[^\s,;)]+)*")
-_PYTHON = re.compile(r"\s*\((?:Python|or Python): [^()]*\)|;?\s*Python: [^;().]*(?=[;)])")
+_PYTHON = re.compile(r"\s*\((?:Python|or Python): [^()]*\)|[;,]?\s*Python: [^;().]*(?=[;)])")
 _VERB = re.compile(r"\b(?:pass|give)\s+(?=--)")
 _CROP = re.compile(r"--start ?/ ?--end|--start(?: \S+)? --end(?: \S+)?")
 _METAVAR = re.compile(r"[A-Z][A-Z_/]*")  # KG, M, PATH, CSV, M_PER_S, NAME: a placeholder, not a value

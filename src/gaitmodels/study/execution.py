@@ -98,12 +98,14 @@ def load_trial_spec(spec: TrialSpec) -> Any:
 
 def trial_info(trial: Any) -> dict[str, Any]:
     """What the reader found in a loaded trial, JSON-ready (stored per trial, shown in the report's details): the
-    reader notes (:attr:`Trial.notes`: format, axes, units, renamed C3D labels, belt speed, ...), the subject
-    fields and their sources, marker labels, force plates, rates, duration and files."""
+    reader notes (:attr:`Trial.notes`: format, axes, units, renamed C3D labels, belt speed, ...; their advice in
+    manifest columns, :func:`study_advice`), the subject fields and their sources, marker labels, force plates,
+    rates, duration and files."""
     s, m = trial.subject, trial.markers
     fields = ("subject_id", "mass_kg", "leg_length_m", "height_m", "sex", "foot_length_m")
     return {
-        "source": str(trial.source), "files": [str(f) for f in trial.files], "notes": dict(trial.notes),
+        "source": str(trial.source), "files": [str(f) for f in trial.files],
+        "notes": {k: study_advice(str(v)) for k, v in trial.notes.items()},  # advice in manifest columns
         "subject": {f: getattr(s, f) for f in fields if getattr(s, f) is not None},
         "subject_sources": dict(s.sources), "treadmill": trial.treadmill, "belt_speed_m_s": trial.belt_speed_m_s,
         "duration_s": trial.duration_s, "markers": list(m.names) if m is not None else [],
