@@ -56,7 +56,8 @@ def test_cadence_roll_factor_and_universal_stiffness_agree_across_cli_api_and_st
     import gaitmodels as gm
 
     trc = shared_data("addbio_subject4", "walking4.trc")
-    w, notes = _run(tmp_path, "m", "trial,trial_id,mass_kg", [f"{trc},ab4,{ADDBIO_MASS}"], ("rollfactor", "stiffness"))
+    w, notes = _run(tmp_path, "m", "trial,trial_id,mass_kg", [f"{trc},ab4,{ADDBIO_MASS}"],
+                    ("rollfactor", "stiffness"))
     roll, stiff = w.loc[("ab4", "rollfactor")], w.loc[("ab4", "stiffness")]
     assert roll.status == "done" and stiff.status == "done"
     assert "measured_cadence_steps_per_min" not in w.columns  # one cadence, its unit in the name
@@ -71,7 +72,8 @@ def test_cadence_roll_factor_and_universal_stiffness_agree_across_cli_api_and_st
     api_roll = gm.roll_factor(gm.average_cycle(gm.read_trial(trc, mass_kg=ADDBIO_MASS)))
 
     cadence = roll.cadence_steps_per_min  # steps/min: 60 × steps / their time
-    for other in (cli_roll["measured"]["cadence_steps_per_min"], cli["roll_factor"]["measured"]["cadence_steps_per_min"],
+    for other in (cli_roll["measured"]["cadence_steps_per_min"],
+                  cli["roll_factor"]["measured"]["cadence_steps_per_min"],
                   api_roll.measured["cadence_steps_per_min"], api.rolling.measured["cadence_steps_per_min"]):
         assert other == pytest.approx(cadence, rel=1e-9, abs=0)
     assert 100 < cadence < 115  # 4 heel strikes over ~1.3 s of walking
@@ -238,3 +240,8 @@ def test_study_report_tables_have_no_empty_column_header_without_speed_label(tmp
     for md in tables:
         header = [c.strip() for c in md.read_text().splitlines()[0].strip("|").split("|")]
         assert all(header), f"{md.name}: {header}"
+    # beside labelled trials the unlabelled ones keep their own, named column
+    from gaitmodels.report.study_report import NO_SPEED_LABEL, _speed_columns
+
+    mixed = _speed_columns(pd.DataFrame({"": [1], "T05": [2], "All Trials": [3]}))
+    assert list(mixed.columns) == [NO_SPEED_LABEL, "T05", "All Trials"]

@@ -349,8 +349,8 @@ def rollfactor_analysis(trial: Trial, options: Mapping[str, Any]) -> dict[str, A
             length, source = rocker_recording.foot_length(trial), "markers"
         except MissingDataError as exc:
             if not options["foot_length_from_height"]:
-                raise MissingDataError(f"{exc}; or name the lab's heel and toe markers in the manifest column aliases "
-                                       "(RHEE=NAME; LHEE=NAME; RTOE=NAME; LTOE=NAME); in a study, --option "
+                raise MissingDataError(f"{exc}; or name the lab's heel and toe markers in the manifest column "
+                                       "aliases (RHEE=NAME; LHEE=NAME; RTOE=NAME; LTOE=NAME); in a study, --option "
                                        "rollfactor.foot_length_from_height=true estimates it from the body height "
                                        "instead") from exc
             if s.height_m is None:

@@ -160,8 +160,8 @@ class StudyDefinition:
             files = "; ".join(f"{i!r}: " + ", ".join(str(t.path) for t in self.trials if t.trial_id == i)
                               for i in dup[:5])
             raise InvalidParameterError(
-                f"{self.source}: trial ids must be unique in a study; repeated: {files}. Add a trial_id column to the "
-                "manifest with one id per row (the id defaults to the file name without its extension)")
+                f"{self.source}: trial ids must be unique in a study; repeated: {files}. Add a trial_id column to "
+                "the manifest with one id per row (the id defaults to the file name without its extension)")
         from gaitmodels.study.analyses import get_analysis
 
         for name in self.analyses:
