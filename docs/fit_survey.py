@@ -4,6 +4,7 @@ docs/methods.md ("Template models"). Run from the project root with ../shared be
     python docs/fit_survey.py table                 # every variant on every target, both protocols (Markdown)
     python docs/fit_survey.py starts                # multi-start design against 20 random starts per fit
     python docs/fit_survey.py solves                # every IPOPT solve of the multi-start: iterations, CPU, inf_du
+    python docs/fit_survey.py grf                   # ε_G of the varying fits against their constant twins, split
 
 Targets (:func:`targets`): camargo_treadmill's steady windows (74.8 kg, L 0.95 m, GRF CoM), opensim_gait2354 walk1
 (72.6 kg, L from the static trial), bmc_walk walk1/walk2 (mass ESTIMATED from walk1's force), addbio_subject4
@@ -185,6 +186,42 @@ def solves(protocols: tuple[str, ...] = ("gaitmodels", "kelly2024"), out: str | 
         print(part[["iterations", "cpu_s", "wall_s", "peak_inf_du"]].describe(percentiles=[0.5, 0.9, 0.99]).to_string())
 
 
+def grf(protocol: str = "gaitmodels") -> None:
+    """Where ε_G(V) > ε_G(C): ε_G per leg (the metric, both legs pooled) against the error of the summed vertical
+    force (what the CoM objective constrains: m·z̈ = ΣF_z) and per phase group (double / single support), each as an
+    RMSE / body weight over the points with a measured force."""
+    from gaitmodels.models.templates.fit import fit_variants
+
+    print("| target | model | ε_G C | ε_G V | summed C | summed V | DS C | DS V | SS C | SS V |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name, t in targets(protocol):
+        if isinstance(t, str) or t.force_z_n is None:
+            continue
+        fits = fit_variants(t, options=FitOptions(protocol=protocol))
+        for model in ("bslip", "vpp"):
+            c, v = (next(f for f in fits if f.model == model and f.stiffness == law) for law in ("constant", "varying"))
+            cells = []
+            for what in ("legs", "summed", "ds", "ss"):
+                cells += [_grf_part(c, t, what), _grf_part(v, t, what)]
+            flag = " **V > C**" if v.eps_grf > c.eps_grf else ""
+            print(f"| {name} | {model}{flag} | " + " | ".join(f"{x:.3f}" for x in cells) + " |", flush=True)
+
+
+def _grf_part(fit, target: FitTarget, what: str) -> float:
+    """RMSE / body weight of the model's vertical force against the measured one at the model's points."""
+    t = np.mod(fit.time_s, target.cycle_time_s)
+    human = np.column_stack([np.interp(t, target.force_time_s, target.force_z_n[:, k]) for k in range(2)])
+    model = fit.grf_z
+    ds = np.isin(fit.phase_index, (0, 2))
+    rows = {"legs": slice(None), "summed": slice(None), "ds": ds, "ss": ~ds}[what]
+    if what == "summed":
+        err = (model.sum(axis=1) - human.sum(axis=1))[:, None]
+    else:
+        err = (model - human)[rows]
+    err = err[np.isfinite(err)]
+    return float(np.sqrt(np.mean(err ** 2)) / (fit.mass_kg * 9.80665))
+
+
 def main(argv: list[str]) -> None:
     what = argv[0] if argv else "table"
     if what == "list":
@@ -197,8 +234,10 @@ def main(argv: list[str]) -> None:
         starts(int(argv[1]) if len(argv) > 1 else 20)
     elif what == "solves":
         solves(out=argv[1] if len(argv) > 1 else None)
+    elif what == "grf":
+        grf()
     else:
-        raise SystemExit(f"unknown command {what!r}: list, table, starts or solves")
+        raise SystemExit(f"unknown command {what!r}: list, table, starts, solves or grf")
 
 
 if __name__ == "__main__":

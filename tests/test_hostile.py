@@ -404,9 +404,9 @@ def test_a_run_killed_every_10_s_progresses_and_ends_with_the_uninterrupted_numb
             break
     assert counts[0] > 0 and all(b > a for a, b in pairwise(counts)), counts
     assert counts[0] < total, "the first run must be killed in the middle"
-    run_study(load_definition(wbds, analyses=tuple(analyses.split(","))), db, workers=0)
-    reference = tmp_path / "reference.sqlite"
-    run_study(load_definition(wbds, analyses=tuple(analyses.split(","))), reference, workers=0)
+    run_study(load_definition(wbds, analyses=tuple(analyses.split(","))), db, workers=2)
+    reference = tmp_path / "reference.sqlite"  # a pool gives the serial numbers (test_study_execution)
+    run_study(load_definition(wbds, analyses=tuple(analyses.split(","))), reference, workers=2)
     with StudyStore(db) as a, StudyStore(reference) as b:
         got = a.metrics_frame(wide=False).set_index(["key", "name"])["value"].sort_index()
         want = b.metrics_frame(wide=False).set_index(["key", "name"])["value"].sort_index()

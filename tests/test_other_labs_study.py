@@ -146,11 +146,15 @@ def test_a_missing_mass_names_mass_kg_and_the_suggested_value_makes_the_task_pro
     assert w.loc[("t", "stiffness"), "leg_length_from_markers"] == 1  # GTR markers: no leg_m needed either
 
 
-def test_no_leg_marker_names_leg_m_and_adding_it_makes_the_stiffness_processable(tmp_path):
-    trc = shared_data("opensim_gait2354", "subject01_walk1.trc")  # ASIS, no malleolus, HJC or GTR markers
-    w, _ = _run(tmp_path, "a", "trial,trial_id,mass_kg", [f"{trc},t,72.6"], ("stiffness",))
+def test_leg_length_from_derived_hip_centres_and_a_leg_m_column_overrides_it(tmp_path):
+    # opensim walk1: ASIS and a sacral marker, no malleolus, HJC or GTR markers: the hip centres are derived from the
+    # pelvis (Harrington 2007, test_other_labs_gaps), so the study has a leg length without leg_m, and says so
+    trc = shared_data("opensim_gait2354", "subject01_walk1.trc")
+    w, notes = _run(tmp_path, "a", "trial,trial_id,mass_kg", [f"{trc},t,72.6"], ("stiffness",))
     row = w.loc[("t", "stiffness")]
-    assert row.status == "unprocessable" and _named_columns(row.reason) == {"leg_m"}
+    assert row.status == "done" and row.leg_length_from_markers == 1
+    assert 0.9 < row.leg_length_used_m < 1.05
+    assert any("Harrington" in n for n in notes.get(row.key, [])), notes
     w, notes = _run(tmp_path, "b", "trial,trial_id,mass_kg,leg_m", [f"{trc},t,72.6,0.93"], ("stiffness",))
     row = w.loc[("t", "stiffness")]
     assert row.status == "done" and row.leg_length_used_m == 0.93 and row.leg_length_from_markers == 0

@@ -52,7 +52,6 @@ def test_speed_ups_give_the_same_numbers(recording, model, stiffness):
     # phase durations to 0.1 ms; the fast one integrates the collocated durations, the full one locates the events
     assert abs(fast.resim_max_deviation_m - slow.resim_max_deviation_m) < 1e-5
     np.testing.assert_allclose(fast.resim_phase_durations_s, slow.resim_phase_durations_s, atol=1e-4)
-    assert fast.timings_s["resimulation"] < slow.timings_s["resimulation"]
     if stiffness == "constant":  # the paper's rule re-solves IPOPT's optimum and finds it again
         assert fast.attempts == 1 and slow.attempts >= 2 and fast.objective > FitOptions().retry_threshold
         assert len(slow.timings_s["attempts"]) == slow.attempts

@@ -374,8 +374,10 @@ def test_cli_fit_json_and_missing_leg_length(capsys):
         assert key in out
     assert out["model"] == "bslip" and out["stiffness"] == "varying" and out["success"]
     assert out["eps_com"] < 0.004
-    assert main(["fit", path, "--mass", "72.6", "--json"]) == 2
-    assert "leg_length_m is unknown" in capsys.readouterr().err
+    # no --leg-length: the hip-joint-centre height, the centres derived from the pelvis markers, and it says so
+    assert main(["fit", path, "--mass", "72.6", "--stiffness", "constant", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert any(n.startswith("leg length 0.98") and "Harrington" in n for n in out["cycle_notes"]), out["cycle_notes"]
 
 
 def test_cli_protocol_and_bound_warnings(capsys):

@@ -31,6 +31,7 @@ FLAG_FIXES: dict[str, tuple[str, str]] = {
     "--no-mirror": ("column", "mirror"),
     "--com": ("option", "com"),
     "--window": ("option", "window"),
+    "--max-gap": ("option", "max_gap_s"),
     "--min-cycles": ("option", "min_cycles"),
     "--require": ("option", "required_cycles"),
     "--protocol": ("option", "protocol"),
@@ -50,7 +51,7 @@ _NUMBER = r"-?\d+(?:\.\d+)?"
 _AXIS = r"[+-]?[xyz]"
 #: the values an option takes (a word that matches none is the sentence going on: "pass --mass to use the force")
 _VALUES = {"--mass": _NUMBER, "--leg-length": _NUMBER, "--foot-length": _NUMBER, "--belt-speed": _NUMBER,
-           "--window": _NUMBER, "--min-cycles": _NUMBER, "--require": _NUMBER, "--vertical-axis": _AXIS,
+           "--window": _NUMBER, "--max-gap": _NUMBER, "--min-cycles": _NUMBER, "--require": _NUMBER, "--vertical-axis": _AXIS,
            "--forward": _AXIS, "--units": r"mm|cm|m", "--sex": r"male|female", "--com": r"grf|pelvis|auto",
            "--protocol": r"gaitmodels|kelly2024", "--alias": r"\S*=\S+", "--relax-bound": r"[a-z_,]+"}
 

@@ -117,9 +117,10 @@ def resolve_options(name: str, overrides: Mapping[str, Any] | None = None) -> di
 
 # --- shared preparation: the averaged cycle, cached per worker ----------------------------------------------------
 CYCLE_DEFAULTS: dict[str, Any] = {"min_cycles": 12, "window_rel_tol": 0.05, "com": "auto", "window": None,
-                                  "required_cycles": 1, "event_smoothing_s": None}  # fmt: skip
+                                  "required_cycles": 1, "event_smoothing_s": None, "max_gap_s": 0.1}  # fmt: skip
 """``event_smoothing_s``: moving-mean window of the vertical GRF before the events [s]; None = 0, or for a template
-fit its protocol's value (kelly2024: 20/300 s, the authors' 20 samples at the WBDS force rate)."""
+fit its protocol's value (kelly2024: 20/300 s, the authors' 20 samples at the WBDS force rate). ``max_gap_s``: the
+longest marker gap bridged by interpolation [s] (``gaitmodels.gait.averaging.MAX_GAP_S``; the CLI's ``--max-gap``)."""
 _CACHE: OrderedDict[tuple[int, str], tuple[Trial, Any]] = OrderedDict()
 _CACHE_SIZE = 4
 _CACHE_LOCK = threading.Lock()
@@ -149,7 +150,8 @@ def average_cycle_cached(trial: Trial, options: Mapping[str, Any]) -> Any:
         events = EventOptions(smoothing_window_s=cyc["event_smoothing_s"])
         value = average_cycle(trial, options=CycleOptions(events=events, min_cycles=int(cyc["min_cycles"]),
                                                           window_rel_tol=float(cyc["window_rel_tol"])),
-                              window=cyc["window"], com=cyc["com"], required_cycles=int(cyc["required_cycles"]))
+                              window=cyc["window"], com=cyc["com"], required_cycles=int(cyc["required_cycles"]),
+                              max_gap_s=float(cyc["max_gap_s"]))
     except Exception as exc:  # noqa: BLE001 - cached and re-raised for the trial's other analyses
         value = exc
     with _CACHE_LOCK:

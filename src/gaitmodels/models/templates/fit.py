@@ -1204,23 +1204,33 @@ def fit_variants(
     stiffness: tuple[str, ...] = STIFFNESS_NAMES,
     options: FitOptions | None = None,
     *,
-    warm_start: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> TemplateFits:
-    """Fit several variants (every model × stiffness law asked for), each from its protocol's initial guess by
-    default — as a study and a single-variant ``gaitmodels fit`` do, so a variant's numbers do not depend on which
-    others were asked for; with ``warm_start`` each varying fit is seeded from its constant twin's solution.
-    ``progress`` is called with each variant's label before its fit."""
+    """Fit several variants (every model × stiffness law asked for), each as :func:`fit_template` fits it alone — as
+    a study and a single-variant ``gaitmodels fit`` do, so a variant's numbers do not depend on which others were
+    asked for (with ``options.multistart`` the twin's solution is one of the starts). A varying fit whose ε_G is
+    above its constant twin's says so in its notes (:func:`_grf_versus_twin`). ``progress`` is called with each
+    variant's label before its fit."""
     out: list[TemplateFit] = []
     for model in models:
-        twin = None
         for law in stiffness:
-            v = variant(model, law)
-            rate = v.law.rate_control
             if progress is not None:
-                progress(v.label)
-            fit = fit_template(target, model, law, options, initial=twin if (warm_start and rate) else None)
-            if not rate and fit.checks["converged"]:
-                twin = fit
-            out.append(fit)
-    return TemplateFits(tuple(out), target)
+                progress(variant(model, law).label)
+            out.append(fit_template(target, model, law, options))
+    return TemplateFits(tuple(_grf_versus_twin(f, out) for f in out), target)
+
+
+def _grf_versus_twin(fit: TemplateFit, fits: list[TemplateFit]) -> TemplateFit:
+    """``fit`` with a note when it is a varying fit whose ε_G exceeds its constant twin's (both successful): the
+    objective is the CoM error alone, and a k(t) that follows the CoM closer can do it with forces further from the
+    measured ones (docs/methods.md, "Reproduction on the shared recordings")."""
+    def rate(f: TemplateFit) -> bool:
+        return variant(f.model, f.stiffness).law.rate_control
+
+    twin = next((f for f in fits if f.model == fit.model and not rate(f)), None)
+    if not rate(fit) or twin is None or not (fit.success and twin.success) or not fit.eps_grf > twin.eps_grf:
+        return fit
+    note = (f"ε_G {fit.eps_grf:.3f} is above the constant twin's {twin.eps_grf:.3f} although ε_C is "
+            f"{fit.eps_com:.4f} against {twin.eps_com:.4f}: the fit minimises the CoM error only, and this k(t) follows "
+            "the CoM with forces further from the measured ones")
+    return replace(fit, notes=(*fit.notes, note))
