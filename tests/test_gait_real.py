@@ -10,7 +10,7 @@ import pytest
 from conftest import shared_data
 
 from gaitmodels.constants import G
-from gaitmodels.errors import InvalidParameterError, MissingDataError
+from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait.averaging import average_cycle
 from gaitmodels.gait.cycles import detect_gait_events, estimate_mass, mass_from_force
 from gaitmodels.gait.events import EventOptions, detect_stances
@@ -113,13 +113,13 @@ def test_one_cycle_has_no_sd_and_many_cycles_do(gait2354, camargo):
 
 def test_grf_com_leaves_out_a_cycle_with_a_stance_no_plate_saw():
     # BMC walk1: the first of the window's two cycles has a right stance off the plates (its force cannot be
-    # integrated); the GRF CoM averages the other cycle, and says so
+    # integrated), the second the right forefoot past plate 4's edge at push-off: no cycle left, and it says why
     folder = "bmc_walk"
     trial = with_mass(read_trial(shared_data(folder, "walk1.trc"), forces=shared_data(folder, "walk1.forces")), 72.5)
-    grf = average_cycle(trial, com="grf")
-    assert grf.n_cycles == 1 and grf.window.cycle_indices == (0, 1)
-    assert any(re.search(r"cycle 0 \(0\.2\d–1\.3\d s\): a right foot stance no force plate saw", n) for n in grf.notes)
-    assert grf.duration_s == pytest.approx(grf.events.cycles[1].duration_s, abs=1e-12)
+    with pytest.raises(InsufficientDataError) as err:
+        average_cycle(trial, com="grf")
+    assert re.search(r"cycle 0 \(0\.2\d–1\.3\d s\): a right foot stance no force plate saw", str(err.value))
+    assert "cycle 1 (1.31–2.39 s): the right foot partly off plate 4" in str(err.value)
     assert average_cycle(trial).com_method == "pelvis"  # the default uses the markers
 
 

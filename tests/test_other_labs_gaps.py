@@ -73,16 +73,16 @@ def test_a_pelvis_gap_outside_the_window_changes_nothing(bmc_pair, capsys):
             assert doc[key] == pytest.approx(doc0[key], abs=1e-9), key
 
 
-def test_grf_com_averages_the_cycles_on_the_plates(bmc_pair, capsys):
+def test_grf_com_refuses_when_no_cycle_is_whole_on_the_plates(bmc_pair, capsys):
+    """walk1's second cycle is on the plates, but the right forefoot runs past plate 4's front edge at push-off
+    (tests/test_other_labs_plausibility.py): with the first cycle's off-plate stance, no cycle is left, and the
+    refusal says why for each."""
     _, gappy, forces = bmc_pair
-    code, doc = _cli(capsys, "cycles", str(gappy), "--forces", str(forces), "--mass", str(BMC_MASS_KG),
+    code, err = _cli(capsys, "cycles", str(gappy), "--forces", str(forces), "--mass", str(BMC_MASS_KG),
                      "--com", "grf")
-    assert code == 0, doc
-    assert doc["n_cycles"] == 1 and doc["com_method"] == "grf"
-    assert any("cycle 0" in n and "right foot stance no force plate saw" in n for n in doc["notes"])
-    trial = gm.read_trial(gappy, forces=forces, mass_kg=BMC_MASS_KG)
-    avg = average_cycle(trial, com="grf")
-    assert avg.duration_s == pytest.approx(avg.events.cycles[1].duration_s, abs=1e-12)  # the second cycle's
+    assert code == 2, err
+    assert "cycle 0" in err and "right foot stance no force plate saw" in err
+    assert "cycle 1" in err and "right foot partly off plate 4" in err and "--com pelvis" in err
 
 
 @pytest.fixture

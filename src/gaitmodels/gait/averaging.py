@@ -21,6 +21,7 @@ from gaitmodels._repr import short_repr
 from gaitmodels._result import Plottable, jsonable
 from gaitmodels.errors import InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.gait import com as com_mod
+from gaitmodels.gait import plausibility as pl
 from gaitmodels.gait.cycles import (
     PHASES,
     CycleOptions,
@@ -50,10 +51,30 @@ class MeanSd:
 @dataclass(frozen=True)
 class BeltSpeed:
     """Treadmill belt speed [m/s] and where it came from: ``"given"``, ``"foot markers"`` or
-    ``"centre of pressure"``."""
+    ``"centre of pressure"``.
+
+    Attributes
+    ----------
+    value_m_s : float
+    source : str
+    estimates : dict source → m/s
+        Every source the trial offers (the one used included), cross-checked by :func:`check_belt_speed`.
+    flags : tuple of str
+        Disagreements beyond the stated tolerances, and the known bias of a centre-of-pressure estimate used alone
+        (said in the notes and in ``belt_speed_check`` of the JSON).
+    """
 
     value_m_s: float
     source: str
+    estimates: dict[str, float] = field(default_factory=dict, compare=False)
+    flags: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"used": self.source, "value_m_s": self.value_m_s, "estimates_m_s": dict(self.estimates),
+                "cross_checked": len(self.estimates) > 1, "flagged": bool(self.flags), "flags": list(self.flags),
+                "tolerance": {"direct_sources_rel": pl.BELT_SPEED_TOLERANCE,
+                              "cop_over_direct": list(pl.COP_BELT_RATIO_LIMITS),
+                              "cop_bias_measured": list(pl.COP_BELT_RATIO)}}
 
 
 @dataclass(frozen=True)
@@ -91,6 +112,9 @@ class AverageCycle(Plottable):
     interpolated_gaps : dict marker → dict
         The bridged gaps inside the averaged cycles, per marker: ``spans``, ``frames``, ``longest_s`` (also said in
         the notes).
+    com_excursion_ratios : dict int → float
+        GRF CoM only: each cycle's (index in the window) vertical excursion ÷ the pelvis markers' where they cover
+        it; outside :data:`~gaitmodels.gait.plausibility.COM_EXCURSION_RATIO_LIMITS` the cycle is left out.
     derived_markers : dict name → str
         Markers computed rather than recorded (a hip-joint centre from the pelvis markers,
         :func:`~gaitmodels.gait.kinematics.derive_hip_centres`), with how.
@@ -136,6 +160,7 @@ class AverageCycle(Plottable):
     max_gap_s: float = 0.1
     interpolated_gaps: dict[str, dict[str, float]] = field(default_factory=dict, repr=False, compare=False)
     derived_markers: dict[str, str] = field(default_factory=dict, repr=False, compare=False)
+    com_excursion_ratios: dict[int, float] = field(default_factory=dict, repr=False, compare=False)
     events: GaitEvents | None = field(default=None, repr=False, compare=False)
     trial: Trial | None = field(default=None, repr=False, compare=False)
 
@@ -183,8 +208,15 @@ class AverageCycle(Plottable):
             "treadmill": self.treadmill,
             "belt_speed_m_s": None if self.belt_speed is None else self.belt_speed.value_m_s,
             "belt_speed_source": None if self.belt_speed is None else self.belt_speed.source,
+            "belt_speed_check": None if self.belt_speed is None else self.belt_speed.to_dict(),
             "com_method": self.com_method,
             "com_vertical_range_m": float(np.ptp(self.com_z.mean)),
+            "grf_com_vs_pelvis": None if not self.com_excursion_ratios else {
+                "excursion_ratio": {str(k): r for k, r in self.com_excursion_ratios.items()},
+                "plausible": list(pl.COM_EXCURSION_RATIO_LIMITS),
+                "implausible_cycles": [k for k, r in self.com_excursion_ratios.items()
+                                       if not pl.COM_EXCURSION_RATIO_LIMITS[0] <= r <= pl.COM_EXCURSION_RATIO_LIMITS[1]]},
+            "partial_stances": [] if self.events is None else [s.to_dict() for s in self.events.partial_stances],
             "window_index": self.window_index,
             "pass": None if self.events is None or self.window.pass_index is None
             else self.events.passes[self.window.pass_index].to_dict() | {"index": self.window.pass_index},
@@ -224,23 +256,103 @@ def _single_supports(cycles: list[GaitCycle], lead: str) -> dict[str, list[tuple
             other: [(c.events_s[3], c.events_s[4]) for c in cycles]}
 
 
-def estimate_belt_speed(trial: Trial, events: GaitEvents, cycles: list[GaitCycle]) -> BeltSpeed:
-    """Belt speed from the stance foot's heel marker in mid single support, else from the centre of pressure."""
+def belt_speed_estimates(trial: Trial, events: GaitEvents, cycles: list[GaitCycle]) -> dict[str, float]:
+    """Every belt-speed estimate the trial offers: ``"foot markers"`` (the stance foot's heel marker in mid single
+    support, mean of both feet) and ``"centre of pressure"`` (its velocity there; biased low,
+    :data:`~gaitmodels.gait.plausibility.COP_BELT_RATIO`)."""
     ss = _single_supports(cycles, events.lead_foot)
+    out: dict[str, float] = {}
     m = trial.markers
     if m is not None:
         heels = {f: find_marker(m, c) for f, c in (("right", "RHEE"), ("left", "LHEE"))}
         if all(heels.values()):
-            v = [com_mod.belt_speed_from_markers(m.time, m.positions[heels[f]][:, 0], ss[f]) for f in ss]
-            return BeltSpeed(float(np.mean(v)), "foot markers")
+            try:
+                v = [com_mod.belt_speed_from_markers(m.time, m.positions[heels[f]][:, 0], ss[f]) for f in ss]
+                out["foot markers"] = float(np.mean(v))
+            except InsufficientDataError:
+                pass
     ff = events.foot_forces
     if ff is not None and all(np.isfinite(ff.cop[f][:, 0]).any() for f in ss):
-        v = [com_mod.belt_speed_from_cop(ff.time, ff.cop[f][:, 0], ss[f]) for f in ss]
-        return BeltSpeed(float(np.mean(v)), "centre of pressure")
-    raise MissingDataError(
-        f"{trial.source}: treadmill belt speed is not recorded and cannot be estimated (no heel markers, no centre "
-        "of pressure); pass --belt-speed M_PER_S"
-    )
+        try:
+            v = [com_mod.belt_speed_from_cop(ff.time, ff.cop[f][:, 0], ss[f]) for f in ss]
+            out["centre of pressure"] = float(np.mean(v))
+        except InsufficientDataError:
+            pass
+    return out
+
+
+def check_belt_speed(value_m_s: float, source: str, estimates: dict[str, float]) -> tuple[str, ...]:
+    """Flags on the belt speed used: a direct source (given, recorded, foot markers) more than
+    :data:`~gaitmodels.gait.plausibility.BELT_SPEED_TOLERANCE` from another; the centre-of-pressure estimate outside
+    :data:`~gaitmodels.gait.plausibility.COP_BELT_RATIO_LIMITS` of the direct source used; and, when the COP
+    estimate is used alone, its known bias."""
+    flags = []
+    cop = estimates.get("centre of pressure")
+    lo, hi = pl.COP_BELT_RATIO
+    fix = ("check the --belt-speed value" if source == "given"
+           else "give the treadmill's belt speed with --belt-speed M_PER_S")
+    if source == "centre of pressure":
+        flags.append(f"belt speed {value_m_s:.3f} m/s is the centre-of-pressure estimate alone (no belt speed given "
+                     "or recorded, no heel markers to cross-check it): it is biased low, the COP rolling forward "
+                     f"along the foot — measured {lo:.2f}–{hi:.2f} of the true speed, so the belt likely ran at "
+                     f"{value_m_s / hi:.2f}–{value_m_s / lo:.2f} m/s; {fix}")
+        return tuple(flags)
+    for other, v in estimates.items():
+        if other == source:
+            continue
+        if other == "centre of pressure":
+            r = v / value_m_s
+            if not pl.COP_BELT_RATIO_LIMITS[0] <= r <= pl.COP_BELT_RATIO_LIMITS[1]:
+                flags.append(f"belt speed sources disagree: the centre of pressure gives {v:.3f} m/s, {r:.2f} of the "
+                             f"{value_m_s:.3f} m/s used ({source}); its known bias puts it at {lo:.2f}–{hi:.2f} "
+                             f"(limits {pl.COP_BELT_RATIO_LIMITS[0]:.2f}–{pl.COP_BELT_RATIO_LIMITS[1]:.2f}): check the "
+                             f"plates' frame and the {source} speed; {fix}")
+        elif abs(v - value_m_s) > pl.BELT_SPEED_TOLERANCE * v:
+            flags.append(f"belt speed sources disagree: {source} {value_m_s:.3f} m/s against {other} {v:.3f} m/s "
+                         f"({abs(value_m_s / v - 1):.0%} apart, tolerance {pl.BELT_SPEED_TOLERANCE:.0%}); the "
+                         f"{source} speed is used; {fix}")
+    return tuple(flags)
+
+
+def estimate_belt_speed(trial: Trial, events: GaitEvents, cycles: list[GaitCycle], given_m_s: float | None = None,
+                        given_source: str = "given") -> BeltSpeed:
+    """The belt speed used, cross-checked: the given or recorded speed when there is one, else the stance foot's
+    heel marker in mid single support, else the centre of pressure (each estimate the trial offers is kept in
+    ``estimates``; disagreements and the COP's bias in ``flags``, :func:`check_belt_speed`)."""
+    est = belt_speed_estimates(trial, events, cycles)
+    if given_m_s is not None:
+        value, source = float(given_m_s), given_source
+    elif est:
+        source = "foot markers" if "foot markers" in est else "centre of pressure"
+        value = est[source]
+    else:
+        raise MissingDataError(
+            f"{trial.source}: treadmill belt speed is not recorded and cannot be estimated (no heel markers, no "
+            "centre of pressure); pass --belt-speed M_PER_S"
+        )
+    return BeltSpeed(value, source, {source: value} | est, check_belt_speed(value, source, est))
+
+
+def _excursion_ratio(grf_z: np.ndarray, pelvis: Any, cycle: GaitCycle, n_points: int) -> float | None:
+    """Vertical excursion of a cycle's GRF CoM ÷ the pelvis markers' (None where the pelvis does not cover it)."""
+    if pelvis is None:
+        return None
+    z = _resample(pelvis.time, pelvis.position[:, 2], cycle.start_s, cycle.end_s, n_points)
+    if not np.isfinite(z).all() or np.ptp(z) <= 0:
+        return None
+    return float(np.ptp(grf_z) / np.ptp(z))
+
+
+def _unseen_reason(feet: list[str], cycle: GaitCycle, ev: GaitEvents) -> str:
+    """Why a cycle's force is not whole: a stance no plate saw, or one the foot partly left (named)."""
+    part = [s for s in ev.partial_stances if s.foot in feet and s.touchdown_s < cycle.end_s
+            and (np.isnan(s.liftoff_s) or s.liftoff_s > cycle.start_s)]
+    rest = [f for f in feet if f not in {s.foot for s in part}]
+    why = [f"the {s.foot} foot partly off {s.plate} ({s.touchdown_s:.3f} s –: vertical impulse {s.ratio:.0%} of "
+           "the expected)" for s in part]
+    if rest:
+        why.append(f"a {' and '.join(rest)} foot stance no force plate saw")
+    return "; ".join(why)
 
 
 def _progression_track(trial: Trial, pelvis: Any, lead_foot: str, direction: np.ndarray | None = None
@@ -452,7 +564,7 @@ def average_cycle(
     if com == "auto":
         com = "pelvis" if trial.markers is not None else "grf"
     pelvis = None
-    if trial.markers is not None and (com == "pelvis" or com_height_m is None):
+    if trial.markers is not None:  # the pelvis CoM, its height for the GRF CoM, or the GRF CoM's cross-check
         try:
             pelvis = com_mod.pelvis_centroid(trial.markers, max_gap_s=max_gap_s, label=label)  # gaps > max: NaN
         except (MissingDataError, InsufficientDataError):
@@ -469,12 +581,14 @@ def average_cycle(
     belt = None
     if treadmill:
         given = belt_speed_m_s if belt_speed_m_s is not None else trial.belt_speed_m_s
-        belt = BeltSpeed(float(given), "given") if given is not None else estimate_belt_speed(trial, ev, cycles)
+        belt = estimate_belt_speed(trial, ev, cycles, given)
         if belt.source != "given":
             notes.append(f"belt speed {belt.value_m_s:.3f} m/s estimated from {belt.source}")
+        notes += [f"⚠ {f}" for f in belt.flags]
 
     # --- per-cycle signals on the normalised time ---
     comx, comz = [], []
+    excursion_ratios: dict[int, float] = {}  # GRF CoM: cycle → GRF ÷ pelvis-marker vertical excursion
     why_dropped: dict[int, str] = {}  # cycle index in the window → why its CoM is unknown
     if com == "pelvis":
         if pelvis is None:
@@ -499,7 +613,7 @@ def average_cycle(
         unseen = {k: [foot for foot, known in ff.complete.items() if not known[i0:i1].all()]
                   for k, (i0, i1) in enumerate(spans)}
         unseen = {k: feet for k, feet in unseen.items() if feet}
-        why_dropped = {k: f"a {' and '.join(feet)} foot stance no force plate saw" for k, feet in unseen.items()}
+        why_dropped = {k: _unseen_reason(feet, cycles[k], ev) for k, feet in unseen.items()}
         if com_height_m is None:
             if pelvis is not None:
                 com_height_m = float(np.nanmean(pelvis.position[:, 2]))
@@ -542,8 +656,21 @@ def average_cycle(
             pos[:, 0] -= pos[0, 0]
             # periodic height over the exact cycle: remove the (sub-millimetre) end-to-end drift of the bracket
             pos[:, 2] -= np.linspace(0.0, pos[-1, 2] - pos[0, 2], n_points) - 0.5 * (pos[-1, 2] - pos[0, 2])
+            ratio = _excursion_ratio(pos[:, 2], pelvis, c, n_points)
+            if ratio is not None:
+                excursion_ratios[k] = ratio
+                lo, hi = pl.COM_EXCURSION_RATIO_LIMITS
+                if not lo <= ratio <= hi:
+                    why_dropped[k] = (f"its GRF CoM rises and falls {ratio:.2f}× as much as the pelvis markers' "
+                                      f"({100 * np.ptp(pos[:, 2]):.1f} vs {100 * np.ptp(pos[:, 2]) / ratio:.1f} cm; "
+                                      f"plausible {lo:.2f}–{hi:.2f}×): the force is not the whole body's")
+                    pos[:] = np.nan
             comx.append(pos[:, 0])
             comz.append(pos[:, 2])
+        if excursion_ratios:
+            notes.append("GRF CoM cross-check: vertical excursion ÷ the pelvis markers' " + ", ".join(
+                f"cycle {k} {r:.2f}" for k, r in excursion_ratios.items())
+                + f" (plausible {pl.COM_EXCURSION_RATIO_LIMITS[0]:.2f}–{pl.COM_EXCURSION_RATIO_LIMITS[1]:.2f})")
         notes.append(f"CoM: double integration of the GRF (largest mean vertical acceleration removed "
                      f"{worst:.3f} m/s², i.e. mass off by {100 * worst / 9.81:.1f}%)")
     else:
@@ -615,6 +742,7 @@ def average_cycle(
         max_gap_s=float(max_gap_s),
         interpolated_gaps=interpolated,
         derived_markers=derived,
+        com_excursion_ratios=excursion_ratios,
         com_fourier_x=fit_fourier(time, cx.mean, t_mean, 8, linear=True),
         com_fourier_z=fit_fourier(time, cz.mean, t_mean, 8),
         speed_m_s=float(speed_m_s),

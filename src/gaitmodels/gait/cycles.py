@@ -32,6 +32,7 @@ from gaitmodels.errors import InsufficientDataError, InvalidParameterError, Miss
 from gaitmodels.gait.events import EventOptions, Stances, detect_stances, floor_contacts
 from gaitmodels.gait.gait_type import GaitType, classify_gait
 from gaitmodels.gait.passes import Pass, detect_passes, heading_per_frame
+from gaitmodels.gait.plausibility import PartialStance, partial_stances
 from gaitmodels.trial import ForcePlate, Markers, Trial
 
 FEET = ("right", "left")
@@ -164,6 +165,9 @@ class GaitEvents:
     lie inside one of them. Empty on a treadmill or without markers (then the cycles are not restricted)."""
     gait: GaitType | None = None
     """Walking, with the evidence (:func:`~gaitmodels.gait.gait_type.classify_gait`; a running trial raises)."""
+    partial_stances: tuple[PartialStance, ...] = ()
+    """Plate stances the foot partly left (:func:`~gaitmodels.gait.plausibility.partial_stances`): their force is
+    marked unknown in :attr:`foot_forces` (``complete`` False), so the force-based models leave them out."""
 
     def direction(self, window: SteadyWindow) -> np.ndarray:
         """Unit fore-aft vector (x, y) of a window: its pass's axis (:attr:`~gaitmodels.gait.passes.Pass.axis`),
@@ -541,7 +545,9 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None, *,
         footfalls = _add_off_plate_footfalls(kin, footfalls, foot_forces, notes)
         if any(f.source == "kinematic" for f in footfalls):
             notes.append(KINEMATIC_BIAS_NOTE)
+        partial = _exclude_partial_stances(trial, footfalls, foot_forces, stances, bw, notes)
     elif trial.markers is not None:
+        partial = []
         footfalls = kin = kinematic_footfalls(trial.markers, where=str(trial.source), passes=passes)
         notes += ["no force plates: events from heel (touchdown) and toe (liftoff) markers", KINEMATIC_BIAS_NOTE]
     else:
@@ -564,7 +570,7 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None, *,
     if not cycles and not require_cycle:
         notes.append(f"no complete gait cycle in {len(footfalls)} footfalls: footfalls only")
         return GaitEvents(lead, tuple(footfalls), (), (), foot_forces, bw, stances, tuple(notes), tuple(kin),
-                          passes, gait)
+                          passes, gait, tuple(partial))
     if not cycles:
         where = (f" inside a straight pass ({outside[lead]} reach into standing or a turn; passes: "
                  + "; ".join(p.describe() for p in passes) + ")") if outside[lead] else ""
@@ -575,7 +581,20 @@ def detect_gait_events(trial: Trial, options: CycleOptions | None = None, *,
         )
     windows = _windows(cycles, passes, opt, notes)
     return GaitEvents(lead, tuple(footfalls), tuple(cycles), tuple(windows), foot_forces, bw, stances, tuple(notes),
-                      tuple(kin), passes, gait)
+                      tuple(kin), passes, gait, tuple(partial))
+
+
+def _exclude_partial_stances(trial: Trial, footfalls: list[Footfall], forces: FootForces,
+                             stances: dict[str, Stances], body_weight_n: float, notes: list[str]
+                             ) -> list[PartialStance]:
+    """Find the plate stances the foot partly left and mark their force unknown (``complete`` False), noted."""
+    found = partial_stances({p.name: p for p in trial.plates}, footfalls,
+                            {name: st.baseline_n for name, st in stances.items()}, body_weight_n)
+    for s in found:
+        end = s.liftoff_s if np.isfinite(s.liftoff_s) else np.inf
+        forces.complete[s.foot][(forces.time >= s.touchdown_s) & (forces.time <= end)] = False
+        notes.append(s.describe())
+    return found
 
 
 def _walking_or_raise(trial: Trial, footfalls: list[Footfall], passes: tuple[Pass, ...]) -> GaitType:
@@ -622,11 +641,15 @@ def _windows(cycles: list[GaitCycle], passes: tuple[Pass, ...], opt: CycleOption
 
 def mass_from_force(events: GaitEvents) -> tuple[float, int] | None:
     """Body mass [kg] implied by the force: mean total vertical GRF / g over the cycles whose every stance was on a
-    plate (momentum balance over a whole cycle of steady walking). Returns (mass, number of cycles) or None."""
+    plate (momentum balance over a whole cycle of steady walking). Returns (mass, number of cycles) or None. A
+    stance the foot partly left (:attr:`GaitEvents.partial_stances`) still counts, as before such stances were
+    detected; it makes the estimate low."""
     ff = events.foot_forces
     if ff is None:
         return None
     ok = np.logical_and.reduce([ff.complete[f] for f in FEET])
+    for s in events.partial_stances:  # on a plate, only partly: kept here, as before they were detected (a bias
+        ok |= (ff.time >= s.touchdown_s) & (ff.time <= (np.inf if np.isnan(s.liftoff_s) else s.liftoff_s))  # low)
     total = ff.total[:, 2]
     means = []
     for c in events.cycles:

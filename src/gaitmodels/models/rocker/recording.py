@@ -222,6 +222,7 @@ def belt_speed(trial: Trial, events: GaitEvents, cycle: AverageCycle | None,
         raise MissingDataError(f"{trial.source}: treadmill belt speed not recorded and not estimable ({exc}); "
                                "pass --belt-speed M_PER_S") from exc
     notes.append(f"belt speed {belt.value_m_s:.3f} m/s estimated from {belt.source} in mid single support")
+    notes += [f"⚠ {f}" for f in belt.flags]
     return belt, notes
 
 
