@@ -143,7 +143,7 @@ def test_bmc_walk_substitutes_fits_and_validation(bmc):
     v = bmc.validation
     assert v["universal"].n_samples == 328  # two strides at 150 Hz
     assert v["universal"].e_pp == pytest.approx(0.405, abs=5e-3)
-    assert v["subject"].e_pp == pytest.approx(0.440, abs=5e-3)
+    assert v["subject"].e_pp == pytest.approx(0.049, abs=5e-3)  # 0.440 with plate 4's truncated stance
     assert v["measured_average"].e_pp < 0.05  # two strides: their average differs from each by stride variability
     assert bmc.signals.leg_length_m == pytest.approx(0.955, abs=5e-3)  # GTR height at mid single support
 
@@ -291,20 +291,19 @@ def test_budget_finds_why_the_subject_pelvis_oscillates_once_per_stride(addbio, 
     asym = left_right_asymmetry(addbio)
     assert asym["double_support_cycle_fraction"]["after_left_heel_strike"] == pytest.approx(0.147, abs=2e-3)
     assert asym["double_support_cycle_fraction"]["after_right_heel_strike"] == pytest.approx(0.115, abs=2e-3)
-    # bmc walk1: no stance off the plates; the measured VGRF of the two steps differs (1.064 vs 0.995 BW mean): its
-    # first harmonic (31.5 N after balancing) is 8× what the measured pelvis and segments need (3.9 N) — a body
-    # cannot gain 0.35 m/s of vertical speed per step, so the force data, not the model code, keeps E_pp high
+    # bmc walk1: the right forefoot runs past plate 4's edge in the last stance (tests/test_other_labs_plausibility.py);
+    # with that truncated force left out (filled from the right foot's other stride) the two steps' VGRF agree
+    # (1.064 vs 1.052 BW mean; 0.995 with it) and ΣF's first harmonic is 2.6 N against the 3.9 N the measured pelvis
+    # and segments need (31.5 N with it): no once-per-stride pelvis oscillation is left to warn about
     b = {r.assumption: r for r in bmc.pelvis_error_budget.rows}
     assert bmc.pelvis_error_budget.largest.assumption == "segment_mass_model"
-    assert b["half_cycle_fill"].delta_e_pp == 0.0 and "no stance off the plates" in b["half_cycle_fill"].detail
-    assert "1.064, 0.995 body weights" in b["body_weight_vs_mean_vgrf"].detail
-    assert "31.5 N against 3.9 N" in b["segment_mass_model"].detail
+    assert ", 1.052 body weights" in b["body_weight_vs_mean_vgrf"].detail
+    assert "2.6 N against 3.9 N" in b["segment_mass_model"].detail
     bmc_asym = left_right_asymmetry(bmc)
-    assert bmc_asym["step_mean_vgrf_bw"]["left_step"] - bmc_asym["step_mean_vgrf_bw"]["right_step"] > 0.05
-    # imposing the paper's symmetry (eqs. 9, 11) cancels the odd harmonics of ΣF, hence of the Newton pelvis
+    assert abs(bmc_asym["step_mean_vgrf_bw"]["left_step"] - bmc_asym["step_mean_vgrf_bw"]["right_step"]) < 0.02
     assert "would give E_pp 0.071" in b["left_right_symmetry"].detail
-    assert any(n.startswith("WARNING: the subject's own signals predict the pelvis worse") for n in bmc.notes)
-    assert any("oscillates once per stride" in n for n in bmc.notes)
+    assert not any(n.startswith("WARNING: the subject's own signals predict the pelvis worse") for n in bmc.notes)
+    assert any("plate 4" in n and "partly left the plate" in n for n in bmc.notes)
 
 
 def test_measured_symmetry_meets_the_target_on_addbio_and_leaves_paper_unchanged(addbio, addbio_measured, bmc):
