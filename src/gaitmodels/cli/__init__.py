@@ -6,10 +6,12 @@ into its message on stderr and exit status 2, without a traceback.
 
 from __future__ import annotations
 
+import sys
+
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import err_console, guard_output_options
+from gaitmodels.cli._common import cli_advice, command_options, err_console, guard_output_options
 from gaitmodels.constants import BLAS_THREAD_VARS
 from gaitmodels.errors import GaitModelsError
 from gaitmodels.io.files import os_failure
@@ -60,8 +62,10 @@ def main(argv: list[str] | None = None) -> int:
             code = command.main(args=argv, prog_name="gaitmodels", standalone_mode=False)
     except (GaitModelsError, OSError) as exc:
         exc = os_failure(exc, action="read or write") if isinstance(exc, OSError) else exc  # unguarded I/O
-        # the message names files and markers: plain text (a '[' in a name must not be read as markup)
-        err_console.print(Text.assemble(("error:", "bold red"), f" {exc}"), highlight=False, soft_wrap=True)
+        # the advice in this command's own options (no Python syntax); files and markers are named: plain text (a
+        # '[' in a name must not be read as markup)
+        text = cli_advice(str(exc), command_options(argv if argv is not None else sys.argv[1:]))
+        err_console.print(Text.assemble(("error:", "bold red"), f" {text}"), highlight=False, soft_wrap=True)
         return 2
     except typer.Exit as exc:
         return int(exc.exit_code)

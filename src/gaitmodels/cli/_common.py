@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import json
+import re
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
@@ -86,3 +88,55 @@ def _checked(previous: Any) -> Any:
         return value
 
     return callback
+
+
+# --- advice in the command line's terms --------------------------------------------------------------------------
+
+#: A Python-syntax hint beside a command-line option: ``(Python: max_gap_s=0.13)``, ``(Python: f(..., x=H))``,
+#: ``; Python: units=, vertical_axis=`` and ``, Python: mirror=False,`` (the CLI shows only its own syntax).
+_PYTHON_HINT = re.compile(r"\s*\((?:or )?Python: (?:[^()]|\([^()]*\))*\)"
+                          r"|[;,]\s*Python: (?:[^;()]|\([^()]*\))*?(?=[;)]|, keeps)")
+_FLAG = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]*")
+
+
+def command_options(argv: Sequence[str]) -> set[str]:
+    """The options of the command ``argv`` runs (``["study", "run", ...]`` → ``study run``'s), from click's own
+    parameters; the empty set when ``argv`` names no command."""
+    from gaitmodels.cli import app
+
+    command: Any = typer.main.get_command(app)
+    for word in argv:
+        sub = getattr(command, "commands", {}).get(word)
+        if sub is None:
+            break
+        command = sub
+    if getattr(command, "commands", None):  # a group, not a command
+        return set()
+    return {o for p in command.params for o in (*p.opts, *p.secondary_opts) if o.startswith("--")}
+
+
+@functools.lru_cache(maxsize=None)
+def _options_of(command: str) -> frozenset[str]:
+    return frozenset(command_options(command.split()))
+
+
+def advice_for(command: str, text: str) -> str:
+    """:func:`cli_advice` for the command named ``command`` (``"rollfactor"``, ``"study run"``): how its notes
+    and reasons are printed."""
+    return cli_advice(text, _options_of(command))
+
+
+def cli_advice(text: str, options: Collection[str]) -> str:
+    """A library message as the command with ``options`` should print it: its Python-syntax hints removed, and each
+    alternative of a ``"fix A; or fix B"`` list that names an option the command lacks left out (the stiffness
+    model has no ``--com``: its pelvis CoM is the model's).
+
+    >>> cli_advice("raise it with --max-gap 0.2 (Python: max_gap_s=0.2); or use --com grf", {"--max-gap"})
+    'raise it with --max-gap 0.2'
+    """
+    text = _PYTHON_HINT.sub("", text)
+    if not options:
+        return text
+    parts = text.split("; or ")
+    kept = [parts[0], *(p for p in parts[1:] if set(_FLAG.findall(p)) <= set(options))]
+    return "; or ".join(kept)

@@ -11,10 +11,12 @@ from typing import Annotated, Optional
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import FormatOpt, console, err_console, print_json, progress_printer
+from gaitmodels.cli._common import FormatOpt, advice_for, console, err_console, print_json, progress_printer
 from gaitmodels.cli.fit import ProtocolChoice
 from gaitmodels.cli.gait import (
     AliasOpt,
+    ComChoice,
+    ComOpt,
     EndOpt,
     ForcesOpt,
     ForwardOpt,
@@ -23,6 +25,9 @@ from gaitmodels.cli.gait import (
     MassOpt,
     MaxGapOpt,
     MirrorOpt,
+    SexOpt,
+    ShankComChoice,
+    ShankComOpt,
     StartOpt,
     SubjectsOpt,
     UnitsOpt,
@@ -45,6 +50,9 @@ def register(app: typer.Typer) -> None:
         mass: MassOpt = None,
         leg_length: LegOpt = None,
         subjects: SubjectsOpt = None,
+        sex: SexOpt = None,
+        com: ComOpt = ComChoice.auto,
+        shank_com: ShankComOpt = ShankComChoice.shank_foot,
         protocol: Annotated[ProtocolChoice, typer.Option(
             "--protocol", help="Template-fit protocol: gaitmodels or kelly2024 (docs/methods.md).")]
         = ProtocolChoice.gaitmodels,
@@ -80,14 +88,14 @@ def register(app: typer.Typer) -> None:
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
                            vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror, start=start,
-                           end=end)
+                           end=end, sex=None if sex is None else sex.value)
 
         progress = progress_printer(json)
         static_trial = load_trial(static, alias=alias, vertical_axis=vertical_axis, units=units, forward=forward,
                                   mirror=mirror) if static is not None else None
         rep = run(trial, protocol=protocol.value, bootstrap=bootstrap, seed=seed, foot_length_m=foot_length,
                   static=static_trial, window=window, belt_speed_m_s=belt_speed, progress=progress,
-                  max_gap_s=max_gap)
+                  max_gap_s=max_gap, com=com.value, shank_com=shank_com.value)
         if progress is not None:
             progress("report")
         command = "gaitmodels " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
@@ -113,5 +121,5 @@ def register(app: typer.Typer) -> None:
             console.print(f"  roll factor: median ρ {rep.rolling.median_roll_factor:.3f} over "
                           f"{rep.rolling.steps.n_steps} steps", highlight=False)
         for name, why in rep.skipped.items():
-            err_console.print(Text.assemble(("skipped:", "yellow"), f" {name} — {why}"), highlight=False)
+            err_console.print(Text.assemble(("skipped:", "yellow"), f" {name} — {advice_for('analyse', why)}"), highlight=False)
         console.print(f"wrote {doc['outputs']['index']} and {doc['outputs']['summary']}", highlight=False)

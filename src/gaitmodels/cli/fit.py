@@ -15,10 +15,11 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
-from gaitmodels.cli._common import FormatOpt, console, print_json, progress_printer, write_summary
+from gaitmodels.cli._common import FormatOpt, advice_for, console, print_json, progress_printer, write_summary
 from gaitmodels.cli.gait import (
     AliasOpt,
     ComChoice,
+    ComOpt,
     EndOpt,
     ForcesOpt,
     ForwardOpt,
@@ -87,7 +88,7 @@ def register(app: typer.Typer) -> None:
         subjects: SubjectsOpt = None,
         window: Annotated[Optional[int], typer.Option("--window", help="Steady window index (default: longest).")]
         = None,
-        com: Annotated[ComChoice, typer.Option("--com", help="CoM method.")] = ComChoice.auto,
+        com: ComOpt = ComChoice.auto,
         belt_speed: Annotated[Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s.")]
         = None,
         out: Annotated[Optional[Path], typer.Option("--out", help="Write CSV, Parquet, figures here.")] = None,
@@ -189,7 +190,7 @@ def register(app: typer.Typer) -> None:
             for note in fit.notes:
                 console.print(Text(f"{fit.label}: {note}", style="yellow" if note.startswith("converged at") else ""))
         for note in target.notes:
-            console.print(f"note: {note}")
+            console.print(Text(f"note: {advice_for('fit', note)}"))
         if out is not None:
             for w in written:
                 console.print(f"wrote {w}")

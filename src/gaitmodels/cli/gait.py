@@ -13,7 +13,7 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
-from gaitmodels.cli._common import FormatOpt, console, plus_minus, print_json, write_summary
+from gaitmodels.cli._common import FormatOpt, advice_for, console, plus_minus, print_json, write_summary
 from gaitmodels.errors import InvalidParameterError
 from gaitmodels.trial import HUMAN_RANGES, Subject, Trial
 
@@ -22,6 +22,16 @@ class ComChoice(str, Enum):
     auto = "auto"
     pelvis = "pelvis"
     grf = "grf"
+
+
+class SexChoice(str, Enum):
+    male = "male"
+    female = "female"
+
+
+class ShankComChoice(str, Enum):
+    shank_foot = "shank_foot"
+    shank = "shank"
 
 
 # Options shared by every command that reads a recording.
@@ -61,6 +71,15 @@ StartOpt = Annotated[
     Optional[float], typer.Option("--start", help="Use the recording from this time on (s, the file's time).")
 ]
 EndOpt = Annotated[Optional[float], typer.Option("--end", help="Use the recording up to this time (s).")]
+ComOpt = Annotated[ComChoice, typer.Option(
+    "--com", help="CoM of the averaged cycle: pelvis markers, double-integrated GRF, or auto (pelvis when there are "
+                  "markers).")]
+SexOpt = Annotated[Optional[SexChoice], typer.Option(
+    "--sex", help="male or female: the de Leva segment fractions of the stiffness model (default the subject's, "
+                  "else male).")]
+ShankComOpt = Annotated[ShankComChoice, typer.Option(
+    "--shank-com", help="Shank signal of the stiffness model: CoM of shank + foot (default, needs heel and toe "
+                        "markers) or of the shank alone.")]
 MaxGapOpt = Annotated[
     Optional[float], typer.Option("--max-gap", help="Longest marker gap (s) interpolated by a cubic spline (default "
                                                     "0.1); a longer gap leaves out the cycles it falls in.", min=0.0)
@@ -81,9 +100,11 @@ def load_trial(
     alias: Sequence[str] | None = None,
     start: float | None = None,
     end: float | None = None,
+    sex: str | None = None,
 ) -> Trial:
     """Read a recording, crop it to ``--start``/``--end``, rename the markers given by ``--alias`` to their canonical
-    names and apply subject values given on the command line (each recorded as its source)."""
+    names and apply subject values given on the command line (``--mass``, ``--leg-length``, ``--sex``; each recorded
+    as its source)."""
     from gaitmodels.io import read_trial
     from gaitmodels.markers import parse_alias, with_canonical_names
 
@@ -93,9 +114,11 @@ def load_trial(
     trial = with_canonical_names(trial, mapping)
     if start is not None or end is not None:
         trial = trial.cropped(start, end)
-    given = {field: subject_option(option, value, field)
-             for option, value, field in (("--mass", mass, "mass_kg"), ("--leg-length", leg_length, "leg_length_m"))
-             if value is not None}  # fmt: skip
+    lengths = (("--mass", mass, "mass_kg"), ("--leg-length", leg_length, "leg_length_m"))
+    given: dict[str, float | str] = {field: subject_option(option, value, field)
+                                     for option, value, field in lengths if value is not None}
+    if sex is not None:
+        given["sex"] = sex
     if given:
         sources = dict(trial.subject.sources) | {k: "command line" for k in given}
         trial = trial.with_subject(replace(trial.subject, **given, sources=sources))
@@ -213,7 +236,7 @@ def register(app: typer.Typer) -> None:
                                    style="bold red" if gait["kind"] == "running" else ""))
         ev = info["events"]
         if "error" in ev:
-            t.add_row("events", Text(ev["error"], style="yellow"))
+            t.add_row("events", Text(advice_for("inspect", ev["error"]), style="yellow"))
         else:
             t.add_row("events", f"{ev['cycles']} cycles (lead foot {ev['lead_foot']}), footfalls {ev['footfalls']}")
             for i, p in enumerate(ev["passes"]):
@@ -224,7 +247,7 @@ def register(app: typer.Typer) -> None:
                           f"stride {w['mean_stride_time_s']:.3f} s {plus_minus(w['sd_stride_time_s'], 's')}"
                           + ("" if w["pass"] is None else f", pass {w['pass']}"))
         for k, v in info["notes"].items():
-            t.add_row(Text(k), Text(v))
+            t.add_row(Text(k), Text(advice_for("inspect", v)))
         console.print(t)
 
     @app.command()
@@ -238,7 +261,7 @@ def register(app: typer.Typer) -> None:
             Optional[int], typer.Option("--window", help="Steady window index (default: the longest; overground, "
                                                  "each window lies in one straight pass, see --json → windows).")
         ] = None,
-        com: Annotated[ComChoice, typer.Option("--com", help="CoM method.")] = ComChoice.auto,
+        com: ComOpt = ComChoice.auto,
         belt_speed: Annotated[
             Optional[float], typer.Option("--belt-speed", help="Treadmill belt speed in m/s.")
         ] = None,
@@ -295,7 +318,7 @@ def register(app: typer.Typer) -> None:
                   f"{avg.speed_m_s:.3f} m/s" + (f" (belt, {avg.belt_speed.source})" if avg.belt_speed else ""))
         t.add_row("CoM vertical range", f"{summary['com_vertical_range_m'] * 100:.2f} cm ({avg.com_method})")
         for n in avg.notes:
-            t.add_row("note", n)
+            t.add_row("note", Text(advice_for("cycles", n)))
         for o in summary.get("outputs", []):
             t.add_row("wrote", o)
         console.print(t)

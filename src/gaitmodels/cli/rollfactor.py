@@ -18,9 +18,11 @@ import numpy as np
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import FormatOpt, console, err_console, print_json, write_summary
+from gaitmodels.cli._common import FormatOpt, advice_for, console, err_console, print_json, write_summary
 from gaitmodels.cli.gait import (
     AliasOpt,
+    ComChoice,
+    ComOpt,
     EndOpt,
     ForcesOpt,
     ForwardOpt,
@@ -116,7 +118,7 @@ def _print_report(rep: dict[str, Any]) -> None:
         f"  CoM excursion    {100 * p['com_excursion_m']:.3f} cm (eq. 12), "
         f"{_fmt(100 * p['com_excursion_exact_arc_m'], '.3f')} cm (exact arc)"), highlight=False)
     for note in rep["notes"]:
-        err_console.print(Text.assemble(("note:", "yellow"), f" {note}"), highlight=False)
+        err_console.print(Text.assemble(("note:", "yellow"), f" {advice_for('rollfactor', note)}"), highlight=False)
 
 
 def _fmt(v: float | None, spec: str) -> str:
@@ -167,7 +169,7 @@ def _print_recording(a: RecordingAnalysis, outputs: list[Path]) -> None:
     for o in outputs:
         console.print(f"wrote {o}", highlight=False)
     for note in d["notes"]:
-        err_console.print(Text.assemble(("note:", "yellow"), f" {note}"), highlight=False)
+        err_console.print(Text.assemble(("note:", "yellow"), f" {advice_for('rollfactor', note)}"), highlight=False)
 
 
 def write_recording_outputs(a: RecordingAnalysis, out: Path, stem: str, *, synthetic: bool = False,
@@ -204,6 +206,7 @@ def recording_command(
     end: float | None = None,
     formats: str | None = None,
     max_gap_s: float | None = None,
+    com: str = "auto",
     **reader: str | bool | None,
 ) -> tuple[RecordingAnalysis, dict[str, Any], list[Path]]:
     """Recording mode: read the trial (and static trial), analyse, optionally write outputs; returns the analysis,
@@ -221,7 +224,7 @@ def recording_command(
     static_trial = load_trial(static, alias=alias, **reader) if static is not None else None
     a = analyse_recording(trial, static=static_trial, foot_length_m=foot_length, belt_speed_m_s=belt_speed,
                           double_support_fraction=double_support_fraction, window=window,
-                          max_gap_s=max_gap_s)
+                          max_gap_s=max_gap_s, com=com)
     doc = a.to_dict()
     outputs = write_recording_outputs(a, out, trial.name, formats=formats) if out is not None else []
     if outputs:
@@ -267,6 +270,7 @@ def rollfactor_command(
     end: EndOpt = None,
     alias: AliasOpt = None,
     max_gap: MaxGapOpt = None,
+    com: ComOpt = ComChoice.auto,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document.")] = False,
 ) -> None:
     """Roll factor ρ = S_l/(S_l − f), walking style and the model's cadence, speed and CoM excursion — for given
@@ -284,7 +288,8 @@ def rollfactor_command(
             path, forces=forces, mass=mass, subjects=subjects, alias=alias, foot_length=foot_length,
             leg_length=leg_length, static=static, belt_speed=belt_speed,
             double_support_fraction=double_support_fraction, out=out, window=window, vertical_axis=vertical_axis,
-            units=units, forward=forward, mirror=mirror, start=start, end=end, formats=fmt, max_gap_s=max_gap)
+            units=units, forward=forward, mirror=mirror, start=start, end=end, formats=fmt, max_gap_s=max_gap,
+            com=com.value)
         if as_json:
             print_json(doc)
         else:
@@ -293,7 +298,8 @@ def rollfactor_command(
     given = {"--forces": forces, "--mass": mass, "--subjects": subjects, "--static": static, "--window": window,
              "--belt-speed": belt_speed, "--out": out, "--alias": alias, "--vertical-axis": vertical_axis,
              "--units": units, "--forward": forward, "--mirror": mirror, "--start": start, "--end": end,
-             "--format": fmt, "--max-gap": max_gap}
+             "--format": fmt, "--max-gap": max_gap,
+             "--com": None if com == ComChoice.auto else com}
     extra = [k for k, v in given.items() if v is not None]
     if extra:
         raise InvalidParameterError(f"{', '.join(extra)} need(s) a recording PATH; the model-only mode takes "

@@ -19,7 +19,7 @@ import pandas as pd
 import typer
 from rich.text import Text
 
-from gaitmodels.cli._common import FormatOpt, console, print_json, write_summary
+from gaitmodels.cli._common import FormatOpt, advice_for, console, print_json, write_summary
 from gaitmodels.cli.gait import (
     AliasOpt,
     EndOpt,
@@ -30,6 +30,8 @@ from gaitmodels.cli.gait import (
     MaxGapOpt,
     MassOpt,
     MirrorOpt,
+    ShankComChoice,
+    ShankComOpt,
     StartOpt,
     SubjectsOpt,
     UnitsOpt,
@@ -196,13 +198,14 @@ def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_lengt
                subjects: Path | None, alias: list[str] | None, sex: str | None, window: int | None,
                paper_literal: bool, table: Mapping[str, HarmonicCoefficients], out: Path | None,
                as_json: bool, symmetry: str = "paper", formats: str | None = None, max_gap_s: float | None = None,
-               **reader: str | bool | None) -> None:  # fmt: skip
+               shank_com: str = "shank_foot", **reader: str | bool | None) -> None:  # fmt: skip
     from gaitmodels.models.mass_spring.recording import recording_stiffness
 
     trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
                        **reader)
     res = recording_stiffness(trial, window=window, sex=sex, paper_literal=paper_literal,  # type: ignore[arg-type]
-                              table=table, symmetry=symmetry, max_gap_s=max_gap_s)  # type: ignore[arg-type]
+                              table=table, symmetry=symmetry, max_gap_s=max_gap_s,  # type: ignore[arg-type]
+                              shank_com=shank_com)  # type: ignore[arg-type]
     report = recording_report(res)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -236,7 +239,7 @@ def _recording(path: Path, *, forces: Path | None, mass: float | None, leg_lengt
                           f"alone {row.alone_e_pp:.3f}): {row.detail}", highlight=False)
         console.print(f"  floor (measured average vs its strides) {bud.floor_e_pp:.3f}")
     for n in res.notes:
-        console.print(f"note: {n}", highlight=False)
+        console.print(f"note: {advice_for('stiffness', n)}", highlight=False)
     for f in report.get("files", []):
         console.print(f"wrote {f}")
 
@@ -283,6 +286,7 @@ def register(app: typer.Typer) -> None:
         end: EndOpt = None,
         alias: AliasOpt = None,
         max_gap: MaxGapOpt = None,
+        shank_com: ShankComOpt = ShankComChoice.shank_foot,
         as_json: JsonOpt = False,
     ) -> None:
         """Knee and hip vertical stiffness of both legs over the gait cycle (Zhao, Cao & Liao 2023).
@@ -300,7 +304,7 @@ def register(app: typer.Typer) -> None:
             _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias, sex=sex,
                        window=window, paper_literal=paper_literal, table=table, out=out, as_json=as_json,
                        symmetry=symmetry, formats=fmt, vertical_axis=vertical_axis, units=units, forward=forward,
-                       mirror=mirror, max_gap_s=max_gap,
+                       mirror=mirror, max_gap_s=max_gap, shank_com=shank_com.value,
                        start=start, end=end)  # fmt: skip
             return
         if symmetry != "paper":
@@ -310,7 +314,8 @@ def register(app: typer.Typer) -> None:
         given = (("--forces", forces), ("--subjects", subjects), ("--window", window), ("--alias", alias),
                  ("--vertical-axis", vertical_axis), ("--units", units), ("--forward", forward),
                  ("--mirror", mirror),
-                 ("--start", start), ("--end", end), ("--max-gap", max_gap))
+                 ("--start", start), ("--end", end), ("--max-gap", max_gap),
+                 ("--shank-com", None if shank_com == ShankComChoice.shank_foot else shank_com))
         extra = [n for n, v in given if v is not None]
         if extra:
             raise InvalidParameterError(f"{', '.join(extra)} need a recording PATH (universal mode takes none)")

@@ -37,7 +37,7 @@ from gaitmodels.gait.bootstrap import bootstrap_median
 from gaitmodels.gait.kinematics import leg_length
 from gaitmodels.models.mass_spring import StiffnessProfile, universal_stiffness_profile
 from gaitmodels.models.mass_spring.bootstrap import StiffnessBootstrap, bootstrap_stiffness
-from gaitmodels.models.mass_spring.recording import RecordingStiffness, recording_stiffness
+from gaitmodels.models.mass_spring.recording import RecordingStiffness, ShankCom, recording_stiffness
 from gaitmodels.models.rocker.recording import RecordingAnalysis, analyse_recording
 from gaitmodels.models.templates.bootstrap import FitBootstrap, bootstrap_fits
 from gaitmodels.models.templates.fit import FitOptions, TemplateFits, fit_variants, protocol_cycle_options
@@ -147,7 +147,8 @@ def _run(name: str, skipped: dict[str, str], progress: Progress | None, job: Cal
 def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptions | None = None,
             bootstrap: int = 0, seed: int = 0, foot_length_m: float | None = None, static: Trial | None = None,
             window: int | None = None, belt_speed_m_s: float | None = None,
-            progress: Progress | None = None, max_gap_s: float | None = None) -> RecordingReport:
+            progress: Progress | None = None, max_gap_s: float | None = None, com: str = "auto",
+            shank_com: ShankCom = "shank_foot") -> RecordingReport:
     """One recording through the three models, on one averaged cycle (module docstring).
 
     Parameters
@@ -174,6 +175,11 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
         Called with each analysis's name as it starts (:data:`STEPS`).
     max_gap_s : float, optional
         Longest marker gap interpolated (:func:`~gaitmodels.gait.averaging.average_cycle`, default 0.1 s).
+    com : {"auto", "pelvis", "grf"}
+        CoM method of the averaged cycle (the templates' and the roll factor's; the stiffness model always takes
+        the pelvis markers').
+    shank_com : {"shank_foot", "shank"}
+        The stiffness model's shank signal (:func:`~gaitmodels.models.mass_spring.recording.recording_stiffness`).
 
     Raises
     ------
@@ -183,11 +189,11 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
     options = fit_options or FitOptions(protocol=protocol)
     if progress is not None:
         progress("cycle")
-    cycle = average_cycle(trial, window=window, belt_speed_m_s=belt_speed_m_s, max_gap_s=max_gap_s)
+    cycle = average_cycle(trial, window=window, belt_speed_m_s=belt_speed_m_s, max_gap_s=max_gap_s, com=com)
     skipped: dict[str, str] = {}
     fit_cycle = cycle if options.protocol == "gaitmodels" else average_cycle(
         trial, options=protocol_cycle_options(options.protocol), window=window, belt_speed_m_s=belt_speed_m_s,
-        max_gap_s=max_gap_s)
+        max_gap_s=max_gap_s, com=com)
     fits = _run("templates", skipped, progress, lambda: fit_variants(
         FitTarget.from_average_cycle(fit_cycle), options=options,
         progress=None if progress is None else lambda label: progress(f"templates: {label}")))
@@ -197,7 +203,8 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
         _known(s.mass_kg, "body mass", "--mass"), _known(None if leg is None else leg.value_m, "leg length",
                                                          "--leg-length"),
         1.0 / cycle.duration_s, sex=s.sex or "male"))
-    subject = _run("stiffness_subject", skipped, progress, lambda: recording_stiffness(trial, cycle=cycle))
+    subject = _run("stiffness_subject", skipped, progress, lambda: recording_stiffness(trial, cycle=cycle,
+                                                                                        shank_com=shank_com))
     rolling = _run("roll_factor", skipped, progress, lambda: analyse_recording(
         trial, cycle=cycle, foot_length_m=foot_length_m, static=static))
     intervals, rho_ci = {}, None
@@ -207,7 +214,7 @@ def analyse(trial: Trial, *, protocol: str = "gaitmodels", fit_options: FitOptio
     stiffness_ci = None
     if bootstrap and subject is not None:
         stiffness_ci = _run("bootstrap_stiffness", skipped, progress, lambda: bootstrap_stiffness(
-            trial, cycle, n_resamples=bootstrap, seed=seed))
+            trial, cycle, n_resamples=bootstrap, seed=seed, shank_com=shank_com))
     if bootstrap and rolling is not None:
         rho_ci = bootstrap_median(rolling.steps.roll_factor, n_resamples=max(200, bootstrap), seed=seed)
     return RecordingReport(trial, cycle, fits, universal, subject, rolling, skipped, options.protocol, intervals,

@@ -30,6 +30,7 @@ FLAG_FIXES: dict[str, tuple[str, str]] = {
     "--mirror": ("column", "mirror"),
     "--no-mirror": ("column", "mirror"),
     "--com": ("option", "com"),
+    "--shank-com": ("option", "shank_com"),
     "--window": ("option", "window"),
     "--min-cycles": ("option", "min_cycles"),
     "--require": ("option", "required_cycles"),
@@ -52,6 +53,7 @@ _AXIS = r"[+-]?[xyz]"
 _VALUES = {"--mass": _NUMBER, "--leg-length": _NUMBER, "--foot-length": _NUMBER, "--belt-speed": _NUMBER,
            "--window": _NUMBER, "--min-cycles": _NUMBER, "--require": _NUMBER, "--vertical-axis": _AXIS,
            "--forward": _AXIS, "--units": r"mm|cm|m", "--sex": r"male|female", "--com": r"grf|pelvis|auto",
+           "--shank-com": r"shank_foot|shank",
            "--protocol": r"gaitmodels|kelly2024", "--alias": r"\S*=\S+", "--relax-bound": r"[a-z_,]+"}
 
 

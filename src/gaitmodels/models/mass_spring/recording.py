@@ -102,7 +102,8 @@ def _require_leg_markers(
     if missing:
         present = list(names.names if isinstance(names, Markers) else names)
         foot = any(m[1:4] in ("HEE", "TOE") for m in missing)
-        hint = " (or use shank_com='shank' to do without the foot markers)" if foot else ""
+        hint = (" (or do without the foot markers: --shank-com shank, Python: shank_com='shank')"
+                if foot else "")
         gaps = (f"; present with gaps longer than --max-gap in the averaged cycles (raise it to interpolate them): "
                 f"{', '.join(gappy)}" if gappy else "")
         raise MissingDataError(

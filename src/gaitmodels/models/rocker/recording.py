@@ -154,16 +154,19 @@ def foot_length(trial: Trial, *, static: Trial | None = None, given_m: float | N
     raise MissingDataError(
         f"{trial.source}: foot length unknown and not derivable — no heel and toe markers on a foot in "
         f"{'; '.join(looked) or 'the trial'}{why}. Pass --foot-length M (measured heel-to-toe length), a subjects "
-        "table with foot_length_m, or --static PATH (a standing trial with heel and toe markers)"
+        "table with foot_length_m, or --static PATH (a standing trial with heel and toe markers); or, if the file "
+        "names them differently, map them with --alias RHEE=NAME --alias LHEE=NAME --alias RTOE=NAME --alias "
+        "LTOE=NAME (Python: aliases=)"
     )
 
 
 def own_cycle(trial: Trial, belt_speed_m_s: float | None = None,
-              window: int | None = None, max_gap_s: float | None = None) -> tuple[AverageCycle | None, GaitEvents, list[str]]:
+              window: int | None = None, max_gap_s: float | None = None, com: str = "auto",
+              ) -> tuple[AverageCycle | None, GaitEvents, list[str]]:
     """The averaged cycle and events of a trial analysed on its own (no cycle given), detected once with the gait
     layer: :func:`~gaitmodels.gait.averaging.average_cycle` of the trial; without a body mass (the force's 1%
     threshold needs it) of its markers alone, which the roll factor needs no force for; when no cycle can be
-    averaged, the events alone. Returns (cycle or None, events, notes)."""
+    averaged, the events alone. ``com``: the cycle's CoM method. Returns (cycle or None, events, notes)."""
     from gaitmodels.gait.averaging import average_cycle
     from gaitmodels.gait.cycles import detect_gait_events, estimate_mass
 
@@ -183,7 +186,7 @@ def own_cycle(trial: Trial, belt_speed_m_s: float | None = None,
             used = trial.with_subject(replace(trial.subject, mass_kg=est[0], sources=sources))
             notes.append(f"body mass {est[0]:.1f} kg estimated from the force (touchdown threshold only)")
     try:
-        cycle = average_cycle(used, belt_speed_m_s=belt_speed_m_s, window=window, max_gap_s=max_gap_s)
+        cycle = average_cycle(used, belt_speed_m_s=belt_speed_m_s, window=window, max_gap_s=max_gap_s, com=com)
     except GaitModelsError as exc:
         if window is not None:  # a window asked for is that window's cycle, or an error — never the events alone
             raise
@@ -440,6 +443,7 @@ def analyse_recording(
     double_support_fraction: float = rocker.DEFAULT_DOUBLE_SUPPORT_FRACTION,
     window: int | None = None,
     max_gap_s: float | None = None,
+    com: str = "auto",
 ) -> RecordingAnalysis:
     """Step-by-step roll factor, styles, measured vs predicted gait parameters and characteristic points of a trial.
 
@@ -464,6 +468,8 @@ def analyse_recording(
         The steady window of the trial's own averaged cycle (no ``cycle`` given); default the longest.
     max_gap_s : float, optional
         Longest marker gap interpolated in that cycle (:func:`~gaitmodels.gait.averaging.average_cycle`).
+    com : {"auto", "pelvis", "grf"}
+        CoM method of that cycle.
 
     Raises
     ------
@@ -477,7 +483,7 @@ def analyse_recording(
     if cycle is not None and cycle.events is not None:
         events, notes = cycle.events, []
     else:
-        cycle, events, notes = own_cycle(trial, belt_speed_m_s, window, max_gap_s)
+        cycle, events, notes = own_cycle(trial, belt_speed_m_s, window, max_gap_s, com)
     within = None
     if len(events.passes) > 1:  # the steps of one straight pass: the averaged one, else the longest
         k = cycle.window.pass_index if cycle is not None and cycle.window.pass_index is not None else int(
