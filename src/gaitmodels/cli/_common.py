@@ -93,18 +93,18 @@ def _checked(previous: Any) -> Any:
 # --- advice in the command line's terms --------------------------------------------------------------------------
 
 #: A Python-syntax hint beside a command-line option: ``(Python: max_gap_s=0.13)``, ``(Python: f(..., x=H))``,
-#: ``; Python: units=, vertical_axis=`` and ``, Python: mirror=False,`` (the CLI shows only its own syntax).
+#: ``; Python: units=, vertical_axis=``, ``, Python: mirror=False,`` and ``--mirror / mirror=True`` (the CLI shows
+#: only its own syntax).
 _PYTHON_HINT = re.compile(r"\s*\((?:or )?Python: (?:[^()]|\([^()]*\))*\)"
-                          r"|[;,]\s*Python: (?:[^;()]|\([^()]*\))*?(?=[;)]|, keeps)")
+                          r"|[;,]\s*Python: (?:[^;()]|\([^()]*\))*?(?=[;)]|, keeps)"
+                          r"|\s*/\s*[a-z_]+=[^\s,;)]*")
 _FLAG = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]*")
 
 
 def command_options(argv: Sequence[str]) -> set[str]:
     """The options of the command ``argv`` runs (``["study", "run", ...]`` → ``study run``'s), from click's own
     parameters; the empty set when ``argv`` names no command."""
-    from gaitmodels.cli import app
-
-    command: Any = typer.main.get_command(app)
+    command: Any = _root()
     for word in argv:
         sub = getattr(command, "commands", {}).get(word)
         if sub is None:
@@ -113,6 +113,13 @@ def command_options(argv: Sequence[str]) -> set[str]:
     if getattr(command, "commands", None):  # a group, not a command
         return set()
     return {o for p in command.params for o in (*p.opts, *p.secondary_opts) if o.startswith("--")}
+
+
+@functools.lru_cache(maxsize=1)
+def _root() -> Any:
+    from gaitmodels.cli import app
+
+    return typer.main.get_command(app)
 
 
 @functools.lru_cache(maxsize=None)

@@ -116,7 +116,7 @@ def fill_gaps(
     if ok.sum() < 4:
         raise InsufficientDataError(
             f"{label} has {int(ok.sum())} valid frames of {len(t)} (all or nearly all NaN); "
-            "check the marker name or use another CoM method (--com grf)"
+            "check the marker name; or use another CoM method (--com grf)"
         )
     gaps = interior_gaps(t, xyz, label)
     if not gaps:
@@ -125,8 +125,8 @@ def fill_gaps(
     if longer == "refuse" and worst.duration_s > max_gap_s:
         raise InsufficientDataError(
             f"{label} has a gap of {worst.duration_s:.3f} s from t = {worst.start_s:.3f} s "
-            f"(longest bridgeable: {max_gap_s} s). Use another CoM method (--com grf), or, if you accept a spline "
-            f"over that span, raise the limit: --max-gap {_above(worst.duration_s)} (Python: max_gap_s=...)"
+            f"(longest bridgeable: {max_gap_s} s). If you accept a spline over that span, raise the limit: --max-gap "
+            f"{_above(worst.duration_s)} (Python: max_gap_s=...); or use another CoM method (--com grf)"
         )
     fill = np.zeros(len(t), dtype=bool)
     for g in gaps:
@@ -210,8 +210,9 @@ def pelvis_centroid(markers: Markers, *, max_gap_s: float = 0.1, aliases=None, l
         missing = [c for c in (*PELVIS_MARKERS, "SACR") if not names[c]]
         raise MissingDataError(
             f"{label or 'trial'}: the pelvis-marker CoM needs RASI, LASI and RPSI+LPSI (or a sacral marker); "
-            f"not found: {', '.join(missing)}. Markers present: {', '.join(markers.names)}. Add your names to the "
-            "alias table (gaitmodels.markers) or use the GRF CoM (--com grf)"
+            f"not found: {', '.join(missing)}. Markers present: {', '.join(markers.names)}. Map your names with --alias "
+            "RASI=NAME --alias LASI=NAME --alias RPSI=NAME --alias LPSI=NAME (or SACR=NAME; Python: aliases=); or "
+            "use the GRF CoM (--com grf)"
         )
     filled, n_filled, long_gaps = [], 0, []
     for name in use:
