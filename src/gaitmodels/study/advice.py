@@ -52,9 +52,9 @@ _NUMBER = r"-?\d+(?:\.\d+)?"
 _AXIS = r"[+-]?[xyz]"
 #: the values an option takes (a word that matches none is the sentence going on: "pass --mass to use the force")
 _VALUES = {"--mass": _NUMBER, "--leg-length": _NUMBER, "--foot-length": _NUMBER, "--belt-speed": _NUMBER,
-           "--window": _NUMBER, "--max-gap": _NUMBER, "--min-cycles": _NUMBER, "--require": _NUMBER, "--vertical-axis": _AXIS,
-           "--forward": _AXIS, "--units": r"mm|cm|m", "--sex": r"male|female", "--com": r"grf|pelvis|auto",
-           "--shank-com": r"shank_foot|shank",
+           "--window": _NUMBER, "--max-gap": _NUMBER, "--min-cycles": _NUMBER, "--require": _NUMBER,
+           "--vertical-axis": _AXIS, "--forward": _AXIS, "--units": r"mm|cm|m", "--sex": r"male|female",
+           "--com": r"grf|pelvis|auto", "--shank-com": r"shank_foot|shank",
            "--protocol": r"gaitmodels|kelly2024", "--alias": r"\S*=\S+", "--relax-bound": r"[a-z_,]+"}
 
 
