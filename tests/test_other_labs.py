@@ -450,9 +450,9 @@ def test_vertical_axis_override_and_refusals_name_the_flag(tmp_path, capsys):
 
     code, err, _ = inspect(c3d, "--vertical-axis", "x")
     assert code == 2 and "Z looks vertical: the pelvis markers (RASI, LASI, VSAC) lie 0.833 m above" in err
-    assert err.endswith("pass --vertical-axis z (Python: vertical_axis='z')")
+    assert err.endswith("pass --vertical-axis z")  # the CLI's own syntax only (cli_advice)
     code, err, _ = inspect(c3d, "--vertical-axis", "-z")
-    assert code == 2 and "points down" in err and err.endswith("pass --vertical-axis +z (Python: vertical_axis='+z')")
+    assert code == 2 and "points down" in err and err.endswith("pass --vertical-axis +z")
     code, _, out = inspect(c3d, "--vertical-axis", "z")
     assert code == 0 and out["notes"]["vertical_axis"] == "+Z (given by --vertical-axis / vertical_axis=)"
     # the pelvis alone, written Z up: nothing shows the vertical, the format's Y is refused, the flag reads it
@@ -461,8 +461,7 @@ def test_vertical_axis_override_and_refusals_name_the_flag(tmp_path, capsys):
     trc = _z_up_trc(tmp_path / "pelvis_z_up.trc", pelvis)
     code, err, _ = inspect(trc)
     assert code == 2 and "the vertical axis points down; nothing in the data shows the vertical" in err
-    assert err.endswith("pass the source axis pointing up, --vertical-axis x, y or z with an optional sign (Python: "
-                        "vertical_axis=)")
+    assert err.endswith("pass the source axis pointing up, --vertical-axis x, y or z with an optional sign")
     code, _, out = inspect(trc, "--vertical-axis", "z")
     assert code == 0 and out["notes"]["source_axes"] == "vertical +Z, forward +X"
     # with the feet it is detected: Z up, no flag needed

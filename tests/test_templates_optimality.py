@@ -121,3 +121,21 @@ def test_the_cli_offers_every_relaxable_bound():
     assert all(name in text for name in RELAXATIONS), [n for n in RELAXATIONS if n not in text]
     with pytest.raises(Exception, match="k_floor, k_ceiling"):
         FitOptions(relax=("floor",))
+
+
+def test_a_varying_fit_above_its_twins_grf_error_says_so_and_one_below_does_not(opensim):
+    """ε_G is not the objective: where the varying fit's ε_G exceeds its constant twin's (every SYNTHETIC constant-k
+    gait, docs/fit_survey.py grf) its notes say so with both numbers; on opensim walk1 (V 0.069 < C 0.131) no note."""
+    from gaitmodels.models.templates.fit import fit_variants
+    from gaitmodels.synthetic import SyntheticWalk, synthetic_trial
+
+    trial, _ = synthetic_trial(SyntheticWalk(stiffness_kn_per_m=15.0, speed_m_s=1.0, touchdown_angle_deg=19.0))
+    target = FitTarget.from_average_cycle(average_cycle(trial, options=replace(protocol_cycle_options("gaitmodels"),
+                                                                               min_cycles=1)))
+    c, v = fit_variants(target, models=("bslip",))
+    assert c.success and v.success and v.eps_grf > c.eps_grf
+    note = [n for n in v.notes if "above the constant twin's" in n]
+    assert len(note) == 1 and f"ε_G {v.eps_grf:.3f}" in note[0] and f"twin's {c.eps_grf:.3f}" in note[0]
+    assert not any("twin's" in n for n in c.notes)
+    c, v = fit_variants(opensim, models=("bslip",))
+    assert v.eps_grf < c.eps_grf and not any("above the constant twin's" in n for n in v.notes)

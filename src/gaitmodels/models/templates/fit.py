@@ -1231,6 +1231,7 @@ def _grf_versus_twin(fit: TemplateFit, fits: list[TemplateFit]) -> TemplateFit:
     if not rate(fit) or twin is None or not (fit.success and twin.success) or not fit.eps_grf > twin.eps_grf:
         return fit
     note = (f"ε_G {fit.eps_grf:.3f} is above the constant twin's {twin.eps_grf:.3f} although ε_C is "
-            f"{fit.eps_com:.4f} against {twin.eps_com:.4f}: the fit minimises the CoM error only, and this k(t) follows "
-            "the CoM with forces further from the measured ones")
+            f"{fit.eps_com:.4f} against {twin.eps_com:.4f}: the fit minimises the CoM error, which constrains only the "
+            "legs' summed force; this k(t) shares it between the legs differently from the measured forces (on the "
+            "shared recordings: in double support; docs/methods.md)")
     return replace(fit, notes=(*fit.notes, note))
