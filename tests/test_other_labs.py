@@ -189,6 +189,19 @@ def test_roll_factor_on_the_pass_back_is_walk1s(round_trip):
         assert pa["median"][name] == pytest.approx(v, abs=3.0), name
 
 
+def test_inspect_reads_a_there_and_back_trial_as_overground_and_not_mirrored(round_trip, capsys):
+    """Issue 22: the passes there and back cancel in one progression slope over the record (0.07 m/s: "treadmill
+    unknown: no walking in the markers"), and the pass back put the right markers on the lab's left ("MIRRORED").
+    Per-second progression and left taken from where the pelvis faces read it as written: overground, forward +X
+    (the pass there), right-handed."""
+    trc, mot = round_trip
+    assert main(["inspect", str(trc), "--forces", str(mot), "--json"]) == 0
+    notes = json.loads(capsys.readouterr().out)["notes"]
+    assert notes["treadmill"].startswith("overground: pelvis progression 1.1"), notes["treadmill"]
+    assert notes["source_axes"] == "vertical +Y, forward +X"
+    assert notes["lab_transform"] == "x = +X, y = -Z, z = +Y (source axes; right-handed)"
+
+
 def test_standing_gives_no_cycle_and_a_pelvis_gap_no_treadmill(round_trip, capsys):
     trc, mot = round_trip
     code, out = _cycles(capsys, str(trc), "--forces", str(mot), "--end", "1.3")  # standing only
@@ -207,7 +220,7 @@ def test_standing_gives_no_cycle_and_a_pelvis_gap_no_treadmill(round_trip, capsy
     assert [p.source for p in ev.passes] == ["pelvis", "pelvis and feet"]
     avg = average_cycle(gappy, events=ev, com="pelvis", max_gap_s=1.0)  # a stance off the plates: no GRF CoM
     assert not avg.treadmill and avg.belt_speed is None and avg.window.pass_index == 1
-    assert any("taken as overground (the window lies in straight pass 1" in n for n in avg.notes)
+    assert trial.treadmill is False  # the reader sees the passes (per-second progression), no pass-based fallback
 
 
 def test_a_marker_gap_leaves_one_cycle_out_of_that_marker_only():

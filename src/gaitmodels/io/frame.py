@@ -314,14 +314,35 @@ def _slope(time: np.ndarray, x: np.ndarray) -> np.ndarray:
     return (t @ (x[ok] - x[ok].mean(axis=0))) / (t @ t)
 
 
+PROGRESSION_CHUNK_S = 1.0
+"""The pelvis progression is measured per chunk of this length [s] (:func:`_progression`): one slope over a
+there-and-back trial cancels its passes (0.07 m/s over a bmc walk2-then-walk1 round trip at ~1 m/s)."""
+
+
 def _progression(markers: RawMarkers, pelvis: list[str], horizontal: list[int]) -> tuple[np.ndarray, str] | None:
+    """The horizontal progression velocity of the pelvis (else of all markers): the median over the
+    :data:`PROGRESSION_CHUNK_S` chunks that move (≥ :data:`OVERGROUND_MIN_SPEED_M_S`), each turned to agree in sign
+    with the first moving one (a pass back counts as walking along the same axis); the median of every chunk when
+    none moves (standing, a treadmill)."""
     names = pelvis or list(markers.positions)
-    slopes = np.array([_slope(markers.time, markers.positions[n]) for n in names])
-    slopes = slopes[np.isfinite(slopes).all(axis=1)]
-    if not slopes.size:
+    t = markers.time
+    n_chunks = max(1, int(np.ptp(t) // PROGRESSION_CHUNK_S)) if len(t) else 1
+    edges = np.linspace(t[0], t[-1], n_chunks + 1) if len(t) else np.zeros(2)
+    chunks = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        sel = (t >= a) & (t <= b)
+        slopes = np.array([_slope(t[sel], markers.positions[n][sel]) for n in names])
+        slopes = slopes[np.isfinite(slopes).all(axis=1)]
+        if slopes.size:
+            chunks.append(_nanmedian(slopes[:, horizontal], axis=0))
+    if not chunks:
         return None
+    vel = np.array(chunks)
+    moving = vel[np.linalg.norm(vel, axis=1) >= OVERGROUND_MIN_SPEED_M_S]
+    if len(moving):
+        vel = moving * np.where(moving @ moving[0] < 0, -1.0, 1.0)[:, None]
     v = np.zeros(3)
-    v[horizontal] = _nanmedian(slopes[:, horizontal], axis=0)
+    v[horizontal] = np.median(vel, axis=0)
     return v, ("pelvis" if pelvis else "all-marker") + f" ({', '.join(names[:5])}{'...' if len(names) > 5 else ''})"
 
 
@@ -402,13 +423,25 @@ def _describe(R: np.ndarray) -> str:
 
 
 def _right_markers_on_left(pos: Mapping[str, np.ndarray], aliases: Mapping[str, Iterable[str]] | None) -> bool:
-    """True when the right-side markers (ASIS, PSIS, heel, knee, ankle pairs) lie on the +y (left) side of their
-    left-side partners in most frames: a left-handed source frame (or a mirrored export)."""
+    """True when the right-side markers (ASIS, PSIS, heel, knee, ankle pairs) lie on the left of their left-side
+    partners in most frames: a left-handed source frame (or a mirrored export). Left is taken from where the pelvis
+    faces in each frame (mid-ASIS − mid-PSIS or the sacrum, horizontal), so a pass back or a turn does not read as a
+    mirror; without those markers the subject is taken to face +x."""
+    heading = None
+    front = [find_marker(pos, c, aliases) for c in ("RASI", "LASI")]
+    back = [find_marker(pos, c, aliases) for c in ("RPSI", "LPSI")]
+    sacrum = find_marker(pos, "SACR", aliases)
+    if all(front) and (all(back) or sacrum):
+        rear = 0.5 * (pos[back[0]] + pos[back[1]]) if all(back) else pos[sacrum]
+        heading = (0.5 * (pos[front[0]] + pos[front[1]]) - rear)[:, :2]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            heading /= np.linalg.norm(heading, axis=1, keepdims=True)
     votes = []
     for pair in ("ASI", "PSI", "HEE", "KNE", "ANK", "GTR"):
         right, left = find_marker(pos, "R" + pair, aliases), find_marker(pos, "L" + pair, aliases)
         if right and left:
-            d = _nanmedian(pos[right][:, 1] - pos[left][:, 1])
+            gap = (pos[right] - pos[left])[:, :2]
+            d = _nanmedian(gap[:, 1] if heading is None else heading[:, 0] * gap[:, 1] - heading[:, 1] * gap[:, 0])
             if np.isfinite(d) and abs(d) > 0.02:
                 votes.append(d > 0)
     return bool(votes) and sum(votes) > len(votes) / 2
