@@ -525,3 +525,20 @@ def test_mirroring_is_decided_by_the_flag_when_given(capsys):
                          "the left-side ones") and y == pytest.approx(0.23, abs=0.02)
     note, y = inspect("walk2.trc", "--mirror")
     assert note.endswith("(source axes; MIRRORED by --mirror / mirror=True)") and y > 0.1
+
+
+def test_the_treadmill_decision_has_its_flag(capsys):
+    """Issue 22: every automatic frame decision is overridable from the CLI. opensim walk1 reads as a treadmill
+    (the pelvis stays, the feet move back); --overground makes it overground (no belt speed, the CoM in the lab
+    frame), and the note names the flag; --treadmill on bmc walk1 (overground) the reverse."""
+    path = str(shared_data("opensim_gait2354", "subject01_walk1.trc"))
+    assert main(["inspect", path, "--json"]) == 0
+    auto = json.loads(capsys.readouterr().out)
+    assert auto["treadmill"] is True and auto["notes"]["treadmill"].startswith("treadmill: pelvis progression")
+    assert main(["inspect", path, "--overground", "--json"]) == 0
+    given = json.loads(capsys.readouterr().out)
+    assert given["treadmill"] is False and "given by --treadmill / --overground" in given["notes"]["treadmill"]
+    code = main(["cycles", path, "--mass", "72.6", "--overground", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["treadmill"] is False and out["belt_speed_m_s"] is None
+    assert gm.read_trial(shared_data("bmc_walk", "walk1.trc"), treadmill=True).treadmill is True

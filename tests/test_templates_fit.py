@@ -218,7 +218,9 @@ def test_unfollowable_data_is_not_a_silent_success():
     # here IPOPT diverges into ever slower MUMPS factorisations (~0.1–0.5 s of CPU each): the CPU limit ends it
     assert fit.status == "solver_failed" and fit.solver_status == "Maximum_CpuTime_Exceeded"
     assert "max_solve_s = 2 s of CPU" in fit.reasons[0]
-    assert 2.0 <= fit.timings_s["attempt_cpu"][0] < 6.0  # checked between iterations, and the last ones are slow
+    # the limit ended it, not max_iter; IPOPT checks it between iterations and one iteration can take 1–20 s of CPU
+    # here (measured: 3.6 s in all on one run, 22 s on another), which the limit cannot cut (docs/methods.md)
+    assert fit.timings_s["attempt_cpu"][0] >= 2.0 and fit.iterations < 200
 
 
 # --- real cycles -------------------------------------------------------------------------------------------------

@@ -25,6 +25,7 @@ from gaitmodels.cli.gait import (
     MassOpt,
     MaxGapOpt,
     MirrorOpt,
+    TreadmillOpt,
     SexOpt,
     ShankComChoice,
     ShankComOpt,
@@ -75,6 +76,7 @@ def register(app: typer.Typer) -> None:
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
         mirror: MirrorOpt = None,
+        treadmill: TreadmillOpt = None,
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
@@ -87,8 +89,8 @@ def register(app: typer.Typer) -> None:
         from gaitmodels.report.recording import analyse as run, write_report
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
-                           vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror, start=start,
-                           end=end, sex=None if sex is None else sex.value)
+                           vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror,
+                           treadmill=treadmill, start=start, end=end, sex=None if sex is None else sex.value)
 
         progress = progress_printer(json)
         static_trial = load_trial(static, alias=alias, vertical_axis=vertical_axis, units=units, forward=forward,
@@ -121,5 +123,6 @@ def register(app: typer.Typer) -> None:
             console.print(f"  roll factor: median ρ {rep.rolling.median_roll_factor:.3f} over "
                           f"{rep.rolling.steps.n_steps} steps", highlight=False)
         for name, why in rep.skipped.items():
-            err_console.print(Text.assemble(("skipped:", "yellow"), f" {name} — {advice_for('analyse', why)}"), highlight=False)
+            err_console.print(Text.assemble(("skipped:", "yellow"), f" {name} — {advice_for('analyse', why)}"),
+                              highlight=False)
         console.print(f"wrote {doc['outputs']['index']} and {doc['outputs']['summary']}", highlight=False)

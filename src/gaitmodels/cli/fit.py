@@ -28,6 +28,7 @@ from gaitmodels.cli.gait import (
     MassOpt,
     MaxGapOpt,
     MirrorOpt,
+    TreadmillOpt,
     StartOpt,
     SubjectsOpt,
     UnitsOpt,
@@ -111,6 +112,7 @@ def register(app: typer.Typer) -> None:
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
         mirror: MirrorOpt = None,
+        treadmill: TreadmillOpt = None,
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
@@ -131,7 +133,8 @@ def register(app: typer.Typer) -> None:
         from gaitmodels.report.template_figures import fits_figure
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias,
-                           vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror, start=start,
+                           vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror,
+                           treadmill=treadmill, start=start,
                            end=end)
         avg = average_cycle(trial, options=protocol_cycle_options(protocol.value), window=window, com=com.value,
                             belt_speed_m_s=belt_speed, max_gap_s=max_gap)

@@ -67,6 +67,12 @@ MirrorOpt = Annotated[
                                               "labels), or not (default: when the right-side markers lie left of "
                                               "the left-side ones)."),
 ]
+TreadmillOpt = Annotated[
+    Optional[bool],
+    typer.Option("--treadmill/--overground", help="Treadmill or overground walking (default: what the format "
+                                                  "states, else decided from the data: pelvis progression, moving "
+                                                  "feet, stances per plate)."),
+]
 StartOpt = Annotated[
     Optional[float], typer.Option("--start", help="Use the recording from this time on (s, the file's time).")
 ]
@@ -97,6 +103,7 @@ def load_trial(
     units: str | None = None,
     forward: str | None = None,
     mirror: bool | None = None,
+    treadmill: bool | None = None,
     alias: Sequence[str] | None = None,
     start: float | None = None,
     end: float | None = None,
@@ -110,7 +117,8 @@ def load_trial(
 
     mapping = dict(parse_alias(a) for a in alias or ())
     trial = read_trial(path, forces=forces, subjects_table=subjects, vertical_axis=vertical_axis, units=units,
-                       forward=forward, mirror=mirror, aliases={c: [n] for c, n in mapping.items()})
+                       forward=forward, mirror=mirror, treadmill=treadmill,
+                       aliases={c: [n] for c, n in mapping.items()})
     trial = with_canonical_names(trial, mapping)
     if start is not None or end is not None:
         trial = trial.cropped(start, end)
@@ -202,6 +210,7 @@ def register(app: typer.Typer) -> None:
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
         mirror: MirrorOpt = None,
+        treadmill: TreadmillOpt = None,
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
@@ -210,6 +219,7 @@ def register(app: typer.Typer) -> None:
         """Print what was found in a recording: markers, plates, rates, duration, detected cycles, subject."""
         info = inspect_trial(load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects,
                                         vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror,
+                                        treadmill=treadmill,
                                         alias=alias, start=start, end=end))
         if json:
             print_json(info)
@@ -273,6 +283,7 @@ def register(app: typer.Typer) -> None:
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
         mirror: MirrorOpt = None,
+        treadmill: TreadmillOpt = None,
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
@@ -285,7 +296,8 @@ def register(app: typer.Typer) -> None:
         from gaitmodels.gait.cycles import CycleOptions, detect_gait_events
 
         trial = load_trial(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects,
-                           vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror, alias=alias,
+                           vertical_axis=vertical_axis, units=units, forward=forward, mirror=mirror,
+                           treadmill=treadmill, alias=alias,
                            start=start, end=end)
         opt = CycleOptions(min_cycles=min_cycles)
         ev = detect_gait_events(trial, opt)

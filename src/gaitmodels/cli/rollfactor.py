@@ -29,6 +29,7 @@ from gaitmodels.cli.gait import (
     MassOpt,
     MaxGapOpt,
     MirrorOpt,
+    TreadmillOpt,
     StartOpt,
     SubjectsOpt,
     UnitsOpt,
@@ -266,6 +267,7 @@ def rollfactor_command(
     units: UnitsOpt = None,
     forward: ForwardOpt = None,
     mirror: MirrorOpt = None,
+    treadmill: TreadmillOpt = None,
     start: StartOpt = None,
     end: EndOpt = None,
     alias: AliasOpt = None,
@@ -288,7 +290,8 @@ def rollfactor_command(
             path, forces=forces, mass=mass, subjects=subjects, alias=alias, foot_length=foot_length,
             leg_length=leg_length, static=static, belt_speed=belt_speed,
             double_support_fraction=double_support_fraction, out=out, window=window, vertical_axis=vertical_axis,
-            units=units, forward=forward, mirror=mirror, start=start, end=end, formats=fmt, max_gap_s=max_gap,
+            units=units, forward=forward, mirror=mirror, treadmill=treadmill, start=start, end=end, formats=fmt,
+            max_gap_s=max_gap,
             com=com.value)
         if as_json:
             print_json(doc)
@@ -297,7 +300,7 @@ def rollfactor_command(
         return
     given = {"--forces": forces, "--mass": mass, "--subjects": subjects, "--static": static, "--window": window,
              "--belt-speed": belt_speed, "--out": out, "--alias": alias, "--vertical-axis": vertical_axis,
-             "--units": units, "--forward": forward, "--mirror": mirror, "--start": start, "--end": end,
+             "--units": units, "--forward": forward, "--mirror": mirror, "--treadmill": treadmill, "--start": start, "--end": end,
              "--format": fmt, "--max-gap": max_gap,
              "--com": None if com == ComChoice.auto else com}
     extra = [k for k, v in given.items() if v is not None]

@@ -30,6 +30,7 @@ from gaitmodels.cli.gait import (
     MaxGapOpt,
     MassOpt,
     MirrorOpt,
+    TreadmillOpt,
     ShankComChoice,
     ShankComOpt,
     StartOpt,
@@ -282,6 +283,7 @@ def register(app: typer.Typer) -> None:
         units: UnitsOpt = None,
         forward: ForwardOpt = None,
         mirror: MirrorOpt = None,
+        treadmill: TreadmillOpt = None,
         start: StartOpt = None,
         end: EndOpt = None,
         alias: AliasOpt = None,
@@ -304,7 +306,7 @@ def register(app: typer.Typer) -> None:
             _recording(path, forces=forces, mass=mass, leg_length=leg_length, subjects=subjects, alias=alias, sex=sex,
                        window=window, paper_literal=paper_literal, table=table, out=out, as_json=as_json,
                        symmetry=symmetry, formats=fmt, vertical_axis=vertical_axis, units=units, forward=forward,
-                       mirror=mirror, max_gap_s=max_gap, shank_com=shank_com.value,
+                       mirror=mirror, treadmill=treadmill, max_gap_s=max_gap, shank_com=shank_com.value,
                        start=start, end=end)  # fmt: skip
             return
         if symmetry != "paper":
@@ -313,7 +315,7 @@ def register(app: typer.Typer) -> None:
                                         "is its half-cycle shift (eqs. 9 and 11)")
         given = (("--forces", forces), ("--subjects", subjects), ("--window", window), ("--alias", alias),
                  ("--vertical-axis", vertical_axis), ("--units", units), ("--forward", forward),
-                 ("--mirror", mirror),
+                 ("--mirror", mirror), ("--treadmill", treadmill),
                  ("--start", start), ("--end", end), ("--max-gap", max_gap),
                  ("--shank-com", None if shank_com == ShankComChoice.shank_foot else shank_com))
         extra = [n for n, v in given if v is not None]

@@ -223,6 +223,7 @@ def read_trial(
     subjects_table: str | Path | Mapping[str, Subject] | None = None,
     aliases: Mapping[str, Iterable[str]] | None = None,
     mirror: bool | None = None,
+    treadmill: bool | None = None,
 ) -> Trial:
     """Read a walking recording (or a markers + forces pair) into a lab-frame, SI :class:`Trial`.
 
@@ -243,6 +244,8 @@ def read_trial(
         checks and direction detection
     mirror : mirror the lateral axis (True) or not (False); default: when the right-side markers lie left of the
         left-side ones (a left-handed source frame or swapped R/L labels)
+    treadmill : walking on a treadmill (True) or overground (False); default: what the format states (WBDS), else
+        decided from the data (pelvis progression, moving feet, stances per plate; the note says which)
 
     Raises
     ------
@@ -316,11 +319,15 @@ def read_trial(
         plates=(rec_m.plates if rec_m else ()) + (rec_f.plates if rec_f else ()),
         treadmill=next((r.treadmill for r in (rec_m, rec_f) if r is not None and r.treadmill is not None), None),
     )
-    markers, plates, treadmill, frame_notes = to_lab(
+    markers, plates, decided, frame_notes = to_lab(
         raw.markers, raw.plates, path=path, vertical_axis=vertical_axis, default_vertical=default_vertical,
-        forward=forward, treadmill=raw.treadmill, aliases=aliases, mirror=mirror,
+        forward=forward, treadmill=raw.treadmill if treadmill is None else treadmill, aliases=aliases, mirror=mirror,
     )  # fmt: skip
     notes.update(frame_notes)
+    if treadmill is not None:
+        kind = "treadmill" if treadmill else "overground"
+        notes["treadmill"] = f"{kind} (given by --treadmill / --overground, Python: treadmill={treadmill})"
+    treadmill = decided
 
     files = [p for p in (marker_path, force_path) if p is not None]
     subj = next((r.subject for r in (rec_m, rec_f) if r is not None and r.subject is not None), Subject())
