@@ -617,3 +617,20 @@ def test_hostile_manifests_are_refused_with_the_row(tmp_path, content, message):
     ok = tmp_path / "ok.csv"  # a trailing empty field and a short row are fine
     ok.write_text("trial,subject,mass_kg,leg_m\nx.trc,S1,70,0.9,\ny.trc,S2\n")
     assert [t.trial_id for t in load_definition(ok, analyses=("cycles",)).trials] == ["x", "y"]
+
+
+def test_a_relaxed_bound_is_stored_with_the_fit(wbds, tmp_path):
+    """FitOptions.relax in a study (``--option 'fit-bslip-c.relax=timing'``): the relaxed re-solve is in the task's
+    solver record as in ``gaitmodels fit --relax-bound``'s JSON, and relaxing a bound never raises the optimum
+    (the re-solve starts at the fit's solution)."""
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("trial,subject,mass_kg,leg_m\n" f"{wbds / 'WBDS01walkT05mkr.txt'},S1,65,0.9\n")
+    d = load_definition(manifest, analyses=("fit-bslip-c",), options={"fit-bslip-c": {"relax": "timing"}})
+    db = tmp_path / "relax.sqlite"
+    run_study(d, db, workers=0)
+    with StudyStore(db) as s:
+        solver = s.solver_frame().set_index("key")
+        metrics = s.metrics_frame()
+    relax = json.loads(solver.iloc[0]["relaxations"])
+    assert list(relax) == ["timing"] and relax["timing"]["status"] in ("converged", "converged_at_bounds")
+    assert relax["timing"]["objective"] <= metrics["objective"].iloc[0] * (1 + 1e-9)

@@ -50,6 +50,7 @@ from typing import Any
 
 import numpy as np
 
+from gaitmodels._result import jsonable
 from gaitmodels.errors import DataFormatError, InsufficientDataError, InvalidParameterError, MissingDataError
 from gaitmodels.models.templates.variants import VARIANTS
 from gaitmodels.trial import Trial
@@ -456,7 +457,8 @@ def _fit_analysis(model: str, stiffness: str) -> AnalysisFunc:
                        "objective": fit.objective, "reasons": list(fit.reasons), "checks": dict(fit.checks),
                        "bound_determined": dict(fit.bound_determined), "stiffness_text": fit.stiffness_text(),
                        "bound_sensitivity": dict(fit.bound_sensitivity),
-                       "start_objectives": dict(fit.start_objectives)},
+                       "start_objectives": dict(fit.start_objectives),
+                       "relaxations": jsonable(fit.relaxations)},  # with the relax option: each re-solve
             "arrays": arrays,
             "notes": list(fit.notes),
         }
@@ -553,7 +555,7 @@ def _register_fits() -> None:
     defaults = CYCLE_DEFAULTS | {f.name: f.default for f in fields(FitOptions)}  # None: the protocol decides
     for name, (model, stiffness, label) in FIT_VARIANTS.items():
         register_analysis(name, defaults=defaults, description=f"{label} template fit (Kelly & Wensing 2024)",
-                          version="4", variant=label, normalise=_normalise_fit)(_fit_analysis(model, stiffness))
+                          version="5", variant=label, normalise=_normalise_fit)(_fit_analysis(model, stiffness))
 
 
 _register_fits()
