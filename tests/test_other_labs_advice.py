@@ -264,3 +264,56 @@ def test_units_advice_reads_a_trc_without_units(tmp_path, capsys):
     code, _, err = _run(capsys, "inspect", src, *_advised(err, "--units"))
     assert code == 0, err
 
+
+
+def test_forward_advice_sets_the_walking_direction(tmp_path, capsys):
+    """A standing trial (no forces beside it) shows no walking direction: the note says ASSUMED and names --forward,
+    which decides it."""
+    static = tmp_path / "static.trc"
+    static.write_bytes(shared_data("opensim_gait2354", "subject01_static.trc").read_bytes())
+    code, out, err = _run(capsys, "inspect", static, "--json")
+    assert code == 0, err
+    note = json.loads(out)["notes"]["forward"]
+    assert note.startswith("ASSUMED") and "--forward" in note
+    code, out, err = _run(capsys, "inspect", static, "--forward", "-z", "--json")
+    notes = json.loads(out)["notes"]
+    assert code == 0 and notes["forward"] == "given by forward= argument" and "forward -Z" in notes["source_axes"]
+
+
+def _no_toes(tmp_path: Path) -> Path:
+    """addbio walking4 without its toe markers: no foot length from the markers."""
+    src = shared_data(*ADDBIO)
+    m = gm.read_trial(src).markers
+    toes = [n for n in m.names if "toe" in n.lower()]
+    assert toes
+    return write_trc(tmp_path / "walking4.trc", Markers(m.time, {n: p for n, p in m.positions.items()
+                                                                 if n not in toes}, m.rate_hz))
+
+
+@pytest.mark.parametrize("flag", ["--foot-length", "--static"])
+def test_rollfactor_foot_length_advice_gives_a_roll_factor(flag, tmp_path, capsys):
+    """No toe markers: the roll factor's refusal names --foot-length and --static; each gives the roll factor, and
+    the standing trial's foot (opensim static, heel to toe tip) is the subject's own."""
+    base = ("rollfactor", _no_toes(tmp_path), "--forces", shared_data(*ADDBIO_FORCES), "--mass", 62.6)
+    code, _, err = _run(capsys, *base)
+    assert code == 2 and "foot length unknown" in err, err
+    assert "--foot-length M" in err and "--static PATH" in err
+    value = "0.25" if flag == "--foot-length" else str(shared_data("opensim_gait2354", "subject01_static.trc"))
+    code, out, err = _run(capsys, *base, flag, value, "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert 1.0 < doc["roll_factor"]["median"] < 3.0
+
+
+def test_forces_advice_pairs_the_file_it_names(tmp_path, capsys):
+    """Two force files beside a markers file, neither named after it: markers only, and the note names --forces;
+    given, the plates are read."""
+    trc = write_trc(tmp_path / "trial.trc", gm.read_trial(shared_data("bmc_walk", "walk1.trc")).markers)
+    for name in ("plates_a.forces", "plates_b.forces"):
+        (tmp_path / name).write_bytes(shared_data("bmc_walk", "walk1.forces").read_bytes())
+    code, out, err = _run(capsys, "inspect", trc, "--json")
+    doc = json.loads(out)
+    assert code == 0 and "--forces FILE" in doc["notes"]["partner"] and not doc.get("plates")
+    code, out, err = _run(capsys, "inspect", trc, "--forces", tmp_path / "plates_a.forces", "--json")
+    doc = json.loads(out)
+    assert code == 0 and len(doc["plates"]) == 7, err
