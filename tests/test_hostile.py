@@ -374,32 +374,39 @@ def test_pool_workers_die_with_a_killed_runner(wbds, tmp_path):
     assert alive == [], f"{len(alive)} of {len(family)} processes of the killed run still alive after 10 s"
 
 
-def test_a_run_killed_every_10_s_progresses_and_ends_with_the_uninterrupted_numbers(tmp_path):
-    """The runner SIGKILLed 10 s after each start (workers die with it, rebuilding their solvers each time): every
-    start still stores results (each task's result is sent as it is made, not with its trial's chunk), and the
-    finished study has the numbers of a run never interrupted."""
+def test_a_run_killed_mid_run_again_and_again_progresses_and_ends_with_the_uninterrupted_numbers(tmp_path):
+    """The runner SIGKILLed as soon as a start has stored three more results (workers die with it, rebuilding their
+    solvers each time), four times: every start stores results within 60 s (each task's result is sent as it is
+    made, not with its trial's chunk), and the finished study has the numbers of a run never interrupted. Killing
+    on progress rather than after a fixed time keeps the test meaningful on a loaded machine (a fixed 10 s stored
+    nothing at load 10)."""
     from gaitmodels.study import StudyStore, load_definition, run_study
 
-    analyses = "cycles,fit-bslip-c,fit-bslip-v,fit-vpp-c,fit-vpp-v"
-    wbds = tmp_path / "wbds"  # 3 subjects × 8 speeds, 120 tasks: more than a quiet 2-core machine finishes in 10 s
-    speeds = {f"T0{i}": 0.96 + 0.04 * i for i in range(1, 9)}
-    write_synthetic_wbds(wbds, subjects=SYNTHETIC_SUBJECTS[:3], speeds=speeds)
+    analyses = "cycles,fit-bslip-c,fit-vpp-v"  # the cheapest and the costliest fit
+    wbds = tmp_path / "wbds"  # 2 subjects × 6 speeds, 36 tasks: more than four starts store before their kills
+    speeds = {f"T0{i}": 0.96 + 0.04 * i for i in range(1, 7)}
+    write_synthetic_wbds(wbds, subjects=SYNTHETIC_SUBJECTS[:2], speeds=speeds)
     db = tmp_path / "killed.sqlite"
 
     def finished() -> int:
-        return sum(n for s, n in _counts(db)[1].items() if s in ("done", "failed", "unprocessable"))
+        try:
+            return sum(n for s, n in _counts(db)[1].items() if s in ("done", "failed", "unprocessable"))
+        except sqlite3.OperationalError:  # not created yet, or locked by the writer for a moment
+            return -1
 
-    total = 24 * len(analyses.split(","))
-    counts = []
-    for _ in range(6):
+    total = 12 * len(analyses.split(","))
+    counts: list[int] = []
+    for _ in range(4):
+        before = max(finished(), 0)
         proc = subprocess.Popen([*GM, "study", "run", str(wbds), "--db", str(db), "--workers", "2", "--analyses",
                                  analyses, "--no-progress"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
+        deadline = time.monotonic() + 60.0
+        while proc.poll() is None and time.monotonic() < deadline and finished() < before + 3:
+            time.sleep(0.1)
+        if proc.poll() is None:
             proc.kill()  # the runner alone, as a scheduler's kill would
-            proc.wait()
-        counts.append(finished())
+        proc.wait()
+        counts.append(max(finished(), 0))
         if proc.returncode == 0 or counts[-1] == total:  # done (perhaps killed while closing its pool)
             break
     assert counts[0] > 0 and all(b > a for a, b in pairwise(counts)), counts
