@@ -249,3 +249,15 @@ def test_study_report_tables_have_no_empty_column_header_without_speed_label(tmp
 
     mixed = _speed_columns(pd.DataFrame({"": [1], "T05": [2], "All Trials": [3]}))
     assert list(mixed.columns) == [NO_SPEED_LABEL, "T05", "All Trials"]
+
+
+def test_the_treadmill_column_decides_the_treadmill_as_the_flag_does(tmp_path):
+    """opensim walk1 reads as a treadmill; the manifest column treadmill = false makes it overground, as
+    ``--overground`` does, and the reader's note names the column once."""
+    trc = shared_data("opensim_gait2354", "subject01_walk1.trc")
+    _run(tmp_path, "a", "trial,trial_id,mass_kg", [f"{trc},t,72.6"], ("cycles",))
+    _run(tmp_path, "b", "trial,trial_id,mass_kg,treadmill", [f"{trc},t,72.6,false"], ("cycles",))
+    with StudyStore(tmp_path / "a.sqlite") as a, StudyStore(tmp_path / "b.sqlite") as b:
+        auto, given = a.trial_info()["t"], b.trial_info()["t"]
+    assert auto["treadmill"] is True and given["treadmill"] is False
+    assert given["notes"]["treadmill"] == "overground (given by the manifest column treadmill)"

@@ -29,6 +29,8 @@ FLAG_FIXES: dict[str, tuple[str, str]] = {
     "--forward": ("column", "forward"),
     "--mirror": ("column", "mirror"),
     "--no-mirror": ("column", "mirror"),
+    "--treadmill": ("column", "treadmill"),
+    "--overground": ("column", "treadmill"),
     "--com": ("option", "com"),
     "--shank-com": ("option", "shank_com"),
     "--window": ("option", "window"),
@@ -78,6 +80,9 @@ def _fix(match: re.Match[str]) -> str:
     return f"{column} {name}" + (f" = {given}" if given else "") + rest
 
 
+_SAME_FIX = re.compile(r"(the manifest column [a-z_]+) / \1")
+
+
 def study_advice(text: str) -> str:
     """``text`` (a task's reason or note) with every command-line option it suggests replaced by the manifest
     column or study option that fixes the same thing (:data:`FLAG_FIXES`); Python-syntax hints are dropped.
@@ -90,4 +95,4 @@ def study_advice(text: str) -> str:
     text = _CROP.sub(FLAG_FIXES["--start"][1], text)
     text = _ALIASES.sub(lambda m: "the manifest column aliases = "  # several --alias → one aliases cell
                         + "; ".join(re.findall(r"--alias[ =](\S+)", m[0])), text)
-    return _FLAG.sub(_fix, text)
+    return _SAME_FIX.sub(r"\1", _FLAG.sub(_fix, text))  # "--mirror / --no-mirror" → one column

@@ -21,8 +21,9 @@ Data sources:
   roll-factor classification, Xiang et al. 2023 Table 1) and ``aliases`` (the lab's own marker names,
   ``RASI=Hip_R_Front; LASI=Hip_L_Front``, as ``--alias`` on the command line), ``sex`` (``male``/``female``, the
   Zhao models' segment fractions; as ``--sex``) and the reader's frame overrides ``vertical_axis`` (``z``, ``-y``),
-  ``units`` (``mm``, ``cm``, ``m``), ``forward`` (``-z``) and ``mirror`` (``true``/``false``), as the command
-  line's ``--vertical-axis``, ``--units``, ``--forward`` and ``--mirror``/``--no-mirror``. Empty cells are unknown
+  ``units`` (``mm``, ``cm``, ``m``), ``forward`` (``-z``), ``mirror`` and ``treadmill`` (``true``/``false``), as
+  the command line's ``--vertical-axis``, ``--units``, ``--forward``, ``--mirror``/``--no-mirror`` and
+  ``--treadmill``/``--overground``. Empty cells are unknown
   (or: detected from the data). A task's reason names the column that fixes it (:mod:`gaitmodels.study.advice`).
 """
 
@@ -65,7 +66,7 @@ class TrialSpec:
         of the task key).
     sex : ``"male"``, ``"female"`` or None (the subject's; part of the task key when given).
     reader : ``(name, value)`` frame overrides of :func:`~gaitmodels.io.read_trial` (``vertical_axis``, ``units``,
-        ``forward``, ``mirror``), as text; part of the task key when given.
+        ``forward``, ``mirror``, ``treadmill``), as text; part of the task key when given.
     problem : why the trial cannot be processed, found while defining the study (e.g. no subject row); its tasks
         are recorded as unprocessable with this reason.
     """
@@ -267,12 +268,13 @@ def discover_wbds(directory: str | Path, *, subjects_table: str | Path | None = 
 
 
 # --- manifest --------------------------------------------------------------------------------------------------
-_READER_COLUMNS = ("vertical_axis", "units", "forward", "mirror")
+_READER_COLUMNS = ("vertical_axis", "units", "forward", "mirror", "treadmill")
 _MANIFEST_COLUMNS = {"trial", "forces", "subject", "mass_kg", "leg_m", "leg_length_m", "foot_length_m", "height_m",
                      "speed_label", "speed_m_s", "belt_speed_m_s", "condition", "trial_id", "style",
                      "aliases", "sex", *_READER_COLUMNS}  # fmt: skip
 _READER_VALUES = {"vertical_axis": re.compile(r"[+-]?[xyz]"), "forward": re.compile(r"[+-]?[xyz]"),
-                  "units": re.compile(r"mm|cm|m"), "mirror": re.compile(r"true|false")}
+                  "units": re.compile(r"mm|cm|m"), "mirror": re.compile(r"true|false"),
+                  "treadmill": re.compile(r"true|false")}
 
 
 def _cell(row: pd.Series, *names: str) -> str | None:

@@ -86,7 +86,7 @@ def load_trial_spec(spec: TrialSpec) -> Any:
              if v is not None}  # fmt: skip
     named = {"subject_id": src} if spec.subject_id else {}
     subject = Subject(**given, subject_id=spec.subject_id or None, sources={k: src for k in given} | named)
-    reader: dict[str, Any] = {k: (v == "true" if k == "mirror" else v) for k, v in spec.reader}
+    reader: dict[str, Any] = {k: (v == "true" if k in ("mirror", "treadmill") else v) for k, v in spec.reader}
     trial = with_canonical_names(
         read_trial(spec.path, forces=spec.forces, subject=subject, aliases={c: [n] for c, n in spec.aliases},
                    **reader), dict(spec.aliases))
