@@ -260,3 +260,30 @@ def test_real_walks_have_no_end_step(folder, name, mass):
 
     a = analyse_recording(gm.read_trial(shared_data(folder, name), mass_kg=mass))
     assert not a.steps.end_step.any() and a.to_dict()["end_steps"]["count"] == 0
+
+
+def test_the_crop_advice_keeps_the_walking_part_of_a_walk_then_run(treadmill_run, tmp_path, capsys):
+    """camargo_treadmill walking (20–28 s) followed by the sped-up running of ``treadmill_run`` (10 s), one forces
+    file: running in most steps, so refused with the crop advice; cropped to the walking part as advised
+    (--end), it averages walking cycles."""
+    walk = gm.read_trial(shared_data("camargo_treadmill", "treadmill_01_01_grf.mot")).cropped(20.0, 28.0)
+    run = gm.read_trial(treadmill_run)
+    plates = []
+    for a, b in zip(walk.plates, run.plates, strict=True):
+        t_walk = a.time - a.time[0]
+        t_run = b.time - b.time[0] + t_walk[-1] + 1.0 / a.rate_hz
+        at = np.arange(0.0, t_run[-1], 1.0 / a.rate_hz)  # one rate: the run's samples resampled to the walk's
+        force = np.vstack([a.force, np.column_stack([np.interp(at[len(t_walk):], t_run, b.force[:, k])
+                                                     for k in range(3)])])
+        cop = np.vstack([a.cop, np.column_stack([np.interp(at[len(t_walk):], t_run, b.cop[:, k])
+                                                 for k in range(3)])])
+        plates.append(ForcePlate(a.name, at[:len(force)], force[:len(at)], cop[:len(at)], a.rate_hz))
+    mot = write_mot(tmp_path / "walk_then_run_grf.mot", plates)
+    base = ["cycles", str(mot), "--mass", str(CAMARGO_MASS_KG), "--leg-length", "0.95"]
+    code, _, err = _run(capsys, *base)
+    err = " ".join(err.split())
+    assert code == 2 and "this is running, not walking" in err and "--start/--end" in err, err
+    code, out, err = _run(capsys, *base, "--end", "8.0", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["n_cycles"] >= 3 and 1.4 < doc["cycle_duration_s"] < 1.7  # camargo's first plateau (stride ~1.56 s)
