@@ -4,6 +4,7 @@ docs/methods.md ("Template models"). Run from the project root with ../shared be
     python docs/fit_survey.py table                 # every variant on every target, both protocols (Markdown)
     python docs/fit_survey.py starts                # multi-start design against 20 random starts per fit
     python docs/fit_survey.py solves                # every IPOPT solve of the multi-start: iterations, CPU, inf_du
+    python docs/fit_survey.py designs [CSV [NAME [PROTOCOL]]]  # start designs per fit: optimum, convergence, CPU
     python docs/fit_survey.py grf                   # ε_G of the varying fits against their constant twins, split
 
 Targets (:func:`targets`): camargo_treadmill's steady windows (74.8 kg, L 0.95 m, GRF CoM), opensim_gait2354 walk1
@@ -222,6 +223,94 @@ def _grf_part(fit, target: FitTarget, what: str) -> float:
     return float(np.sqrt(np.mean(err ** 2)) / (fit.mass_kg * 9.80665))
 
 
+def _candidates():
+    """The starts measured beside the current design: the previous design's stiff starts (θ_TD fixed) and a third
+    stiff start with θ_TD from the hip height."""
+    from gaitmodels.models.templates.fit import Start
+
+    return (Start("k 35, ℓ0+8cm, θ 12°", k_kn_per_m=35.0, rest_length_shift_m=0.08, theta_deg=12.0, trunk_deg=8.0),
+            Start("k 35, ℓ0−8cm, θ 28°", k_kn_per_m=35.0, rest_length_shift_m=-0.08, theta_deg=28.0, trunk_deg=0.0),
+            Start("k 35, ℓ0+8cm, θ from hip", k_kn_per_m=35.0, rest_length_shift_m=0.08, trunk_deg=8.0))
+
+
+def designs(protocol: str = "gaitmodels", out: str | None = None, only: str | None = None) -> None:
+    """Start designs compared per fit (FitOptions(multistart=True, max_solve_s=10)): every solve of the current
+    multi-start (guess with its retries, :data:`START_DESIGN`, the twin) and one solve from each candidate start
+    (:func:`_candidates`: the previous design's stiff starts and one more), each with
+    its status, CPU (``time.process_time``) and what IPOPT minimised. The best known optimum of a fit is the least
+    over all of them; a start reaches it within 1%. ``only``: targets whose name contains it."""
+    import pandas as pd
+
+    from gaitmodels.models.templates.fit import CONVERGED, _initial_guess, _problem, clear_fit_cache
+
+    opts = FitOptions(protocol=protocol, multistart=True, max_solve_s=10)
+    cands = _candidates()
+    rows = []
+    for name, t in targets(protocol):
+        if isinstance(t, str) or (only and only not in name):
+            continue
+        clear_fit_cache()
+        for model, law in VARIANTS:
+            f = fit_template(t, model, law, opts)
+            tm = f.timings_s
+            fit_rows = []
+            for i, start in enumerate(tm["attempt_starts"]):
+                label, status = start.split(", retry")[0], tm["attempt_status"][i]
+                # a converged solve's objective: its start's best (a retry's own is not kept apart)
+                fit_rows.append(dict(start=label, solve=start, status=status, cpu_s=tm["attempt_cpu"][i],
+                                     J=f.start_objectives.get(label) if status in CONVERGED else None))
+            if "twin" in f.start_objectives and "twin" not in tm["attempt_starts"]:  # kept only in the objectives
+                fit_rows.append(dict(start="twin", solve="twin", status="Solve_Succeeded" if
+                                     f.start_objectives["twin"] is not None else "unknown", cpu_s=float("nan"),
+                                     J=f.start_objectives["twin"]))
+            problem = _problem(t, model, law, opts)
+            for s in cands:
+                a = problem.solve(_initial_guess(problem.nlp, t, opts, s), s.label)
+                fit_rows.append(dict(start=s.label, solve=s.label, status=a.status, cpu_s=a.cpu_s,
+                                     J=a.nlp_objective if a.converged else None))
+            best = min(r["J"] for r in fit_rows if r["J"] is not None)
+            for r in fit_rows:
+                r.update(target=name, variant=f.label, best=best,
+                         converged=r["status"] in CONVERGED,
+                         reached=r["J"] is not None and r["J"] <= best * 1.01)
+                print(name, f.label, r["solve"], r["status"], f"{r['cpu_s']:.2f}", r["J"], r["reached"],
+                      sep=" | ", flush=True)
+            rows += fit_rows
+            if out:
+                pd.DataFrame(rows).to_csv(out, index=False)
+    summarise_designs(pd.DataFrame(rows))
+
+
+def summarise_designs(frame) -> None:
+    """Per start: solves, converged, fits where it reaches the best known optimum, CPU; then per design (the guess
+    with its retries, the design's starts, the twin as measured with the current design)."""
+    from gaitmodels.models.templates.fit import START_DESIGN
+
+    print("\n| start | solves | converged | reaches the best (fits) | CPU total [s] | CPU not converged [s] |")
+    print("|---|---|---|---|---|---|")
+    for label, part in frame.groupby("start", sort=False):
+        reached = part.groupby(["target", "variant"]).reached.any()
+        print(f"| {label} | {len(part)} | {int(part.converged.sum())} | {int(reached.sum())} / {len(reached)} | "
+              f"{part.cpu_s.sum():.0f} | {part.cpu_s[~part.converged].sum():.0f} |")
+    old = [s.label for s in _candidates()[:2]]
+    new = [s.label for s in START_DESIGN]
+    other = "other protocol's guess"
+    designs = {"previous (θ 12° / 28°)": [*old, other], "current (START_DESIGN)": new,
+               "without stiff starts": [other], "current without the other protocol's guess": new[:-1]}
+    designs.update({f"{s.label}, other": [s.label, other] for s in START_DESIGN[:-1]})
+    fits = list(frame.groupby(["target", "variant"], sort=False))
+    print("\n| design (+ guess, twin) | solves | converged | reaches the best (fits) | CPU [s] | "
+          "CPU not converged [s] |")
+    print("|---|---|---|---|---|---|")
+    for name, labels in designs.items():
+        part = [g[g.start.isin(["guess", *labels, "twin"])] for _, g in fits]
+        n, ok = sum(len(p) for p in part), sum(int(p.converged.sum()) for p in part)
+        cpu = sum(p.cpu_s.sum() for p in part)
+        cpu_failed = sum(p.cpu_s[~p.converged].sum() for p in part)
+        print(f"| {name} | {n} | {ok} | {sum(bool(p.reached.any()) for p in part)} / {len(part)} | {cpu:.0f} | "
+              f"{cpu_failed:.0f} |")
+
+
 def main(argv: list[str]) -> None:
     what = argv[0] if argv else "table"
     if what == "list":
@@ -236,6 +325,9 @@ def main(argv: list[str]) -> None:
         solves(out=argv[1] if len(argv) > 1 else None)
     elif what == "grf":
         grf()
+    elif what == "designs":
+        designs(argv[3] if len(argv) > 3 else "gaitmodels", out=argv[1] if len(argv) > 1 else None,
+                only=argv[2] if len(argv) > 2 and argv[2] else None)
     else:
         raise SystemExit(f"unknown command {what!r}: list, table, starts, solves or grf")
 

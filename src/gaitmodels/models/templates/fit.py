@@ -554,17 +554,24 @@ class Start:
 
 
 START_DESIGN: tuple[Start, ...] = (
-    Start("k 35, ℓ0+8cm, θ 12°", k_kn_per_m=35.0, rest_length_shift_m=0.08, theta_deg=12.0, trunk_deg=8.0),
-    Start("k 35, ℓ0−8cm, θ 28°", k_kn_per_m=35.0, rest_length_shift_m=-0.08, theta_deg=28.0, trunk_deg=0.0),
+    Start("k 35, ℓ0, θ from hip", "data", k_kn_per_m=35.0, trunk_deg=0.0),
+    Start("k 25, ℓ0+4cm, θ from hip", "data", k_kn_per_m=25.0, rest_length_shift_m=0.04, trunk_deg=4.0),
     Start("other protocol's guess", "other"),
 )
 """The multi-start design beside the protocol's own guess and the twin variant's solution (docs/methods.md,
-"Multi-start"): two stiff starts (k 35 kN/m) at opposite corners of ℓ0 (the data guess ± 8 cm), θ_TD (12°, 28°) and
-the VPP trunk angle (8°, 0°), and the other protocol's guess (gaitmodels: the authors' k 20 kN/m, ℓ0 = L, θ 20°,
-trunk 10°; kelly2024: the data guess); the data guess covers
-the soft corner (k = m g / (Δz + 1 cm), 8–20 kN/m on the shared cycles). Measured on every shared recording and
-SYNTHETIC gait against 20 random starts per fit (``python docs/fit_survey.py starts``); soft starts at the ℓ0 and θ
-corners (k 10 kN/m) found no better optimum there and sent MUMPS into 30 s solves."""
+"Multi-start"): two stiff starts whose touchdown angle follows from ℓ0 and the hip height (θ_TD = arccos(z_hip/ℓ0),
+``theta_deg=None``, so each leg starts at ℓ0 at touchdown), both from the data guess under either protocol: k 35
+kN/m at the data guess's ℓ0 (VPP trunk 0°) and k 25 kN/m at ℓ0 + 4 cm (trunk 4°); and the other protocol's guess
+(gaitmodels: the authors' k 20 kN/m, ℓ0 = L, θ 20°, trunk 10°; kelly2024: the data guess); the data guess covers the
+soft corner (k = m g / (Δz + 1 cm), 8–20 kN/m on the shared cycles). The stiff starts are for camargo 1.52 m/s VPP
+(C), whose data guess stops at J 357 against 55. Measured per fit against the previous design (stiff starts at fixed
+θ_TD 12° / 28°, ℓ0 ± 8 cm) on the gaitmodels protocol, 10 targets × 4 variants, ``FitOptions(max_solve_s=10)``
+(``python docs/fit_survey.py designs``): both new starts converged in all 40 fits (at most 5.1 s of CPU a solve) and
+the design reaches the best known optimum (1%) in all 40, as the previous one did; the previous stiff starts did not
+converge in 11 of 80 solves (θ 28° at ℓ0 − 8 cm: a leg in tension at touchdown; 198 s of CPU of the 260 the two
+used). kelly2024, 24 fits (6 targets): the new starts from the data guess converged in all 48 solves and reach the
+best in all 24; from the authors' guess (θ_TD 20°, ℓ0 = L) 6 of 48 did not converge; the previous stiff starts 11 of
+48."""
 RESEEDS = (Start("authors' guess", "authors"), Start("k×1.5", "data", 1.5), Start("k×0.67", "data", 0.67),
            Start("k×2", "data", 2.0))
 """The gaitmodels retries' re-seeds of a converged attempt above the retry threshold, in this order."""
