@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gaitmodels.constants import G
 from gaitmodels.errors import GaitModelsError
 from gaitmodels.gait.averaging import average_cycle
 from gaitmodels.gait.cycles import CycleOptions, detect_gait_events, estimate_mass
@@ -220,7 +221,7 @@ def _grf_part(fit, target: FitTarget, what: str) -> float:
     else:
         err = (model - human)[rows]
     err = err[np.isfinite(err)]
-    return float(np.sqrt(np.mean(err ** 2)) / (fit.mass_kg * 9.80665))
+    return float(np.sqrt(np.mean(err ** 2)) / (fit.mass_kg * G))
 
 
 def _candidates():
